@@ -1,0 +1,61 @@
+cmake_minimum_required(VERSION 3.20)
+project(ddtune VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+# -fno-math-errno lets sqrt inline; it changes no result. No -ffast-math and no
+# -march=native: results must be the same bits on every machine of this kind.
+set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+add_compile_options(-Wall -Wextra -fno-math-errno)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(NLopt REQUIRED)
+find_package(Ceres REQUIRED)
+find_package(OpenMP REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(doctest REQUIRED)
+find_package(CLI11 REQUIRED)
+
+# core/: the simulation, Eigen only.
+add_library(ddtune_core
+  core/params.cc core/rng.cc core/scenario.cc core/target.cc)
+target_include_directories(ddtune_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(ddtune_core PUBLIC Eigen3::Eigen)
+
+# The bundled robot profiles, compiled into the program so that "base" works
+# from any directory.
+file(GLOB DDTUNE_PROFILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/experiments/robots/*.json)
+set(DDTUNE_PROFILES_CC ${CMAKE_CURRENT_BINARY_DIR}/bundled_profiles.cc)
+add_custom_command(
+  OUTPUT ${DDTUNE_PROFILES_CC}
+  COMMAND ${CMAKE_COMMAND} -DOUT=${DDTUNE_PROFILES_CC} "-DFILES=${DDTUNE_PROFILES}"
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/experiments/embed_profiles.cmake
+  DEPENDS ${DDTUNE_PROFILES} ${CMAKE_CURRENT_SOURCE_DIR}/experiments/embed_profiles.cmake
+  COMMENT "Embedding bundled robot profiles")
+
+# experiments/: configuration files, output files, the command line.
+add_library(ddtune_experiments
+  experiments/config.cc experiments/output.cc experiments/simulate.cc experiments/commands.cc
+  experiments/cmd_simulate.cc experiments/cmd_bench.cc experiments/cmd_reproduce.cc ${DDTUNE_PROFILES_CC})
+target_link_libraries(ddtune_experiments PUBLIC ddtune_core nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX CLI11::CLI11)
+target_compile_definitions(ddtune_experiments PUBLIC JSON_DIAGNOSTICS=1)
+
+add_executable(ddtune experiments/main.cc)
+target_link_libraries(ddtune PRIVATE ddtune_experiments)
+target_compile_definitions(ddtune PRIVATE DDTUNE_VERSION="${PROJECT_VERSION}")
+target_link_libraries(ddtune PRIVATE CLI11::CLI11)
+
+enable_testing()
+file(GLOB_RECURSE DDTUNE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/*.cc)
+add_executable(ddtune_tests ${DDTUNE_TEST_SOURCES})
+target_link_libraries(ddtune_tests PRIVATE ddtune_experiments Ceres::ceres doctest::doctest)
+target_include_directories(ddtune_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(ddtune_tests PRIVATE DDTUNE_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
+                                                DDTUNE_EXE="$<TARGET_FILE:ddtune>")
+add_dependencies(ddtune_tests ddtune)
+include(doctest)
+doctest_discover_tests(ddtune_tests)

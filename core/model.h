@@ -1,0 +1,210 @@
+// The closed loop: robot dynamics, DC motors and the nonlinear PID controller
+// (MODEL.md sections 2-6), written once for any scalar type T.
+//
+// State (MODEL.md section 2), always nine slots; the currents are integrated only
+// with motor.inductance = true (in the 7-state model they stay 0 and the
+// currents are algebraic):
+//   X = [x, y, phi, v, omega, z_r, z_l, i_r, i_l]
+//
+// Dynamics (MODEL.md section 4), centre of gravity a distance d ahead of the axle:
+// @f[ (m + 2 I_w / R^2)\,\dot v - m_d d \omega^2 = (\tau_r + \tau_l)/R @f]
+// @f[ (I + 2 L^2 I_w / R^2)\,\dot\omega + m_d d \omega v = L(\tau_r - \tau_l)/R @f]
+// with m = m_d + 2 m_w and I = I_d + m_d d^2 + 2 m_w L^2 + 2 I_m.
+//
+// Motors (MODEL.md section 5): e = K_b g w, g = N or 1; i = (V - e)/R_a or
+// L_a i' = V - R_a i - e; tau = N K_t i (viscous friction b_v w is subtracted
+// inside the dynamics only).
+//
+// Controller (MODEL.md section 6, the paper's Eq. 46):
+// @f[ Err_{1,2} = K_1 (e_{long} \pm K_2 e_\phi) + K_3 (\dot e_{long} \pm K_4 \dot e_\phi) @f]
+// @f[ V_{cmd} = K_{P\tau} Err + K_{I\tau} z,\quad \dot z = Err,\quad V = \mathrm{sat}_{V_{max}}(V_{cmd}) @f]
+//
+// Non-smooth points, where derivatives with respect to the gains are zero or
+// undefined: the 12 V limiter (zero slope while saturated), the heading gate
+// (e_phi jumps to 0 below heading_gate_radius), the clamp anti-windup switch and
+// the +-pi wrap of atan2. Gradient-based tuners must be told (see tuner/).
+#pragma once
+
+#include <array>
+#include <cmath>
+
+#include "core/params.h"
+#include "core/scalar.h"
+#include "core/target.h"
+
+namespace ddtune {
+
+enum StateIndex { kX = 0, kY, kPhi, kV, kOmega, kZr, kZl, kIr, kIl, kStateSize };
+
+template <typename T>
+using State = std::array<T, kStateSize>;
+
+/// Constants of the closed loop derived once from the parameters.
+struct Plant {
+  double R, L, N, d_md;        // wheel radius, half track, gear ratio, m_d d
+  double mass_eff, inertia_eff;  // m + 2 I_w/R^2, I + 2 L^2 I_w/R^2
+  double Kt, Kbg, Ra, La, inv_Ra, inv_La, Vmax, bv;
+  bool inductance;
+  double v_max;                // no-load speed, for divergence detection
+  ControllerOptions opt;
+
+  Plant(const RobotParams& r, const MotorParams& m, const ControllerOptions& c)
+      : R(r.wheel_radius),
+        L(r.half_track),
+        N(r.gear_ratio),
+        d_md(r.m_body * r.cg_offset),
+        Kt(m.K_t),
+        Kbg(m.K_b * (m.back_emf_through_gear ? r.gear_ratio : 1.0)),
+        Ra(m.R_a),
+        La(m.L_a),
+        inv_Ra(1.0 / m.R_a),
+        inv_La(m.L_a > 0 ? 1.0 / m.L_a : 0.0),
+        Vmax(m.V_max),
+        bv(r.viscous_friction),
+        inductance(m.inductance),
+        v_max(max_speed(r, m)),
+        opt(c) {
+    const double mass = r.m_body + 2 * r.m_wheel;
+    const double d = r.cg_offset;
+    const double inertia = r.I_body + r.m_body * d * d + 2 * r.m_wheel * L * L + 2 * r.I_wheel_diam;
+    mass_eff = mass + 2 * r.I_wheel / (R * R);
+    inertia_eff = inertia + 2 * L * L * r.I_wheel / (R * R);
+  }
+};
+
+/// Tracking errors in the robot frame (MODEL.md section 6).
+template <typename T>
+struct TrackingErrors {
+  T e_x, e_y, e_r;         ///< world-frame error and its norm [m]
+  T e_long, e_lat, e_phi;  ///< robot-frame error [m], heading error [rad]
+  T e_long_dot, e_phi_dot; ///< analytic time derivatives [m/s], [rad/s]
+};
+
+/// What the controller outputs at one (t, X).
+template <typename T>
+struct ControlSignals {
+  TrackingErrors<T> err;
+  T Err_r, Err_l;      ///< the paper's Err_1 (right), Err_2 (left)
+  T V_cmd_r, V_cmd_l;  ///< PI output before the limiter [V]
+  T V_r, V_l;          ///< applied voltages [V]
+  T zdot_r, zdot_l;    ///< integrator rates, anti-windup applied
+};
+
+template <typename T>
+TrackingErrors<T> tracking_errors(const Plant& p, const TargetSample& tg, const State<T>& X, const T& c,
+                                  const T& s) {
+  using std::atan2;
+  TrackingErrors<T> e;
+  e.e_x = tg.x - X[kX];
+  e.e_y = tg.y - X[kY];
+  const T er2 = e.e_x * e.e_x + e.e_y * e.e_y;
+  e.e_r = safe_sqrt(er2);
+  e.e_long = e.e_x * c + e.e_y * s;
+  e.e_lat = -e.e_x * s + e.e_y * c;
+  const T& v = X[kV];
+  const T& omega = X[kOmega];
+  e.e_long_dot = tg.vx * c + tg.vy * s - v + omega * e.e_lat;
+  const T e_lat_dot = -tg.vx * s + tg.vy * c - omega * e.e_long;
+  // Heading gate: strict <, and always at e_r = 0 where atan2 has no direction.
+  if (value_of(e.e_r) < p.opt.heading_gate_radius || value_of(er2) == 0.0) {
+    e.e_phi = T(0.0);
+    e.e_phi_dot = -omega;
+  } else {
+    e.e_phi = atan2(e.e_lat, e.e_long);
+    e.e_phi_dot = (e.e_long * e_lat_dot - e.e_lat * e.e_long_dot) / er2;
+  }
+  return e;
+}
+
+/// Integrator rate of one motor loop under the anti-windup option.
+template <typename T>
+T integrator_rate(const Plant& p, const T& Err, const T& V_cmd, const T& V, const T& KI) {
+  switch (p.opt.anti_windup) {
+    case AntiWindup::kClamp:
+      if (value_of(abs_of(V_cmd)) > p.Vmax && value_of(Err) * value_of(V_cmd) > 0) return T(0.0);
+      return Err;
+    case AntiWindup::kBackCalculation:
+      if (value_of(KI) == 0.0) return Err;
+      return Err + p.opt.K_aw * (V - V_cmd) / KI;
+    default:
+      return Err;
+  }
+}
+
+/// The controller (the paper's Eqs. 32-47) at (t, X) with cos/sin of phi given.
+template <typename T>
+ControlSignals<T> control(const Plant& p, const GainsT<T>& g, const TargetSample& tg, const State<T>& X, const T& c,
+                          const T& s) {
+  ControlSignals<T> u;
+  u.err = tracking_errors(p, tg, X, c, s);
+  const TrackingErrors<T>& e = u.err;
+  const T dist = g.K1 * e.e_long + g.K3 * e.e_long_dot;
+  const T head = g.K1 * g.K2 * e.e_phi + g.K3 * g.K4 * e.e_phi_dot;
+  u.Err_r = dist + head;
+  u.Err_l = dist - head;
+  u.V_cmd_r = g.KP_tau * u.Err_r + g.KI_tau * X[kZr];
+  u.V_cmd_l = g.KP_tau * u.Err_l + g.KI_tau * X[kZl];
+  u.V_r = limit_symmetric(u.V_cmd_r, p.Vmax);
+  u.V_l = limit_symmetric(u.V_cmd_l, p.Vmax);
+  u.zdot_r = integrator_rate(p, u.Err_r, u.V_cmd_r, u.V_r, g.KI_tau);
+  u.zdot_l = integrator_rate(p, u.Err_l, u.V_cmd_l, u.V_l, g.KI_tau);
+  return u;
+}
+
+/// Motor currents and motor-side wheel torques N K_t i at a state.
+template <typename T>
+struct MotorOutputs {
+  T i_r, i_l, tau_r, tau_l;
+};
+
+template <typename T>
+MotorOutputs<T> motor_outputs(const Plant& p, const State<T>& X, const T& V_r, const T& V_l) {
+  MotorOutputs<T> m;
+  if (p.inductance) {
+    m.i_r = X[kIr];
+    m.i_l = X[kIl];
+  } else {
+    const T w_r = (X[kV] + p.L * X[kOmega]) / p.R;
+    const T w_l = (X[kV] - p.L * X[kOmega]) / p.R;
+    m.i_r = (V_r - p.Kbg * w_r) * p.inv_Ra;
+    m.i_l = (V_l - p.Kbg * w_l) * p.inv_Ra;
+  }
+  m.tau_r = p.N * p.Kt * m.i_r;
+  m.tau_l = p.N * p.Kt * m.i_l;
+  return m;
+}
+
+/// Time derivative of the state for applied voltages V and integrator rates zdot.
+template <typename T>
+State<T> plant_derivative(const Plant& p, const State<T>& X, const T& c, const T& s, const T& V_r, const T& V_l,
+                          const T& zdot_r, const T& zdot_l) {
+  const T& v = X[kV];
+  const T& omega = X[kOmega];
+  const T w_r = (v + p.L * omega) / p.R;
+  const T w_l = (v - p.L * omega) / p.R;
+  State<T> dX;
+  T i_r, i_l;
+  if (p.inductance) {
+    i_r = X[kIr];
+    i_l = X[kIl];
+    dX[kIr] = (V_r - p.Ra * i_r - p.Kbg * w_r) * p.inv_La;
+    dX[kIl] = (V_l - p.Ra * i_l - p.Kbg * w_l) * p.inv_La;
+  } else {
+    i_r = (V_r - p.Kbg * w_r) * p.inv_Ra;
+    i_l = (V_l - p.Kbg * w_l) * p.inv_Ra;
+    dX[kIr] = T(0.0);
+    dX[kIl] = T(0.0);
+  }
+  const T tau_r = p.N * p.Kt * i_r - p.bv * w_r;
+  const T tau_l = p.N * p.Kt * i_l - p.bv * w_l;
+  dX[kX] = v * c;
+  dX[kY] = v * s;
+  dX[kPhi] = omega;
+  dX[kV] = ((tau_r + tau_l) / p.R + p.d_md * omega * omega) / p.mass_eff;
+  dX[kOmega] = (p.L * (tau_r - tau_l) / p.R - p.d_md * omega * v) / p.inertia_eff;
+  dX[kZr] = zdot_r;
+  dX[kZl] = zdot_l;
+  return dX;
+}
+
+}  // namespace ddtune

@@ -1,0 +1,118 @@
+// Parameter value types of the simulation core (MODEL.md sections 1, 5, 6, 8, 9).
+//
+// Every struct is a plain value; units are given per field. `validate()` checks
+// the ranges INTERFACE.md fixes and names the offending field by its JSON
+// pointer, so a configuration error reads "/robot/m_body: must be > 0".
+#pragma once
+
+#include <array>
+#include <optional>
+#include <string>
+
+namespace ddtune {
+
+/// A field that failed validation: where (JSON pointer) and what is wrong.
+struct FieldError {
+  std::string where;
+  std::string what;
+};
+
+/// The mechanical robot (MODEL.md section 1, the paper's Table 1).
+struct RobotParams {
+  double m_body = 0;        ///< m_d, platform mass [kg]
+  double m_wheel = 0;       ///< m_w, one driven wheel with rotor [kg]
+  double I_body = 0;        ///< I_d, platform yaw inertia about its CG [kg m^2]
+  double I_wheel = 0;       ///< I_w, one wheel's inertia about its axle [kg m^2]
+  double I_wheel_diam = 0;  ///< I_m, one wheel's inertia about a diameter [kg m^2]
+  double cg_offset = 0;     ///< d, axle midpoint to CG, forward [m]
+  double wheel_radius = 0;  ///< R [m]
+  double half_track = 0;    ///< L, half the wheel separation [m]
+  double gear_ratio = 1;    ///< N, motor turns per wheel turn [-]
+  double viscous_friction = 0;  ///< b_v, per wheel [N m s/rad]
+};
+
+/// One DC motor (both wheels use the same), MODEL.md section 5.
+struct MotorParams {
+  double R_a = 0;    ///< armature resistance [ohm]
+  double L_a = 0;    ///< armature inductance [H]
+  double K_b = 0;    ///< back-emf constant [V s/rad]
+  double K_t = 0;    ///< torque constant [N m/A]
+  double V_max = 12; ///< supply voltage, the limiter's bound [V]
+  bool back_emf_through_gear = true;  ///< e = K_b N w_wheel (true) or K_b w_wheel (paper)
+  bool inductance = false;            ///< 9-state model with armature currents
+};
+
+/// The six tuning parameters (MODEL.md section 6). Templated so that a
+/// rollout can be differentiated with respect to them.
+template <typename T>
+struct GainsT {
+  T K1{0}, K2{0}, K3{0}, K4{0}, KP_tau{0}, KI_tau{0};
+
+  static constexpr int kSize = 6;
+  static constexpr std::array<const char*, kSize> kNames = {"K1", "K2", "K3", "K4", "KP_tau", "KI_tau"};
+
+  /// Gain i in the order of kNames.
+  T& operator[](int i) { return *member(*this, i); }
+  const T& operator[](int i) const { return *member(*this, i); }
+
+ private:
+  template <typename Self>
+  static auto member(Self& s, int i) {
+    switch (i) {
+      case 0: return &s.K1;
+      case 1: return &s.K2;
+      case 2: return &s.K3;
+      case 3: return &s.K4;
+      case 4: return &s.KP_tau;
+      default: return &s.KI_tau;
+    }
+  }
+};
+using Gains = GainsT<double>;
+
+enum class IntegratorInit { kInvalid, kZero, kDerivativeConsistent };
+enum class AntiWindup { kInvalid, kNone, kClamp, kBackCalculation };
+enum class ControllerMode { kInvalid, kContinuous, kSampled };
+
+/// Controller options other than the gains (MODEL.md section 6).
+struct ControllerOptions {
+  double heading_gate_radius = 0.01;  ///< below this e_r, e_phi := 0 [m]
+  IntegratorInit integrator_init = IntegratorInit::kZero;
+  AntiWindup anti_windup = AntiWindup::kNone;
+  double K_aw = 1.0;                  ///< back-calculation gain [-]
+  ControllerMode mode = ControllerMode::kContinuous;
+  double period = 0.0;                ///< sampled mode: T_c, a multiple of dt [s]; 0 = dt
+};
+
+/// Initial pose and velocity (integrators and currents start as MODEL.md says).
+struct InitialState {
+  double x = 0, y = 0, phi = 0, v = 0, omega = 0;
+};
+
+/// Integration and output options (MODEL.md section 8).
+struct SimOptions {
+  double dt = 1e-3;           ///< RK4 step [s]
+  double duration = 0;        ///< T [s]
+  InitialState initial_state;
+  double arrival_radius = 0.01;  ///< [m]
+  long output_every = 1;         ///< trajectory row every n-th step
+  double metrics_from = 0;       ///< t0 of the RMS metrics (config `metrics.from`) [s]
+  /// RK4 sub-steps per dt for the inductive motor; 0 = automatic (see rollout.h).
+  int electrical_substeps = 0;
+
+  /// n = round(duration / dt)
+  long steps() const;
+};
+
+std::optional<FieldError> validate(const RobotParams& r);
+std::optional<FieldError> validate(const MotorParams& m);
+std::optional<FieldError> validate(const Gains& g);
+std::optional<FieldError> validate(const ControllerOptions& c, const SimOptions& s);
+std::optional<FieldError> validate(const SimOptions& s);
+
+/// No-load speeds used to scale scenarios and to detect divergence (MODEL.md section 5):
+/// v_max = R V_max / (K_b g), omega_max = v_max / L.
+double max_speed(const RobotParams& r, const MotorParams& m);
+double max_yaw_rate(const RobotParams& r, const MotorParams& m);
+
+}  // namespace ddtune

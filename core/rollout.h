@@ -1,0 +1,167 @@
+// The one simulation loop (MODEL.md section 8): fixed-step classical RK4 on the
+// whole closed loop, handing every sample to an observer.
+//
+// Grid: n = round(duration / dt) steps, t_k = k dt by multiplication; stages at
+// t_k, t_k + dt/2 (twice) and t_k + dt. In `continuous` mode the controller is
+// part of the right-hand side and evaluated at every stage; in `sampled` mode
+// V and the integrator rates are computed at t_k = j T_c and held.
+//
+// The inductive motor (9 states) has the electrical time constant L_a / R_a =
+// 0.87 ms, comparable to dt = 1 ms, where one RK4 step per dt is stable but not
+// accurate. Each dt step is then split into m equal RK4 sub-steps of the whole
+// closed loop, m = ceil(dt R_a / (L_a h_max)) with h_max R_a / L_a = 0.1 (m = 12 for
+// the paper's motor at dt = 1 ms). Samples (metrics, trajectory) stay on the dt
+// grid. `simulation.substeps` overrides m for any model.
+//
+// The rollout is a pure function of (scenario, gains): no globals, no allocation
+// in the time loop, safe to call from many threads at once.
+#pragma once
+
+#include <cmath>
+#include <variant>
+
+#include "core/metrics.h"
+#include "core/model.h"
+#include "core/scenario.h"
+
+namespace ddtune {
+
+/// How a rollout ended.
+struct RolloutStatus {
+  long steps_done = 0;  ///< completed steps (n for a complete run)
+  bool diverged = false;
+};
+
+/// RK4 sub-steps per dt used for a scenario (see the file comment).
+inline int substeps_per_step(const Scenario& sc) {
+  if (sc.sim.electrical_substeps > 0) return sc.sim.electrical_substeps;
+  if (!sc.motor.inductance) return 1;
+  const double ratio = sc.sim.dt * sc.motor.R_a / sc.motor.L_a;  // dt / tau_e
+  return std::max(1, static_cast<int>(std::ceil(ratio / 0.1)));
+}
+
+namespace detail {
+
+template <typename T>
+bool state_is_bad(const State<T>& X, double v_limit) {
+  for (const T& x : X)
+    if (!std::isfinite(value_of(x))) return true;
+  return std::abs(value_of(X[kV])) > v_limit;
+}
+
+template <typename T>
+void axpy(State<T>& out, const State<T>& X, double h, const State<T>& dX) {
+  for (int i = 0; i < kStateSize; ++i) out[i] = X[i] + h * dX[i];
+}
+
+// Held controller outputs in sampled mode.
+template <typename T>
+struct Held {
+  T V_r{0}, V_l{0}, V_cmd_r{0}, V_cmd_l{0}, zdot_r{0}, zdot_l{0};
+};
+
+template <typename T, typename TG, typename Observer>
+RolloutStatus rollout_impl(const Scenario& sc, const TG& target, const GainsT<T>& g, Observer& observe) {
+  using std::cos;
+  using std::sin;
+  const Plant p(sc.robot, sc.motor, sc.controller);
+  const long n = sc.sim.steps();
+  const double dt = sc.sim.dt;
+  const int m = substeps_per_step(sc);
+  const double h = dt / m;
+  const double v_limit = 10.0 * p.v_max;
+  const bool sampled = sc.controller.mode == ControllerMode::kSampled;
+  const long hold = sampled && sc.controller.period > 0 ? std::lround(sc.controller.period / dt) : 1;
+
+  State<T> X;
+  for (T& x : X) x = T(0.0);
+  const auto& s0 = sc.sim.initial_state;
+  X[kX] = T(s0.x);
+  X[kY] = T(s0.y);
+  X[kPhi] = T(s0.phi);
+  X[kV] = T(s0.v);
+  X[kOmega] = T(s0.omega);
+  TargetSample tg = target.at(0.0);
+  if (sc.controller.integrator_init == IntegratorInit::kDerivativeConsistent) {
+    const TrackingErrors<T> e = tracking_errors(p, tg, X, T(cos(X[kPhi])), T(sin(X[kPhi])));
+    X[kZr] = g.K3 * (e.e_long + g.K4 * e.e_phi);
+    X[kZl] = g.K3 * (e.e_long - g.K4 * e.e_phi);
+  }
+
+  Held<T> held;
+  // The controller at a step start: in sampled mode its outputs are replaced by
+  // the held values, refreshed every `hold` steps.
+  auto controller_at = [&](long k, const State<T>& Xk, const TargetSample& tk, const T& c, const T& s) {
+    ControlSignals<T> u = control(p, g, tk, Xk, c, s);
+    if (sampled) {
+      if (k % hold == 0) held = {u.V_r, u.V_l, u.V_cmd_r, u.V_cmd_l, u.zdot_r, u.zdot_l};
+      u.V_r = held.V_r;
+      u.V_l = held.V_l;
+      u.V_cmd_r = held.V_cmd_r;
+      u.V_cmd_l = held.V_cmd_l;
+      u.zdot_r = held.zdot_r;
+      u.zdot_l = held.zdot_l;
+    }
+    return u;
+  };
+  // Right-hand side at an intermediate stage.
+  auto rhs = [&](const State<T>& Xs, const TargetSample& ts) {
+    const T c = cos(Xs[kPhi]), s = sin(Xs[kPhi]);
+    if (sampled) return plant_derivative(p, Xs, c, s, held.V_r, held.V_l, held.zdot_r, held.zdot_l);
+    const ControlSignals<T> u = control(p, g, ts, Xs, c, s);
+    return plant_derivative(p, Xs, c, s, u.V_r, u.V_l, u.zdot_r, u.zdot_l);
+  };
+
+  State<T> k1, k2, k3, k4, tmp;
+  for (long k = 0; k < n; ++k) {
+    const double t = static_cast<double>(k) * dt;
+    const double t_next = static_cast<double>(k + 1) * dt;
+    const T c = cos(X[kPhi]), s = sin(X[kPhi]);
+    const ControlSignals<T> u = controller_at(k, X, tg, c, s);
+    observe(Sample<T>{k, t, true, X, tg, u, motor_outputs(p, X, u.V_r, u.V_l)});
+
+    TargetSample ts = tg;  // target at the current sub-step start
+    for (int j = 0; j < m; ++j) {
+      const double tj = t + j * h;
+      const TargetSample tmid = target.at(tj + 0.5 * h);
+      const TargetSample tend = j + 1 == m ? target.at(t_next) : target.at(tj + h);
+      k1 = j == 0 ? plant_derivative(p, X, c, s, u.V_r, u.V_l, u.zdot_r, u.zdot_l) : rhs(X, ts);
+      axpy(tmp, X, 0.5 * h, k1);
+      k2 = rhs(tmp, tmid);
+      axpy(tmp, X, 0.5 * h, k2);
+      k3 = rhs(tmp, tmid);
+      axpy(tmp, X, h, k3);
+      k4 = rhs(tmp, tend);
+      for (int i = 0; i < kStateSize; ++i) tmp[i] = X[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+      if (state_is_bad(tmp, v_limit)) return {k, true};
+      X = tmp;
+      ts = tend;
+    }
+    tg = ts;
+  }
+  const T c = cos(X[kPhi]), s = sin(X[kPhi]);
+  const ControlSignals<T> u = controller_at(n, X, tg, c, s);
+  observe(Sample<T>{n, static_cast<double>(n) * dt, false, X, tg, u, motor_outputs(p, X, u.V_r, u.V_l)});
+  return {n, false};
+}
+
+}  // namespace detail
+
+/// Simulates `sc` with gains `g`, calling `observe(const Sample<T>&)` at every
+/// step start and at the final state. Stops early, with `diverged`, when a state
+/// becomes non-finite or |v| exceeds 10 v_max; the bad state is not observed.
+/// The scenario must be valid (see validate()).
+template <typename T, typename Observer>
+RolloutStatus rollout(const Scenario& sc, const GainsT<T>& g, Observer&& observe) {
+  return std::visit([&](const auto& target) { return detail::rollout_impl(sc, target, g, observe); }, sc.target);
+}
+
+/// The metrics of one run.
+template <typename T>
+MetricsT<T> simulate_metrics(const Scenario& sc, const GainsT<T>& g) {
+  MetricsAccumulator<T> acc(sc);
+  const RolloutStatus st = rollout(sc, g, acc);
+  return acc.finish(st.diverged);
+}
+
+}  // namespace ddtune

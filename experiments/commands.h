@@ -1,0 +1,23 @@
+// The subcommands of the ddtune program: each registers its options on the
+// CLI11 app and, when chosen, runs. Kept apart from main() so each command is
+// a function a test could call.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <functional>
+#include <string>
+
+namespace ddtune {
+
+struct Commands {
+  std::function<int()> run;  ///< set by the chosen subcommand's callback
+};
+
+void register_commands(CLI::App& app, Commands& cmds);
+
+// One function per subcommand (experiments/cmd_*.cc).
+void register_simulate(CLI::App& app, Commands& cmds);
+void register_bench(CLI::App& app, Commands& cmds);
+void register_reproduce(CLI::App& app, Commands& cmds);
+
+}  // namespace ddtune

@@ -1,0 +1,92 @@
+// The configuration file (INTERFACE.md, "Configuration file"): strict JSON to
+// a Scenario plus gains.
+//
+// Strict means: unknown keys are errors, required keys must be present, enums
+// are strings from a fixed list, numbers must be finite JSON numbers and in
+// range. Every error is a ConfigError naming the JSON pointer of the field.
+// Every field, its unit, default and range is documented in docs/CONFIG.md.
+//
+// `"base": NAME` starts from a bundled profile (experiments/robots/NAME.json,
+// compiled into the program) or, if NAME ends in ".json", from that file
+// relative to the including file; the including file's objects are merged over
+// the base key by key (RFC 7386 merge patch, without null deletion).
+#pragma once
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/scenario.h"
+
+namespace ddtune {
+
+/// A bad input: `where` is a JSON pointer (or a file or option name).
+class ConfigError : public std::runtime_error {
+ public:
+  ConfigError(std::string where, std::string what)
+      : std::runtime_error(where + ": " + what), where_(std::move(where)), what_(std::move(what)) {}
+  const std::string& where() const { return where_; }
+  const std::string& message() const { return what_; }
+
+ private:
+  std::string where_, what_;
+};
+
+/// A parsed configuration.
+struct Config {
+  Scenario scenario;
+  Gains gains;
+  std::string target_type;      ///< as written: "stationary", ..., "zigzag"
+  std::string description;      ///< free text, optional
+  nlohmann::json tuning;        ///< raw `tuning` section (null if absent), read by tuner/
+  nlohmann::json sensitivity;   ///< raw `sensitivity` section (null if absent)
+  nlohmann::json resolved;      ///< the whole document after `base` was merged in
+};
+
+/// Profiles compiled into the program: (name, JSON text).
+const std::vector<std::pair<std::string, std::string>>& bundled_profiles();
+
+/// Resolves `base` chains of a document read from `dir` (for relative bases).
+nlohmann::json resolve_base(nlohmann::json doc, const std::filesystem::path& dir);
+
+/// Parses and validates a resolved document. Throws ConfigError.
+Config parse_config(const nlohmann::json& resolved);
+
+/// Reads, resolves and parses a file. Throws ConfigError (malformed JSON included).
+Config load_config(const std::filesystem::path& path);
+
+/// Parses JSON text; a syntax error is a ConfigError at `source`.
+nlohmann::json parse_json_text(const std::string& text, const std::string& source);
+
+/// Helper for strict reading of one JSON object: each getter marks its key
+/// used; finish() reports the first key nobody asked for.
+class StrictObject {
+ public:
+  StrictObject(const nlohmann::json& j, std::string pointer);
+  bool has(const std::string& key) const;
+  const nlohmann::json& raw(const std::string& key) const;  ///< required, any type
+  double number(const std::string& key) const;              ///< required
+  double number(const std::string& key, double fallback) const;
+  long integer(const std::string& key, long fallback, long lo, long hi) const;
+  bool boolean(const std::string& key, bool fallback) const;
+  std::string string(const std::string& key) const;  ///< required
+  std::string string(const std::string& key, const std::string& fallback) const;
+  /// One of `allowed`; returns its index.
+  int choice(const std::string& key, const std::vector<std::string>& allowed, int fallback) const;
+  std::vector<double> numbers(const std::string& key, std::size_t min_size, std::size_t max_size) const;
+  StrictObject object(const std::string& key) const;  ///< required sub-object
+  std::string pointer(const std::string& key) const { return ptr_ + "/" + key; }
+  const std::string& pointer() const { return ptr_; }
+  void finish() const;
+
+ private:
+  double as_number(const nlohmann::json& v, const std::string& key) const;
+  const nlohmann::json& j_;
+  std::string ptr_;
+  mutable std::vector<std::string> used_;
+};
+
+}  // namespace ddtune

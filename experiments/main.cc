@@ -1,0 +1,52 @@
+// The ddtune command line. Only this file and experiments/ talk to the outside
+// world (files, stdout, stderr, exit codes); see INTERFACE.md.
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <omp.h>
+
+#include "core/rollout.h"
+#include "experiments/commands.h"
+#include "experiments/config.h"
+#include "experiments/output.h"
+
+namespace {
+
+constexpr int kExitBadInput = 2;
+constexpr int kExitFailure = 1;
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace ddtune;
+  CLI::App app{"ddtune: simulate a differential-drive robot under the Zangina et al. nonlinear PID controller,\n"
+               "tune its six gains and report how the cost depends on them."};
+  app.set_version_flag("--version", std::string("ddtune ") + DDTUNE_VERSION);
+  app.require_subcommand(1);
+
+  Commands cmds;
+  register_commands(app, cmds);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "error: command line: %s (see ddtune --help)\n", e.what());
+    return kExitBadInput;
+  }
+  try {
+    return cmds.run();
+  } catch (const ConfigError& e) {
+    std::fprintf(stderr, "error: %s: %s\n", e.where().c_str(), e.message().c_str());
+    return kExitBadInput;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return kExitFailure;
+  }
+}

@@ -1,0 +1,85 @@
+#include "experiments/output.h"
+
+#include <charconv>
+#include <cstdio>
+#include <fstream>
+#include <system_error>
+#include <unistd.h>
+
+namespace ddtune {
+
+const char* const kTrajectoryColumns =
+    "t,x,y,phi,v,omega,x_T,y_T,e_r,e_phi,V_r,V_l,V_r_cmd,V_l_cmd,tau_r,tau_l,i_r,i_l,z_r,z_l";
+
+std::string format_double(double x) {
+  char buf[32];
+  const auto res = std::to_chars(buf, buf + sizeof buf, x);
+  return std::string(buf, res.ptr);
+}
+
+nlohmann::json metrics_to_json(const Metrics& m) {
+  using nlohmann::json;
+  auto opt = [](const auto& o) { return o ? json(*o) : json(nullptr); };
+  json j;
+  j["rms_error"] = opt(m.rms_error);
+  j["max_error"] = opt(m.max_error);
+  j["final_error"] = opt(m.final_error);
+  j["arrival_time"] = opt(m.arrival_time);
+  j["settling_time"] = opt(m.settling_time);
+  j["overshoot"] = opt(m.overshoot);
+  j["heading_overshoot"] = opt(m.heading_overshoot);
+  j["rms_heading_error"] = opt(m.rms_heading_error);
+  j["saturation_fraction"] = m.saturation_fraction;
+  j["saturation_excess"] = m.saturation_excess;
+  j["control_effort"] = m.control_effort;
+  j["energy"] = m.energy;
+  j["peak_speed"] = m.peak_speed;
+  j["peak_yaw_rate"] = m.peak_yaw_rate;
+  j["peak_torque"] = m.peak_torque;
+  j["peak_voltage"] = m.peak_voltage;
+  j["peak_current"] = m.peak_current;
+  j["diverged"] = m.diverged;
+  return j;
+}
+
+void write_file_atomic(const std::filesystem::path& path, const std::string& content) {
+  const std::filesystem::path tmp =
+      path.parent_path() / ("." + path.filename().string() + ".tmp" + std::to_string(::getpid()));
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw std::runtime_error("cannot write " + tmp.string());
+    out.write(content.data(), static_cast<std::streamsize>(content.size()));
+    out.flush();
+    if (!out) {
+      std::error_code ec;
+      std::filesystem::remove(tmp, ec);
+      throw std::runtime_error("cannot write " + tmp.string());
+    }
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+TrajectoryWriter::TrajectoryWriter(long output_every) : every_(output_every) {
+  csv_ = kTrajectoryColumns;
+  csv_ += '\n';
+}
+
+void TrajectoryWriter::put(double x, bool last) {
+  char buf[32];
+  const auto res = std::to_chars(buf, buf + sizeof buf, x);
+  csv_.append(buf, res.ptr);
+  csv_ += last ? '\n' : ',';
+}
+
+void TrajectoryWriter::operator()(const Sample<double>& s) {
+  if (s.k % every_ != 0) return;
+  const auto& X = s.X;
+  const auto& u = s.u;
+  for (double x : {s.t, X[kX], X[kY], X[kPhi], X[kV], X[kOmega], s.target.x, s.target.y, u.err.e_r, u.err.e_phi,
+                   u.V_r, u.V_l, u.V_cmd_r, u.V_cmd_l, s.motor.tau_r, s.motor.tau_l, s.motor.i_r, s.motor.i_l})
+    put(x);
+  put(X[kZr]);
+  put(X[kZl], true);
+}
+
+}  // namespace ddtune

@@ -1,0 +1,39 @@
+// Output files (INTERFACE.md): metrics.json, trajectory.csv, and the atomic
+// write that every output goes through (a temporary name in the same folder,
+// renamed when complete, so a reader never sees half a file).
+#pragma once
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "core/metrics.h"
+
+namespace ddtune {
+
+/// Shortest decimal form that reads back to the same double (std::to_chars).
+std::string format_double(double x);
+
+/// metrics.json: every key of MODEL.md section 9, null where a metric does not apply.
+nlohmann::json metrics_to_json(const Metrics& m);
+
+/// Writes `content` to `path` atomically (temporary file + rename).
+void write_file_atomic(const std::filesystem::path& path, const std::string& content);
+
+/// Observer that renders trajectory.csv rows (INTERFACE.md column order).
+class TrajectoryWriter {
+ public:
+  explicit TrajectoryWriter(long output_every);
+  void operator()(const Sample<double>& s);
+  const std::string& csv() const { return csv_; }
+
+ private:
+  void put(double x, bool last = false);
+  long every_;
+  std::string csv_;
+};
+
+/// The column names of trajectory.csv, in order.
+extern const char* const kTrajectoryColumns;
+
+}  // namespace ddtune

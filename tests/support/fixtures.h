@@ -1,0 +1,19 @@
+// Shared test fixtures: configurations built from the bundled paper profile.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include "experiments/config.h"
+
+namespace ddtune::test {
+
+/// The paper profile with `patch` merged over it (a "base": "paper" document).
+inline Config paper_config(nlohmann::json patch) {
+  nlohmann::json doc = {{"base", "paper"},
+                        {"simulation", {{"dt", 0.001}, {"duration", 5.0}}},
+                        {"target", {{"type", "stationary"}, {"position", {5.0, 5.0}}}}};
+  doc.merge_patch(patch);
+  return parse_config(resolve_base(doc, "."));
+}
+
+}  // namespace ddtune::test
