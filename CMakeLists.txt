@@ -28,19 +28,22 @@ target_link_libraries(ddtune_core PUBLIC Eigen3::Eigen)
 
 # The bundled robot profiles, compiled into the program so that "base" works
 # from any directory.
-file(GLOB DDTUNE_PROFILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/experiments/robots/*.json)
+file(GLOB DDTUNE_PROFILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/experiments/robots/*.json
+                              ${CMAKE_CURRENT_SOURCE_DIR}/experiments/paper/*.json)
+string(REPLACE ";" "|" DDTUNE_PROFILES_ARG "${DDTUNE_PROFILES}")
 set(DDTUNE_PROFILES_CC ${CMAKE_CURRENT_BINARY_DIR}/bundled_profiles.cc)
 add_custom_command(
   OUTPUT ${DDTUNE_PROFILES_CC}
-  COMMAND ${CMAKE_COMMAND} -DOUT=${DDTUNE_PROFILES_CC} "-DFILES=${DDTUNE_PROFILES}"
+  COMMAND ${CMAKE_COMMAND} -DOUT=${DDTUNE_PROFILES_CC} "-DFILES=${DDTUNE_PROFILES_ARG}"
           -P ${CMAKE_CURRENT_SOURCE_DIR}/experiments/embed_profiles.cmake
   DEPENDS ${DDTUNE_PROFILES} ${CMAKE_CURRENT_SOURCE_DIR}/experiments/embed_profiles.cmake
-  COMMENT "Embedding bundled robot profiles")
+  COMMENT "Embedding bundled robot profiles" VERBATIM)
 
 # experiments/: configuration files, output files, the command line.
 add_library(ddtune_experiments
   experiments/config.cc experiments/output.cc experiments/simulate.cc experiments/commands.cc
-  experiments/cmd_simulate.cc experiments/cmd_bench.cc experiments/cmd_reproduce.cc ${DDTUNE_PROFILES_CC})
+  experiments/cmd_simulate.cc experiments/cmd_bench.cc experiments/cmd_reproduce.cc
+  experiments/figures.cc experiments/reproduce.cc ${DDTUNE_PROFILES_CC})
 target_link_libraries(ddtune_experiments PUBLIC ddtune_core nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX CLI11::CLI11)
 target_compile_definitions(ddtune_experiments PUBLIC JSON_DIAGNOSTICS=1)
 

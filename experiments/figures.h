@@ -1,0 +1,28 @@
+// Figures, drawn by gnuplot (Debian's gnuplot-nox) from the CSV files the
+// commands write. Each figure's gnuplot script is kept next to its PNG so a
+// reader can re-render or restyle it; `gnuplot results/NAME.gp` redraws it.
+#pragma once
+
+#include <filesystem>
+#include <string>
+
+namespace ddtune {
+
+/// True if a `gnuplot` program can be run.
+bool gnuplot_available();
+
+/// Runs gnuplot in folder `dir` on `script`, which must write `NAME.png` there
+/// (paths in the script are relative to `dir`); keeps the script as NAME.gp.
+/// The PNG is drawn under a temporary name and renamed when complete.
+/// Returns false (and leaves no PNG) if gnuplot is missing or fails.
+bool render_gnuplot(const std::string& script, const std::filesystem::path& dir, const std::string& name);
+
+/// The paper-style six-panel figure of one run (like the paper's Figures 8-15):
+/// path of robot and target, v, omega, phi, wheel torques and motor voltages
+/// against t, from a trajectory.csv.
+std::string paper_figure_script(const std::string& csv, const std::string& name, const std::string& title);
+
+/// Quotes a path for a gnuplot string literal.
+std::string gp_quote(const std::filesystem::path& p);
+
+}  // namespace ddtune

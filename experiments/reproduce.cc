@@ -1,0 +1,160 @@
+#include "experiments/reproduce.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdarg>
+#include <cstdio>
+#include <sstream>
+
+#include "core/rollout.h"
+#include "experiments/config.h"
+#include "experiments/figures.h"
+#include "experiments/output.h"
+#include "experiments/simulate.h"
+#include "tuner/batch.h"
+
+namespace ddtune {
+namespace {
+
+using nlohmann::ordered_json;
+
+class Progress {
+ public:
+  explicit Progress(bool quiet) : quiet_(quiet), t0_(std::chrono::steady_clock::now()) {}
+  void operator()(const char* fmt, ...) const {
+    if (quiet_) return;
+    const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
+    std::fprintf(stderr, "reproduce [%6.1f s] ", t);
+    va_list ap;
+    va_start(ap, fmt);
+    std::vfprintf(stderr, fmt, ap);
+    va_end(ap);
+    std::fputc('\n', stderr);
+  }
+
+ private:
+  bool quiet_;
+  std::chrono::steady_clock::time_point t0_;
+};
+
+Config bundled_experiment(const std::string& name) {
+  for (const auto& [key, text] : bundled_profiles())
+    if (key == "paper/" + name) return parse_config(resolve_base(parse_json_text(text, key), "."));
+  throw std::runtime_error("no bundled experiment " + name);
+}
+
+std::string fmt(const std::optional<double>& x, const char* f = "%.3g") {
+  if (!x) return "never";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, f, *x);
+  return buf;
+}
+
+std::string figure_title(const std::string& name, const Config& cfg) {
+  char buf[256];
+  const Gains& g = cfg.gains;
+  std::snprintf(buf, sizeof buf, "%s: K1 = %g, K2 = %g, K3 = %g, K4 = %g, KP_tau = %g, KI_tau = %g, integrator_init %s",
+                name.c_str(), g.K1, g.K2, g.K3, g.K4, g.KP_tau, g.KI_tau,
+                cfg.scenario.controller.integrator_init == IntegratorInit::kZero ? "zero" : "derivative_consistent");
+  return buf;
+}
+
+// The paper's three experiments: simulate, write, draw.
+ordered_json paper_experiments(const ReproduceOptions& o, const Progress& progress, std::string& table) {
+  const std::filesystem::path out = o.out;
+  ordered_json all = ordered_json::object();
+  table += "| experiment | arrival (0.01 m) | final error [m] | RMS error [m] | peak v [m/s] | peak omega [rad/s] | "
+           "peak torque [N m] | saturated | figure |\n|---|---|---|---|---|---|---|---|---|\n";
+  for (const std::string name : {"fixed_target", "sine", "zigzag"}) {
+    const Config cfg = bundled_experiment(name);
+    const SimulationOutput res = run_simulation(cfg);
+    write_simulation(out / name, res);
+    bool drawn = false;
+    if (!o.no_plots) {
+      drawn = render_gnuplot(paper_figure_script(name + "/trajectory.csv", name, figure_title(name, cfg)), out, name);
+    }
+    progress("paper experiment %-12s arrival %s, final error %.3g m%s", name.c_str(),
+             fmt(res.metrics.arrival_time, "%.2f s").c_str(), *res.metrics.final_error, drawn ? ", figure drawn" : "");
+    ordered_json e;
+    e["description"] = cfg.description;
+    e["config"] = cfg.resolved;
+    e["metrics"] = metrics_to_json(res.metrics);
+    e["figure"] = drawn ? ordered_json(name + ".png") : ordered_json(nullptr);
+    all[name] = e;
+    const Metrics& m = res.metrics;
+    table += "| " + name + " | " + fmt(m.arrival_time, "%.2f s") + " | " + fmt(m.final_error) + " | " +
+             fmt(m.rms_error) + " | " + fmt(m.peak_speed) + " | " + fmt(m.peak_yaw_rate) + " | " +
+             fmt(m.peak_torque) + " | " + fmt(100 * m.saturation_fraction, "%.1f %%") + " | " +
+             (drawn ? "[" + name + ".png](" + name + ".png)" : "-") + " |\n";
+  }
+  return all;
+}
+
+// The integrator_init check: with the paper's K1..K4, over a log grid of 99
+// (KP_tau, KI_tau) pairs, how many runs reach the fixed target within 20 s?
+ordered_json integrator_init_check(const Progress& progress, std::string& table) {
+  const Config base = bundled_experiment("fixed_target");
+  std::vector<double> kp, ki;
+  for (int i = 0; i < 9; ++i) kp.push_back(0.1 * std::pow(10.0, 3.0 * i / 8.0));   // 0.1 .. 100
+  for (int j = 0; j < 11; ++j) ki.push_back(0.01 * std::pow(10.0, 4.0 * j / 10.0)); // 0.01 .. 100
+  ordered_json out;
+  out["description"] =
+      "Fixed target (5, 5), 20 s, paper K1..K4; KP_tau on 9 log-spaced values in [0.1, 100], KI_tau on 11 in "
+      "[0.01, 100]; a pair 'arrives' if e_r < 0.01 m at some sample.";
+  out["KP_tau"] = kp;
+  out["KI_tau"] = ki;
+  table += "| integrator_init | pairs that arrive (of 99) | best final error [m] |\n|---|---|---|\n";
+  for (const auto& [label, init] : {std::pair{"zero", IntegratorInit::kZero},
+                                    std::pair{"derivative_consistent", IntegratorInit::kDerivativeConsistent}}) {
+    Scenario sc = base.scenario;
+    sc.controller.integrator_init = init;
+    const auto metrics = batch_map(kp.size() * ki.size(), [&](std::size_t idx) {
+      Gains g = base.gains;
+      g.KP_tau = kp[idx / ki.size()];
+      g.KI_tau = ki[idx % ki.size()];
+      return simulate_metrics(sc, g);
+    });
+    int arrived = 0;
+    double best = INFINITY;
+    ordered_json arrival = ordered_json::array(), final_error = ordered_json::array();
+    for (const Metrics& m : metrics) {
+      arrived += m.arrival_time ? 1 : 0;
+      best = std::min(best, *m.final_error);
+      arrival.push_back(m.arrival_time ? ordered_json(*m.arrival_time) : ordered_json(nullptr));
+      final_error.push_back(*m.final_error);
+    }
+    out[label] = {{"arrived", arrived}, {"best_final_error", best}, {"arrival_time", arrival},
+                  {"final_error", final_error}};
+    char row[160];
+    std::snprintf(row, sizeof row, "| %s | %d | %.3g |\n", label, arrived, best);
+    table += row;
+    progress("integrator_init %-21s %2d of 99 (KP_tau, KI_tau) pairs reach the target", label, arrived);
+  }
+  return out;
+}
+
+}  // namespace
+
+int run_reproduce(const ReproduceOptions& o) {
+  const Progress progress(o.quiet);
+  const std::filesystem::path out = o.out;
+  make_output_dir(out, "--out");
+  if (!o.no_plots && !gnuplot_available()) progress("gnuplot not found: figures are skipped");
+
+  std::string table_paper, table_init;
+  ordered_json summary;
+  summary["paper_experiments"] = paper_experiments(o, progress, table_paper);
+  summary["integrator_init_check"] = integrator_init_check(progress, table_init);
+  write_file_atomic(out / "paper_experiments.json", summary.dump(2) + "\n");
+
+  std::string readme = "# results/\n\nWritten by `build/ddtune reproduce --out results`; do not edit by hand. "
+                       "See the top-level README for how to read these numbers against the paper.\n\n";
+  readme += "## The paper's experiments\n\n" + table_paper;
+  readme += "\n![fixed target](fixed_target.png)\n\n![sine](sine.png)\n\n![zigzag](zigzag.png)\n";
+  readme += "\n## Does the robot reach (5, 5) in 20 s with the paper's K1..K4?\n\n" + table_init;
+  write_file_atomic(out / "README.md", readme);
+  progress("done: %s", (out / "README.md").string().c_str());
+  return 0;
+}
+
+}  // namespace ddtune
