@@ -26,10 +26,20 @@ add_library(ddtune_core
 target_include_directories(ddtune_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ddtune_core PUBLIC Eigen3::Eigen)
 
+# cost/: metrics to costs, constraints and residuals.
+add_library(ddtune_cost cost/problem.cc)
+target_link_libraries(ddtune_cost PUBLIC ddtune_core)
+
+# tuner/: search spaces, NLopt and Ceres adapters, the staircase, comparisons.
+file(GLOB DDTUNE_TUNER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tuner/*.cc)
+add_library(ddtune_tuner ${DDTUNE_TUNER_SOURCES})
+target_link_libraries(ddtune_tuner PUBLIC ddtune_cost NLopt::nlopt Ceres::ceres OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)
+
 # The bundled robot profiles, compiled into the program so that "base" works
 # from any directory.
 file(GLOB DDTUNE_PROFILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/experiments/robots/*.json
-                              ${CMAKE_CURRENT_SOURCE_DIR}/experiments/paper/*.json)
+                              ${CMAKE_CURRENT_SOURCE_DIR}/experiments/paper/*.json
+                              ${CMAKE_CURRENT_SOURCE_DIR}/experiments/tuning/*.json)
 string(REPLACE ";" "|" DDTUNE_PROFILES_ARG "${DDTUNE_PROFILES}")
 set(DDTUNE_PROFILES_CC ${CMAKE_CURRENT_BINARY_DIR}/bundled_profiles.cc)
 add_custom_command(
@@ -43,8 +53,9 @@ add_custom_command(
 add_library(ddtune_experiments
   experiments/config.cc experiments/output.cc experiments/simulate.cc experiments/commands.cc
   experiments/cmd_simulate.cc experiments/cmd_bench.cc experiments/cmd_reproduce.cc
-  experiments/figures.cc experiments/reproduce.cc ${DDTUNE_PROFILES_CC})
-target_link_libraries(ddtune_experiments PUBLIC ddtune_core nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX CLI11::CLI11)
+  experiments/figures.cc experiments/reproduce.cc experiments/reports.cc experiments/tuning_config.cc
+  experiments/cmd_tune.cc experiments/cmd_compare.cc ${DDTUNE_PROFILES_CC})
+target_link_libraries(ddtune_experiments PUBLIC ddtune_tuner nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX CLI11::CLI11)
 target_compile_definitions(ddtune_experiments PUBLIC JSON_DIAGNOSTICS=1)
 
 add_executable(ddtune experiments/main.cc)

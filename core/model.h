@@ -44,6 +44,7 @@ struct Plant {
   double R, L, N, d_md;        // wheel radius, half track, gear ratio, m_d d
   double mass_eff, inertia_eff;  // m + 2 I_w/R^2, I + 2 L^2 I_w/R^2
   double Kt, Kbg, Ra, La, inv_Ra, inv_La, Vmax, bv;
+  double inv_R, NKt, inv_mass_eff, inv_inertia_eff;  // precomputed so the hot path multiplies
   bool inductance;
   double v_max;                // no-load speed, for divergence detection
   ControllerOptions opt;
@@ -69,6 +70,10 @@ struct Plant {
     const double inertia = r.I_body + r.m_body * d * d + 2 * r.m_wheel * L * L + 2 * r.I_wheel_diam;
     mass_eff = mass + 2 * r.I_wheel / (R * R);
     inertia_eff = inertia + 2 * L * L * r.I_wheel / (R * R);
+    inv_R = 1.0 / R;
+    NKt = N * Kt;
+    inv_mass_eff = 1.0 / mass_eff;
+    inv_inertia_eff = 1.0 / inertia_eff;
   }
 };
 
@@ -131,15 +136,24 @@ T integrator_rate(const Plant& p, const T& Err, const T& V_cmd, const T& V, cons
   }
 }
 
+/// The gains as the controller uses them, with the products K1 K2 and K3 K4
+/// formed once per rollout rather than at every stage.
+template <typename T>
+struct ControllerCoefficients {
+  T K1, K1K2, K3, K3K4, KP_tau, KI_tau;
+  explicit ControllerCoefficients(const GainsT<T>& g)
+      : K1(g.K1), K1K2(g.K1 * g.K2), K3(g.K3), K3K4(g.K3 * g.K4), KP_tau(g.KP_tau), KI_tau(g.KI_tau) {}
+};
+
 /// The controller (the paper's Eqs. 32-47) at (t, X) with cos/sin of phi given.
 template <typename T>
-ControlSignals<T> control(const Plant& p, const GainsT<T>& g, const TargetSample& tg, const State<T>& X, const T& c,
-                          const T& s) {
+ControlSignals<T> control(const Plant& p, const ControllerCoefficients<T>& g, const TargetSample& tg,
+                          const State<T>& X, const T& c, const T& s) {
   ControlSignals<T> u;
   u.err = tracking_errors(p, tg, X, c, s);
   const TrackingErrors<T>& e = u.err;
   const T dist = g.K1 * e.e_long + g.K3 * e.e_long_dot;
-  const T head = g.K1 * g.K2 * e.e_phi + g.K3 * g.K4 * e.e_phi_dot;
+  const T head = g.K1K2 * e.e_phi + g.K3K4 * e.e_phi_dot;
   u.Err_r = dist + head;
   u.Err_l = dist - head;
   u.V_cmd_r = g.KP_tau * u.Err_r + g.KI_tau * X[kZr];
@@ -164,13 +178,13 @@ MotorOutputs<T> motor_outputs(const Plant& p, const State<T>& X, const T& V_r, c
     m.i_r = X[kIr];
     m.i_l = X[kIl];
   } else {
-    const T w_r = (X[kV] + p.L * X[kOmega]) / p.R;
-    const T w_l = (X[kV] - p.L * X[kOmega]) / p.R;
+    const T w_r = (X[kV] + p.L * X[kOmega]) * p.inv_R;
+    const T w_l = (X[kV] - p.L * X[kOmega]) * p.inv_R;
     m.i_r = (V_r - p.Kbg * w_r) * p.inv_Ra;
     m.i_l = (V_l - p.Kbg * w_l) * p.inv_Ra;
   }
-  m.tau_r = p.N * p.Kt * m.i_r;
-  m.tau_l = p.N * p.Kt * m.i_l;
+  m.tau_r = p.NKt * m.i_r;
+  m.tau_l = p.NKt * m.i_l;
   return m;
 }
 
@@ -180,8 +194,8 @@ State<T> plant_derivative(const Plant& p, const State<T>& X, const T& c, const T
                           const T& zdot_r, const T& zdot_l) {
   const T& v = X[kV];
   const T& omega = X[kOmega];
-  const T w_r = (v + p.L * omega) / p.R;
-  const T w_l = (v - p.L * omega) / p.R;
+  const T w_r = (v + p.L * omega) * p.inv_R;
+  const T w_l = (v - p.L * omega) * p.inv_R;
   State<T> dX;
   T i_r, i_l;
   if (p.inductance) {
@@ -195,13 +209,13 @@ State<T> plant_derivative(const Plant& p, const State<T>& X, const T& c, const T
     dX[kIr] = T(0.0);
     dX[kIl] = T(0.0);
   }
-  const T tau_r = p.N * p.Kt * i_r - p.bv * w_r;
-  const T tau_l = p.N * p.Kt * i_l - p.bv * w_l;
+  const T tau_r = p.NKt * i_r - p.bv * w_r;
+  const T tau_l = p.NKt * i_l - p.bv * w_l;
   dX[kX] = v * c;
   dX[kY] = v * s;
   dX[kPhi] = omega;
-  dX[kV] = ((tau_r + tau_l) / p.R + p.d_md * omega * omega) / p.mass_eff;
-  dX[kOmega] = (p.L * (tau_r - tau_l) / p.R - p.d_md * omega * v) / p.inertia_eff;
+  dX[kV] = ((tau_r + tau_l) * p.inv_R + p.d_md * omega * omega) * p.inv_mass_eff;
+  dX[kOmega] = (p.L * (tau_r - tau_l) * p.inv_R - p.d_md * omega * v) * p.inv_inertia_eff;
   dX[kZr] = zdot_r;
   dX[kZl] = zdot_l;
   return dX;

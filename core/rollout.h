@@ -65,6 +65,7 @@ RolloutStatus rollout_impl(const Scenario& sc, const TG& target, const GainsT<T>
   using std::cos;
   using std::sin;
   const Plant p(sc.robot, sc.motor, sc.controller);
+  const ControllerCoefficients<T> gc(g);
   const long n = sc.sim.steps();
   const double dt = sc.sim.dt;
   const int m = substeps_per_step(sc);
@@ -92,7 +93,7 @@ RolloutStatus rollout_impl(const Scenario& sc, const TG& target, const GainsT<T>
   // The controller at a step start: in sampled mode its outputs are replaced by
   // the held values, refreshed every `hold` steps.
   auto controller_at = [&](long k, const State<T>& Xk, const TargetSample& tk, const T& c, const T& s) {
-    ControlSignals<T> u = control(p, g, tk, Xk, c, s);
+    ControlSignals<T> u = control(p, gc, tk, Xk, c, s);
     if (sampled) {
       if (k % hold == 0) held = {u.V_r, u.V_l, u.V_cmd_r, u.V_cmd_l, u.zdot_r, u.zdot_l};
       u.V_r = held.V_r;
@@ -108,7 +109,7 @@ RolloutStatus rollout_impl(const Scenario& sc, const TG& target, const GainsT<T>
   auto rhs = [&](const State<T>& Xs, const TargetSample& ts) {
     const T c = cos(Xs[kPhi]), s = sin(Xs[kPhi]);
     if (sampled) return plant_derivative(p, Xs, c, s, held.V_r, held.V_l, held.zdot_r, held.zdot_l);
-    const ControlSignals<T> u = control(p, g, ts, Xs, c, s);
+    const ControlSignals<T> u = control(p, gc, ts, Xs, c, s);
     return plant_derivative(p, Xs, c, s, u.V_r, u.V_l, u.zdot_r, u.zdot_l);
   };
 

@@ -19,5 +19,7 @@ void register_commands(CLI::App& app, Commands& cmds);
 void register_simulate(CLI::App& app, Commands& cmds);
 void register_bench(CLI::App& app, Commands& cmds);
 void register_reproduce(CLI::App& app, Commands& cmds);
+void register_tune(CLI::App& app, Commands& cmds);
+void register_compare(CLI::App& app, Commands& cmds);
 
 }  // namespace ddtune

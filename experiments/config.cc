@@ -212,6 +212,11 @@ std::vector<double> StrictObject::numbers(const std::string& key, std::size_t mi
   return out;
 }
 
+const json& StrictObject::raw_object() const {
+  for (auto it = j_.begin(); it != j_.end(); ++it) used_.push_back(it.key());
+  return j_;
+}
+
 StrictObject StrictObject::object(const std::string& key) const { return StrictObject(raw(key), pointer(key)); }
 
 void StrictObject::finish() const {

@@ -79,6 +79,8 @@ class StrictObject {
   std::vector<double> numbers(const std::string& key, std::size_t min_size, std::size_t max_size) const;
   StrictObject object(const std::string& key) const;  ///< required sub-object
   std::string pointer(const std::string& key) const { return ptr_ + "/" + key; }
+  /// The object itself; marks every key used (for maps with user-chosen keys).
+  const nlohmann::json& raw_object() const;
   const std::string& pointer() const { return ptr_; }
   void finish() const;
 

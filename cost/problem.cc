@@ -1,0 +1,62 @@
+#include "cost/problem.h"
+
+#include <array>
+#include <utility>
+
+namespace ddtune {
+namespace {
+
+constexpr std::array<std::pair<MetricId, const char*>, 17> kMetricNames = {{
+    {MetricId::kRmsError, "rms_error"},
+    {MetricId::kMaxError, "max_error"},
+    {MetricId::kFinalError, "final_error"},
+    {MetricId::kArrivalTime, "arrival_time"},
+    {MetricId::kSettlingTime, "settling_time"},
+    {MetricId::kOvershoot, "overshoot"},
+    {MetricId::kHeadingOvershoot, "heading_overshoot"},
+    {MetricId::kRmsHeadingError, "rms_heading_error"},
+    {MetricId::kSaturationFraction, "saturation_fraction"},
+    {MetricId::kSaturationExcess, "saturation_excess"},
+    {MetricId::kControlEffort, "control_effort"},
+    {MetricId::kEnergy, "energy"},
+    {MetricId::kPeakSpeed, "peak_speed"},
+    {MetricId::kPeakYawRate, "peak_yaw_rate"},
+    {MetricId::kPeakTorque, "peak_torque"},
+    {MetricId::kPeakVoltage, "peak_voltage"},
+    {MetricId::kPeakCurrent, "peak_current"},
+}};
+
+}  // namespace
+
+const char* metric_name(MetricId id) {
+  for (const auto& [m, name] : kMetricNames)
+    if (m == id) return name;
+  return "invalid";
+}
+
+MetricId metric_from_name(const std::string& name) {
+  for (const auto& [m, n] : kMetricNames)
+    if (name == n) return m;
+  return MetricId::kInvalid;
+}
+
+std::vector<std::string> metric_names() {
+  std::vector<std::string> out;
+  for (const auto& [m, n] : kMetricNames) out.emplace_back(n);
+  return out;
+}
+
+std::size_t constraint_count(const TuningProblem& p) {
+  std::size_t n = 0;
+  for (const Constraint& c : p.constraints) n += c.scenario >= 0 ? 1 : p.scenarios.size();
+  return n;
+}
+
+std::size_t residual_count(const TuningProblem& p) {
+  std::size_t n = 0;
+  for (const CostScenario& cs : p.scenarios)
+    n += 2 * static_cast<std::size_t>(detail::residual_samples(p, cs.scenario)) + detail::penalty_terms(cs);
+  return n;
+}
+
+}  // namespace ddtune

@@ -1,0 +1,171 @@
+// Tuning problems: weighted scenarios, weighted cost terms over the metrics of
+// MODEL.md section 9, inequality constraints, and tracking residuals for least
+// squares.
+//
+// The cost of gains k is
+// @f[ J(k) = \sum_s w_s \sum_t w_{s,t}\, m_{s,t}(k) / c_{s,t} @f]
+// over scenarios s and terms t (metric m, weight w, scale c). A metric that is
+// null for a scenario (e.g. overshoot on a moving target) contributes 0; a
+// time metric that is null (never arrived, never settled) counts as the
+// scenario's duration. A diverged scenario costs the divergence penalty P
+// times (2 - f), f the fraction of steps completed: finite, always above any
+// cost of a run that completes with cost below P, and larger the earlier it
+// diverges, so derivative-free searches are pushed back towards stable gains.
+//
+// Smoothness: RMS errors, effort, energy and the penalty residuals are
+// differentiable almost everywhere; peaks and max_error are Lipschitz but
+// kinked; arrival/settling times and saturation_fraction are piecewise constant
+// (zero gradient), and the 12 V limiter, the heading gate and the clamp switch
+// make every metric non-smooth where they switch. Gradient-based methods see
+// the gradient of the smooth pieces only (tuner/README in docs/TUNING.md).
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/metrics.h"
+#include "core/rollout.h"
+#include "core/scenario.h"
+
+namespace ddtune {
+
+/// A metric by name (MODEL.md section 9 keys).
+enum class MetricId {
+  kInvalid,
+  kRmsError, kMaxError, kFinalError, kArrivalTime, kSettlingTime, kOvershoot, kHeadingOvershoot,
+  kRmsHeadingError, kSaturationFraction, kSaturationExcess, kControlEffort, kEnergy, kPeakSpeed,
+  kPeakYawRate, kPeakTorque, kPeakVoltage, kPeakCurrent,
+};
+
+/// The JSON name of a metric, and back (kInvalid for an unknown name).
+const char* metric_name(MetricId id);
+MetricId metric_from_name(const std::string& name);
+/// All valid metric names, for error messages and docs.
+std::vector<std::string> metric_names();
+
+/// One weighted term of a scenario's cost.
+struct CostTerm {
+  MetricId metric = MetricId::kInvalid;
+  double weight = 1;  ///< w
+  double scale = 1;   ///< c: the metric is divided by it (its "acceptable" size)
+};
+
+/// An inequality constraint metric <= max, on one scenario or all (-1).
+struct Constraint {
+  MetricId metric = MetricId::kInvalid;
+  double max = 0;
+  int scenario = -1;
+};
+
+struct CostScenario {
+  std::string name;
+  Scenario scenario;
+  double weight = 1;
+  std::vector<CostTerm> terms;
+};
+
+struct TuningProblem {
+  std::vector<CostScenario> scenarios;
+  std::vector<Constraint> constraints;
+  double divergence_penalty = 100;  ///< P
+  double residual_period = 0.1;     ///< spacing of tracking residual samples [s]
+};
+
+/// The value of a metric as used in costs: null times become the duration,
+/// other nulls are absent.
+template <typename T>
+std::optional<T> metric_value(const MetricsT<T>& m, MetricId id, double duration) {
+  auto time = [&](const std::optional<double>& t) { return std::optional<T>(T(t ? *t : duration)); };
+  switch (id) {
+    case MetricId::kRmsError: return m.rms_error;
+    case MetricId::kMaxError: return m.max_error;
+    case MetricId::kFinalError: return m.final_error;
+    case MetricId::kArrivalTime: return time(m.arrival_time);
+    case MetricId::kSettlingTime: return time(m.settling_time);
+    case MetricId::kOvershoot: return m.overshoot;
+    case MetricId::kHeadingOvershoot: return m.heading_overshoot;
+    case MetricId::kRmsHeadingError: return m.rms_heading_error;
+    case MetricId::kSaturationFraction: return T(m.saturation_fraction);
+    case MetricId::kSaturationExcess: return m.saturation_excess;
+    case MetricId::kControlEffort: return m.control_effort;
+    case MetricId::kEnergy: return m.energy;
+    case MetricId::kPeakSpeed: return m.peak_speed;
+    case MetricId::kPeakYawRate: return m.peak_yaw_rate;
+    case MetricId::kPeakTorque: return m.peak_torque;
+    case MetricId::kPeakVoltage: return m.peak_voltage;
+    case MetricId::kPeakCurrent: return m.peak_current;
+    default: return std::nullopt;
+  }
+}
+
+/// Everything one evaluation of a problem yields.
+template <typename T>
+struct Evaluation {
+  T cost{0};
+  std::vector<T> scenario_cost;
+  std::vector<MetricsT<T>> metrics;
+  std::vector<RolloutStatus> status;
+  /// g_i = metric / max - 1 <= 0 when satisfied (+1 when the scenario diverged).
+  std::vector<T> constraints;
+  bool diverged = false;
+};
+
+namespace detail {
+template <typename T>
+T scenario_cost(const CostScenario& cs, const MetricsT<T>& m, const RolloutStatus& st, double penalty) {
+  const long n = cs.scenario.sim.steps();
+  if (st.diverged) return T(penalty * (2.0 - static_cast<double>(st.steps_done) / static_cast<double>(n)));
+  T c(0.0);
+  for (const CostTerm& t : cs.terms)
+    if (auto v = metric_value(m, t.metric, cs.scenario.sim.duration)) c += (t.weight / t.scale) * *v;
+  return c;
+}
+}  // namespace detail
+
+/// Simulates every scenario with gains g. Never throws for any finite gains.
+template <typename T>
+Evaluation<T> evaluate(const TuningProblem& p, const GainsT<T>& g) {
+  Evaluation<T> e;
+  for (const CostScenario& cs : p.scenarios) {
+    MetricsAccumulator<T> acc(cs.scenario);
+    const RolloutStatus st = rollout(cs.scenario, g, acc);
+    e.metrics.push_back(acc.finish(st.diverged));
+    e.status.push_back(st);
+    e.scenario_cost.push_back(detail::scenario_cost(cs, e.metrics.back(), st, p.divergence_penalty));
+    e.cost += cs.weight * e.scenario_cost.back();
+    e.diverged = e.diverged || st.diverged;
+  }
+  for (const Constraint& c : p.constraints) {
+    for (std::size_t s = 0; s < p.scenarios.size(); ++s) {
+      if (c.scenario >= 0 && static_cast<std::size_t>(c.scenario) != s) continue;
+      if (e.status[s].diverged) {
+        e.constraints.push_back(T(1.0));
+        continue;
+      }
+      const auto v = metric_value(e.metrics[s], c.metric, p.scenarios[s].scenario.sim.duration);
+      e.constraints.push_back(v ? T(*v / c.max - 1.0) : T(-1.0));
+    }
+  }
+  return e;
+}
+
+/// Number of constraint values evaluate() produces.
+std::size_t constraint_count(const TuningProblem& p);
+
+/// Number of residuals residuals() produces.
+std::size_t residual_count(const TuningProblem& p);
+
+/// Least-squares residuals: for each scenario, e_x and e_y sampled every
+/// residual_period from metrics.from on, scaled by sqrt(w_s dt_r / (T - t0)) so
+/// that their sum of squares approximates sum_s w_s rms_error_s^2; then one
+/// penalty residual sqrt(w_s w_t m / c) per other (non-rms_error) term. A
+/// diverged scenario's samples after divergence hold the last error values and
+/// its penalty residuals the divergence penalty. out.size() == residual_count(p).
+/// If `cost` is given, the problem's cost J at g is stored there (same rollouts).
+template <typename T>
+void residuals(const TuningProblem& p, const GainsT<T>& g, std::vector<T>& out, double* cost = nullptr);
+
+}  // namespace ddtune
+
+#include "cost/residuals_impl.h"

@@ -1,0 +1,2 @@
+#include "experiments/commands.h"
+namespace ddtune { void register_compare(CLI::App&, Commands&) {} }

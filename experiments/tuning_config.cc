@@ -1,0 +1,224 @@
+#include "experiments/tuning_config.h"
+
+#include <algorithm>
+#include <fstream>
+#include <sstream>
+
+namespace ddtune {
+
+using nlohmann::json;
+
+namespace {
+
+const json& default_document() {
+  static const json d = [] {
+    for (const auto& [key, text] : bundled_profiles())
+      if (key == "tuning/default") return parse_json_text(text, key);
+    throw std::runtime_error("bundled tuning/default missing");
+  }();
+  return d;
+}
+
+const json& default_tuning() { return default_document().at("tuning"); }
+
+// `patch` over `base`, objects merged key by key, everything else replaced.
+void merge_into(json& base, const json& patch) {
+  if (!base.is_object() || !patch.is_object()) {
+    base = patch;
+    return;
+  }
+  for (auto it = patch.begin(); it != patch.end(); ++it) {
+    if (base.contains(it.key())) merge_into(base[it.key()], it.value());
+    else base[it.key()] = it.value();
+  }
+}
+
+MetricId metric_at(const std::string& name, const std::string& where) {
+  const MetricId id = metric_from_name(name);
+  if (id == MetricId::kInvalid) {
+    std::string list;
+    for (const auto& n : metric_names()) list += (list.empty() ? "" : ", ") + n;
+    throw ConfigError(where, "unknown metric \"" + name + "\" (one of " + list + ")");
+  }
+  return id;
+}
+
+std::vector<CostTerm> parse_terms(const StrictObject& o, const std::string& key) {
+  const StrictObject t = o.object(key);
+  std::vector<CostTerm> terms;
+  const json& raw = t.raw_object();
+  for (auto it = raw.begin(); it != raw.end(); ++it) {
+    CostTerm term;
+    term.metric = metric_at(it.key(), t.pointer(it.key()));
+    if (it.value().is_number()) {
+      term.weight = t.number(it.key());
+    } else {
+      const StrictObject w = t.object(it.key());
+      term.weight = w.number("weight", 1.0);
+      term.scale = w.number("scale", 1.0);
+      if (!(term.scale > 0)) throw ConfigError(w.pointer("scale"), "must be > 0");
+      w.finish();
+    }
+    if (!(term.weight >= 0)) throw ConfigError(t.pointer(it.key()), "weight must be >= 0");
+    terms.push_back(term);
+  }
+  if (terms.empty()) throw ConfigError(o.pointer(key), "must name at least one metric");
+  t.finish();
+  return terms;
+}
+
+// A scenario: the config's robot, motor and controller with this simulation,
+// target and metrics; its errors are re-pointed into the tuning section.
+CostScenario parse_scenario(const Config& cfg, const StrictObject& o, std::size_t i,
+                            const std::vector<CostTerm>* default_terms) {
+  CostScenario cs;
+  cs.name = o.string("name", "scenario_" + std::to_string(i));
+  cs.weight = o.number("weight", 1.0);
+  if (!(cs.weight >= 0)) throw ConfigError(o.pointer("weight"), "must be >= 0");
+  json doc = {{"robot", cfg.resolved.at("robot")},
+              {"motor", cfg.resolved.at("motor")},
+              {"controller", cfg.resolved.at("controller")},
+              {"simulation", o.raw("simulation")},
+              {"target", o.raw("target")}};
+  if (o.has("metrics")) doc["metrics"] = o.raw("metrics");
+  try {
+    cs.scenario = parse_config(doc).scenario;
+  } catch (const ConfigError& e) {
+    throw ConfigError(o.pointer() + e.where(), e.message());
+  }
+  if (o.has("terms")) {
+    cs.terms = parse_terms(o, "terms");
+  } else if (default_terms) {
+    cs.terms = *default_terms;
+  } else {
+    throw ConfigError(o.pointer("terms"), "required key is missing (or give tuning.terms for all scenarios)");
+  }
+  o.finish();
+  return cs;
+}
+
+int gain_index(const std::string& name, const std::string& where) {
+  for (int i = 0; i < Gains::kSize; ++i)
+    if (name == Gains::kNames[static_cast<std::size_t>(i)]) return i;
+  throw ConfigError(where, "unknown gain \"" + name + "\" (one of K1, K2, K3, K4, KP_tau, KI_tau)");
+}
+
+}  // namespace
+
+Config load_tuning_config(const std::filesystem::path& path) {
+  json user;
+  {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw ConfigError(path.string(), "cannot open file");
+    std::ostringstream ss;
+    ss << in.rdbuf();
+    user = parse_json_text(ss.str(), path.string());
+  }
+  user = resolve_base(std::move(user), path.parent_path());
+  json doc = default_document();
+  doc.erase("description");
+  // A user's own scenarios replace the default ones; their other tuning keys merge.
+  merge_into(doc, user);
+  return parse_config(doc);
+}
+
+TuningSetup parse_tuning(const Config& cfg) {
+  TuningSetup setup;
+  setup.from_default = cfg.tuning.is_null();
+  const json& section = setup.from_default ? default_tuning() : cfg.tuning;
+  const StrictObject t(section, "/tuning");
+
+  std::vector<CostTerm> default_terms;
+  const bool has_default_terms = t.has("terms");
+  if (has_default_terms) default_terms = parse_terms(t, "terms");
+
+  const json& scen = t.raw("scenarios");
+  if (!scen.is_array() || scen.empty()) throw ConfigError("/tuning/scenarios", "must be a non-empty array");
+  for (std::size_t i = 0; i < scen.size(); ++i) {
+    const StrictObject o(scen[i], "/tuning/scenarios/" + std::to_string(i));
+    setup.problem.scenarios.push_back(parse_scenario(cfg, o, i, has_default_terms ? &default_terms : nullptr));
+  }
+
+  if (t.has("constraints")) {
+    const json& cons = t.raw("constraints");
+    if (!cons.is_array()) throw ConfigError("/tuning/constraints", "must be an array");
+    for (std::size_t i = 0; i < cons.size(); ++i) {
+      const StrictObject o(cons[i], "/tuning/constraints/" + std::to_string(i));
+      Constraint c;
+      c.metric = metric_at(o.string("metric"), o.pointer("metric"));
+      c.max = o.number("max");
+      if (!(c.max > 0)) throw ConfigError(o.pointer("max"), "must be > 0");
+      if (o.has("scenario")) {
+        const std::string name = o.string("scenario");
+        const auto& sc = setup.problem.scenarios;
+        const auto it = std::find_if(sc.begin(), sc.end(), [&](const CostScenario& s) { return s.name == name; });
+        if (it == sc.end()) throw ConfigError(o.pointer("scenario"), "no scenario named \"" + name + "\"");
+        c.scenario = static_cast<int>(it - sc.begin());
+      }
+      o.finish();
+      setup.problem.constraints.push_back(c);
+    }
+  }
+  setup.problem.divergence_penalty = t.number("divergence_penalty", 100.0);
+  if (!(setup.problem.divergence_penalty > 0)) throw ConfigError("/tuning/divergence_penalty", "must be > 0");
+  setup.problem.residual_period = t.number("residual_period", 0.1);
+  if (!(setup.problem.residual_period > 0)) throw ConfigError("/tuning/residual_period", "must be > 0");
+
+  // Search space.
+  std::vector<int> free;
+  if (t.has("free")) {
+    const json& f = t.raw("free");
+    if (!f.is_array() || f.empty()) throw ConfigError("/tuning/free", "must be a non-empty array of gain names");
+    for (std::size_t i = 0; i < f.size(); ++i) {
+      const std::string where = "/tuning/free/" + std::to_string(i);
+      if (!f[i].is_string()) throw ConfigError(where, "must be a gain name");
+      const int idx = gain_index(f[i].get<std::string>(), where);
+      if (std::find(free.begin(), free.end(), idx) != free.end()) throw ConfigError(where, "gain listed twice");
+      free.push_back(idx);
+    }
+  }
+  setup.space = make_search_space(cfg.gains, free);
+  GainScale scale_all = GainScale::kLog;
+  if (t.has("scale")) {
+    scale_all = static_cast<GainScale>(1 + t.choice("scale", {"log", "linear"}, 0));
+  }
+  for (FreeGain& g : setup.space.free) g.scale = scale_all;
+  if (t.has("bounds")) {
+    const StrictObject b = t.object("bounds");
+    for (FreeGain& g : setup.space.free) {
+      const std::string name = Gains::kNames[static_cast<std::size_t>(g.index)];
+      if (!b.has(name)) continue;
+      const std::vector<double> v = b.numbers(name, 2, 2);
+      g.lower = v[0];
+      g.upper = v[1];
+    }
+    b.finish();
+  }
+  if (auto e = validate(setup.space)) throw ConfigError(e->where, e->what);
+
+  // Tuner options.
+  TunerOptions& opt = setup.options;
+  const auto& methods = tuner_methods();
+  opt.method = methods[static_cast<std::size_t>(t.choice("method", methods, 0))];
+  if (!t.has("method")) opt.method = "multistart";
+  opt.budget = t.integer("budget", 300, 1, 1000000);
+  const long seed = t.integer("seed", 1, 0, 1L << 53);
+  opt.seed = static_cast<std::uint64_t>(seed);
+  if (t.has("methods")) {
+    const json& m = t.raw("methods");
+    if (!m.is_array()) throw ConfigError("/tuning/methods", "must be an array of method names");
+    for (std::size_t i = 0; i < m.size(); ++i) {
+      const std::string where = "/tuning/methods/" + std::to_string(i);
+      if (!m[i].is_string() || std::find(methods.begin(), methods.end(), m[i].get<std::string>()) == methods.end())
+        throw ConfigError(where, "must be a method name (see ddtune tune --help)");
+      setup.methods.push_back(m[i].get<std::string>());
+    }
+  } else {
+    setup.methods = {"GN_CRS2_LM", "GN_ISRES", "multistart", "LN_BOBYQA", "LN_SBPLX", "LD_LBFGS", "ceres"};
+  }
+  if (t.has("description")) (void)t.string("description");
+  t.finish();
+  return setup;
+}
+
+}  // namespace ddtune

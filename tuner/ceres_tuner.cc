@@ -1,0 +1,84 @@
+#include "tuner/ceres_tuner.h"
+
+#include <ceres/ceres.h>
+
+#include <cmath>
+
+namespace ddtune {
+namespace {
+
+using Jet6 = ceres::Jet<double, 6>;
+
+// The whole problem as one residual block over the free search coordinates.
+class TrackingCost final : public ceres::CostFunction {
+ public:
+  TrackingCost(Objective& obj, long budget) : obj_(obj), budget_(budget) {
+    set_num_residuals(static_cast<int>(residual_count(obj.problem())));
+    mutable_parameter_block_sizes()->push_back(obj.space().dim());
+  }
+
+  bool Evaluate(double const* const* parameters, double* residual_out, double** jacobians) const override {
+    if (obj_.evaluations() >= budget_) return false;  // Ceres treats this as a failed step and stops soon
+    const double* x = parameters[0];
+    const int n = obj_.space().dim();
+    const std::size_t m = static_cast<std::size_t>(num_residuals());
+    double cost = 0;
+    if (jacobians && jacobians[0]) {
+      Jet6 xj[6];
+      for (int j = 0; j < n; ++j) xj[j] = Jet6(x[j], j);
+      std::vector<Jet6> r;
+      residuals(obj_.problem(), obj_.space().gains(xj), r, &cost);
+      for (std::size_t i = 0; i < m; ++i) {
+        residual_out[i] = r[i].a;
+        for (int j = 0; j < n; ++j) jacobians[0][i * n + j] = std::isfinite(r[i].v[j]) ? r[i].v[j] : 0.0;
+      }
+    } else {
+      std::vector<double> r;
+      residuals(obj_.problem(), obj_.space().gains(x), r, &cost);
+      std::copy(r.begin(), r.end(), residual_out);
+    }
+    // Constraints are not part of the least-squares model; the merit recorded
+    // for the comparison still charges them (evaluated by the summary).
+    obj_.record(x, cost, 0.0, 0.0);
+    return true;
+  }
+
+ private:
+  Objective& obj_;
+  long budget_;
+};
+
+}  // namespace
+
+TuneSummary run_ceres(const TuningProblem& problem, const SearchSpace& space, const TunerOptions& options) {
+  Objective obj(problem, space);
+  std::vector<double> x = space.coordinates(space.start);
+  ceres::Problem cp;
+  cp.AddResidualBlock(new TrackingCost(obj, options.budget), nullptr, x.data());
+  const std::vector<double> lo = space.lower(), hi = space.upper();
+  for (int j = 0; j < space.dim(); ++j) {
+    cp.SetParameterLowerBound(x.data(), j, lo[static_cast<std::size_t>(j)]);
+    cp.SetParameterUpperBound(x.data(), j, hi[static_cast<std::size_t>(j)]);
+  }
+  ceres::Solver::Options so;
+  so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  so.linear_solver_type = ceres::DENSE_QR;
+  so.max_num_iterations = static_cast<int>(std::max(1L, options.budget));
+  so.num_threads = 1;
+  so.logging_type = ceres::SILENT;
+  so.minimizer_progress_to_stdout = false;
+  so.function_tolerance = 1e-10;
+  so.parameter_tolerance = options.xtol_rel;
+  ceres::Solver::Summary cs;
+  ceres::Solve(so, &cp, &cs);
+  TuneSummary s = obj.summary("ceres");
+  s.details = {{"brief_report", cs.BriefReport()},
+               {"termination", ceres::TerminationTypeToString(cs.termination_type)},
+               {"iterations", static_cast<int>(cs.iterations.size())},
+               {"initial_least_squares_cost", cs.initial_cost},
+               {"final_least_squares_cost", cs.final_cost},
+               {"residuals", static_cast<long>(residual_count(problem))}};
+  return s;
+}
+
+}  // namespace ddtune

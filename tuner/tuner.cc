@@ -1,0 +1,301 @@
+#include "tuner/tuner.h"
+
+#include <ceres/jet.h>
+
+#include <algorithm>
+#include <cmath>
+#include <nlopt.hpp>
+
+#include "core/rng.h"
+#include "tuner/batch.h"
+#include "tuner/ceres_tuner.h"
+
+namespace ddtune {
+
+using Jet6 = ceres::Jet<double, 6>;
+
+namespace {
+
+struct AlgorithmInfo {
+  const char* name;
+  nlopt::algorithm algorithm;
+  bool constraints;  // handles inequality constraints natively
+  bool gradient;
+};
+
+const std::vector<AlgorithmInfo>& nlopt_algorithms() {
+  static const std::vector<AlgorithmInfo> a = {
+      {"GN_CRS2_LM", nlopt::GN_CRS2_LM, false, false},  {"GN_DIRECT_L", nlopt::GN_DIRECT_L, false, false},
+      {"GN_ISRES", nlopt::GN_ISRES, true, false},       {"GN_MLSL_LDS", nlopt::GN_MLSL_LDS, false, false},
+      {"LN_BOBYQA", nlopt::LN_BOBYQA, false, false},    {"LN_SBPLX", nlopt::LN_SBPLX, false, false},
+      {"LN_COBYLA", nlopt::LN_COBYLA, true, false},     {"LN_NELDERMEAD", nlopt::LN_NELDERMEAD, false, false},
+      {"LD_LBFGS", nlopt::LD_LBFGS, false, true},       {"LD_SLSQP", nlopt::LD_SLSQP, true, true},
+      {"LD_MMA", nlopt::LD_MMA, true, true},
+  };
+  return a;
+}
+
+const AlgorithmInfo* find_nlopt(const std::string& name) {
+  for (const auto& a : nlopt_algorithms())
+    if (name == a.name) return &a;
+  return nullptr;
+}
+
+double violation_sq(const std::vector<double>& g) {
+  double s = 0;
+  for (double v : g) s += v > 0 ? v * v : 0;
+  return s;
+}
+double max_violation(const std::vector<double>& g) {
+  double s = 0;
+  for (double v : g) s = std::max(s, v);
+  return s;
+}
+
+}  // namespace
+
+const std::vector<std::string>& tuner_methods() {
+  static const std::vector<std::string> m = [] {
+    std::vector<std::string> v;
+    for (const auto& a : nlopt_algorithms()) v.emplace_back(a.name);
+    v.emplace_back("multistart");
+    v.emplace_back("ceres");
+    return v;
+  }();
+  return m;
+}
+
+bool is_gradient_method(const std::string& method) {
+  const AlgorithmInfo* a = find_nlopt(method);
+  return (a && a->gradient) || method == "ceres";
+}
+
+// ---------------------------------------------------------------- Objective
+
+Objective::Objective(const TuningProblem& p, const SearchSpace& s)
+    : problem_(p), space_(s), t0_(std::chrono::steady_clock::now()) {}
+
+double Objective::elapsed() const {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
+}
+
+double Objective::merit_of(const Evaluation<double>& e) const {
+  return e.cost + kPenaltyWeight * violation_sq(e.constraints);
+}
+
+void Objective::record(const double* x, double cost, double vsq, double vmax) {
+  ++evaluations_;
+  const double m = cost + kPenaltyWeight * vsq;
+  if (m < best_merit_ || best_x_.empty()) {
+    best_merit_ = m;
+    best_cost_ = cost;
+    best_violation_ = vmax;
+    best_x_.assign(x, x + space_.dim());
+    best_at_ = evaluations_;
+    best_wall_ = elapsed();
+    history_.push_back({evaluations_, m, best_wall_});
+  }
+}
+
+void Objective::record(const double* x, const Evaluation<double>& e) {
+  record(x, e.cost, violation_sq(e.constraints), max_violation(e.constraints));
+}
+
+const Evaluation<double>& Objective::evaluation_at(const double* x) {
+  if (cache_x_.size() != static_cast<std::size_t>(space_.dim()) || !std::equal(cache_x_.begin(), cache_x_.end(), x)) {
+    cache_ = evaluate(problem_, space_.gains(x));
+    cache_x_.assign(x, x + space_.dim());
+  }
+  return cache_;
+}
+
+double Objective::merit(const double* x) {
+  const Evaluation<double>& e = evaluation_at(x);
+  record(x, e);
+  return merit_of(e);
+}
+
+double Objective::merit_and_gradient(const double* x, double* grad) {
+  const int n = space_.dim();
+  Jet6 xj[6];
+  for (int j = 0; j < n; ++j) xj[j] = Jet6(x[j], j);
+  const Evaluation<Jet6> e = evaluate(problem_, space_.gains(xj));
+  Jet6 m = e.cost;
+  for (const Jet6& g : e.constraints)
+    if (g.a > 0) m += kPenaltyWeight * g * g;
+  for (int j = 0; j < n; ++j) grad[j] = std::isfinite(m.v[j]) ? m.v[j] : 0.0;
+  std::vector<double> gv;
+  for (const Jet6& g : e.constraints) gv.push_back(g.a);
+  record(x, e.cost.a, violation_sq(gv), max_violation(gv));
+  return m.a;
+}
+
+TuneSummary Objective::summary(const std::string& method) const {
+  TuneSummary s;
+  s.method = method;
+  s.gains = best_x_.empty() ? space_.start : space_.gains(best_x_);
+  s.evaluation = evaluate(problem_, s.gains);
+  s.cost = s.evaluation.cost;
+  s.merit = merit_of(s.evaluation);
+  s.max_violation = max_violation(s.evaluation.constraints);
+  s.evaluations = evaluations_;
+  s.evaluations_to_best = best_at_;
+  s.wall_time_s = elapsed();
+  s.wall_to_best_s = best_wall_;
+  s.history = history_;
+  return s;
+}
+
+// ---------------------------------------------------------------- NLopt
+
+namespace {
+
+struct NloptContext {
+  Objective* obj;
+  std::size_t constraint_index;
+  bool gradient;
+};
+
+double nlopt_objective(unsigned n, const double* x, double* grad, void* data) {
+  auto* ctx = static_cast<NloptContext*>(data);
+  (void)n;
+  if (grad) return ctx->obj->merit_and_gradient(x, grad);
+  return ctx->obj->merit(x);
+}
+
+// Native constraints g_i(x) <= 0; gradients by Jets when asked.
+void nlopt_constraints(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
+  auto* ctx = static_cast<NloptContext*>(data);
+  if (!grad) {
+    const Evaluation<double>& e = ctx->obj->evaluation_at(x);
+    for (unsigned i = 0; i < m; ++i) result[i] = e.constraints[i];
+    return;
+  }
+  Jet6 xj[6];
+  for (unsigned j = 0; j < n; ++j) xj[j] = Jet6(x[j], static_cast<int>(j));
+  const Evaluation<Jet6> e = evaluate(ctx->obj->problem(), ctx->obj->space().gains(xj));
+  for (unsigned i = 0; i < m; ++i) {
+    result[i] = e.constraints[i].a;
+    for (unsigned j = 0; j < n; ++j) grad[i * n + j] = std::isfinite(e.constraints[i].v[j]) ? e.constraints[i].v[j] : 0;
+  }
+}
+
+nlohmann::json run_nlopt(Objective& obj, const AlgorithmInfo& info, const TunerOptions& o, long budget,
+                         std::vector<double> x) {
+  const SearchSpace& s = obj.space();
+  const unsigned n = static_cast<unsigned>(s.dim());
+  nlopt::srand(o.seed);  // NLopt's generator is thread-local: seeding here makes this run reproducible
+  nlopt::opt opt(info.algorithm, n);
+  opt.set_lower_bounds(s.lower());
+  opt.set_upper_bounds(s.upper());
+  NloptContext ctx{&obj, 0, info.gradient};
+  opt.set_min_objective(nlopt_objective, &ctx);
+  const std::size_t m = constraint_count(obj.problem());
+  if (info.constraints && m > 0)
+    opt.add_inequality_mconstraint(nlopt_constraints, &ctx, std::vector<double>(m, 1e-6));
+  opt.set_maxeval(static_cast<int>(budget));
+  opt.set_xtol_rel(o.xtol_rel);
+  if (info.algorithm == nlopt::GN_MLSL_LDS) {
+    nlopt::opt local(nlopt::LN_BOBYQA, n);
+    local.set_xtol_rel(1e-4);
+    local.set_maxeval(static_cast<int>(std::max(20L, budget / 10)));
+    opt.set_local_optimizer(local);
+  }
+  double minf = 0;
+  std::string result;
+  try {
+    result = std::to_string(static_cast<int>(opt.optimize(x, minf)));
+  } catch (const std::exception& e) {
+    result = std::string("stopped: ") + e.what();  // the best point so far is kept by Objective
+  }
+  return {{"nlopt_result", result}, {"algorithm", info.name}};
+}
+
+// Seeded multistart: start 0 is the warm start, the others uniform in the box
+// (search coordinates); each runs LN_BOBYQA with an equal share of the budget.
+// The local runs go through batch_map and are merged in index order, so the
+// result does not depend on the thread count.
+TuneSummary run_multistart(const TuningProblem& p, const SearchSpace& s, const TunerOptions& o) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const long starts = std::clamp(o.budget / 60, 2L, 16L);
+  const long share = o.budget / starts;
+  Rng rng(o.seed);
+  const std::vector<double> lo = s.lower(), hi = s.upper();
+  std::vector<std::vector<double>> x0(static_cast<std::size_t>(starts));
+  x0[0] = s.coordinates(s.start);
+  for (long k = 1; k < starts; ++k)
+    for (int j = 0; j < s.dim(); ++j) x0[static_cast<std::size_t>(k)].push_back(rng.uniform(lo[j], hi[j]));
+  const AlgorithmInfo& local = *find_nlopt("LN_BOBYQA");
+  auto run_one = [&](std::size_t k) {
+    Objective obj(p, s);
+    TunerOptions lo_opt = o;
+    lo_opt.seed = o.seed + k;
+    run_nlopt(obj, local, lo_opt, share, x0[k]);
+    return obj.summary("multistart");
+  };
+  std::vector<TuneSummary> runs;
+  if (o.parallel) {
+    runs = batch_map(x0.size(), run_one);
+  } else {
+    for (std::size_t k = 0; k < x0.size(); ++k) runs.push_back(run_one(k));
+  }
+  // Merge as if the runs were done one after another.
+  TuneSummary best = runs[0];
+  best.history.clear();
+  long offset = 0;
+  double best_merit = INFINITY;
+  std::size_t best_k = 0;
+  for (std::size_t k = 0; k < runs.size(); ++k) {
+    for (const HistoryPoint& h : runs[k].history) {
+      if (h.best_merit < best_merit) {
+        best_merit = h.best_merit;
+        best.history.push_back({offset + h.evaluations, h.best_merit, h.wall_s});
+      }
+    }
+    if (runs[k].merit < runs[best_k].merit) best_k = k;
+    offset += runs[k].evaluations;
+  }
+  const TuneSummary& b = runs[best_k];
+  best.gains = b.gains;
+  best.evaluation = b.evaluation;
+  best.cost = b.cost;
+  best.merit = b.merit;
+  best.max_violation = b.max_violation;
+  best.evaluations = offset;
+  best.evaluations_to_best = best.history.empty() ? 0 : best.history.back().evaluations;
+  best.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  best.wall_to_best_s = best.history.empty() ? 0 : best.history.back().wall_s;
+  best.details = {{"starts", starts}, {"local", "LN_BOBYQA"}, {"evaluations_per_start", share},
+                  {"best_start", best_k}};
+  best.method = "multistart";
+  return best;
+}
+
+}  // namespace
+
+TuneSummary tune(const TuningProblem& problem, const SearchSpace& space, const TunerOptions& options) {
+  if (options.method == "multistart") return run_multistart(problem, space, options);
+  if (options.method == "ceres") return run_ceres(problem, space, options);
+  const AlgorithmInfo* info = find_nlopt(options.method);
+  if (!info) throw std::invalid_argument("unknown tuning method " + options.method);
+  Objective obj(problem, space);
+  const nlohmann::json details = run_nlopt(obj, *info, options, options.budget, space.coordinates(space.start));
+  TuneSummary s = obj.summary(options.method);
+  s.details = details;
+  return s;
+}
+
+TuneSummary evaluate_fixed(const TuningProblem& problem, const Gains& gains, const std::string& label) {
+  SearchSpace s = make_search_space(gains);
+  Objective obj(problem, s);
+  const std::vector<double> x = s.coordinates(gains);
+  obj.record(x.data(), evaluate(problem, gains));
+  TuneSummary out = obj.summary(label);
+  out.gains = gains;  // exactly, not through log10 and back
+  out.evaluation = evaluate(problem, gains);
+  out.cost = out.evaluation.cost;
+  out.merit = obj.merit_of(out.evaluation);
+  return out;
+}
+
+}  // namespace ddtune
