@@ -11,6 +11,8 @@ endif()
 # -march=native: results must be the same bits on every machine of this kind.
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 add_compile_options(-Wall -Wextra -fno-math-errno)
+# JSON pointers in nlohmann errors; must be the same in every target (it changes the ABI).
+add_compile_definitions(JSON_DIAGNOSTICS=1)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(NLopt REQUIRED)
@@ -54,9 +56,9 @@ add_library(ddtune_experiments
   experiments/config.cc experiments/output.cc experiments/simulate.cc experiments/commands.cc
   experiments/cmd_simulate.cc experiments/cmd_bench.cc experiments/cmd_reproduce.cc
   experiments/figures.cc experiments/reproduce.cc experiments/reports.cc experiments/tuning_config.cc
-  experiments/cmd_tune.cc experiments/cmd_compare.cc ${DDTUNE_PROFILES_CC})
+  experiments/cmd_tune.cc experiments/cmd_compare.cc experiments/comparison.cc ${DDTUNE_PROFILES_CC})
 target_link_libraries(ddtune_experiments PUBLIC ddtune_tuner nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX CLI11::CLI11)
-target_compile_definitions(ddtune_experiments PUBLIC JSON_DIAGNOSTICS=1)
+
 
 add_executable(ddtune experiments/main.cc)
 target_link_libraries(ddtune PRIVATE ddtune_experiments)

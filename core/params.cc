@@ -74,7 +74,7 @@ std::optional<FieldError> validate(const SimOptions& s) {
   if (s.output_every < 1) return FieldError{"/simulation/output_every", "must be >= 1"};
   if (s.metrics_from >= s.duration) return FieldError{"/metrics/from", "must be < simulation.duration"};
   if (s.electrical_substeps < 0 || s.electrical_substeps > 1000)
-    return FieldError{"/simulation/electrical_substeps", "must be in [0, 1000] (0 = automatic)"};
+    return FieldError{"/simulation/substeps", "must be in [0, 1000] (0 = automatic)"};
   return std::nullopt;
 }
 

@@ -230,7 +230,7 @@ void StrictObject::finish() const {
 json parse_json_text(const std::string& text, const std::string& source) {
   try {
     return json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {
     std::string msg = e.what();
     const auto pos = msg.find("parse error");
     if (pos != std::string::npos) msg = msg.substr(pos);

@@ -23,7 +23,8 @@ class TrackingCost final : public ceres::CostFunction {
     const int n = obj_.space().dim();
     const std::size_t m = static_cast<std::size_t>(num_residuals());
     double cost = 0;
-    if (jacobians && jacobians[0]) {
+    const bool with_jacobian = jacobians && jacobians[0];
+    if (with_jacobian) {
       Jet6 xj[6];
       for (int j = 0; j < n; ++j) xj[j] = Jet6(x[j], j);
       std::vector<Jet6> r;
@@ -39,7 +40,7 @@ class TrackingCost final : public ceres::CostFunction {
     }
     // Constraints are not part of the least-squares model; the merit recorded
     // for the comparison still charges them (evaluated by the summary).
-    obj_.record(x, cost, 0.0, 0.0);
+    obj_.record(x, cost, 0.0, 0.0, with_jacobian ? 1 + n : 1);
     return true;
   }
 

@@ -83,8 +83,8 @@ double Objective::merit_of(const Evaluation<double>& e) const {
   return e.cost + kPenaltyWeight * violation_sq(e.constraints);
 }
 
-void Objective::record(const double* x, double cost, double vsq, double vmax) {
-  ++evaluations_;
+void Objective::record(const double* x, double cost, double vsq, double vmax, long charge) {
+  evaluations_ += charge;
   const double m = cost + kPenaltyWeight * vsq;
   if (m < best_merit_ || best_x_.empty()) {
     best_merit_ = m;
@@ -126,7 +126,7 @@ double Objective::merit_and_gradient(const double* x, double* grad) {
   for (int j = 0; j < n; ++j) grad[j] = std::isfinite(m.v[j]) ? m.v[j] : 0.0;
   std::vector<double> gv;
   for (const Jet6& g : e.constraints) gv.push_back(g.a);
-  record(x, e.cost.a, violation_sq(gv), max_violation(gv));
+  record(x, e.cost.a, violation_sq(gv), max_violation(gv), 1 + n);
   return m.a;
 }
 
@@ -193,7 +193,8 @@ nlohmann::json run_nlopt(Objective& obj, const AlgorithmInfo& info, const TunerO
   const std::size_t m = constraint_count(obj.problem());
   if (info.constraints && m > 0)
     opt.add_inequality_mconstraint(nlopt_constraints, &ctx, std::vector<double>(m, 1e-6));
-  opt.set_maxeval(static_cast<int>(budget));
+  // NLopt counts calls; a gradient call is charged 1 + n evaluations (see TunerOptions).
+  opt.set_maxeval(static_cast<int>(info.gradient ? std::max(1L, budget / (1 + n)) : budget));
   opt.set_xtol_rel(o.xtol_rel);
   if (info.algorithm == nlopt::GN_MLSL_LDS) {
     nlopt::opt local(nlopt::LN_BOBYQA, n);

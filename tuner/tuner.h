@@ -24,7 +24,9 @@ struct TunerOptions {
   /// GN_ISRES, GN_MLSL_LDS, LN_BOBYQA, LN_SBPLX, LN_COBYLA, LN_NELDERMEAD,
   /// LD_LBFGS, LD_SLSQP, LD_MMA).
   std::string method = "LN_BOBYQA";
-  long budget = 300;        ///< maximum objective evaluations (a gradient evaluation counts as one)
+  /// Maximum cost evaluations. A value-and-gradient evaluation (Jets through the
+  /// rollout, about as costly as 1 + dim plain rollouts) is charged 1 + dim.
+  long budget = 300;
   std::uint64_t seed = 1;   ///< for stochastic methods
   double xtol_rel = 1e-6;   ///< local convergence tolerance in search coordinates
   bool parallel = true;     ///< multistart: run its local searches through batch_map
@@ -71,7 +73,7 @@ class Objective {
   const Evaluation<double>& evaluation_at(const double* x);
   /// Records an evaluation done elsewhere (batches, Ceres).
   void record(const double* x, const Evaluation<double>& e);
-  void record(const double* x, double cost, double violation_sq, double max_violation);
+  void record(const double* x, double cost, double violation_sq, double max_violation, long charge = 1);
 
   double merit_of(const Evaluation<double>& e) const;
   long evaluations() const { return evaluations_; }

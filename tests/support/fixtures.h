@@ -12,7 +12,7 @@ inline Config paper_config(nlohmann::json patch) {
   nlohmann::json doc = {{"base", "paper"},
                         {"simulation", {{"dt", 0.001}, {"duration", 5.0}}},
                         {"target", {{"type", "stationary"}, {"position", {5.0, 5.0}}}}};
-  doc.merge_patch(patch);
+  if (patch.is_object()) doc.merge_patch(patch);
   return parse_config(resolve_base(doc, "."));
 }
 

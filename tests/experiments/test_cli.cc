@@ -1,0 +1,311 @@
+// The command line on bad and good input (INTERFACE.md "Build and run" and
+// "ddtune simulate"): runs the built program (DDTUNE_EXE) as a user would.
+//
+// Bad input: exit status 2, exactly one line on stderr, "error: <where>: <what>"
+// with <where> the JSON pointer of the field (or the file / option), and no
+// output file. Good input: trajectory.csv and metrics.json as specified.
+// GCC 12 at -O3 reports false -Warray-bounds positives inside libstdc++ where
+// nlohmann::json initializer lists are inlined; they are noise here.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Warray-bounds"
+#endif
+#include <doctest/doctest.h>
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <sys/wait.h>
+#include <unistd.h>
+#include <vector>
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+/// A folder under /tmp unique to this test and process, removed afterwards.
+struct TempDir {
+  fs::path path;
+  explicit TempDir(const std::string& test_name)
+      : path(fs::path("/tmp") / ("ddtune_" + test_name + "_" + std::to_string(::getpid()))) {
+    fs::remove_all(path);
+    fs::create_directories(path);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path, ec);
+  }
+  fs::path write(const std::string& name, const std::string& text) const {
+    const fs::path p = path / name;
+    std::ofstream(p, std::ios::binary) << text;
+    return p;
+  }
+};
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::string quoted(const fs::path& p) {
+  std::string s(1, '\'');
+  s += p.string();
+  s += '\'';
+  return s;
+}
+
+struct RunResult {
+  int status = -1;     ///< exit status, -1 if the program did not exit normally
+  std::string err;     ///< everything it wrote to stderr
+};
+
+/// Runs `ddtune ARGS` with stdout and stderr captured in files of `tmp`.
+RunResult run_ddtune(const TempDir& tmp, const std::string& args) {
+  const fs::path out = tmp.path / "stdout.txt", err = tmp.path / "stderr.txt";
+  const std::string cmd = std::string("'") + DDTUNE_EXE + "' " + args + " >" + quoted(out) + " 2>" + quoted(err);
+  const int rc = std::system(cmd.c_str());
+  RunResult r;
+  r.status = (rc != -1 && WIFEXITED(rc)) ? WEXITSTATUS(rc) : -1;
+  r.err = slurp(err);
+  fs::remove(out);
+  fs::remove(err);
+  return r;
+}
+
+/// Number of files below `dir` (0 if it does not exist).
+int files_in(const fs::path& dir) {
+  if (!fs::exists(dir)) return 0;
+  int n = 0;
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    if (!e.is_directory()) ++n;
+  return n;
+}
+
+int count_lines(const std::string& s) {
+  int n = 0;
+  for (char c : s) n += c == '\n';
+  return n;
+}
+
+/// A good configuration over the bundled paper profile, with `patch` merged in.
+std::string paper_config_text(const json& patch = json::object()) {
+  json doc = {{"base", "paper"},
+              {"simulation", {{"dt", 0.001}, {"duration", 2.0}, {"output_every", 10}}},
+              {"target", {{"type", "stationary"}, {"position", {1.0, 1.0}}}}};
+  doc.merge_patch(patch);
+  return doc.dump(2);
+}
+
+/// Checks the bad-input contract: exit 2, one line "error: <prefix>...", no file in `out`.
+void check_bad_input(const RunResult& r, const std::string& expected_prefix, const fs::path& out) {
+  INFO("stderr was: " << r.err);
+  CHECK(r.status == 2);
+  CHECK(count_lines(r.err) == 1);
+  CHECK(!r.err.empty());
+  CHECK(r.err.back() == '\n');
+  CHECK(r.err.rfind("error: ", 0) == 0);
+  CHECK(r.err.rfind(expected_prefix, 0) == 0);
+  CHECK(files_in(out) == 0);
+}
+
+std::vector<std::string> split(const std::string& s, char sep) {
+  std::vector<std::string> out;
+  std::string cur;
+  for (char c : s) {
+    if (c == sep) {
+      out.push_back(cur);
+      cur.clear();
+    } else {
+      cur += c;
+    }
+  }
+  out.push_back(cur);
+  return out;
+}
+
+std::string shortest(double x) {
+  char buf[64];
+  const auto res = std::to_chars(buf, buf + sizeof buf, x);
+  return std::string(buf, res.ptr);
+}
+
+}  // namespace
+
+// ------------------------------------------------------------------ bad input
+
+TEST_CASE("cli config: truncated JSON is a bad input at the file") {
+  TempDir tmp("cli_config_truncated_json");
+  const fs::path cfg = tmp.write("cfg.json", R"({"robot": {"m_body": -1})");
+  const fs::path out = tmp.path / "out";
+  fs::create_directories(out);
+  const RunResult r = run_ddtune(tmp, "simulate " + quoted(cfg) + " --out " + quoted(out));
+  check_bad_input(r, "error: " + cfg.string() + ": malformed JSON", out);
+}
+
+TEST_CASE("cli config: an unknown key is a bad input at its pointer") {
+  TempDir tmp("cli_config_unknown_key");
+  const fs::path cfg = tmp.write("cfg.json", paper_config_text({{"robot", {{"m_bodyy", 27}}}}));
+  const fs::path out = tmp.path / "out";
+  fs::create_directories(out);
+  const RunResult r = run_ddtune(tmp, "simulate " + quoted(cfg) + " --out " + quoted(out));
+  check_bad_input(r, "error: /robot/m_bodyy: ", out);
+}
+
+TEST_CASE("cli config: m_body = -1 is a bad input at /robot/m_body") {
+  TempDir tmp("cli_config_negative_mass");
+  const fs::path cfg = tmp.write("cfg.json", paper_config_text({{"robot", {{"m_body", -1}}}}));
+  const fs::path out = tmp.path / "out";
+  fs::create_directories(out);
+  const RunResult r = run_ddtune(tmp, "simulate " + quoted(cfg) + " --out " + quoted(out));
+  check_bad_input(r, "error: /robot/m_body: ", out);
+}
+
+TEST_CASE("cli config: the string \"NaN\" for a number is a bad input at its pointer") {
+  TempDir tmp("cli_config_nan_string");
+  const fs::path cfg = tmp.write("cfg.json", paper_config_text({{"robot", {{"m_body", "NaN"}}}}));
+  const fs::path out = tmp.path / "out";
+  fs::create_directories(out);
+  const RunResult r = run_ddtune(tmp, "simulate " + quoted(cfg) + " --out " + quoted(out));
+  check_bad_input(r, "error: /robot/m_body: ", out);
+}
+
+TEST_CASE("cli config: an overflowing number literal (1e999) is a bad input") {
+  // JSON cannot spell NaN or infinity; 1e999 is the one way a file can hold a
+  // non-finite number. INTERFACE.md: numbers must be finite, a bad input exits 2.
+  TempDir tmp("cli_config_overflow");
+  std::string text = paper_config_text({{"robot", {{"m_body", 12345}}}});
+  text.replace(text.find("12345"), 5, "1e999");
+  const fs::path cfg = tmp.write("cfg.json", text);
+  const fs::path out = tmp.path / "out";
+  fs::create_directories(out);
+  const RunResult r = run_ddtune(tmp, "simulate " + quoted(cfg) + " --out " + quoted(out));
+  INFO("stderr was: " << r.err);
+  CHECK(r.status == 2);
+  CHECK(count_lines(r.err) == 1);
+  // The field's pointer or, as for any malformed JSON text, the file.
+  const bool names_field = r.err.rfind("error: /robot/m_body: ", 0) == 0;
+  const bool names_file = r.err.rfind("error: " + cfg.string() + ": ", 0) == 0;
+  CHECK((names_field || names_file));
+  CHECK(files_in(out) == 0);
+}
+
+TEST_CASE("cli config: a missing config file is a bad input at the file") {
+  TempDir tmp("cli_config_missing_file");
+  const fs::path cfg = tmp.path / "does_not_exist.json";
+  const fs::path out = tmp.path / "out";
+  fs::create_directories(out);
+  const RunResult r = run_ddtune(tmp, "simulate " + quoted(cfg) + " --out " + quoted(out));
+  check_bad_input(r, "error: " + cfg.string() + ": ", out);
+}
+
+TEST_CASE("cli config: an unknown command-line option is a bad input") {
+  TempDir tmp("cli_config_unknown_option");
+  const fs::path cfg = tmp.write("cfg.json", paper_config_text());
+  const fs::path out = tmp.path / "out";
+  fs::create_directories(out);
+  const RunResult r = run_ddtune(tmp, "simulate " + quoted(cfg) + " --out " + quoted(out) + " --bogus-option");
+  check_bad_input(r, "error: command line: ", out);
+  CHECK(r.err.find("--bogus-option") != std::string::npos);
+}
+
+TEST_CASE("cli config: a missing --out is a bad input") {
+  TempDir tmp("cli_config_missing_out");
+  const fs::path cfg = tmp.write("cfg.json", paper_config_text());
+  const RunResult r = run_ddtune(tmp, "simulate " + quoted(cfg));
+  check_bad_input(r, "error: command line: ", tmp.path / "out");
+}
+
+TEST_CASE("cli config: --out naming an existing file is a bad input at --out") {
+  TempDir tmp("cli_config_out_is_file");
+  const fs::path cfg = tmp.write("cfg.json", paper_config_text({{"simulation", {{"duration", 0.01}}}}));
+  const fs::path out = tmp.write("not_a_folder", "x");
+  const RunResult r = run_ddtune(tmp, "simulate " + quoted(cfg) + " --out " + quoted(out));
+  INFO("stderr was: " << r.err);
+  CHECK(r.status == 2);
+  CHECK(count_lines(r.err) == 1);
+  CHECK(r.err.rfind("error: --out: ", 0) == 0);
+  CHECK(slurp(out) == "x");
+}
+
+TEST_CASE("cli config: a bad input creates no file even when --out does not exist yet") {
+  TempDir tmp("cli_config_out_absent");
+  const fs::path cfg = tmp.write("cfg.json", paper_config_text({{"simulation", {{"dt", 0}}}}));
+  const fs::path out = tmp.path / "out" / "nested";
+  const RunResult r = run_ddtune(tmp, "simulate " + quoted(cfg) + " --out " + quoted(out));
+  check_bad_input(r, "error: /simulation/dt: ", out);
+  CHECK(files_in(tmp.path) == 1);  // only cfg.json
+}
+
+// ------------------------------------------------------------------ good input
+
+TEST_CASE("cli config: a good run writes trajectory.csv and metrics.json as specified") {
+  TempDir tmp("cli_config_good_run");
+  const fs::path cfg = tmp.write("cfg.json", paper_config_text());  // dt 1 ms, 2 s, every 10th step
+  const fs::path out = tmp.path / "out" / "nested";                 // created by the program
+  const RunResult r = run_ddtune(tmp, "simulate " + quoted(cfg) + " --out " + quoted(out));
+  INFO("stderr was: " << r.err);
+  REQUIRE(r.status == 0);
+  CHECK(r.err.empty());
+
+  // Exactly the two outputs, no temporary file left behind.
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(out)) names.push_back(e.path().filename().string());
+  std::sort(names.begin(), names.end());
+  CHECK(names == std::vector<std::string>{"metrics.json", "trajectory.csv"});
+
+  // trajectory.csv
+  const std::string csv = slurp(out / "trajectory.csv");
+  REQUIRE(!csv.empty());
+  CHECK(csv.back() == '\n');
+  std::vector<std::string> lines = split(csv.substr(0, csv.size() - 1), '\n');
+  REQUIRE(lines.size() >= 2);
+  CHECK(lines[0] == "t,x,y,phi,v,omega,x_T,y_T,e_r,e_phi,V_r,V_l,V_r_cmd,V_l_cmd,tau_r,tau_l,i_r,i_l,z_r,z_l");
+  // Rows k = 0, 10, ..., 2000 (n = 2000 is a multiple of output_every).
+  CHECK(lines.size() == 1 + 201);
+  int bad_round_trips = 0;
+  for (std::size_t row = 1; row < lines.size(); ++row) {
+    const std::vector<std::string> cells = split(lines[row], ',');
+    CAPTURE(row);
+    REQUIRE(cells.size() == 20);
+    for (const std::string& cell : cells) {
+      char* end = nullptr;
+      const double x = std::strtod(cell.c_str(), &end);
+      const bool ok = !cell.empty() && end == cell.c_str() + cell.size() && shortest(x) == cell;
+      if (!ok && bad_round_trips++ < 5) CHECK_MESSAGE(ok, "cell '" << cell << "' re-prints as '" << shortest(x) << "'");
+    }
+    // t_k = k dt, computed by multiplication.
+    const long k = static_cast<long>(row - 1) * 10;
+    CHECK(std::strtod(cells[0].c_str(), nullptr) == static_cast<double>(k) * 0.001);
+  }
+  CHECK(bad_round_trips == 0);
+  CHECK(split(lines[1], ',')[0] == "0");
+  CHECK(split(lines[1], ',')[6] == "1");  // x_T
+  CHECK(split(lines[1], ',')[7] == "1");  // y_T
+
+  // metrics.json: the 18 keys of MODEL.md section 9, nothing else.
+  const json m = json::parse(slurp(out / "metrics.json"));
+  REQUIRE(m.is_object());
+  const std::vector<std::string> keys = {"rms_error",         "max_error",           "final_error",
+                                         "arrival_time",      "settling_time",       "overshoot",
+                                         "heading_overshoot", "rms_heading_error",   "saturation_fraction",
+                                         "saturation_excess", "control_effort",      "energy",
+                                         "peak_speed",        "peak_yaw_rate",       "peak_torque",
+                                         "peak_voltage",      "peak_current",        "diverged"};
+  CHECK(keys.size() == 18);
+  CHECK(m.size() == 18);
+  for (const std::string& key : keys) {
+    CAPTURE(key);
+    CHECK(m.contains(key));
+  }
+  CHECK(m["diverged"] == false);
+  CHECK(m["max_error"].is_number());
+  CHECK(m["max_error"].get<double>() == doctest::Approx(std::sqrt(2.0)));
+}

@@ -1,0 +1,179 @@
+// The automated six-step procedure (tuner/staircase.h, MODEL.md section 10).
+#include <doctest/doctest.h>
+#include <omp.h>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "core/model.h"
+#include "tests/support/fixtures.h"
+#include "tuner/staircase.h"
+
+using namespace ddtune;
+
+namespace {
+
+/// Round numbers so that the step-1 design can be done by hand: mass 10 kg,
+/// R = 0.1 m, N K_t = 1 N m/A, K_b g = 1 V s/rad, R_a = 1 ohm, no CG offset.
+RobotParams simple_robot() {
+  RobotParams r;
+  r.m_body = 9;
+  r.m_wheel = 0.5;
+  r.I_body = 1;
+  r.wheel_radius = 0.1;
+  r.half_track = 0.2;
+  r.gear_ratio = 10;
+  return r;
+}
+MotorParams simple_motor() {
+  MotorParams m;
+  m.R_a = 1;
+  m.L_a = 1e-3;
+  m.K_b = 0.1;
+  m.K_t = 0.1;
+  m.V_max = 12;
+  m.back_emf_through_gear = true;  // K_b g = 0.1 * 10 = 1
+  return m;
+}
+
+StaircaseResult paper_staircase(long budget) {
+  const Config cfg = test::paper_config(nlohmann::json::object());
+  StaircaseOptions o;
+  o.budget_per_step = budget;
+  return run_staircase(cfg.scenario, cfg.gains, o);
+}
+
+}  // namespace
+
+TEST_CASE("the step-1 SIMC design matches the hand derivation") {
+  SUBCASE("no friction, no wheel inertia") {
+    // K = R / (K_b g) = 0.1; tau_m = R^2 m R_a / (2 N K_t K_b g) = 0.01 * 10 / 2 = 0.05 s;
+    // tau_c = 0.025 s, Kc = tau_m / (K tau_c) = 20, tau_I = min(0.05, 0.1) = 0.05 s;
+    // with K3 = 4: KP_tau = 20 / 4 = 5, KI_tau = 20 / (0.05 * 4) = 100.
+    const SimcDesign d = simc_speed_loop(simple_robot(), simple_motor(), 4.0);
+    CHECK(d.K == doctest::Approx(0.1).epsilon(1e-12));
+    CHECK(d.tau_m == doctest::Approx(0.05).epsilon(1e-12));
+    CHECK(d.tau_c == doctest::Approx(0.025).epsilon(1e-12));
+    CHECK(d.Kc == doctest::Approx(20).epsilon(1e-12));
+    CHECK(d.tau_I == doctest::Approx(0.05).epsilon(1e-12));
+    CHECK(d.KP_tau == doctest::Approx(5).epsilon(1e-12));
+    CHECK(d.KI_tau == doctest::Approx(100).epsilon(1e-12));
+  }
+  SUBCASE("viscous friction and wheel inertia") {
+    // I_w = 0.005: m_eff = 10 + 2 * 0.005 / 0.01 = 11; b_v = 0.1: N K_t K_b g + b_v R_a = 1.1.
+    // K = N K_t R / 1.1 = 1/11; tau_m = 0.01 * 11 * 1 / (2 * 1.1) = 0.05 s;
+    // Kc = 2 / K = 22, tau_I = 0.05 s; K3 = 4: KP_tau = 5.5, KI_tau = 22 / 0.2 = 110.
+    RobotParams r = simple_robot();
+    r.I_wheel = 0.005;
+    r.viscous_friction = 0.1;
+    const SimcDesign d = simc_speed_loop(r, simple_motor(), 4.0);
+    CHECK(d.K == doctest::Approx(1.0 / 11).epsilon(1e-12));
+    CHECK(d.tau_m == doctest::Approx(0.05).epsilon(1e-12));
+    CHECK(d.Kc == doctest::Approx(22).epsilon(1e-12));
+    CHECK(d.KP_tau == doctest::Approx(5.5).epsilon(1e-12));
+    CHECK(d.KI_tau == doctest::Approx(110).epsilon(1e-12));
+  }
+}
+
+TEST_CASE("the SIMC plant K / (tau_m s + 1) is the model's straight-line speed dynamics") {
+  // On a line with equal voltages: v' = (K V - v) / tau_m exactly (quasi-static motors).
+  const Config cfg = test::paper_config(nlohmann::json::object());
+  RobotParams friction = simple_robot();
+  friction.viscous_friction = 0.1;
+  friction.cg_offset = 0.05;  // does not act at omega = 0
+  const std::vector<std::pair<RobotParams, MotorParams>> robots = {
+      {cfg.scenario.robot, cfg.scenario.motor}, {simple_robot(), simple_motor()}, {friction, simple_motor()}};
+  for (const auto& [robot, motor] : robots) {
+    const Plant p(robot, motor, ControllerOptions{});
+    const SimcDesign d = simc_speed_loop(robot, motor, 1.0);
+    for (double v : {0.0, 0.3, 1.7}) {
+      State<double> X{};
+      X[kV] = v;
+      const double V = 5.0;
+      const State<double> dX = plant_derivative(p, X, 1.0, 0.0, V, V, 0.0, 0.0);
+      CHECK(dX[kV] == doctest::Approx((d.K * V - v) / d.tau_m).epsilon(1e-12));
+      CHECK(dX[kOmega] == 0.0);
+    }
+  }
+}
+
+TEST_CASE("circle_rate_limit is (v_max - v) / L without CG offset and friction") {
+  const RobotParams r = simple_robot();
+  const MotorParams m = simple_motor();
+  const double v_max = max_speed(r, m);  // 0.1 * 12 / 1 = 1.2 m/s
+  REQUIRE(v_max == doctest::Approx(1.2));
+  for (double v : {0.0, 0.3, 0.6}) CHECK(circle_rate_limit(r, m, v) == doctest::Approx((v_max - v) / r.half_track));
+  CHECK(circle_rate_limit(r, m, 1.3) == 0.0);  // faster than the no-load speed
+  RobotParams offset = r;
+  offset.cg_offset = 0.05;  // the centripetal term makes the limit lower
+  CHECK(circle_rate_limit(offset, m, 0.6) < (v_max - 0.6) / r.half_track);
+}
+
+TEST_CASE("the staircase on the paper robot: six steps, each no worse on its own criterion") {
+  const StaircaseResult res = paper_staircase(20);
+  REQUIRE(res.steps.size() == 6);
+  const std::vector<std::vector<std::string>> tuned = {
+      {"KP_tau", "KI_tau"}, {"K1"}, {"K3"}, {"K2"}, {"K4"}, {"K1", "K2", "K3", "K4", "KP_tau", "KI_tau"}};
+  const Config cfg = test::paper_config(nlohmann::json::object());
+  Gains prev = cfg.gains;
+  long evaluations = 0;
+  for (std::size_t i = 0; i < res.steps.size(); ++i) {
+    const StaircaseStep& s = res.steps[i];
+    CAPTURE(s.number);
+    CHECK(s.number == static_cast<int>(i) + 1);
+    CHECK(s.gains_tuned == tuned[i]);
+    CHECK(std::isfinite(s.cost_before));
+    CHECK(s.cost_after <= s.cost_before);
+    CHECK(s.evaluations > 0);
+    CHECK(!s.criterion.empty());
+    CHECK(!s.method.empty());
+    CHECK(s.scenario.at("target").contains("type"));
+    CHECK(s.scenario.at("duration").get<double>() > 0);
+    // The step starts where the previous one ended and changes only its own gains.
+    for (int k = 0; k < Gains::kSize; ++k) {
+      CHECK(s.before[k] == prev[k]);
+      bool is_tuned = false;
+      for (const std::string& n : s.gains_tuned) is_tuned = is_tuned || n == Gains::kNames[static_cast<std::size_t>(k)];
+      if (!is_tuned) CHECK(s.after[k] == s.before[k]);
+    }
+    prev = s.after;
+    evaluations += s.evaluations;
+  }
+  for (int k = 0; k < Gains::kSize; ++k) CHECK(res.final_gains[k] == prev[k]);
+  CHECK(res.evaluations == evaluations);
+  // The 1-D steps use the grid (start + 9 points) and stay within their budget.
+  for (std::size_t i = 1; i < 5; ++i) {
+    CHECK(res.steps[i].evaluations >= 10);
+    CHECK(res.steps[i].evaluations <= 20);
+  }
+  // Scenario scaling: step 2 at 0.1 v_max, step 3 at 0.9 v_max, step 5 a circle through the robot.
+  const double v_max = max_speed(cfg.scenario.robot, cfg.scenario.motor);
+  CHECK(res.steps[1].scenario.at("target").at("speed").get<double>() == doctest::Approx(0.1 * v_max));
+  CHECK(res.steps[2].scenario.at("target").at("speed").get<double>() == doctest::Approx(0.9 * v_max));
+  const nlohmann::json& circle = res.steps[4].scenario.at("target");
+  CHECK(circle.at("type") == "circle");
+  CHECK(circle.at("center")[1].get<double>() == doctest::Approx(circle.at("radius").get<double>()));
+  CHECK(circle.at("rate").get<double>() * circle.at("radius").get<double>() == doctest::Approx(0.5 * v_max));
+  const nlohmann::json& sine = res.steps[5].scenario.at("target");
+  const double max_speed_sine = std::hypot(sine.at("x_speed").get<double>(),
+                                           sine.at("amplitude").get<double>() * sine.at("omega").get<double>());
+  CHECK(max_speed_sine == doctest::Approx(0.9 * v_max));
+}
+
+TEST_CASE("run_staircase is deterministic and independent of the thread count") {
+  const int threads = omp_get_max_threads();
+  omp_set_num_threads(1);
+  const StaircaseResult a = paper_staircase(16);
+  omp_set_num_threads(2);
+  const StaircaseResult b = paper_staircase(16);
+  omp_set_num_threads(threads);
+  REQUIRE(a.steps.size() == b.steps.size());
+  for (std::size_t i = 0; i < a.steps.size(); ++i) {
+    CAPTURE(i);
+    for (int k = 0; k < Gains::kSize; ++k) CHECK(a.steps[i].after[k] == b.steps[i].after[k]);  // bit for bit
+    CHECK(a.steps[i].cost_after == b.steps[i].cost_after);
+    CHECK(a.steps[i].evaluations == b.steps[i].evaluations);
+  }
+  for (int k = 0; k < Gains::kSize; ++k) CHECK(a.final_gains[k] == b.final_gains[k]);
+}
