@@ -7,7 +7,10 @@
 #include <sstream>
 
 #include "core/rollout.h"
+#include "experiments/calibration.h"
+#include "experiments/comparison.h"
 #include "experiments/config.h"
+#include "experiments/tuning_config.h"
 #include "experiments/figures.h"
 #include "experiments/output.h"
 #include "experiments/simulate.h"
@@ -147,11 +150,71 @@ int run_reproduce(const ReproduceOptions& o) {
   summary["integrator_init_check"] = integrator_init_check(progress, table_init);
   write_file_atomic(out / "paper_experiments.json", summary.dump(2) + "\n");
 
+  // Calibration of KP_tau, KI_tau against the paper's reported fixed-target run.
+  progress("calibration: fitting KP_tau, KI_tau to the paper's fixed-target report (2 x 625 runs + Nelder-Mead)");
+  const ordered_json cal = calibrate_to_paper(bundled_experiment("fixed_target"));
+  write_file_atomic(out / "calibration.json", cal.dump(2) + "\n");
+  std::string table_cal = "| integrator_init | KP_tau | KI_tau | arrival [s] (paper ~13) | peak v [m/s] (2.5) | "
+                          "peak omega [rad/s] (1.2) | peak torque [N m] (8) |\n|---|---|---|---|---|---|---|\n";
+  for (const char* init : {"zero", "derivative_consistent"}) {
+    const ordered_json& c = cal.at(init);
+    char row[256];
+    std::snprintf(row, sizeof row, "| %s | %.3g | %.3g | %s | %.3g | %.3g | %.3g |\n", init,
+                  c.at("KP_tau").get<double>(), c.at("KI_tau").get<double>(),
+                  c.at("arrival_time").is_null() ? "never" : fmt(c.at("arrival_time").get<double>(), "%.2f").c_str(),
+                  c.at("peak_speed").get<double>(), c.at("peak_yaw_rate").get<double>(),
+                  c.at("peak_torque").get<double>());
+    table_cal += row;
+    progress("calibration: %-21s KP_tau %.3g KI_tau %.3g misfit %.3g", init, c.at("KP_tau").get<double>(),
+             c.at("KI_tau").get<double>(), c.at("misfit").get<double>());
+  }
+
+  // The staircase and the comparison, on the paper robot and the default tuning problem.
+  const Config tcfg = tuning_config_from(nlohmann::json{{"base", "paper"}}, ".");
+  const TuningSetup setup = parse_tuning(tcfg);
+  progress("staircase: six steps on the paper robot (MODEL.md section 10)");
+  const ordered_json stair = write_staircase(tcfg, setup, StaircaseOptions{}, out, o.no_plots);
+  std::string table_stair = "| step | tunes | criterion | cost before | cost after | evaluations |\n|---|---|---|---|---|---|\n";
+  for (const auto& st : stair.at("steps")) {
+    std::string gains;
+    for (const auto& g : st.at("gains_tuned")) gains += (gains.empty() ? "" : ", ") + g.get<std::string>();
+    char row[512];
+    std::snprintf(row, sizeof row, "| %d %s | %s | %s | %.4g | %.4g | %ld |\n", st.at("step").get<int>(),
+                  st.at("title").get<std::string>().c_str(), gains.c_str(),
+                  st.at("criterion").get<std::string>().c_str(), st.at("cost_before").get<double>(),
+                  st.at("cost_after").get<double>(), st.at("evaluations").get<long>());
+    table_stair += row;
+  }
+  progress("staircase: done, combined cost of its gains %.4g", stair.at("final_cost").get<double>());
+  progress("compare: paper gains, staircase and %zu optimisers, budget %ld evaluations each, in parallel "
+           "(about a minute on 2 cores)", setup.methods.size(), setup.options.budget);
+  const ordered_json cmp = run_comparison(tcfg, setup, out, o.no_plots);
+  std::string table_cmp = "| method | combined cost | evaluations | evaluations to within 1 % of the best | wall [s] |"
+                          " K1 | K2 | K3 | K4 | KP_tau | KI_tau |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto& m : cmp.at("methods")) {
+    const auto& g = m.at("gains");
+    char row[512];
+    const long within = m.at("evaluations_to_within_1pct").get<long>();
+    std::snprintf(row, sizeof row, "| %s | %.4g | %ld | %s | %.1f | %.3g | %.3g | %.3g | %.3g | %.3g | %.3g |\n",
+                  m.at("method").get<std::string>().c_str(), m.at("cost").get<double>(),
+                  m.at("evaluations").get<long>(), within < 0 ? "never" : std::to_string(within).c_str(),
+                  m.at("wall_time_s").get<double>(), g.at("K1").get<double>(), g.at("K2").get<double>(),
+                  g.at("K3").get<double>(), g.at("K4").get<double>(), g.at("KP_tau").get<double>(),
+                  g.at("KI_tau").get<double>());
+    table_cmp += row;
+    progress("compare: %-12s cost %.4g", m.at("method").get<std::string>().c_str(), m.at("cost").get<double>());
+  }
+
   std::string readme = "# results/\n\nWritten by `build/ddtune reproduce --out results`; do not edit by hand. "
                        "See the top-level README for how to read these numbers against the paper.\n\n";
   readme += "## The paper's experiments\n\n" + table_paper;
   readme += "\n![fixed target](fixed_target.png)\n\n![sine](sine.png)\n\n![zigzag](zigzag.png)\n";
   readme += "\n## Does the robot reach (5, 5) in 20 s with the paper's K1..K4?\n\n" + table_init;
+  readme += "\n## Calibration of KP_tau, KI_tau against the paper's report (calibration.json)\n\n" + table_cal;
+  readme += "\n## The automated six-step staircase (staircase.json)\n\n" + table_stair;
+  readme += "\n![staircase](staircase.png)\n";
+  readme += "\n## Side-by-side comparison on the default tuning problem (comparison.json)\n\n" + table_cmp;
+  readme += "\n![convergence](comparison_convergence.png)\n\n![responses](comparison_responses.png)\n";
   write_file_atomic(out / "README.md", readme);
   progress("done: %s", (out / "README.md").string().c_str());
   return 0;

@@ -114,7 +114,11 @@ Config load_tuning_config(const std::filesystem::path& path) {
     ss << in.rdbuf();
     user = parse_json_text(ss.str(), path.string());
   }
-  user = resolve_base(std::move(user), path.parent_path());
+  return tuning_config_from(std::move(user), path.parent_path());
+}
+
+Config tuning_config_from(json user, const std::filesystem::path& dir) {
+  user = resolve_base(std::move(user), dir);
   json doc = default_document();
   doc.erase("description");
   // A user's own scenarios replace the default ones; their other tuning keys merge.

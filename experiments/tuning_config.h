@@ -25,6 +25,8 @@ struct TuningSetup {
 /// but what the file leaves out (controller, simulation, target, tuning) comes
 /// from the bundled experiments/tuning/default.json, so robot and motor suffice.
 Config load_tuning_config(const std::filesystem::path& path);
+/// The same for a document already read (relative bases resolve against `dir`).
+Config tuning_config_from(nlohmann::json user, const std::filesystem::path& dir);
 
 /// The config's tuning section, or the bundled default (experiments/tuning/default.json)
 /// applied to the config's robot, motor and controller when it has none.
