@@ -340,7 +340,8 @@ StaircaseResult run_staircase(const Scenario& base, const Gains& start, const St
     const double rho = rate > 0 ? v_c / rate : 1.0;
     const CircleTarget circle{{0.0, rho}, rho, rate > 0 ? rate : 0.1 * omega_max, -kPi / 2};
     one_gain(5, "constant angular velocity (K4)", 3,
-             make_criterion(base, circle, 10.0, {{MetricId::kRmsHeadingError, 1.0, 1.0}, {MetricId::kRmsError, 1.0, 1.0}},
+             make_criterion(base, circle, 10.0,
+                            {{MetricId::kRmsHeadingError, 1.0, 1.0}, {MetricId::kRmsError, 1.0, 1.0}},
                             with_limits({{"target_speed", v_c}, {"rate_limit", rate_limit}})));
   }
 

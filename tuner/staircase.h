@@ -10,7 +10,7 @@
 //  1. KP_tau, KI_tau: a linear PI design (SIMC, Skogestad 2003) on the
 //     linearised straight-line speed loop. On a line (omega = 0, so the
 //     CG-offset term vanishes) with quasi-static motors both wheels share
-//     @f[ m_{eff}\,\dot v = \frac{2}{R}\Big(\frac{N K_t}{R_a}\big(V - K_b g\,\frac{v}{R}\big) - b_v \frac{v}{R}\Big) @f]
+//     @f[ m_{eff} \dot v = \frac{2}{R}\Big(\frac{N K_t}{R_a}\big(V - K_b g \frac{v}{R}\big) - b_v \frac{v}{R}\Big) @f]
 //     i.e. @f$ \tau_m \dot v + v = K V @f$ with
 //     @f[ K = \frac{N K_t R}{N K_t K_b g + b_v R_a},\qquad
 //         \tau_m = \frac{R^2 m_{eff} R_a}{2 (N K_t K_b g + b_v R_a)} @f]
