@@ -56,7 +56,8 @@ add_library(ddtune_experiments
   experiments/config.cc experiments/output.cc experiments/simulate.cc experiments/commands.cc
   experiments/cmd_simulate.cc experiments/cmd_bench.cc experiments/cmd_reproduce.cc
   experiments/figures.cc experiments/reproduce.cc experiments/reports.cc experiments/tuning_config.cc
-  experiments/cmd_tune.cc experiments/cmd_compare.cc experiments/comparison.cc experiments/calibration.cc ${DDTUNE_PROFILES_CC})
+  experiments/cmd_tune.cc experiments/cmd_compare.cc experiments/comparison.cc experiments/calibration.cc
+  experiments/sensitivity_report.cc experiments/cmd_sensitivity.cc ${DDTUNE_PROFILES_CC})
 target_link_libraries(ddtune_experiments PUBLIC ddtune_tuner nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX CLI11::CLI11)
 
 

@@ -21,5 +21,6 @@ void register_bench(CLI::App& app, Commands& cmds);
 void register_reproduce(CLI::App& app, Commands& cmds);
 void register_tune(CLI::App& app, Commands& cmds);
 void register_compare(CLI::App& app, Commands& cmds);
+void register_sensitivity(CLI::App& app, Commands& cmds);
 
 }  // namespace ddtune

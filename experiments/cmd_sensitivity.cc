@@ -1,0 +1,42 @@
+// `ddtune sensitivity CONFIG.json`.
+#include <cstdio>
+
+#include "experiments/commands.h"
+#include "experiments/sensitivity_report.h"
+#include "experiments/simulate.h"
+
+namespace ddtune {
+
+void register_sensitivity(CLI::App& app, Commands& cmds) {
+  auto* sub = app.add_subcommand(
+      "sensitivity",
+      "How the cost depends on each gain and on uncertain robot parameters: local derivatives and elasticities, "
+      "Gauss-Newton identifiability, one-at-a-time sweeps, Monte Carlo robustness, Sobol and Morris indices; write "
+      "sensitivity.json (docs/SENSITIVITY.md)");
+  struct Opts {
+    std::string config, out = ".", gains;
+    bool plots = false;
+  };
+  auto o = std::make_shared<Opts>();
+  sub->add_option("config", o->config, "configuration file (its tuning and sensitivity sections, or the defaults)")
+      ->required();
+  sub->add_option("--out", o->out, "output folder")->capture_default_str();
+  sub->add_option("--gains", o->gains, "analyse the gains of this tuning.json instead of the config's");
+  sub->add_flag("--plots", o->plots, "draw the figures (tornado, sweeps, Sobol bars, robustness histogram)");
+  sub->callback([&cmds, o] {
+    cmds.run = [o] {
+      const Config cfg = load_tuning_config(o->config);
+      const TuningSetup setup = parse_tuning(cfg);
+      const SensitivityOptions so = parse_sensitivity(cfg, setup.problem);
+      const Gains g = o->gains.empty() ? cfg.gains : gains_from_tuning_json(o->gains, cfg.gains);
+      make_output_dir(o->out, "--out");
+      std::fprintf(stderr, "sensitivity: local, sweeps, %ld Monte Carlo samples, Sobol (%ld base samples), Morris\n",
+                   so.samples, so.sobol.base_samples);
+      run_sensitivity(setup, so, g, o->out, o->plots);
+      std::fprintf(stderr, "sensitivity: wrote %s/sensitivity.json\n", o->out.c_str());
+      return 0;
+    };
+  });
+}
+
+}  // namespace ddtune

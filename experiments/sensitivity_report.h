@@ -1,0 +1,25 @@
+// `ddtune sensitivity`: the `sensitivity` config section (docs/SENSITIVITY.md),
+// the analysis, sensitivity.json (docs/sensitivity.schema.json) and its figures.
+#pragma once
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+
+#include "experiments/config.h"
+#include "experiments/tuning_config.h"
+#include "tuner/sensitivity.h"
+
+namespace ddtune {
+
+/// Parses cfg.sensitivity (null: all defaults). The problem is for scenario names.
+SensitivityOptions parse_sensitivity(const Config& cfg, const TuningProblem& problem);
+
+/// Runs every analysis at `gains` and writes DIR/sensitivity.json (+ figures
+/// unless no_plots). Returns the JSON.
+nlohmann::ordered_json run_sensitivity(const TuningSetup& setup, const SensitivityOptions& o, const Gains& gains,
+                                       const std::filesystem::path& out, bool plots);
+
+/// Gains from a tuning.json (its "gains" object).
+Gains gains_from_tuning_json(const std::filesystem::path& path, const Gains& fallback);
+
+}  // namespace ddtune

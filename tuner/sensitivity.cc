@@ -1,0 +1,315 @@
+#include "tuner/sensitivity.h"
+
+#include <ceres/jet.h>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "core/rng.h"
+#include "tuner/batch.h"
+
+namespace ddtune {
+
+using Jet6 = ceres::Jet<double, 6>;
+
+const std::vector<std::string>& uncertain_parameter_names() {
+  static const std::vector<std::string> n = {"m_body",    "m_wheel",      "I_body",     "I_wheel",
+                                             "cg_offset", "wheel_radius", "half_track", "R_a",
+                                             "L_a",       "K_t",          "K_b",        "V_max"};
+  return n;
+}
+
+void scale_parameter(Scenario& sc, const std::string& name, double f) {
+  RobotParams& r = sc.robot;
+  MotorParams& m = sc.motor;
+  if (name == "m_body") r.m_body *= f;
+  else if (name == "m_wheel") r.m_wheel *= f;
+  else if (name == "I_body") r.I_body *= f;
+  else if (name == "I_wheel") r.I_wheel *= f;
+  else if (name == "cg_offset") r.cg_offset *= f;
+  else if (name == "wheel_radius") r.wheel_radius *= f;
+  else if (name == "half_track") r.half_track *= f;
+  else if (name == "R_a") m.R_a *= f;
+  else if (name == "L_a") m.L_a *= f;
+  else if (name == "K_t") m.K_t *= f;
+  else if (name == "K_b") m.K_b *= f;
+  else if (name == "V_max") m.V_max *= f;
+}
+
+std::vector<UncertainParameter> default_uncertainty() {
+  std::vector<UncertainParameter> u;
+  for (const char* n : {"m_body", "I_body", "wheel_radius", "half_track", "R_a", "K_t", "K_b"})
+    u.push_back({n, 0.1, Distribution::kNormal});
+  u.push_back({"V_max", 0.05, Distribution::kNormal});
+  return u;
+}
+
+std::vector<std::vector<double>> draw_factors(const std::vector<UncertainParameter>& u, long samples,
+                                              std::uint64_t seed) {
+  Rng rng(seed);
+  std::vector<std::vector<double>> f(static_cast<std::size_t>(samples));
+  for (auto& row : f) {
+    for (const UncertainParameter& p : u) {
+      double z;
+      if (p.distribution == Distribution::kUniform) {
+        z = rng.uniform(-1.0, 1.0);
+      } else {
+        do z = rng.normal();
+        while (std::abs(z) > 3.0);
+      }
+      row.push_back(std::max(1e-3, 1.0 + p.spread * z));
+    }
+  }
+  return f;
+}
+
+TuningProblem robust_problem(const TuningProblem& problem, const std::vector<UncertainParameter>& u, long samples,
+                             std::uint64_t seed) {
+  const auto factors = draw_factors(u, samples, seed);
+  TuningProblem out = problem;
+  out.scenarios.clear();
+  out.constraints.clear();  // constraints apply to the nominal robot; the robust cost is a mean
+  for (const CostScenario& cs : problem.scenarios) {
+    for (std::size_t s = 0; s < factors.size(); ++s) {
+      CostScenario c = cs;
+      c.name = cs.name + "#" + std::to_string(s);
+      c.weight = cs.weight / static_cast<double>(samples);
+      for (std::size_t j = 0; j < u.size(); ++j) scale_parameter(c.scenario, u[j].name, factors[s][j]);
+      out.scenarios.push_back(std::move(c));
+    }
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------- local
+
+std::vector<std::vector<double>> gauss_newton_covariance(const std::vector<double>& jac, const std::vector<double>& r,
+                                                         int p, double* s2_out) {
+  const long m = static_cast<long>(r.size());
+  Eigen::MatrixXd J = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+      jac.data(), m, p);
+  const Eigen::VectorXd rv = Eigen::Map<const Eigen::VectorXd>(r.data(), m);
+  const double s2 = m > p ? rv.squaredNorm() / static_cast<double>(m - p) : NAN;
+  if (s2_out) *s2_out = s2;
+  const Eigen::MatrixXd H = J.transpose() * J;
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(H);
+  const double top = es.eigenvalues().maxCoeff();
+  Eigen::VectorXd inv = es.eigenvalues();
+  for (int i = 0; i < p; ++i) inv[i] = inv[i] > 1e-12 * top ? 1.0 / inv[i] : 0.0;  // pseudo-inverse
+  const Eigen::MatrixXd C = s2 * es.eigenvectors() * inv.asDiagonal() * es.eigenvectors().transpose();
+  std::vector<std::vector<double>> out(static_cast<std::size_t>(p), std::vector<double>(static_cast<std::size_t>(p)));
+  for (int i = 0; i < p; ++i)
+    for (int j = 0; j < p; ++j) out[static_cast<std::size_t>(i)][static_cast<std::size_t>(j)] = C(i, j);
+  return out;
+}
+
+LocalSensitivity local_sensitivity(const TuningProblem& problem, const SearchSpace& space, const Gains& g) {
+  LocalSensitivity L;
+  GainsT<Jet6> gj;
+  for (int i = 0; i < Gains::kSize; ++i) gj[i] = Jet6(g[i], i);
+  const Evaluation<Jet6> e = evaluate(problem, gj);
+  L.cost = e.cost.a;
+  for (int i = 0; i < Gains::kSize; ++i) {
+    L.gradient.push_back(e.cost.v[i]);
+    L.elasticity.push_back(L.cost != 0 ? g[i] / L.cost * e.cost.v[i] : 0.0);
+  }
+  for (std::size_t s = 0; s < problem.scenarios.size(); ++s) {
+    const CostScenario& cs = problem.scenarios[s];
+    for (const CostTerm& t : cs.terms) {
+      const auto v = metric_value(e.metrics[s], t.metric, cs.scenario.sim.duration);
+      if (!v) continue;
+      LocalSensitivity::Term term{cs.name, metric_name(t.metric), v->a, {}, {}};
+      for (int i = 0; i < Gains::kSize; ++i) {
+        const double d = std::isfinite(v->v[i]) ? v->v[i] : 0.0;
+        term.gradient.push_back(d);
+        term.elasticity.push_back(v->a != 0 ? g[i] / v->a * d : 0.0);
+      }
+      L.terms.push_back(std::move(term));
+    }
+  }
+  // Gauss-Newton in the search coordinates of the free gains.
+  SearchSpace at = space;
+  at.start = g;
+  const int p = at.dim();
+  std::vector<double> x = at.coordinates(g);
+  Jet6 xj[6];
+  for (int j = 0; j < p; ++j) xj[j] = Jet6(x[static_cast<std::size_t>(j)], j);
+  std::vector<Jet6> r;
+  residuals(problem, at.gains(xj), r);
+  std::vector<double> jac, rv;
+  for (const Jet6& ri : r) {
+    rv.push_back(ri.a);
+    for (int j = 0; j < p; ++j) jac.push_back(std::isfinite(ri.v[j]) ? ri.v[j] : 0.0);
+  }
+  for (const FreeGain& f : at.free) L.fit_gains.emplace_back(Gains::kNames[static_cast<std::size_t>(f.index)]);
+  const auto C = gauss_newton_covariance(jac, rv, p, &L.residual_variance);
+  L.correlation.assign(static_cast<std::size_t>(p), std::vector<double>(static_cast<std::size_t>(p)));
+  for (int i = 0; i < p; ++i) {
+    const double se = std::sqrt(std::max(0.0, C[i][i]));
+    L.standard_error_log10.push_back(se);
+    L.relative_standard_error.push_back(M_LN10 * se);
+  }
+  for (int i = 0; i < p; ++i)
+    for (int j = 0; j < p; ++j) {
+      const double d = L.standard_error_log10[i] * L.standard_error_log10[j];
+      L.correlation[i][j] = d > 0 ? C[i][j] / d : (i == j ? 1.0 : 0.0);
+    }
+  Eigen::MatrixXd J = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+      jac.data(), static_cast<long>(rv.size()), p);
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(J.transpose() * J);
+  const double top = es.eigenvalues().maxCoeff(), bottom = es.eigenvalues().minCoeff();
+  L.condition_number = bottom > 0 ? top / bottom : INFINITY;
+  for (int i = 0; i < p; ++i) {
+    L.eigenvalues.push_back(es.eigenvalues()[i]);
+    std::vector<double> v;
+    for (int j = 0; j < p; ++j) v.push_back(es.eigenvectors()(j, i));
+    L.eigenvectors.push_back(v);
+    if (es.eigenvalues()[i] < 1e-8 * top) {
+      std::string combo;
+      for (int j = 0; j < p; ++j)
+        if (std::abs(v[j]) > 0.3)
+          combo += (combo.empty() ? "" : " ") + std::string(v[j] > 0 ? "+" : "-") + L.fit_gains[j];
+      L.warnings.push_back("the tracking fit does not determine the combination " + combo +
+                           " of log10 gains (eigenvalue " + std::to_string(es.eigenvalues()[i]) + " of H, largest " +
+                           std::to_string(top) + ")");
+    }
+  }
+  for (int i = 0; i < p; ++i)
+    for (int j = i + 1; j < p; ++j)
+      if (std::abs(L.correlation[i][j]) > 0.9)
+        L.warnings.push_back(L.fit_gains[i] + " and " + L.fit_gains[j] + " trade off: correlation " +
+                             std::to_string(L.correlation[i][j]) + " of their log10 estimates");
+  return L;
+}
+
+// ---------------------------------------------------------------- sweeps
+
+std::vector<Sweep> one_at_a_time(const TuningProblem& problem, const Gains& g, const SensitivityOptions& o) {
+  const int n = std::max(2, o.sweep_points);
+  std::vector<double> t;
+  for (int k = 0; k < n; ++k) t.push_back(-o.sweep_decades + 2.0 * o.sweep_decades * k / (n - 1));
+  const auto evals = batch_map(static_cast<std::size_t>(Gains::kSize * n), [&](std::size_t idx) {
+    Gains gg = g;
+    const int i = static_cast<int>(idx) / n;
+    gg[i] = g[i] * std::pow(10.0, t[idx % static_cast<std::size_t>(n)]);
+    return evaluate(problem, gg);
+  });
+  std::vector<Sweep> out;
+  for (int i = 0; i < Gains::kSize; ++i) {
+    Sweep s;
+    s.gain = Gains::kNames[static_cast<std::size_t>(i)];
+    for (int k = 0; k < n; ++k) {
+      s.factor.push_back(std::pow(10.0, t[static_cast<std::size_t>(k)]));
+      s.value.push_back(g[i] * s.factor.back());
+      const auto& e = evals[static_cast<std::size_t>(i * n + k)];
+      s.cost.push_back(e.cost);
+      s.evaluations.push_back(e);
+    }
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------- robustness
+
+double spearman(const std::vector<double>& a, const std::vector<double>& b) {
+  auto ranks = [](const std::vector<double>& v) {
+    std::vector<std::size_t> idx(v.size());
+    std::iota(idx.begin(), idx.end(), 0);
+    std::stable_sort(idx.begin(), idx.end(), [&](std::size_t i, std::size_t j) { return v[i] < v[j]; });
+    std::vector<double> r(v.size());
+    for (std::size_t k = 0; k < idx.size();) {
+      std::size_t e = k;
+      while (e + 1 < idx.size() && v[idx[e + 1]] == v[idx[k]]) ++e;
+      for (std::size_t q = k; q <= e; ++q) r[idx[q]] = 0.5 * static_cast<double>(k + e);
+      k = e + 1;
+    }
+    return r;
+  };
+  const auto ra = ranks(a), rb = ranks(b);
+  const double n = static_cast<double>(a.size());
+  const double ma = std::accumulate(ra.begin(), ra.end(), 0.0) / n, mb = std::accumulate(rb.begin(), rb.end(), 0.0) / n;
+  double sab = 0, saa = 0, sbb = 0;
+  for (std::size_t i = 0; i < ra.size(); ++i) {
+    sab += (ra[i] - ma) * (rb[i] - mb);
+    saa += (ra[i] - ma) * (ra[i] - ma);
+    sbb += (rb[i] - mb) * (rb[i] - mb);
+  }
+  return saa > 0 && sbb > 0 ? sab / std::sqrt(saa * sbb) : 0.0;
+}
+
+Robustness robustness(const TuningProblem& problem, const Gains& g, const SensitivityOptions& o) {
+  Robustness R;
+  const auto& u = o.uncertain;
+  R.factors = draw_factors(u, o.samples, o.seed);
+  R.nominal = evaluate(problem, g).cost;
+  R.evaluations = batch_map(R.factors.size(), [&](std::size_t s) {
+    TuningProblem p = problem;
+    for (CostScenario& cs : p.scenarios)
+      for (std::size_t j = 0; j < u.size(); ++j) scale_parameter(cs.scenario, u[j].name, R.factors[s][j]);
+    return evaluate(p, g);
+  });
+  long diverged = 0, missed = 0;
+  for (const auto& e : R.evaluations) {
+    R.cost.push_back(e.cost);
+    diverged += e.diverged;
+    for (std::size_t s = 0; s < problem.scenarios.size(); ++s)
+      if (std::holds_alternative<StationaryTarget>(problem.scenarios[s].scenario.target) && !e.metrics[s].arrival_time) {
+        ++missed;
+        break;
+      }
+  }
+  const double n = static_cast<double>(R.cost.size());
+  R.diverged_fraction = static_cast<double>(diverged) / n;
+  R.missed_arrival_fraction = static_cast<double>(missed) / n;
+  R.mean = std::accumulate(R.cost.begin(), R.cost.end(), 0.0) / n;
+  double ss = 0;
+  for (double c : R.cost) ss += (c - R.mean) * (c - R.mean);
+  R.stddev = R.cost.size() > 1 ? std::sqrt(ss / (n - 1)) : 0.0;
+  std::vector<double> sorted = R.cost;
+  std::sort(sorted.begin(), sorted.end());
+  R.worst = sorted.back();
+  for (double p : {0.05, 0.25, 0.5, 0.75, 0.95}) {
+    // Linear interpolation between order statistics (type 7).
+    const double h = (n - 1) * p;
+    const std::size_t lo = static_cast<std::size_t>(std::floor(h));
+    const std::size_t hi = std::min(lo + 1, sorted.size() - 1);
+    R.quantiles.push_back({p, sorted[lo] + (h - std::floor(h)) * (sorted[hi] - sorted[lo])});
+  }
+  const std::size_t tail = std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil((1 - o.cvar_alpha) * n)));
+  R.cvar = std::accumulate(sorted.end() - static_cast<long>(tail), sorted.end(), 0.0) / static_cast<double>(tail);
+  for (std::size_t j = 0; j < u.size(); ++j) {
+    std::vector<double> col;
+    for (const auto& row : R.factors) col.push_back(row[j]);
+    R.spearman.push_back(spearman(col, R.cost));
+  }
+  return R;
+}
+
+// ---------------------------------------------------------------- global
+
+GlobalSensitivity global_sensitivity(const TuningProblem& problem, const SearchSpace& space,
+                                     const SensitivityOptions& o) {
+  GlobalSensitivity G;
+  for (const FreeGain& f : space.free) G.gains.emplace_back(Gains::kNames[static_cast<std::size_t>(f.index)]);
+  TuningProblem p = problem;
+  if (o.global_scenario >= 0) {
+    p.scenarios = {problem.scenarios[static_cast<std::size_t>(o.global_scenario)]};
+    p.constraints.clear();
+  }
+  const std::vector<double> lo = space.lower(), hi = space.upper();
+  const BatchFunction f = [&](const std::vector<double>& u) {
+    std::vector<double> x(u.size());
+    for (std::size_t j = 0; j < u.size(); ++j) x[j] = lo[j] + (hi[j] - lo[j]) * u[j];
+    // ln J: over the whole box the cost spans orders of magnitude (saturating and
+    // diverging corners), and variance-based indices of J itself would be those corners'.
+    return std::log(std::max(evaluate(p, space.gains(x)).cost, 1e-300));
+  };
+  G.sobol = sobol_indices(f, space.dim(), o.sobol);
+  G.morris = morris_effects(f, space.dim(), o.morris);
+  return G;
+}
+
+}  // namespace ddtune
