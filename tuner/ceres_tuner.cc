@@ -18,9 +18,11 @@ class TrackingCost final : public ceres::CostFunction {
   }
 
   bool Evaluate(double const* const* parameters, double* residual_out, double** jacobians) const override {
-    if (obj_.evaluations() >= budget_) return false;  // Ceres treats this as a failed step and stops soon
     const double* x = parameters[0];
     const int n = obj_.space().dim();
+    // Past the budget the evaluation fails; Ceres treats that as a failed step and stops soon.
+    const long charge = jacobians && jacobians[0] ? 1 + n : 1;
+    if (obj_.evaluations() + charge > budget_) return false;
     const std::size_t m = static_cast<std::size_t>(num_residuals());
     double cost = 0;
     const bool with_jacobian = jacobians && jacobians[0];
