@@ -5,6 +5,7 @@
 #include "experiments/commands.h"
 #include "experiments/output.h"
 #include "experiments/reports.h"
+#include "experiments/sensitivity_report.h"
 #include "experiments/simulate.h"
 #include "experiments/tuning_config.h"
 
@@ -19,6 +20,8 @@ void register_tune(CLI::App& app, Commands& cmds) {
     std::string config, out = ".", method;
     long budget = 0;
     long seed = -1;
+    bool robust = false;
+    long robust_samples = 8;
   };
   auto o = std::make_shared<Opts>();
   sub->add_option("config", o->config, "configuration file; robot and motor suffice")->required();
@@ -28,6 +31,13 @@ void register_tune(CLI::App& app, Commands& cmds) {
   sub->add_option("--method", o->method, "tuning method (default: the config's tuning.method, else multistart): " + methods);
   sub->add_option("--budget", o->budget, "maximum cost evaluations (default: tuning.budget, else 300)");
   sub->add_option("--seed", o->seed, "seed of stochastic methods (default: tuning.seed, else 1)");
+  sub->add_flag("--robust", o->robust,
+                "minimise the mean cost over seeded samples of the uncertain robot parameters (the config's "
+                "sensitivity.uncertain, else 10 % on masses, inertias, geometry and motor constants); also tunes the "
+                "nominal robot and compares both on sensitivity.samples fresh samples");
+  sub->add_option("--robust-samples", o->robust_samples, "robot-parameter samples in the robust cost")
+      ->capture_default_str()
+      ->check(CLI::Range(1L, 1000L));
   sub->callback([&cmds, o] {
     cmds.run = [o] {
       const Config cfg = load_tuning_config(o->config);
@@ -47,8 +57,39 @@ void register_tune(CLI::App& app, Commands& cmds) {
       std::fprintf(stderr, "tune: %s, budget %ld evaluations, %zu scenarios, %d free gains\n",
                    setup.options.method.c_str(), setup.options.budget, setup.problem.scenarios.size(),
                    setup.space.dim());
-      const TuneSummary s = tune(setup.problem, setup.space, setup.options);
-      auto j = summary_to_json(s, setup.problem);
+      TuneSummary s;
+      nlohmann::ordered_json robust_report;
+      if (o->robust) {
+        const SensitivityOptions so = parse_sensitivity(cfg, setup.problem);
+        const TuningProblem rp = robust_problem(setup.problem, so.uncertain, o->robust_samples, so.seed + 1);
+        std::fprintf(stderr, "tune: robust cost = mean over %ld robot samples (%zu scenario runs per evaluation)\n",
+                     o->robust_samples, rp.scenarios.size());
+        const TuneSummary nominal = tune(setup.problem, setup.space, setup.options);
+        s = tune(rp, setup.space, setup.options);
+        // Both on the same fresh samples (the sensitivity seed, not the ones tuned on).
+        const Robustness rn = robustness(setup.problem, nominal.gains, so);
+        const Robustness rr = robustness(setup.problem, s.gains, so);
+        auto stats = [](const Robustness& r) {
+          return nlohmann::ordered_json{{"nominal_cost", r.nominal}, {"mean", r.mean},  {"stddev", r.stddev},
+                                        {"worst", r.worst},          {"cvar", r.cvar},  {"diverged_fraction", r.diverged_fraction},
+                                        {"median", r.quantiles[2].second}};
+        };
+        robust_report = {{"robust_samples", o->robust_samples},
+                         {"evaluation_samples", so.samples},
+                         {"objective", "mean cost over the robust samples"},
+                         {"nominal_gains", gains_to_json(nominal.gains)},
+                         {"robust_gains", gains_to_json(s.gains)},
+                         {"nominal_gains_on_samples", stats(rn)},
+                         {"robust_gains_on_samples", stats(rr)}};
+        std::fprintf(stderr, "tune: on %ld fresh samples: nominal gains mean %.4g cvar %.4g; robust gains mean %.4g cvar %.4g\n",
+                     so.samples, rn.mean, rn.cvar, rr.mean, rr.cvar);
+      } else {
+        s = tune(setup.problem, setup.space, setup.options);
+      }
+      auto j = summary_to_json(s, o->robust ? robust_problem(setup.problem, parse_sensitivity(cfg, setup.problem).uncertain,
+                                                             o->robust_samples, parse_sensitivity(cfg, setup.problem).seed + 1)
+                                            : setup.problem);
+      if (o->robust) j["robust"] = robust_report;
       j["start_gains"] = gains_to_json(setup.space.start);
       j["problem"] = problem_to_json(setup.problem);
       write_file_atomic(std::filesystem::path(o->out) / "tuning.json", j.dump(2) + "\n");
