@@ -10,6 +10,7 @@
 #include "experiments/calibration.h"
 #include "experiments/comparison.h"
 #include "experiments/config.h"
+#include "experiments/sensitivity_report.h"
 #include "experiments/tuning_config.h"
 #include "experiments/figures.h"
 #include "experiments/output.h"
@@ -205,6 +206,42 @@ int run_reproduce(const ReproduceOptions& o) {
     progress("compare: %-12s cost %.4g", m.at("method").get<std::string>().c_str(), m.at("cost").get<double>());
   }
 
+  // Sensitivity of the combined cost at the paper's gains.
+  SensitivityOptions so = parse_sensitivity(tcfg, setup.problem);
+  so.sobol.base_samples = 512;
+  so.global_scenario = 0;  // fixed_target
+  progress("sensitivity: local, sweeps, %ld Monte Carlo samples, Sobol (%ld base samples on fixed_target), Morris",
+           so.samples, so.sobol.base_samples);
+  const ordered_json sens = run_sensitivity(setup, so, tcfg.gains, out, !o.no_plots);
+  std::string table_sens = "| gain | elasticity d ln J / d ln k | Sobol first (ln J, fixed target) | Sobol total | Morris mu* |\n"
+                           "|---|---|---|---|---|\n";
+  for (int i = 0; i < Gains::kSize; ++i) {
+    const std::string name = Gains::kNames[static_cast<std::size_t>(i)];
+    const auto& sb = sens.at("global").at("sobol").at("indices").at(name);
+    char row[256];
+    std::snprintf(row, sizeof row, "| %s | %.3g | %.3g [%.3g, %.3g] | %.3g [%.3g, %.3g] | %.3g |\n", name.c_str(),
+                  sens.at("local").at("elasticity").at(name).get<double>(), sb.at("first").get<double>(),
+                  sb.at("first_interval")[0].get<double>(), sb.at("first_interval")[1].get<double>(),
+                  sb.at("total").get<double>(), sb.at("total_interval")[0].get<double>(),
+                  sb.at("total_interval")[1].get<double>(),
+                  sens.at("global").at("morris").at("effects").at(name).at("mu_star").get<double>());
+    table_sens += row;
+  }
+  const auto& rob = sens.at("robustness");
+  char rrow[512];
+  std::snprintf(rrow, sizeof rrow,
+                "\nRobustness over %ld robot-parameter samples: nominal cost %.4g, mean %.4g, median %.4g, 95 %% "
+                "quantile %.4g, worst %.4g, CVaR(%.2g) %.4g, diverged %.1f %%, main driver %s.\n",
+                rob.at("samples").get<long>(), rob.at("nominal_cost").get<double>(), rob.at("mean").get<double>(),
+                rob.at("quantiles").at("p50").get<double>(), rob.at("quantiles").at("p95").get<double>(),
+                rob.at("worst").get<double>(), rob.at("cvar_alpha").get<double>(), rob.at("cvar").get<double>(),
+                100 * rob.at("diverged_fraction").get<double>(),
+                rob.at("main_driver").is_null() ? "none" : rob.at("main_driver").get<std::string>().c_str());
+  table_sens += rrow;
+  for (const auto& w : sens.at("local").at("gauss_newton").at("warnings"))
+    table_sens += "\n- Gauss-Newton warning: " + w.get<std::string>() + "\n";
+  progress("sensitivity: done");
+
   std::string readme = "# results/\n\nWritten by `build/ddtune reproduce --out results`; do not edit by hand. "
                        "See the top-level README for how to read these numbers against the paper.\n\n";
   readme += "## The paper's experiments\n\n" + table_paper;
@@ -215,6 +252,9 @@ int run_reproduce(const ReproduceOptions& o) {
   readme += "\n![staircase](staircase.png)\n";
   readme += "\n## Side-by-side comparison on the default tuning problem (comparison.json)\n\n" + table_cmp;
   readme += "\n![convergence](comparison_convergence.png)\n\n![responses](comparison_responses.png)\n";
+  readme += "\n## Sensitivity at the paper's gains (sensitivity.json, docs/SENSITIVITY.md)\n\n" + table_sens;
+  readme += "\n![tornado](sensitivity_tornado.png)\n\n![sweeps](sensitivity_sweeps.png)\n\n"
+            "![sobol](sensitivity_sobol.png)\n\n![robustness](sensitivity_robustness.png)\n";
   write_file_atomic(out / "README.md", readme);
   progress("done: %s", (out / "README.md").string().c_str());
   return 0;

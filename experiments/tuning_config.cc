@@ -52,14 +52,15 @@ std::vector<CostTerm> parse_terms(const StrictObject& o, const std::string& key)
     term.metric = metric_at(it.key(), t.pointer(it.key()));
     if (it.value().is_number()) {
       term.weight = t.number(it.key());
+      if (!(term.weight >= 0)) throw ConfigError(t.pointer(it.key()), "weight must be >= 0");
     } else {
       const StrictObject w = t.object(it.key());
       term.weight = w.number("weight", 1.0);
+      if (!(term.weight >= 0)) throw ConfigError(w.pointer("weight"), "must be >= 0");
       term.scale = w.number("scale", 1.0);
       if (!(term.scale > 0)) throw ConfigError(w.pointer("scale"), "must be > 0");
       w.finish();
     }
-    if (!(term.weight >= 0)) throw ConfigError(t.pointer(it.key()), "weight must be >= 0");
     terms.push_back(term);
   }
   if (terms.empty()) throw ConfigError(o.pointer(key), "must name at least one metric");
@@ -121,6 +122,9 @@ Config tuning_config_from(json user, const std::filesystem::path& dir) {
   user = resolve_base(std::move(user), dir);
   json doc = default_document();
   doc.erase("description");
+  // A target is one whole choice: the file's replaces the default's (merging
+  // would mix two target types' parameters).
+  if (user.is_object() && user.contains("target")) doc.erase("target");
   // A user's own scenarios replace the default ones; their other tuning keys merge.
   merge_into(doc, user);
   return parse_config(doc);
