@@ -1,6 +1,7 @@
 #include "tuner/ceres_tuner.h"
 
 #include <ceres/ceres.h>
+#include <glog/logging.h>
 
 #include <cmath>
 
@@ -73,6 +74,7 @@ TuneSummary run_ceres(const TuningProblem& problem, const SearchSpace& space, co
   so.function_tolerance = 1e-10;
   so.parameter_tolerance = options.xtol_rel;
   ceres::Solver::Summary cs;
+  FLAGS_minloglevel = google::GLOG_ERROR;  // the budget stop is reported in details, not on stderr
   ceres::Solve(so, &cp, &cs);
   TuneSummary s = obj.summary("ceres");
   s.details = {{"brief_report", cs.BriefReport()},
@@ -80,7 +82,8 @@ TuneSummary run_ceres(const TuningProblem& problem, const SearchSpace& space, co
                {"iterations", static_cast<int>(cs.iterations.size())},
                {"initial_least_squares_cost", cs.initial_cost},
                {"final_least_squares_cost", cs.final_cost},
-               {"residuals", static_cast<long>(residual_count(problem))}};
+               {"residuals", static_cast<long>(residual_count(problem))},
+               {"budget_exhausted", obj.evaluations() + 1 + space.dim() > options.budget}};
   return s;
 }
 
