@@ -96,7 +96,7 @@ struct ControlSignals {
 };
 
 template <typename T>
-TrackingErrors<T> tracking_errors(const Plant& p, const TargetSample& tg, const State<T>& X, const T& c,
+DDTUNE_INLINE TrackingErrors<T> tracking_errors(const Plant& p, const TargetSample& tg, const State<T>& X, const T& c,
                                   const T& s) {
   using std::atan2;
   TrackingErrors<T> e;
@@ -123,7 +123,7 @@ TrackingErrors<T> tracking_errors(const Plant& p, const TargetSample& tg, const 
 
 /// Integrator rate of one motor loop under the anti-windup option.
 template <typename T>
-T integrator_rate(const Plant& p, const T& Err, const T& V_cmd, const T& V, const T& KI) {
+DDTUNE_INLINE T integrator_rate(const Plant& p, const T& Err, const T& V_cmd, const T& V, const T& KI) {
   switch (p.opt.anti_windup) {
     case AntiWindup::kClamp:
       if (value_of(abs_of(V_cmd)) > p.Vmax && value_of(Err) * value_of(V_cmd) > 0) return T(0.0);
@@ -147,7 +147,7 @@ struct ControllerCoefficients {
 
 /// The controller (the paper's Eqs. 32-47) at (t, X) with cos/sin of phi given.
 template <typename T>
-ControlSignals<T> control(const Plant& p, const ControllerCoefficients<T>& g, const TargetSample& tg,
+DDTUNE_INLINE ControlSignals<T> control(const Plant& p, const ControllerCoefficients<T>& g, const TargetSample& tg,
                           const State<T>& X, const T& c, const T& s) {
   ControlSignals<T> u;
   u.err = tracking_errors(p, tg, X, c, s);
@@ -190,7 +190,7 @@ MotorOutputs<T> motor_outputs(const Plant& p, const State<T>& X, const T& V_r, c
 
 /// Time derivative of the state for applied voltages V and integrator rates zdot.
 template <typename T>
-State<T> plant_derivative(const Plant& p, const State<T>& X, const T& c, const T& s, const T& V_r, const T& V_l,
+DDTUNE_INLINE State<T> plant_derivative(const Plant& p, const State<T>& X, const T& c, const T& s, const T& V_r, const T& V_l,
                           const T& zdot_r, const T& zdot_l) {
   const T& v = X[kV];
   const T& omega = X[kOmega];

@@ -49,6 +49,30 @@ bool state_is_bad(const State<T>& X, double v_limit) {
   return std::abs(value_of(X[kV])) > v_limit;
 }
 
+/// cos and sin of a stage heading phi0 + d from (c0, s0) = (cos phi0, sin phi0):
+/// for |d| <= 0.05 rad by the angle-addition formula with degree-8/9 Taylor
+/// polynomials of cos d and sin d (truncation below 3e-20, so the result is the
+/// libm value to within a few ulps); larger increments call cos and sin of
+/// phi_stage. One RK4 step turns the robot by omega dt / 2 or omega dt, well
+/// inside 0.05 rad below 50 rad/s at dt = 1 ms, so 3 of the 4 libm sincos calls
+/// per step are saved. Valid for Jets too (the polynomials carry derivatives).
+template <typename T>
+DDTUNE_INLINE void stage_heading(const T& c0, const T& s0, const T& phi0, const T& d, const T& phi_stage, T& c, T& s) {
+  using std::cos;
+  using std::sin;
+  if (std::abs(value_of(d)) > 0.05) {
+    c = cos(phi_stage);
+    s = sin(phi_stage);
+    return;
+  }
+  (void)phi0;
+  const T d2 = d * d;
+  const T cd = 1.0 - d2 * (1.0 / 2 - d2 * (1.0 / 24 - d2 * (1.0 / 720 - d2 * (1.0 / 40320))));
+  const T sd = d * (1.0 - d2 * (1.0 / 6 - d2 * (1.0 / 120 - d2 * (1.0 / 5040 - d2 * (1.0 / 362880)))));
+  c = c0 * cd - s0 * sd;
+  s = s0 * cd + c0 * sd;
+}
+
 template <typename T>
 void axpy(State<T>& out, const State<T>& X, double h, const State<T>& dX) {
   for (int i = 0; i < kStateSize; ++i) out[i] = X[i] + h * dX[i];
@@ -105,9 +129,8 @@ RolloutStatus rollout_impl(const Scenario& sc, const TG& target, const GainsT<T>
     }
     return u;
   };
-  // Right-hand side at an intermediate stage.
-  auto rhs = [&](const State<T>& Xs, const TargetSample& ts) {
-    const T c = cos(Xs[kPhi]), s = sin(Xs[kPhi]);
+  // Right-hand side at a stage whose heading has cos c, sin s.
+  auto rhs = [&](const State<T>& Xs, const TargetSample& ts, const T& c, const T& s) {
     if (sampled) return plant_derivative(p, Xs, c, s, held.V_r, held.V_l, held.zdot_r, held.zdot_l);
     const ControlSignals<T> u = control(p, gc, ts, Xs, c, s);
     return plant_derivative(p, Xs, c, s, u.V_r, u.V_l, u.zdot_r, u.zdot_l);
@@ -122,17 +145,28 @@ RolloutStatus rollout_impl(const Scenario& sc, const TG& target, const GainsT<T>
     observe(Sample<T>{k, t, true, X, tg, u, motor_outputs(p, X, u.V_r, u.V_l)});
 
     TargetSample ts = tg;  // target at the current sub-step start
+    T cj = c, sj = s;      // heading cos/sin at the sub-step start
+    T cs, ss;              // ... and at the current stage
     for (int j = 0; j < m; ++j) {
       const double tj = t + j * h;
       const TargetSample tmid = target.at(tj + 0.5 * h);
       const TargetSample tend = j + 1 == m ? target.at(t_next) : target.at(tj + h);
-      k1 = j == 0 ? plant_derivative(p, X, c, s, u.V_r, u.V_l, u.zdot_r, u.zdot_l) : rhs(X, ts);
+      if (j > 0) {
+        cj = cos(X[kPhi]);
+        sj = sin(X[kPhi]);
+      }
+      k1 = j == 0 ? plant_derivative(p, X, c, s, u.V_r, u.V_l, u.zdot_r, u.zdot_l) : rhs(X, ts, cj, sj);
+      // The stages' headings differ from the sub-step start by a small increment;
+      // rotate (cj, sj) by it instead of calling cos and sin (see stage_heading).
       axpy(tmp, X, 0.5 * h, k1);
-      k2 = rhs(tmp, tmid);
+      stage_heading(cj, sj, X[kPhi], T(0.5 * h * k1[kPhi]), tmp[kPhi], cs, ss);
+      k2 = rhs(tmp, tmid, cs, ss);
       axpy(tmp, X, 0.5 * h, k2);
-      k3 = rhs(tmp, tmid);
+      stage_heading(cj, sj, X[kPhi], T(0.5 * h * k2[kPhi]), tmp[kPhi], cs, ss);
+      k3 = rhs(tmp, tmid, cs, ss);
       axpy(tmp, X, h, k3);
-      k4 = rhs(tmp, tend);
+      stage_heading(cj, sj, X[kPhi], T(h * k3[kPhi]), tmp[kPhi], cs, ss);
+      k4 = rhs(tmp, tend, cs, ss);
       for (int i = 0; i < kStateSize; ++i) tmp[i] = X[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
       if (state_is_bad(tmp, v_limit)) return {k, true};
       X = tmp;

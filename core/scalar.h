@@ -10,6 +10,14 @@
 #include <cmath>
 #include <type_traits>
 
+/// Forces inlining of the small functions of the RK4 stage (the compiler's
+/// heuristics leave them as calls, which costs about a tenth of a step).
+#if defined(__GNUC__)
+#define DDTUNE_INLINE inline __attribute__((always_inline))
+#else
+#define DDTUNE_INLINE inline
+#endif
+
 namespace ddtune {
 
 /// The plain value of a scalar: the number itself for arithmetic types, `.a` for Jets.
