@@ -129,11 +129,20 @@ LocalSensitivity local_sensitivity(const TuningProblem& problem, const SearchSpa
       L.terms.push_back(std::move(term));
     }
   }
-  // Gauss-Newton in the search coordinates of the free gains.
-  SearchSpace at = space;
+  // Gauss-Newton in log10 coordinates of the free gains (whatever the search
+  // scale), at the gains as given (no clamping into the tuning bounds); a gain
+  // that is not positive has no log and is left out of the fit.
+  SearchSpace at;
   at.start = g;
+  for (FreeGain f : space.free) {
+    if (!(g[f.index] > 0)) continue;
+    f.scale = GainScale::kLog;
+    at.free.push_back(f);
+  }
   const int p = at.dim();
-  std::vector<double> x = at.coordinates(g);
+  std::vector<double> x;
+  for (const FreeGain& f : at.free) x.push_back(std::log10(g[f.index]));
+  if (p == 0) return L;
   Jet6 xj[6];
   for (int j = 0; j < p; ++j) xj[j] = Jet6(x[static_cast<std::size_t>(j)], j);
   std::vector<Jet6> r;
