@@ -30,17 +30,6 @@ std::string type_name(const json& v) {
   return "null";
 }
 
-// Merges `patch` over `base`: objects recursively, everything else replaced.
-void merge_over(json& base, const json& patch) {
-  if (!base.is_object() || !patch.is_object()) {
-    base = patch;
-    return;
-  }
-  for (auto it = patch.begin(); it != patch.end(); ++it) {
-    if (base.contains(it.key())) merge_over(base[it.key()], it.value());
-    else base[it.key()] = it.value();
-  }
-}
 
 Vec2 vec2(const StrictObject& o, const std::string& key) {
   const std::vector<double> v = o.numbers(key, 2, 2);
@@ -226,6 +215,17 @@ void StrictObject::finish() const {
 }
 
 // ---------------------------------------------------------------- documents
+
+void merge_over(json& base, const json& patch) {
+  if (!base.is_object() || !patch.is_object()) {
+    base = patch;
+    return;
+  }
+  for (auto it = patch.begin(); it != patch.end(); ++it) {
+    if (base.contains(it.key())) merge_over(base[it.key()], it.value());
+    else base[it.key()] = it.value();
+  }
+}
 
 json parse_json_text(const std::string& text, const std::string& source) {
   try {

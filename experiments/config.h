@@ -49,6 +49,10 @@ struct Config {
 /// Profiles compiled into the program: (name, JSON text).
 const std::vector<std::pair<std::string, std::string>>& bundled_profiles();
 
+/// Merges `patch` over `base`: objects key by key, recursively; anything else
+/// (arrays included) replaced. RFC 7386 without null deletion.
+void merge_over(nlohmann::json& base, const nlohmann::json& patch);
+
 /// Resolves `base` chains of a document read from `dir` (for relative bases).
 nlohmann::json resolve_base(nlohmann::json doc, const std::filesystem::path& dir);
 

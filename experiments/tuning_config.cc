@@ -21,17 +21,7 @@ const json& default_document() {
 
 const json& default_tuning() { return default_document().at("tuning"); }
 
-// `patch` over `base`, objects merged key by key, everything else replaced.
-void merge_into(json& base, const json& patch) {
-  if (!base.is_object() || !patch.is_object()) {
-    base = patch;
-    return;
-  }
-  for (auto it = patch.begin(); it != patch.end(); ++it) {
-    if (base.contains(it.key())) merge_into(base[it.key()], it.value());
-    else base[it.key()] = it.value();
-  }
-}
+
 
 MetricId metric_at(const std::string& name, const std::string& where) {
   const MetricId id = metric_from_name(name);
@@ -126,7 +116,7 @@ Config tuning_config_from(json user, const std::filesystem::path& dir) {
   // would mix two target types' parameters).
   if (user.is_object() && user.contains("target")) doc.erase("target");
   // A user's own scenarios replace the default ones; their other tuning keys merge.
-  merge_into(doc, user);
+  merge_over(doc, user);
   return parse_config(doc);
 }
 

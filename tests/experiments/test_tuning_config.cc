@@ -18,6 +18,7 @@
 
 #include "experiments/tuning_config.h"
 #include "tests/support/fixtures.h"
+#include "tests/support/process.h"
 
 using namespace ddtune;
 using nlohmann::json;
@@ -82,69 +83,13 @@ json without(const std::string& ptr) {
 
 // ------------------------------------------------------------- the command line
 
-struct TempDir {
-  fs::path path;
-  explicit TempDir(const std::string& test_name)
-      : path(fs::path("/tmp") / ("ddtune_" + test_name + "_" + std::to_string(::getpid()))) {
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-  fs::path write(const std::string& name, const std::string& text) const {
-    const fs::path p = path / name;
-    std::ofstream(p, std::ios::binary) << text;
-    return p;
-  }
-};
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-std::string quoted(const fs::path& p) {
-  std::string s(1, '\'');
-  s += p.string();
-  s += '\'';
-  return s;
-}
-
-struct RunResult {
-  int status = -1;
-  std::string err;
-};
-
-/// Runs `ENV ddtune ARGS` with stdout and stderr captured in files of `tmp`.
-RunResult run_ddtune(const TempDir& tmp, const std::string& env, const std::string& args) {
-  const fs::path out = tmp.path / "stdout.txt", err = tmp.path / "stderr.txt";
-  const std::string cmd = env + " '" + DDTUNE_EXE + "' " + args + " >" + quoted(out) + " 2>" + quoted(err);
-  const int rc = std::system(cmd.c_str());
-  RunResult r;
-  r.status = (rc != -1 && WIFEXITED(rc)) ? WEXITSTATUS(rc) : -1;
-  r.err = slurp(err);
-  fs::remove(out);
-  fs::remove(err);
-  return r;
-}
-
-int files_in(const fs::path& dir) {
-  if (!fs::exists(dir)) return 0;
-  int n = 0;
-  for (const auto& e : fs::recursive_directory_iterator(dir))
-    if (!e.is_directory()) ++n;
-  return n;
-}
-
-int count_lines(const std::string& s) {
-  int n = 0;
-  for (char c : s) n += c == '\n';
-  return n;
-}
+using test::TempDir;
+using test::slurp;
+using test::quoted;
+using test::RunResult;
+using test::run_ddtune;
+using test::files_in;
+using test::count_lines;
 
 /// `j` without every object key whose name contains "wall" (measured times).
 json without_wall_times(const json& j) {
