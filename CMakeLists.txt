@@ -74,5 +74,8 @@ target_include_directories(ddtune_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(ddtune_tests PRIVATE DDTUNE_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
                                                 DDTUNE_EXE="$<TARGET_FILE:ddtune>")
 add_dependencies(ddtune_tests ddtune)
-include(doctest)
-doctest_discover_tests(ddtune_tests)
+# One CTest entry per test folder, each running every doctest case of its files
+# (doctest_discover_tests mangles test names that contain commas).
+foreach(dir core cost tuner experiments)
+  add_test(NAME ${dir} COMMAND ddtune_tests --source-file=*tests/${dir}/* --no-version=true)
+endforeach()

@@ -112,12 +112,11 @@ ordered_json run_comparison(const Config& cfg, const TuningSetup& setup, const s
                      return evaluate_fixed(p, cfg.gains, "paper");
                    }});
   specs.push_back({"staircase", [&cfg](const TuningProblem& p, const SearchSpace& s, const TunerOptions& o) {
-                     // The staircase spends about 40 evaluations on each of five steps and 80 on
-                     // step 6, on its own criteria; its entry is scored on the combined cost.
+                     // The same staircase as `ddtune staircase` (its default budget per step,
+                     // about 190 evaluations on its own criteria); scored on the combined cost.
                      const auto t0 = std::chrono::steady_clock::now();
                      StaircaseOptions so;
                      so.seed = o.seed;
-                     so.budget_per_step = std::max(10L, o.budget / 7);
                      const StaircaseResult r = staircase_for(cfg, so);
                      TuneSummary t = evaluate_fixed(p, r.final_gains, "staircase");
                      t.evaluations = r.evaluations;

@@ -74,7 +74,7 @@ TuneSummary run_ceres(const TuningProblem& problem, const SearchSpace& space, co
   so.function_tolerance = 1e-10;
   so.parameter_tolerance = options.xtol_rel;
   ceres::Solver::Summary cs;
-  FLAGS_minloglevel = google::GLOG_ERROR;  // the budget stop is reported in details, not on stderr
+  FLAGS_minloglevel = google::GLOG_FATAL;  // a budget stop logs an ERROR; it is reported in details instead
   ceres::Solve(so, &cp, &cs);
   TuneSummary s = obj.summary("ceres");
   s.details = {{"brief_report", cs.BriefReport()},
