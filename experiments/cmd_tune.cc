@@ -59,9 +59,11 @@ void register_tune(CLI::App& app, Commands& cmds) {
                    setup.space.dim());
       TuneSummary s;
       nlohmann::ordered_json robust_report;
+      const SensitivityOptions so = parse_sensitivity(cfg, setup.problem);
+      // The robust cost's samples use seed + 1, so the comparison below runs on fresh ones.
+      const TuningProblem rp =
+          o->robust ? robust_problem(setup.problem, so.uncertain, o->robust_samples, so.seed + 1) : TuningProblem{};
       if (o->robust) {
-        const SensitivityOptions so = parse_sensitivity(cfg, setup.problem);
-        const TuningProblem rp = robust_problem(setup.problem, so.uncertain, o->robust_samples, so.seed + 1);
         std::fprintf(stderr, "tune: robust cost = mean over %ld robot samples (%zu scenario runs per evaluation)\n",
                      o->robust_samples, rp.scenarios.size());
         const TuneSummary nominal = tune(setup.problem, setup.space, setup.options);
@@ -86,9 +88,7 @@ void register_tune(CLI::App& app, Commands& cmds) {
       } else {
         s = tune(setup.problem, setup.space, setup.options);
       }
-      auto j = summary_to_json(s, o->robust ? robust_problem(setup.problem, parse_sensitivity(cfg, setup.problem).uncertain,
-                                                             o->robust_samples, parse_sensitivity(cfg, setup.problem).seed + 1)
-                                            : setup.problem);
+      auto j = summary_to_json(s, o->robust ? rp : setup.problem);
       if (o->robust) j["robust"] = robust_report;
       j["start_gains"] = gains_to_json(setup.space.start);
       j["problem"] = problem_to_json(setup.problem);
