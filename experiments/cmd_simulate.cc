@@ -1,5 +1,7 @@
 #include "experiments/commands.h"
+#include "experiments/sensitivity_report.h"
 #include "experiments/simulate.h"
+#include "experiments/tuning_config.h"
 
 namespace ddtune {
 
@@ -12,6 +14,12 @@ void register_simulate(CLI::App& app, Commands& cmds) {
   sub->callback([&cmds, config, out] {
     cmds.run = [config, out] {
       const Config cfg = load_config(*config);
+      // simulate does not use the tuning and sensitivity sections, but a typo in
+      // them must not pass silently: check them as the tuning commands would.
+      if (!cfg.tuning.is_null() || !cfg.sensitivity.is_null()) {
+        const Config tc = load_tuning_config(*config);
+        parse_sensitivity(tc, parse_tuning(tc).problem);
+      }
       write_simulation(*out, run_simulation(cfg));
       return 0;
     };

@@ -73,7 +73,7 @@ std::string convergence_script(const std::vector<CompareEntry>& entries) {
   s += "set terminal pngcairo size 1100,700 font 'Sans,11'\nset output 'comparison_convergence.png'\n";
   s += "set termoption noenhanced\nset grid\nset key outside right\nset logscale xy\n";
   s += "set xlabel 'cost evaluations'\nset ylabel 'best merit (combined cost) so far'\n";
-  s += "set title 'Best cost against evaluations, same problem and budget for every method" +
+  s += "set title 'Best cost against evaluations, same problem and budget for every optimiser" +
        (off.empty() ? std::string() : "\\n(off scale: " + off + ")") + "'\n";
   s += "set yrange [" + format_double(0.95 * lo) + ":" + format_double(1.5 * start) + "]\n";
   s += "names = '" + names + "'\n";

@@ -6,6 +6,8 @@
 #include <system_error>
 #include <unistd.h>
 
+#include <vector>
+
 namespace ddtune {
 
 const char* const kTrajectoryColumns =
@@ -42,21 +44,56 @@ nlohmann::json metrics_to_json(const Metrics& m) {
   return j;
 }
 
-void write_file_atomic(const std::filesystem::path& path, const std::string& content) {
-  const std::filesystem::path tmp =
-      path.parent_path() / ("." + path.filename().string() + ".tmp" + std::to_string(::getpid()));
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error("cannot write " + tmp.string());
+namespace {
+
+std::filesystem::path temp_name(const std::filesystem::path& path) {
+  return path.parent_path() / ("." + path.filename().string() + ".tmp" + std::to_string(::getpid()));
+}
+
+void write_temp(const std::filesystem::path& tmp, const std::string& content) {
+  std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+  if (out) {
     out.write(content.data(), static_cast<std::streamsize>(content.size()));
     out.flush();
-    if (!out) {
-      std::error_code ec;
-      std::filesystem::remove(tmp, ec);
-      throw std::runtime_error("cannot write " + tmp.string());
+  }
+  if (!out) {
+    std::error_code ec;
+    std::filesystem::remove(tmp, ec);
+    throw std::runtime_error("cannot write " + tmp.string());
+  }
+}
+
+}  // namespace
+
+void write_files_atomic(const std::vector<std::pair<std::filesystem::path, std::string>>& files) {
+  std::vector<std::filesystem::path> temps;
+  std::error_code ec;
+  try {
+    for (const auto& [path, content] : files) {
+      temps.push_back(temp_name(path));
+      write_temp(temps.back(), content);
+    }
+  } catch (...) {
+    for (const auto& t : temps) std::filesystem::remove(t, ec);
+    throw;
+  }
+  // All written: now rename. If one rename fails, undo the ones done and drop
+  // the remaining temporaries, so a reader finds either every file or none new.
+  for (std::size_t i = 0; i < files.size(); ++i) {
+    std::filesystem::rename(temps[i], files[i].first, ec);
+    if (ec) {
+      const std::string what = "cannot rename " + temps[i].string() + " to " + files[i].first.string() + ": " +
+                               ec.message();
+      std::error_code ignore;
+      for (std::size_t j = 0; j < i; ++j) std::filesystem::remove(files[j].first, ignore);
+      for (std::size_t j = i; j < files.size(); ++j) std::filesystem::remove(temps[j], ignore);
+      throw std::runtime_error(what);
     }
   }
-  std::filesystem::rename(tmp, path);
+}
+
+void write_file_atomic(const std::filesystem::path& path, const std::string& content) {
+  write_files_atomic({{path, content}});
 }
 
 TrajectoryWriter::TrajectoryWriter(long output_every) : every_(output_every) {

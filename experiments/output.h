@@ -6,6 +6,8 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "core/metrics.h"
 
@@ -19,6 +21,10 @@ nlohmann::json metrics_to_json(const Metrics& m);
 
 /// Writes `content` to `path` atomically (temporary file + rename).
 void write_file_atomic(const std::filesystem::path& path, const std::string& content);
+
+/// Writes several files all or nothing: every temporary first, then the
+/// renames; on any failure no temporary and no new file is left.
+void write_files_atomic(const std::vector<std::pair<std::filesystem::path, std::string>>& files);
 
 /// Observer that renders trajectory.csv rows (INTERFACE.md column order).
 class TrajectoryWriter {

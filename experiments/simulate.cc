@@ -25,8 +25,8 @@ void make_output_dir(const std::filesystem::path& dir, const std::string& option
 
 void write_simulation(const std::filesystem::path& dir, const SimulationOutput& out) {
   make_output_dir(dir, "--out");
-  write_file_atomic(dir / "trajectory.csv", out.trajectory_csv);
-  write_file_atomic(dir / "metrics.json", metrics_to_json(out.metrics).dump(2) + "\n");
+  write_files_atomic({{dir / "trajectory.csv", out.trajectory_csv},
+                      {dir / "metrics.json", metrics_to_json(out.metrics).dump(2) + "\n"}});
 }
 
 }  // namespace ddtune

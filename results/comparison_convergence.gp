@@ -7,7 +7,7 @@ set key outside right
 set logscale xy
 set xlabel 'cost evaluations'
 set ylabel 'best merit (combined cost) so far'
-set title 'Best cost against evaluations, same problem and budget for every method\n(off scale: staircase 9843.417437364054)'
+set title 'Best cost against evaluations, same problem and budget for every optimiser\n(off scale: staircase 9843.417437364054)'
 set yrange [2.3380072116136317:5.4054052339768415]
 names = 'paper staircase GN_CRS2_LM GN_ISRES multistart LN_BOBYQA LN_SBPLX LD_LBFGS ceres'
 plot for [i=0:8] 'comparison_history.dat' index i using 1:2 with steps lw 2 title word(names, i+1), \
