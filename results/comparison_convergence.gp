@@ -4,11 +4,12 @@ set output 'comparison_convergence.png'
 set termoption noenhanced
 set grid
 set key outside right
-set logscale xy
+set logscale x
 set xlabel 'cost evaluations'
 set ylabel 'best merit (combined cost) so far'
-set title 'Best cost against evaluations, same problem and budget for every optimiser\n(off scale: staircase 9843.417437364054)'
+set title "Best cost against evaluations, same problem and budget for every optimiser\n(off scale: staircase 9843)"
 set yrange [2.3380072116136317:5.4054052339768415]
 names = 'paper staircase GN_CRS2_LM GN_ISRES multistart LN_BOBYQA LN_SBPLX LD_LBFGS ceres'
-plot for [i=0:8] 'comparison_history.dat' index i using 1:2 with steps lw 2 title word(names, i+1), \
-     for [i=0:8] 'comparison_history.dat' index i using 1:2 with points pt 7 ps 0.6 lc i+1 notitle
+colors = '#1f77b4 #ff7f0e #2ca02c #d62728 #9467bd #8c564b #e377c2 #7f7f7f #bcbd22 #17becf'
+plot for [i=0:8] 'comparison_history.dat' index i using 1:2 with steps lw 2 lc rgb word(colors, i % 10 + 1) title word(names, i+1), \
+     for [i=0:8] 'comparison_history.dat' index i using 1:2 with points pt 7 ps 0.6 lc rgb word(colors, i % 10 + 1) notitle
