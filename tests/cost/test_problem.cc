@@ -22,6 +22,7 @@
 
 #include "cost/problem.h"
 #include "tests/support/fixtures.h"
+#include "tests/support/problems.h"
 #include "tuner/tuner.h"
 
 using namespace ddtune;
@@ -43,15 +44,7 @@ Config circle_config(double duration, json extra = json::object()) {
   return test::paper_config(patch);
 }
 
-TuningProblem one_scenario(const Scenario& sc, std::vector<CostTerm> terms) {
-  TuningProblem p;
-  CostScenario cs;
-  cs.name = "circle";
-  cs.scenario = sc;
-  cs.terms = std::move(terms);
-  p.scenarios.push_back(cs);
-  return p;
-}
+using test::one_scenario;
 
 }  // namespace
 

@@ -15,6 +15,7 @@
 
 #include "cost/problem.h"
 #include "tests/support/fixtures.h"
+#include "tests/support/problems.h"
 #include "tuner/batch.h"
 #include "tuner/compare.h"
 #include "tuner/tuner.h"
@@ -37,15 +38,7 @@ Config circle_config(double duration) {
          {"phase", 0.0}}}});
 }
 
-TuningProblem one_scenario(const Scenario& sc, std::vector<CostTerm> terms) {
-  TuningProblem p;
-  CostScenario cs;
-  cs.name = "circle";
-  cs.scenario = sc;
-  cs.terms = std::move(terms);
-  p.scenarios.push_back(cs);
-  return p;
-}
+using test::one_scenario;
 
 int gain_index(const char* name) {
   for (int i = 0; i < Gains::kSize; ++i)
