@@ -134,6 +134,12 @@ TuneSummary Objective::summary(const std::string& method) const {
   TuneSummary s;
   s.method = method;
   s.gains = best_x_.empty() ? space_.start : space_.gains(best_x_);
+  // When the best point is the warm start itself, report the start's gains
+  // exactly rather than through log10 and back (0.03, not 0.029999999999999999).
+  bool start_inside = true;
+  for (const FreeGain& f : space_.free)
+    start_inside = start_inside && space_.start[f.index] >= f.lower && space_.start[f.index] <= f.upper;
+  if (start_inside && best_x_ == space_.coordinates(space_.start)) s.gains = space_.start;
   s.evaluation = evaluate(problem_, s.gains);
   s.cost = s.evaluation.cost;
   s.merit = merit_of(s.evaluation);
