@@ -11,6 +11,14 @@ endif()
 # -march=native: results must be the same bits on every machine of this kind.
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 add_compile_options(-Wall -Wextra -fno-math-errno)
+# GCC 12 at -O3 reports -Warray-bounds and -Wrestrict inside libstdc++'s
+# std::map and std::string when nlohmann::json initializer lists are inlined
+# (GCC bugs 105651, 107138), and -Wmaybe-uninitialized on std::optional
+# members (GCC bug 80635): false positives in system headers that a user
+# cannot act on, so a newcomer's build stays quiet.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_GREATER_EQUAL 12)
+  add_compile_options(-Wno-array-bounds -Wno-restrict -Wno-maybe-uninitialized)
+endif()
 # JSON pointers in nlohmann errors; must be the same in every target (it changes the ABI).
 add_compile_definitions(JSON_DIAGNOSTICS=1)
 
@@ -24,12 +32,12 @@ find_package(CLI11 REQUIRED)
 
 # core/: the simulation, Eigen only.
 add_library(ddtune_core
-  core/params.cc core/rng.cc core/scenario.cc core/target.cc)
+  core/limits.cc core/params.cc core/rng.cc core/scenario.cc core/target.cc)
 target_include_directories(ddtune_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ddtune_core PUBLIC Eigen3::Eigen)
 
 # cost/: metrics to costs, constraints and residuals.
-add_library(ddtune_cost cost/problem.cc)
+add_library(ddtune_cost cost/problem.cc cost/requirements.cc cost/robot_problem.cc)
 target_link_libraries(ddtune_cost PUBLIC ddtune_core)
 
 # tuner/: search spaces, NLopt and Ceres adapters, the staircase, comparisons.

@@ -1,6 +1,7 @@
 #include "cost/problem.h"
 
 #include <array>
+#include <cstdio>
 #include <utility>
 
 namespace ddtune {
@@ -44,6 +45,18 @@ std::vector<std::string> metric_names() {
   std::vector<std::string> out;
   for (const auto& [m, n] : kMetricNames) out.emplace_back(n);
   return out;
+}
+
+std::string describe(const RobustObjective& r) {
+  switch (r.kind) {
+    case RobustObjective::kCvar: {
+      char buf[48];
+      std::snprintf(buf, sizeof buf, "CVaR(%g)", r.alpha);
+      return buf;
+    }
+    case RobustObjective::kWorst: return "worst case";
+    default: return "mean";
+  }
 }
 
 std::size_t constraint_count(const TuningProblem& p) {

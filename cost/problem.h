@@ -20,12 +20,15 @@
 // the gradient of the smooth pieces only (tuner/README in docs/TUNING.md).
 #pragma once
 
+#include <algorithm>
+#include <cmath>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "core/metrics.h"
 #include "core/rollout.h"
+#include "core/scalar.h"
 #include "core/scenario.h"
 
 namespace ddtune {
@@ -65,18 +68,45 @@ struct CostScenario {
   std::vector<CostTerm> terms;
 };
 
+/// How the samples of a robust problem combine (tune --robust): the mean cost,
+/// CVaR_alpha (the mean of the worst ceil((1 - alpha) N) of N samples), or the
+/// worst sample. CVaR and worst are Lipschitz, not smooth, in the gains.
+struct RobustObjective {
+  enum Kind { kMean, kCvar, kWorst } kind = kMean;
+  double alpha = 0.9;
+};
+/// "mean", "CVaR(0.9)", "worst case"
+std::string describe(const RobustObjective& r);
+
 struct TuningProblem {
   std::vector<CostScenario> scenarios;
   std::vector<Constraint> constraints;
   double divergence_penalty = 100;  ///< P
   double residual_period = 0.1;     ///< spacing of tracking residual samples [s]
+  /// A robust problem: scenario s is a run of robot sample sample_of[s] (0 ..
+  /// samples - 1), weights already divided by `samples`; empty for one robot.
+  /// The cost is the sum of the weighted scenario costs for kMean, and samples
+  /// times the CVaR or the maximum of the per-sample sums otherwise.
+  std::vector<int> sample_of;
+  int samples = 1;
+  RobustObjective robust;
 };
 
-/// The value of a metric as used in costs: null times become the duration,
-/// other nulls are absent.
+/// The value of a metric as used in costs: null times (never arrived, never
+/// settled) become the duration, times 1 + log10(final_error / radius) when an
+/// arrival radius is given (final_error >= radius whenever such a time is
+/// null), so that a search far from settling still sees which way is better
+/// rather than a plateau; other nulls are absent.
 template <typename T>
-std::optional<T> metric_value(const MetricsT<T>& m, MetricId id, double duration) {
-  auto time = [&](const std::optional<double>& t) { return std::optional<T>(T(t ? *t : duration)); };
+std::optional<T> metric_value(const MetricsT<T>& m, MetricId id, double duration, double radius = 0) {
+  auto time = [&](const std::optional<double>& t) -> std::optional<T> {
+    if (t) return T(*t);
+    if (radius > 0 && m.final_error && value_of(*m.final_error) > radius) {
+      using std::log10;
+      return T(duration) * (T(1.0) + log10(*m.final_error / radius));
+    }
+    return T(duration);
+  };
   switch (id) {
     case MetricId::kRmsError: return m.rms_error;
     case MetricId::kMaxError: return m.max_error;
@@ -118,8 +148,29 @@ T scenario_cost(const CostScenario& cs, const MetricsT<T>& m, const RolloutStatu
   if (st.diverged) return T(penalty * (2.0 - static_cast<double>(st.steps_done) / static_cast<double>(n)));
   T c(0.0);
   for (const CostTerm& t : cs.terms)
-    if (auto v = metric_value(m, t.metric, cs.scenario.sim.duration)) c += (t.weight / t.scale) * *v;
+    if (auto v = metric_value(m, t.metric, cs.scenario.sim.duration, cs.scenario.sim.arrival_radius))
+      c += (t.weight / t.scale) * *v;
   return c;
+}
+
+/// CVaR or worst of the per-sample costs (see TuningProblem::sample_of).
+template <typename T>
+T robust_cost(const TuningProblem& p, const std::vector<T>& scenario_cost) {
+  std::vector<T> sample(static_cast<std::size_t>(p.samples), T(0.0));
+  for (std::size_t s = 0; s < scenario_cost.size(); ++s)
+    sample[static_cast<std::size_t>(p.sample_of[s])] += p.scenarios[s].weight * scenario_cost[s];
+  // Largest first; ties by index, so the order (and the Jet picked) is deterministic.
+  std::vector<std::size_t> order(sample.size());
+  for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return value_of(sample[a]) > value_of(sample[b]); });
+  const double n = static_cast<double>(p.samples);
+  std::size_t tail = 1;
+  if (p.robust.kind == RobustObjective::kCvar)
+    tail = std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil((1.0 - p.robust.alpha) * n - 1e-9)));
+  T sum(0.0);
+  for (std::size_t k = 0; k < tail; ++k) sum += sample[order[k]];
+  return sum * (n / static_cast<double>(tail));
 }
 }  // namespace detail
 
@@ -136,6 +187,7 @@ Evaluation<T> evaluate(const TuningProblem& p, const GainsT<T>& g) {
     e.cost += cs.weight * e.scenario_cost.back();
     e.diverged = e.diverged || st.diverged;
   }
+  if (!p.sample_of.empty() && p.robust.kind != RobustObjective::kMean) e.cost = detail::robust_cost(p, e.scenario_cost);
   for (const Constraint& c : p.constraints) {
     for (std::size_t s = 0; s < p.scenarios.size(); ++s) {
       if (c.scenario >= 0 && static_cast<std::size_t>(c.scenario) != s) continue;
@@ -143,7 +195,8 @@ Evaluation<T> evaluate(const TuningProblem& p, const GainsT<T>& g) {
         e.constraints.push_back(T(1.0));
         continue;
       }
-      const auto v = metric_value(e.metrics[s], c.metric, p.scenarios[s].scenario.sim.duration);
+      const SimOptions& sim = p.scenarios[s].scenario.sim;
+      const auto v = metric_value(e.metrics[s], c.metric, sim.duration, sim.arrival_radius);
       e.constraints.push_back(v ? T(*v / c.max - 1.0) : T(-1.0));
     }
   }

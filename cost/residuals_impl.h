@@ -67,7 +67,7 @@ void residuals(const TuningProblem& p, const GainsT<T>& g, std::vector<T>& out, 
         out[pos++] = T(std::sqrt(cs.weight * p.divergence_penalty));
         continue;
       }
-      const auto v = metric_value(m, t.metric, sc.sim.duration);
+      const auto v = metric_value(m, t.metric, sc.sim.duration, sc.sim.arrival_radius);
       out[pos++] = v ? safe_sqrt(T(cs.weight * t.weight / t.scale) * *v) : T(0.0);
     }
   }

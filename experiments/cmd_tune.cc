@@ -1,5 +1,4 @@
 // `ddtune tune CONFIG.json --method M`: tune the gains for the configured robot.
-#include <algorithm>
 #include <cstdio>
 
 #include "experiments/commands.h"
@@ -11,97 +10,139 @@
 
 namespace ddtune {
 
+namespace {
+
+struct Opts {
+  std::string config, out = ".";
+  TuneOverrides overrides;
+  bool robust = false;
+  long robust_samples = 8;
+  std::string robust_objective = "mean";
+};
+
+void print_gains(const char* label, const Gains& g) {
+  std::fprintf(stderr, "tune: %s K1 %.4g K2 %.4g K3 %.4g K4 %.4g KP_tau %.4g KI_tau %.4g\n", label, g.K1, g.K2, g.K3,
+               g.K4, g.KP_tau, g.KI_tau);
+}
+
+nlohmann::ordered_json robust_stats(const Robustness& r) {
+  return {{"nominal_cost", r.nominal}, {"mean", r.mean},   {"stddev", r.stddev},
+          {"worst", r.worst},          {"cvar", r.cvar},   {"diverged_fraction", r.diverged_fraction},
+          {"median", r.quantiles[2].second}};
+}
+
+int run_tune(const Opts& o) {
+  const Config cfg = load_tuning_config(o.config);
+  TuningSetup setup = parse_tuning(cfg);
+  apply_overrides(setup, o.overrides);
+  make_output_dir(o.out, "--out");
+  for (const std::string& w : setup.warnings) std::fprintf(stderr, "tune: warning: %s\n", w.c_str());
+  std::fprintf(stderr, "tune: %s, budget %ld evaluations, %zu scenarios%s, %d free gains, %zu requirements\n",
+               setup.options.method.c_str(), setup.options.budget, setup.problem.scenarios.size(),
+               setup.from_default ? " (robot-relative defaults)" : "", setup.space.dim(), setup.requirements.size());
+  Progress progress("tune", setup.options.budget * (o.robust ? 2 : 1));
+  setup.options.progress = &progress;
+
+  TuneSummary s;
+  nlohmann::ordered_json robust_report;
+  const SensitivityOptions so = parse_sensitivity(cfg, setup.problem);
+  RobustObjective objective;
+  objective.kind = o.robust_objective == "cvar" ? RobustObjective::kCvar
+                   : o.robust_objective == "worst" ? RobustObjective::kWorst
+                                                   : RobustObjective::kMean;
+  objective.alpha = so.cvar_alpha;
+  // The robust cost's samples use seed + 1, so the comparison below runs on fresh ones.
+  const TuningProblem rp = o.robust ? robust_problem(setup.problem, so.uncertain, o.robust_samples, so.seed + 1, objective)
+                                    : TuningProblem{};
+  if (o.robust) {
+    std::fprintf(stderr, "tune: robust cost = %s over %ld robot samples (%zu scenario runs per evaluation)\n",
+                 describe(objective).c_str(), o.robust_samples, rp.scenarios.size());
+    const TuneSummary nominal = tune(setup.problem, setup.space, setup.options);
+    s = tune(rp, setup.space, setup.options);
+    // Both on the same fresh samples (the sensitivity seed, not the ones tuned on).
+    const Robustness rn = robustness(setup.problem, nominal.gains, so);
+    const Robustness rr = robustness(setup.problem, s.gains, so);
+    robust_report = {{"robust_samples", o.robust_samples},
+                     {"evaluation_samples", so.samples},
+                     {"objective", describe(objective) + " over the robust samples"},
+                     {"nominal_gains", gains_to_json(nominal.gains)},
+                     {"robust_gains", gains_to_json(s.gains)},
+                     {"nominal_gains_on_samples", robust_stats(rn)},
+                     {"robust_gains_on_samples", robust_stats(rr)}};
+    std::fprintf(stderr, "tune: on %ld fresh samples: nominal gains mean %.4g cvar %.4g worst %.4g; robust gains mean %.4g cvar %.4g worst %.4g\n",
+                 so.samples, rn.mean, rn.cvar, rn.worst, rr.mean, rr.cvar, rr.worst);
+  } else {
+    s = tune(setup.problem, setup.space, setup.options);
+  }
+  progress.flush();
+
+  // The outcome on the nominal robot: start against tuned, and the requirements.
+  const Evaluation<double> start = evaluate(setup.problem, setup.space.start);
+  const Evaluation<double> tuned = evaluate(setup.problem, s.gains);
+  const std::vector<RequirementResult> req = check_requirements(setup.problem, setup.requirements, tuned);
+  std::vector<std::string> warnings = setup.warnings;
+  for (const std::string& w : s.warnings) warnings.push_back(w);
+  if (!all_pass(req)) warnings.push_back("the tuned gains fail some requirements (table above); try a larger --budget, "
+                                         "wider tuning.bounds or looser requirements");
+
+  auto j = summary_to_json(s, o.robust ? rp : setup.problem);
+  if (o.robust) {
+    j["robust"] = robust_report;
+    j["nominal_cost"] = tuned.cost;
+  }
+  j["start_gains"] = gains_to_json(setup.space.start);
+  j["start_cost"] = start.cost;
+  j["requirements"] = requirements_to_json(req);
+  j["requirements_pass"] = all_pass(req);
+  j["requirement_margin"] = setup.requirement_margin;
+  j["warnings"] = warnings;
+  j["seed"] = setup.options.seed;
+  j["budget"] = setup.options.budget;
+  j["problem"] = problem_to_json(setup.problem);
+  write_file_atomic(std::filesystem::path(o.out) / "tuning.json", j.dump(2) + "\n");
+  write_file_atomic(std::filesystem::path(o.out) / "tuned_config.json",
+                    tuned_config_json(cfg, setup.problem, s.gains).dump(2) + "\n");
+
+  std::fprintf(stderr, "tune: %ld evaluations in %.1f s\n", s.evaluations, s.wall_time_s);
+  print_gains("start", setup.space.start);
+  print_gains("tuned", s.gains);
+  const auto passed = [&](const Evaluation<double>& e) {
+    long n = 0;
+    for (const RequirementResult& r : check_requirements(setup.problem, setup.requirements, e)) n += r.pass;
+    return n;
+  };
+  std::fprintf(stderr, "tune: start gains: cost %.6g, %ld of %zu requirements pass; tuned: cost %.6g, %ld pass\n",
+               start.cost, passed(start), req.size(), tuned.cost, passed(tuned));
+  std::fprintf(stderr, "tune: requirements (%s):\n%s", all_pass(req) ? "all pass" : "SOME FAIL",
+               requirements_table(req).c_str());
+  for (const std::string& w : warnings) std::fprintf(stderr, "tune: warning: %s\n", w.c_str());
+  return 0;
+}
+
+}  // namespace
+
 void register_tune(CLI::App& app, Commands& cmds) {
   auto* sub = app.add_subcommand(
       "tune",
-      "Tune the gains for the configured robot on the tuning problem (the config's `tuning` section, or the bundled "
-      "default scenarios); write tuning.json and tuned_config.json (ready for `simulate`)");
-  struct Opts {
-    std::string config, out = ".", method;
-    long budget = 0;
-    long seed = -1;
-    bool robust = false;
-    long robust_samples = 8;
-  };
+      "Tune the gains for the configured robot on the tuning problem (the config's `tuning` section, or scenarios "
+      "derived from the robot's own limits), check the requirements; write tuning.json and tuned_config.json (ready "
+      "for `simulate`)");
   auto o = std::make_shared<Opts>();
   sub->add_option("config", o->config, "configuration file; robot and motor suffice")->required();
   sub->add_option("--out", o->out, "output folder")->capture_default_str();
-  std::string methods;
-  for (const auto& m : tuner_methods()) methods += (methods.empty() ? "" : ", ") + m;
-  sub->add_option("--method", o->method, "tuning method (default: the config's tuning.method, else multistart): " + methods);
-  sub->add_option("--budget", o->budget, "maximum cost evaluations (default: tuning.budget, else 300)");
-  sub->add_option("--seed", o->seed, "seed of stochastic methods (default: tuning.seed, else 1)");
+  add_tuning_options(sub, o->overrides, true);
   sub->add_flag("--robust", o->robust,
-                "minimise the mean cost over seeded samples of the uncertain robot parameters (the config's "
+                "minimise a robust cost over seeded samples of the uncertain robot parameters (the config's "
                 "sensitivity.uncertain, else 10 % on masses, inertias, geometry and motor constants); also tunes the "
                 "nominal robot and compares both on sensitivity.samples fresh samples");
   sub->add_option("--robust-samples", o->robust_samples, "robot-parameter samples in the robust cost")
       ->capture_default_str()
       ->check(CLI::Range(1L, 1000L));
-  sub->callback([&cmds, o] {
-    cmds.run = [o] {
-      const Config cfg = load_tuning_config(o->config);
-      TuningSetup setup = parse_tuning(cfg);
-      if (!o->method.empty()) {
-        const auto& m = tuner_methods();
-        if (std::find(m.begin(), m.end(), o->method) == m.end())
-          throw ConfigError("--method", "unknown method \"" + o->method + "\" (see ddtune tune --help)");
-        setup.options.method = o->method;
-      }
-      if (o->budget != 0) {
-        if (o->budget < 1) throw ConfigError("--budget", "must be >= 1");
-        setup.options.budget = o->budget;
-      }
-      if (o->seed >= 0) setup.options.seed = static_cast<std::uint64_t>(o->seed);
-      make_output_dir(o->out, "--out");
-      std::fprintf(stderr, "tune: %s, budget %ld evaluations, %zu scenarios, %d free gains\n",
-                   setup.options.method.c_str(), setup.options.budget, setup.problem.scenarios.size(),
-                   setup.space.dim());
-      TuneSummary s;
-      nlohmann::ordered_json robust_report;
-      const SensitivityOptions so = parse_sensitivity(cfg, setup.problem);
-      // The robust cost's samples use seed + 1, so the comparison below runs on fresh ones.
-      const TuningProblem rp =
-          o->robust ? robust_problem(setup.problem, so.uncertain, o->robust_samples, so.seed + 1) : TuningProblem{};
-      if (o->robust) {
-        std::fprintf(stderr, "tune: robust cost = mean over %ld robot samples (%zu scenario runs per evaluation)\n",
-                     o->robust_samples, rp.scenarios.size());
-        const TuneSummary nominal = tune(setup.problem, setup.space, setup.options);
-        s = tune(rp, setup.space, setup.options);
-        // Both on the same fresh samples (the sensitivity seed, not the ones tuned on).
-        const Robustness rn = robustness(setup.problem, nominal.gains, so);
-        const Robustness rr = robustness(setup.problem, s.gains, so);
-        auto stats = [](const Robustness& r) {
-          return nlohmann::ordered_json{{"nominal_cost", r.nominal}, {"mean", r.mean},  {"stddev", r.stddev},
-                                        {"worst", r.worst},          {"cvar", r.cvar},  {"diverged_fraction", r.diverged_fraction},
-                                        {"median", r.quantiles[2].second}};
-        };
-        robust_report = {{"robust_samples", o->robust_samples},
-                         {"evaluation_samples", so.samples},
-                         {"objective", "mean cost over the robust samples"},
-                         {"nominal_gains", gains_to_json(nominal.gains)},
-                         {"robust_gains", gains_to_json(s.gains)},
-                         {"nominal_gains_on_samples", stats(rn)},
-                         {"robust_gains_on_samples", stats(rr)}};
-        std::fprintf(stderr, "tune: on %ld fresh samples: nominal gains mean %.4g cvar %.4g; robust gains mean %.4g cvar %.4g\n",
-                     so.samples, rn.mean, rn.cvar, rr.mean, rr.cvar);
-      } else {
-        s = tune(setup.problem, setup.space, setup.options);
-      }
-      auto j = summary_to_json(s, o->robust ? rp : setup.problem);
-      if (o->robust) j["robust"] = robust_report;
-      j["start_gains"] = gains_to_json(setup.space.start);
-      j["problem"] = problem_to_json(setup.problem);
-      write_file_atomic(std::filesystem::path(o->out) / "tuning.json", j.dump(2) + "\n");
-      nlohmann::json tuned = config_with_gains(cfg.resolved, s.gains);
-      tuned.erase("tuning");
-      write_file_atomic(std::filesystem::path(o->out) / "tuned_config.json", tuned.dump(2) + "\n");
-      std::fprintf(stderr, "tune: cost %.6g after %ld evaluations (%.2f s); K1 %.4g K2 %.4g K3 %.4g K4 %.4g KP_tau %.4g KI_tau %.4g\n",
-                   s.cost, s.evaluations, s.wall_time_s, s.gains.K1, s.gains.K2, s.gains.K3, s.gains.K4,
-                   s.gains.KP_tau, s.gains.KI_tau);
-      return 0;
-    };
-  });
+  sub->add_option("--robust-objective", o->robust_objective,
+                  "mean, cvar (the mean of the worst (1 - sensitivity.cvar_alpha) fraction of samples) or worst")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"mean", "cvar", "worst"}));
+  sub->callback([&cmds, o] { cmds.run = [o] { return run_tune(*o); }; });
 }
 
 }  // namespace ddtune

@@ -1,5 +1,7 @@
 #include "experiments/commands.h"
 
+#include "experiments/tuning_config.h"
+
 namespace ddtune {
 
 void register_commands(CLI::App& app, Commands& cmds) {
@@ -9,6 +11,21 @@ void register_commands(CLI::App& app, Commands& cmds) {
   register_compare(app, cmds);
   register_sensitivity(app, cmds);
   register_reproduce(app, cmds);
+}
+
+void add_tuning_options(CLI::App* sub, TuneOverrides& o, bool method) {
+  if (method) {
+    std::string methods;
+    for (const auto& m : tuner_methods()) methods += (methods.empty() ? "" : ", ") + m;
+    sub->add_option_function<std::string>(
+        "--method", [&o](const std::string& v) { o.method = v; },
+        "tuning method (default: the config's tuning.method, else auto): " + methods);
+  }
+  sub->add_option_function<long>(
+      "--budget", [&o](const long& v) { o.budget = v; },
+      "maximum cost evaluations (default: tuning.budget, else 1500 for auto and 300 for the other methods)");
+  sub->add_option_function<long>("--seed", [&o](const long& v) { o.seed = v; },
+                                 "seed of stochastic methods, >= 0 (default: tuning.seed, else 1)");
 }
 
 }  // namespace ddtune

@@ -9,6 +9,8 @@
 
 namespace ddtune {
 
+struct TuneOverrides;
+
 struct Commands {
   std::function<int()> run;  ///< set by the chosen subcommand's callback
 };
@@ -22,5 +24,9 @@ void register_reproduce(CLI::App& app, Commands& cmds);
 void register_tune(CLI::App& app, Commands& cmds);
 void register_compare(CLI::App& app, Commands& cmds);
 void register_sensitivity(CLI::App& app, Commands& cmds);
+
+/// --budget and --seed (and --method when `method` is true) into `o`, the same
+/// for tune, compare and staircase.
+void add_tuning_options(CLI::App* sub, TuneOverrides& o, bool method);
 
 }  // namespace ddtune

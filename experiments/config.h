@@ -44,6 +44,7 @@ struct Config {
   nlohmann::json tuning;        ///< raw `tuning` section (null if absent), read by tuner/
   nlohmann::json sensitivity;   ///< raw `sensitivity` section (null if absent)
   nlohmann::json resolved;      ///< the whole document after `base` was merged in
+  bool target_from_default = false;  ///< load_tuning_config: the file gave no target of its own
 };
 
 /// Profiles compiled into the program: (name, JSON text).

@@ -1,6 +1,9 @@
 #include "experiments/reports.h"
 
+#include <cstdio>
+
 #include "experiments/output.h"
+#include "tuner/staircase.h"
 
 namespace ddtune {
 
@@ -66,6 +69,67 @@ nlohmann::json config_with_gains(const nlohmann::json& resolved, const Gains& g)
   nlohmann::json j = resolved;
   for (int i = 0; i < Gains::kSize; ++i) j["controller"][Gains::kNames[static_cast<std::size_t>(i)]] = g[i];
   return j;
+}
+
+ordered_json requirements_to_json(const std::vector<RequirementResult>& r) {
+  ordered_json a = ordered_json::array();
+  for (const RequirementResult& x : r)
+    a.push_back({{"metric", x.metric},
+                 {"scenario", x.scenario},
+                 {"limit", x.limit},
+                 {"value", x.value ? ordered_json(*x.value) : ordered_json(nullptr)},
+                 {"margin", x.margin ? ordered_json(*x.margin) : ordered_json(nullptr)},
+                 {"pass", x.pass}});
+  return a;
+}
+
+std::string requirements_table(const std::vector<RequirementResult>& r) {
+  std::string out;
+  char line[256];
+  std::snprintf(line, sizeof line, "  %-14s %-20s %12s %12s %9s  %s\n", "scenario", "metric", "value", "limit",
+                "margin", "");
+  out += line;
+  for (const RequirementResult& x : r) {
+    char value[32], margin[32];
+    if (x.value) std::snprintf(value, sizeof value, "%.4g", *x.value); else std::snprintf(value, sizeof value, "never");
+    if (x.margin) std::snprintf(margin, sizeof margin, "%+.0f %%", 100 * *x.margin); else std::snprintf(margin, sizeof margin, "-");
+    std::snprintf(line, sizeof line, "  %-14s %-20s %12s %12.4g %9s  %s\n", x.scenario.c_str(), x.metric.c_str(), value,
+                  x.limit, margin, x.pass ? "pass" : "FAIL");
+    out += line;
+  }
+  return out;
+}
+
+ordered_json tuned_config_json(const Config& cfg, const TuningProblem& problem, const Gains& g) {
+  const nlohmann::json& r = cfg.resolved;
+  ordered_json out;
+  for (const char* key : {"description", "robot", "motor", "controller", "simulation", "target", "metrics"}) {
+    if (!r.contains(key)) continue;
+    if (std::string(key) == "controller") {
+      ordered_json c;
+      for (int i = 0; i < Gains::kSize; ++i) c[Gains::kNames[static_cast<std::size_t>(i)]] = g[i];
+      for (auto it = r.at(key).begin(); it != r.at(key).end(); ++it)
+        if (!c.contains(it.key())) c[it.key()] = ordered_json::parse(it.value().dump());
+      out[key] = c;
+    } else {
+      out[key] = ordered_json::parse(r.at(key).dump());
+    }
+  }
+  if (cfg.target_from_default && !problem.scenarios.empty()) {
+    const Scenario& s = problem.scenarios.front().scenario;
+    ordered_json sim = out.contains("simulation") ? out["simulation"] : ordered_json::object();
+    sim["dt"] = s.sim.dt;
+    sim["duration"] = s.sim.duration;
+    sim["initial_state"] = {{"x", s.sim.initial_state.x}, {"y", s.sim.initial_state.y},
+                            {"phi", s.sim.initial_state.phi}, {"v", s.sim.initial_state.v},
+                            {"omega", s.sim.initial_state.omega}};
+    sim["arrival_radius"] = s.sim.arrival_radius;
+    out["simulation"] = sim;
+    out["target"] = ordered_json::parse(target_to_json(s.target).dump());
+    if (s.sim.metrics_from > 0) out["metrics"] = {{"from", s.sim.metrics_from}};
+    else out.erase("metrics");
+  }
+  return out;
 }
 
 }  // namespace ddtune

@@ -22,9 +22,9 @@ namespace {
 
 using nlohmann::ordered_json;
 
-class Progress {
+class StageProgress {
  public:
-  explicit Progress(bool quiet) : quiet_(quiet), t0_(std::chrono::steady_clock::now()) {}
+  explicit StageProgress(bool quiet) : quiet_(quiet), t0_(std::chrono::steady_clock::now()) {}
   void operator()(const char* fmt, ...) const {
     if (quiet_) return;
     const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
@@ -64,7 +64,7 @@ std::string figure_title(const std::string& name, const Config& cfg) {
 }
 
 // The paper's three experiments: simulate, write, draw.
-ordered_json paper_experiments(const ReproduceOptions& o, const Progress& progress, std::string& table) {
+ordered_json paper_experiments(const ReproduceOptions& o, const StageProgress& progress, std::string& table) {
   const std::filesystem::path out = o.out;
   ordered_json all = ordered_json::object();
   table += "| experiment | arrival (0.01 m) | final error [m] | RMS error [m] | peak v [m/s] | peak omega [rad/s] | "
@@ -96,7 +96,7 @@ ordered_json paper_experiments(const ReproduceOptions& o, const Progress& progre
 
 // The integrator_init check: with the paper's K1..K4, over a log grid of 99
 // (KP_tau, KI_tau) pairs, how many runs reach the fixed target within 20 s?
-ordered_json integrator_init_check(const Progress& progress, std::string& table) {
+ordered_json integrator_init_check(const StageProgress& progress, std::string& table) {
   const Config base = bundled_experiment("fixed_target");
   std::vector<double> kp, ki;
   for (int i = 0; i < 9; ++i) kp.push_back(0.1 * std::pow(10.0, 3.0 * i / 8.0));   // 0.1 .. 100
@@ -140,7 +140,7 @@ ordered_json integrator_init_check(const Progress& progress, std::string& table)
 }  // namespace
 
 int run_reproduce(const ReproduceOptions& o) {
-  const Progress progress(o.quiet);
+  const StageProgress progress(o.quiet);
   const std::filesystem::path out = o.out;
   make_output_dir(out, "--out");
   if (!o.no_plots && !gnuplot_available()) progress("gnuplot not found: figures are skipped");

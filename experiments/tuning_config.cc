@@ -1,8 +1,12 @@
 #include "experiments/tuning_config.h"
 
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <sstream>
+
+#include "cost/robot_problem.h"
 
 namespace ddtune {
 
@@ -94,7 +98,74 @@ int gain_index(const std::string& name, const std::string& where) {
   throw ConfigError(where, "unknown gain \"" + name + "\" (one of K1, K2, K3, K4, KP_tau, KI_tau)");
 }
 
+int scenario_index(const TuningProblem& p, const std::string& name, const std::string& where) {
+  const auto& sc = p.scenarios;
+  const auto it = std::find_if(sc.begin(), sc.end(), [&](const CostScenario& s) { return s.name == name; });
+  if (it == sc.end()) throw ConfigError(where, "no scenario named \"" + name + "\"");
+  return static_cast<int>(it - sc.begin());
+}
+
+std::string fmt(const char* format, double a, double b, double c) {
+  char buf[160];
+  std::snprintf(buf, sizeof buf, format, a, b, c);
+  return buf;
+}
+
 }  // namespace
+
+std::vector<std::string> feasibility_warnings(const TuningProblem& p, const RobotLimits& lim) {
+  std::vector<std::string> out;
+  for (const CostScenario& cs : p.scenarios) {
+    const Scenario& s = cs.scenario;
+    const double v = peak_target_speed(s);
+    if (v > 0.9 * lim.v_max)
+      out.push_back("scenario \"" + cs.name + "\": the target moves at up to " +
+                    fmt("%.3g m/s, %.0f %% of the robot's top speed %.3g m/s", v, 100 * v / lim.v_max, lim.v_max));
+    if (const auto* c = std::get_if<CircleTarget>(&s.target)) {
+      const double speed = std::abs(c->rate * c->radius);
+      const double limit = circle_rate_limit(s.robot, s.motor, speed);
+      if (std::abs(c->rate) > limit)
+        out.push_back("scenario \"" + cs.name + "\": " +
+                      fmt("a circle at %.3g rad/s and %.3g m/s is above the steady-circle limit %.3g rad/s", c->rate,
+                          speed, limit));
+    }
+    if (std::holds_alternative<StationaryTarget>(s.target)) {
+      const double settle = settle_limit(s, lim);
+      if (s.sim.duration < settle)
+        out.push_back("scenario \"" + cs.name + "\": " +
+                      fmt("duration %.3g s is shorter than the settling limit %.3g s (2 D / v_max + 2 s, v_max %.3g "
+                          "m/s)", s.sim.duration, settle, lim.v_max));
+    }
+  }
+  return out;
+}
+
+void apply_overrides(TuningSetup& setup, const TuneOverrides& o) {
+  TunerOptions& opt = setup.options;
+  if (o.method) {
+    const auto& m = tuner_methods();
+    if (std::find(m.begin(), m.end(), *o.method) == m.end())
+      throw ConfigError("--method", "unknown method \"" + *o.method + "\" (see ddtune tune --help)");
+    opt.method = *o.method;
+  }
+  if (o.seed) {
+    if (*o.seed < 0 || *o.seed > (1L << 53)) throw ConfigError("--seed", "must be in [0, 2^53]");
+    opt.seed = static_cast<std::uint64_t>(*o.seed);
+  }
+  std::string where = "/tuning/budget";
+  if (o.budget) {
+    if (*o.budget < 1 || *o.budget > 100000000) throw ConfigError("--budget", "must be in [1, 100000000]");
+    opt.budget = *o.budget;
+    where = "--budget";
+  } else if (!setup.budget_given) {
+    opt.budget = default_budget(opt.method);
+  }
+  const long min = minimum_budget(opt.method, setup.space.dim());
+  if (opt.budget < min)
+    throw ConfigError(where, opt.method + " needs a budget of at least " + std::to_string(min) + " evaluations for " +
+                                 std::to_string(setup.space.dim()) + " free gains (got " +
+                                 std::to_string(opt.budget) + ")");
+}
 
 Config load_tuning_config(const std::filesystem::path& path) {
   json user;
@@ -114,10 +185,13 @@ Config tuning_config_from(json user, const std::filesystem::path& dir) {
   doc.erase("description");
   // A target is one whole choice: the file's replaces the default's (merging
   // would mix two target types' parameters).
-  if (user.is_object() && user.contains("target")) doc.erase("target");
+  const bool own_target = user.is_object() && user.contains("target");
+  if (own_target) doc.erase("target");
   // A user's own scenarios replace the default ones; their other tuning keys merge.
   merge_over(doc, user);
-  return parse_config(doc);
+  Config cfg = parse_config(doc);
+  cfg.target_from_default = !own_target;
+  return cfg;
 }
 
 TuningSetup parse_tuning(const Config& cfg) {
@@ -130,11 +204,23 @@ TuningSetup parse_tuning(const Config& cfg) {
   const bool has_default_terms = t.has("terms");
   if (has_default_terms) default_terms = parse_terms(t, "terms");
 
-  const json& scen = t.raw("scenarios");
-  if (!scen.is_array() || scen.empty()) throw ConfigError("/tuning/scenarios", "must be a non-empty array");
-  for (std::size_t i = 0; i < scen.size(); ++i) {
-    const StrictObject o(scen[i], "/tuning/scenarios/" + std::to_string(i));
-    setup.problem.scenarios.push_back(parse_scenario(cfg, o, i, has_default_terms ? &default_terms : nullptr));
+  setup.limits = robot_limits(cfg.scenario.robot, cfg.scenario.motor);
+  setup.from_default = !t.has("scenarios");
+  if (setup.from_default) {
+    setup.problem = robot_relative_problem(cfg.scenario);
+    if (has_default_terms)
+      for (CostScenario& cs : setup.problem.scenarios) cs.terms = default_terms;
+  } else {
+    const json& scen = t.raw("scenarios");
+    if (!scen.is_array() || scen.empty()) throw ConfigError("/tuning/scenarios", "must be a non-empty array");
+    for (std::size_t i = 0; i < scen.size(); ++i) {
+      const StrictObject o(scen[i], "/tuning/scenarios/" + std::to_string(i));
+      setup.problem.scenarios.push_back(parse_scenario(cfg, o, i, has_default_terms ? &default_terms : nullptr));
+      for (std::size_t k = 0; k < i; ++k)
+        if (setup.problem.scenarios[k].name == setup.problem.scenarios.back().name)
+          throw ConfigError(o.pointer("name"), "scenario name used twice");
+    }
+    setup.warnings = feasibility_warnings(setup.problem, setup.limits);
   }
 
   if (t.has("constraints")) {
@@ -146,17 +232,38 @@ TuningSetup parse_tuning(const Config& cfg) {
       c.metric = metric_at(o.string("metric"), o.pointer("metric"));
       c.max = o.number("max");
       if (!(c.max > 0)) throw ConfigError(o.pointer("max"), "must be > 0");
-      if (o.has("scenario")) {
-        const std::string name = o.string("scenario");
-        const auto& sc = setup.problem.scenarios;
-        const auto it = std::find_if(sc.begin(), sc.end(), [&](const CostScenario& s) { return s.name == name; });
-        if (it == sc.end()) throw ConfigError(o.pointer("scenario"), "no scenario named \"" + name + "\"");
-        c.scenario = static_cast<int>(it - sc.begin());
-      }
+      if (o.has("scenario")) c.scenario = scenario_index(setup.problem, o.string("scenario"), o.pointer("scenario"));
       o.finish();
       setup.problem.constraints.push_back(c);
     }
   }
+  setup.requirement_margin = t.number("requirement_margin", 0.15);
+  if (!(setup.requirement_margin >= 0 && setup.requirement_margin < 1))
+    throw ConfigError("/tuning/requirement_margin", "must be in [0, 1)");
+  if (t.has("requirements")) {
+    const json& reqs = t.raw("requirements");
+    if (!reqs.is_array()) throw ConfigError("/tuning/requirements", "must be an array");
+    for (std::size_t i = 0; i < reqs.size(); ++i) {
+      const StrictObject o(reqs[i], "/tuning/requirements/" + std::to_string(i));
+      Requirement r;
+      r.metric = o.string("metric");
+      if (!is_requirement_metric(r.metric)) {
+        std::string list = "diverged";
+        for (const auto& n : metric_names()) list += ", " + n;
+        throw ConfigError(o.pointer("metric"), "unknown metric \"" + r.metric + "\" (one of " + list + ")");
+      }
+      r.limit = o.number("limit");
+      if (!(r.limit >= 0)) throw ConfigError(o.pointer("limit"), "must be >= 0");
+      if (r.metric != "diverged" && !(r.limit > 0)) throw ConfigError(o.pointer("limit"), "must be > 0");
+      if (o.has("scenario")) r.scenario = scenario_index(setup.problem, o.string("scenario"), o.pointer("scenario"));
+      o.finish();
+      setup.requirements.push_back(r);
+    }
+  } else {
+    setup.requirements = default_requirements(setup.problem, setup.limits);
+  }
+  for (const Constraint& c : requirement_constraints(setup.requirements, setup.requirement_margin))
+    setup.problem.constraints.push_back(c);
   setup.problem.divergence_penalty = t.number("divergence_penalty", 100.0);
   if (!(setup.problem.divergence_penalty > 0)) throw ConfigError("/tuning/divergence_penalty", "must be > 0");
   setup.problem.residual_period = t.number("residual_period", 0.1);
@@ -189,6 +296,7 @@ TuningSetup parse_tuning(const Config& cfg) {
       const std::vector<double> v = b.numbers(name, 2, 2);
       g.lower = v[0];
       g.upper = v[1];
+      g.user_bounds = true;
     }
     b.finish();
   }
@@ -197,9 +305,9 @@ TuningSetup parse_tuning(const Config& cfg) {
   // Tuner options.
   TunerOptions& opt = setup.options;
   const auto& methods = tuner_methods();
-  opt.method = methods[static_cast<std::size_t>(t.choice("method", methods, 0))];
-  if (!t.has("method")) opt.method = "multistart";
-  opt.budget = t.integer("budget", 300, 1, 1000000);
+  opt.method = t.has("method") ? methods[static_cast<std::size_t>(t.choice("method", methods, 0))] : "auto";
+  setup.budget_given = t.has("budget");
+  opt.budget = t.integer("budget", default_budget(opt.method), 1, 100000000);
   const long seed = t.integer("seed", 1, 0, 1L << 53);
   opt.seed = static_cast<std::uint64_t>(seed);
   if (t.has("methods")) {

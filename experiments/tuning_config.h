@@ -3,10 +3,12 @@
 // Strict, like the rest of the configuration: errors name their JSON pointer.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "cost/problem.h"
+#include "cost/requirements.h"
 #include "experiments/config.h"
 #include "tuner/search_space.h"
 #include "tuner/tuner.h"
@@ -14,11 +16,16 @@
 namespace ddtune {
 
 struct TuningSetup {
-  TuningProblem problem;
+  TuningProblem problem;  ///< its constraints include those of the requirements
   SearchSpace space;
   TunerOptions options;
-  std::vector<std::string> methods;  ///< what `compare` runs (besides paper and staircase)
-  bool from_default = false;         ///< the bundled default problem was used
+  std::vector<std::string> methods;  ///< what `compare` runs (besides the start gains and staircase)
+  bool from_default = false;         ///< the robot-relative default scenarios were used
+  bool budget_given = false;         ///< tuning.budget was set (else the method's default)
+  std::vector<Requirement> requirements;
+  double requirement_margin = 0.15;  ///< search constraints at (1 - margin) limit
+  RobotLimits limits;                ///< of the config's robot
+  std::vector<std::string> warnings; ///< scenarios asking more than the robot can do, ...
 };
 
 /// Loads a configuration for tune, staircase and compare: like load_config,
@@ -31,5 +38,21 @@ Config tuning_config_from(nlohmann::json user, const std::filesystem::path& dir)
 /// The config's tuning section, or the bundled default (experiments/tuning/default.json)
 /// applied to the config's robot, motor and controller when it has none.
 TuningSetup parse_tuning(const Config& cfg);
+
+/// Command-line overrides of the tuning section (tune, compare, staircase).
+struct TuneOverrides {
+  std::optional<std::string> method;
+  std::optional<long> budget, seed;
+};
+
+/// Applies the overrides (errors name the option: exit 2), then the method's
+/// default budget when neither the file nor the command line gave one, and
+/// checks the budget against the method's minimum.
+void apply_overrides(TuningSetup& setup, const TuneOverrides& o);
+
+/// One line per scenario that asks more than the robot can do (a target faster
+/// than 0.9 v_max, a circle above the steady-circle limit, a stationary target
+/// whose run is shorter than its settling limit), with the numbers.
+std::vector<std::string> feasibility_warnings(const TuningProblem& p, const RobotLimits& lim);
 
 }  // namespace ddtune

@@ -55,7 +55,7 @@ class TrackingCost final : public ceres::CostFunction {
 }  // namespace
 
 TuneSummary run_ceres(const TuningProblem& problem, const SearchSpace& space, const TunerOptions& options) {
-  Objective obj(problem, space);
+  Objective obj(problem, space, options.progress);
   std::vector<double> x = space.coordinates(space.start);
   ceres::Problem cp;
   cp.AddResidualBlock(new TrackingCost(obj, options.budget), nullptr, x.data());

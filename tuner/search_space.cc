@@ -1,6 +1,7 @@
 #include "tuner/search_space.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <string>
 
 namespace ddtune {
@@ -44,6 +45,28 @@ SearchSpace make_search_space(const Gains& start, const std::vector<int>& free) 
     for (int i : free) s.free.push_back(default_free_gain(i));
   }
   return s;
+}
+
+std::vector<std::string> bound_warnings(const SearchSpace& s, const Gains& g) {
+  std::vector<std::string> out;
+  for (const FreeGain& f : s.free) {
+    const double lo = to_coord(f, f.lower), hi = to_coord(f, f.upper), x = to_coord(f, g[f.index]);
+    const bool at_lower = x - lo <= 0.02 * (hi - lo), at_upper = hi - x <= 0.02 * (hi - lo);
+    if (!at_lower && !at_upper) continue;
+    const std::string name = Gains::kNames[static_cast<std::size_t>(f.index)];
+    const double bound = at_lower ? f.lower : f.upper;
+    // Suggest a box one decade (log) or one box width (linear) wider on that side.
+    const double wider = f.scale == GainScale::kLog ? (at_lower ? bound / 10 : bound * 10)
+                                                    : (at_lower ? bound - (f.upper - f.lower) : bound + (f.upper - f.lower));
+    char buf[320];
+    std::snprintf(buf, sizeof buf,
+                  "%s = %.4g is at its %s search bound %.4g: the best value may lie beyond it; try "
+                  "\"tuning\": {\"bounds\": {\"%s\": [%.4g, %.4g]}}",
+                  name.c_str(), g[f.index], at_lower ? "lower" : "upper", bound, name.c_str(),
+                  at_lower ? wider : f.lower, at_lower ? f.upper : wider);
+    out.emplace_back(buf);
+  }
+  return out;
 }
 
 std::optional<FieldError> validate(const SearchSpace& s) {

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "core/params.h"
@@ -17,6 +18,7 @@ struct FreeGain {
   int index;            ///< into GainsT (K1=0 .. KI_tau=5)
   double lower, upper;  ///< bounds in gain units, lower > 0 for kLog
   GainScale scale = GainScale::kLog;
+  bool user_bounds = false;  ///< set by the configuration (auto keeps them)
 };
 
 struct SearchSpace {
@@ -49,6 +51,10 @@ FreeGain default_free_gain(int index);
 
 /// A space over the gains listed (all six if empty), with default bounds.
 SearchSpace make_search_space(const Gains& start, const std::vector<int>& free = {});
+
+/// One line per free gain within 2 % of the search box (in search coordinates)
+/// of a bound, with a suggestion: the optimum may lie outside.
+std::vector<std::string> bound_warnings(const SearchSpace& s, const Gains& g);
 
 /// The first problem with a space (where, what), or nullopt.
 std::optional<FieldError> validate(const SearchSpace& s);

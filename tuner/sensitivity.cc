@@ -66,13 +66,16 @@ std::vector<std::vector<double>> draw_factors(const std::vector<UncertainParamet
 }
 
 TuningProblem robust_problem(const TuningProblem& problem, const std::vector<UncertainParameter>& u, long samples,
-                             std::uint64_t seed) {
+                             std::uint64_t seed, const RobustObjective& objective) {
   const auto factors = draw_factors(u, samples, seed);
   TuningProblem out = problem;
   out.scenarios.clear();
-  out.constraints.clear();  // constraints apply to the nominal robot; the robust cost is a mean
+  out.constraints.clear();  // constraints apply to the nominal robot
+  out.samples = static_cast<int>(samples);
+  out.robust = objective;
   for (const CostScenario& cs : problem.scenarios) {
     for (std::size_t s = 0; s < factors.size(); ++s) {
+      out.sample_of.push_back(static_cast<int>(s));
       CostScenario c = cs;
       c.name = cs.name + "#" + std::to_string(s);
       c.weight = cs.weight / static_cast<double>(samples);
@@ -118,7 +121,7 @@ LocalSensitivity local_sensitivity(const TuningProblem& problem, const SearchSpa
   for (std::size_t s = 0; s < problem.scenarios.size(); ++s) {
     const CostScenario& cs = problem.scenarios[s];
     for (const CostTerm& t : cs.terms) {
-      const auto v = metric_value(e.metrics[s], t.metric, cs.scenario.sim.duration);
+      const auto v = metric_value(e.metrics[s], t.metric, cs.scenario.sim.duration, cs.scenario.sim.arrival_radius);
       if (!v) continue;
       LocalSensitivity::Term term{cs.name, metric_name(t.metric), v->a, {}, {}};
       for (int i = 0; i < Gains::kSize; ++i) {

@@ -37,18 +37,6 @@ std::string describe(const std::vector<CostTerm>& terms) {
   return s;
 }
 
-nlohmann::json target_json(const Target& target) {
-  if (const auto* l = std::get_if<LineTarget>(&target))
-    return {{"type", "line"}, {"start", {l->start[0], l->start[1]}}, {"speed", l->speed}, {"heading", l->heading}};
-  if (const auto* c = std::get_if<CircleTarget>(&target))
-    return {{"type", "circle"}, {"center", {c->center[0], c->center[1]}}, {"radius", c->radius},
-            {"rate", c->rate},  {"phase", c->phase}};
-  if (const auto* s = std::get_if<SineTarget>(&target))
-    return {{"type", "sine"}, {"x_speed", s->x_speed}, {"amplitude", s->amplitude}, {"omega", s->omega},
-            {"phase", s->phase}, {"x0", s->x0}, {"y0", s->y0}};
-  return {{"type", "other"}};
-}
-
 /// One step's criterion and what is recorded about its scenario.
 struct Criterion {
   TuningProblem problem;
@@ -66,7 +54,7 @@ Criterion make_criterion(const Scenario& base, const Target& target, double dura
   Criterion c;
   c.text = describe(terms);
   c.problem.scenarios.push_back(CostScenario{"staircase", sc, 1.0, std::move(terms)});
-  c.scenario = {{"target", target_json(target)}, {"duration", duration}, {"dt", sc.sim.dt},
+  c.scenario = {{"target", target_to_json(target)}, {"duration", duration}, {"dt", sc.sim.dt},
                 {"initial_state", {0, 0, 0, 0, 0}}};
   c.scenario.update(extra);
   return c;
@@ -200,6 +188,23 @@ void finish(StaircaseStep& s, const SearchResult& r) {
 
 }  // namespace
 
+nlohmann::json target_to_json(const Target& target) {
+  if (const auto* st = std::get_if<StationaryTarget>(&target))
+    return {{"type", "stationary"}, {"position", {st->position[0], st->position[1]}}};
+  if (const auto* l = std::get_if<LineTarget>(&target))
+    return {{"type", "line"}, {"start", {l->start[0], l->start[1]}}, {"speed", l->speed}, {"heading", l->heading}};
+  if (const auto* c = std::get_if<CircleTarget>(&target))
+    return {{"type", "circle"}, {"center", {c->center[0], c->center[1]}}, {"radius", c->radius},
+            {"rate", c->rate},  {"phase", c->phase}};
+  if (const auto* s = std::get_if<SineTarget>(&target))
+    return {{"type", "sine"}, {"x_speed", s->x_speed}, {"amplitude", s->amplitude}, {"omega", s->omega},
+            {"phase", s->phase}, {"x0", s->x0}, {"y0", s->y0}};
+  const auto& p = std::get<PolylineTarget>(target);
+  nlohmann::json w = nlohmann::json::array();
+  for (const Vec2& v : p.waypoints()) w.push_back({v[0], v[1]});
+  return {{"type", "polyline"}, {"waypoints", w}, {"speed", p.speed()}};
+}
+
 SimcDesign simc_speed_loop(const RobotParams& robot, const MotorParams& motor, double K3) {
   const Plant p(robot, motor, ControllerOptions{});
   // tau_m v' + v = K V from m_eff v' = (2/R) (N K_t (V - Kbg v/R) / R_a - b_v v/R).
@@ -213,40 +218,6 @@ SimcDesign simc_speed_loop(const RobotParams& robot, const MotorParams& motor, d
   d.KP_tau = d.Kc / K3;
   d.KI_tau = d.Kc / (d.tau_I * K3);
   return d;
-}
-
-double circle_rate_limit(const RobotParams& robot, const MotorParams& motor, double v) {
-  const Plant p(robot, motor, ControllerOptions{});
-  auto feasible = [&](double W) {
-    const double sum = -p.d_md * W * W * p.R;         // tau_r + tau_l
-    const double diff = p.d_md * W * v * p.R / p.L;   // tau_r - tau_l
-    const double tau[2] = {(sum + diff) / 2, (sum - diff) / 2};
-    const double w[2] = {(v + p.L * W) / p.R, (v - p.L * W) / p.R};
-    for (int i = 0; i < 2; ++i) {
-      const double V = p.Ra * (tau[i] + p.bv * w[i]) / p.NKt + p.Kbg * w[i];
-      if (!(std::abs(V) <= p.Vmax)) return false;
-    }
-    return true;
-  };
-  const double omega_max = max_yaw_rate(robot, motor);
-  if (!feasible(0.0)) return 0.0;
-  // Scan for the first infeasible rate, then bisect: the feasible set need not
-  // be an interval in general, and the limit is the end of the first one.
-  constexpr int kScan = 1000;
-  double ok = 0.0;
-  for (int i = 1; i <= kScan; ++i) {
-    const double W = omega_max * i / kScan;
-    if (!feasible(W)) {
-      double bad = W;
-      for (int k = 0; k < 60; ++k) {
-        const double mid = 0.5 * (ok + bad);
-        (feasible(mid) ? ok : bad) = mid;
-      }
-      return ok;
-    }
-    ok = W;
-  }
-  return omega_max;
 }
 
 StaircaseResult run_staircase(const Scenario& base, const Gains& start, const StaircaseOptions& o) {

@@ -44,6 +44,7 @@
 #include <string>
 #include <vector>
 
+#include "core/limits.h"
 #include "core/params.h"
 #include "core/scenario.h"
 
@@ -73,6 +74,9 @@ struct StaircaseResult {
   long evaluations = 0;  ///< over all steps
 };
 
+/// A target as configuration JSON (MODEL.md section 7); a zigzag as the polyline it made.
+nlohmann::json target_to_json(const Target& target);
+
 /// The step-1 design (see the file comment), all in SI units.
 struct SimcDesign {
   double K = 0;       ///< plant gain, speed per volt [m/(s V)]
@@ -86,16 +90,6 @@ struct SimcDesign {
 
 /// SIMC PI design of the straight-line speed loop for the current K3 (> 0).
 SimcDesign simc_speed_loop(const RobotParams& robot, const MotorParams& motor, double K3);
-
-/// The largest yaw rate Omega_c in [0, omega_max] such that every steady circle
-/// at forward speed v and rate Omega <= Omega_c is within the supply voltage:
-/// with v' = omega' = 0 the dynamics (MODEL.md section 4) need wheel torques
-/// tau_r + tau_l = -m_d d Omega^2 R and tau_r - tau_l = m_d d Omega v R / L, and
-/// the motors (section 5) then need V = R_a (tau + b_v w) / (N K_t) + K_b g w,
-/// w = (v +- L Omega) / R. Without CG offset and friction this is
-/// (v_max - v) / L; with the paper's offset the centripetal term dominates.
-/// 0 if even Omega = 0 is infeasible (v above the no-load speed).
-double circle_rate_limit(const RobotParams& robot, const MotorParams& motor, double v);
 
 /// Runs the six steps from `start` on the robot of `base` (its target, duration,
 /// initial state and metrics.from are replaced per step). Never throws for a

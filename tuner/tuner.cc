@@ -7,6 +7,7 @@
 #include <nlopt.hpp>
 
 #include "core/rng.h"
+#include "tuner/auto_tuner.h"
 #include "tuner/batch.h"
 #include "tuner/ceres_tuner.h"
 
@@ -60,9 +61,26 @@ const std::vector<std::string>& tuner_methods() {
     for (const auto& a : nlopt_algorithms()) v.emplace_back(a.name);
     v.emplace_back("multistart");
     v.emplace_back("ceres");
+    v.emplace_back("auto");
     return v;
   }();
   return m;
+}
+
+long default_budget(const std::string& method) { return method == "auto" ? 1500 : 300; }
+
+long minimum_budget(const std::string& method, int dim) {
+  const long local = 2L * dim + 2;
+  if (method == "multistart") return 2 * local;
+  if (method == "auto") return 8 * local;
+  if (method == "ceres" || is_gradient_method(method)) return 2L * (1 + dim);
+  return local;
+}
+
+bool better_point(double merit, double violation, double other_merit, double other_violation) {
+  const bool f = violation <= 0, of = other_violation <= 0;
+  if (f != of) return f;
+  return merit < other_merit;
 }
 
 bool is_gradient_method(const std::string& method) {
@@ -72,8 +90,8 @@ bool is_gradient_method(const std::string& method) {
 
 // ---------------------------------------------------------------- Objective
 
-Objective::Objective(const TuningProblem& p, const SearchSpace& s)
-    : problem_(p), space_(s), t0_(std::chrono::steady_clock::now()) {}
+Objective::Objective(const TuningProblem& p, const SearchSpace& s, Progress* progress)
+    : problem_(p), space_(s), t0_(std::chrono::steady_clock::now()), progress_(progress) {}
 
 double Objective::elapsed() const {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
@@ -86,7 +104,8 @@ double Objective::merit_of(const Evaluation<double>& e) const {
 void Objective::record(const double* x, double cost, double vsq, double vmax, long charge) {
   evaluations_ += charge;
   const double m = cost + kPenaltyWeight * vsq;
-  if (m < best_merit_ || best_x_.empty()) {
+  if (progress_) progress_->add(charge, m, vmax <= 0);
+  if (best_x_.empty() || better_point(m, vmax, best_merit_, best_violation_)) {
     best_merit_ = m;
     best_cost_ = cost;
     best_violation_ = vmax;
@@ -202,6 +221,7 @@ nlohmann::json run_nlopt(Objective& obj, const AlgorithmInfo& info, const TunerO
   // NLopt counts calls; a gradient call is charged 1 + n evaluations (see TunerOptions).
   opt.set_maxeval(static_cast<int>(info.gradient ? std::max(1L, budget / (1 + n)) : budget));
   opt.set_xtol_rel(o.xtol_rel);
+  if (o.initial_step > 0) opt.set_initial_step(o.initial_step);
   if (info.algorithm == nlopt::GN_MLSL_LDS) {
     nlopt::opt local(nlopt::LN_BOBYQA, n);
     local.set_xtol_rel(1e-4);
@@ -224,7 +244,7 @@ nlohmann::json run_nlopt(Objective& obj, const AlgorithmInfo& info, const TunerO
 // result does not depend on the thread count.
 TuneSummary run_multistart(const TuningProblem& p, const SearchSpace& s, const TunerOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
-  const long starts = std::clamp(o.budget / 60, 2L, 16L);
+  const long starts = o.starts > 0 ? o.starts : std::clamp(o.budget / 60, 2L, 16L);
   const long share = o.budget / starts;
   Rng rng(o.seed);
   const std::vector<double> lo = s.lower(), hi = s.upper();
@@ -234,7 +254,7 @@ TuneSummary run_multistart(const TuningProblem& p, const SearchSpace& s, const T
     for (int j = 0; j < s.dim(); ++j) x0[static_cast<std::size_t>(k)].push_back(rng.uniform(lo[j], hi[j]));
   const AlgorithmInfo& local = *find_nlopt("LN_BOBYQA");
   auto run_one = [&](std::size_t k) {
-    Objective obj(p, s);
+    Objective obj(p, s, o.progress);
     TunerOptions lo_opt = o;
     lo_opt.seed = o.seed + k;
     run_nlopt(obj, local, lo_opt, share, x0[k]);
@@ -259,7 +279,7 @@ TuneSummary run_multistart(const TuningProblem& p, const SearchSpace& s, const T
         best.history.push_back({offset + h.evaluations, h.best_merit, h.wall_s});
       }
     }
-    if (runs[k].merit < runs[best_k].merit) best_k = k;
+    if (better_point(runs[k].merit, runs[k].max_violation, runs[best_k].merit, runs[best_k].max_violation)) best_k = k;
     offset += runs[k].evaluations;
   }
   const TuneSummary& b = runs[best_k];
@@ -280,15 +300,25 @@ TuneSummary run_multistart(const TuningProblem& p, const SearchSpace& s, const T
 
 }  // namespace
 
-TuneSummary tune(const TuningProblem& problem, const SearchSpace& space, const TunerOptions& options) {
+namespace {
+TuneSummary tune_method(const TuningProblem& problem, const SearchSpace& space, const TunerOptions& options) {
   if (options.method == "multistart") return run_multistart(problem, space, options);
   if (options.method == "ceres") return run_ceres(problem, space, options);
+  if (options.method == "auto") return run_auto(problem, space, options);
   const AlgorithmInfo* info = find_nlopt(options.method);
   if (!info) throw std::invalid_argument("unknown tuning method " + options.method);
-  Objective obj(problem, space);
+  Objective obj(problem, space, options.progress);
   const nlohmann::json details = run_nlopt(obj, *info, options, options.budget, space.coordinates(space.start));
   TuneSummary s = obj.summary(options.method);
   s.details = details;
+  return s;
+}
+}  // namespace
+
+TuneSummary tune(const TuningProblem& problem, const SearchSpace& space, const TunerOptions& options) {
+  TuneSummary s = tune_method(problem, space, options);
+  if (s.space.free.empty()) s.space = space;
+  for (const std::string& w : bound_warnings(s.space, s.gains)) s.warnings.push_back(w);
   return s;
 }
 

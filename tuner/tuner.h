@@ -15,12 +15,13 @@
 #include <vector>
 
 #include "cost/problem.h"
+#include "tuner/progress.h"
 #include "tuner/search_space.h"
 
 namespace ddtune {
 
 struct TunerOptions {
-  /// "ceres", "multistart", or an NLopt algorithm name (GN_CRS2_LM, GN_DIRECT_L,
+  /// "auto", "ceres", "multistart", or an NLopt algorithm name (GN_CRS2_LM, GN_DIRECT_L,
   /// GN_ISRES, GN_MLSL_LDS, LN_BOBYQA, LN_SBPLX, LN_COBYLA, LN_NELDERMEAD,
   /// LD_LBFGS, LD_SLSQP, LD_MMA).
   std::string method = "LN_BOBYQA";
@@ -29,8 +30,22 @@ struct TunerOptions {
   long budget = 300;
   std::uint64_t seed = 1;   ///< for stochastic methods
   double xtol_rel = 1e-6;   ///< local convergence tolerance in search coordinates
+  double initial_step = 0;  ///< NLopt's first step in search coordinates (0: NLopt's choice)
   bool parallel = true;     ///< multistart: run its local searches through batch_map
+  long starts = 0;          ///< multistart: local searches (0: budget / 60, within [2, 16])
+  Progress* progress = nullptr;  ///< progress lines (not owned); none if null
 };
+
+/// The budget a method gets when none is given: 1500 for auto, 300 otherwise.
+long default_budget(const std::string& method);
+/// The smallest budget with which a method can do anything for `dim` free gains
+/// (a local method needs 2 dim + 2 evaluations to build its first model, a
+/// multistart two such runs, auto eight); below it tune() would return the start.
+long minimum_budget(const std::string& method, int dim);
+
+/// A point is better when it is feasible (max violation <= 0) and the other is
+/// not, or both are alike and its merit is lower: the search prefers feasible points.
+bool better_point(double merit, double violation, double other_merit, double other_violation);
 
 /// The methods tune() accepts.
 const std::vector<std::string>& tuner_methods();
@@ -55,6 +70,8 @@ struct TuneSummary {
   std::vector<HistoryPoint> history;
   Evaluation<double> evaluation;  ///< per-scenario metrics at the best gains
   nlohmann::json details;         ///< method-specific (NLopt result, Ceres report, ...)
+  std::vector<std::string> warnings;  ///< gains at a search bound, ... (one line each)
+  SearchSpace space;              ///< the space searched (auto changes the given one)
 };
 
 /// Counts evaluations and tracks the best point; one per tuner run, single-threaded
@@ -63,7 +80,7 @@ class Objective {
  public:
   static constexpr double kPenaltyWeight = 1e3;
 
-  Objective(const TuningProblem& p, const SearchSpace& s);
+  Objective(const TuningProblem& p, const SearchSpace& s, Progress* progress = nullptr);
 
   /// Merit at search coordinates x; records it.
   double merit(const double* x);
@@ -94,9 +111,11 @@ class Objective {
   std::vector<HistoryPoint> history_;
   std::vector<double> cache_x_;
   Evaluation<double> cache_;
+  Progress* progress_;
 };
 
-/// Runs one method from space.start. Never throws for a valid problem and space.
+/// Runs one method from space.start. Never throws for a valid problem and space
+/// (a budget below minimum_budget() is the caller's to refuse).
 TuneSummary tune(const TuningProblem& problem, const SearchSpace& space, const TunerOptions& options);
 
 /// Summary of evaluating fixed gains (the "paper" entry of a comparison).

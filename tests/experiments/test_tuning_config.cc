@@ -144,7 +144,8 @@ TEST_CASE("tuning config: a good section is read field by field") {
   }
   CHECK(saw_rms);
   CHECK(saw_effort);
-  REQUIRE(s.problem.constraints.size() == 1);
+  // The section's own constraint, then those of the default requirements.
+  REQUIRE(s.problem.constraints.size() == 1 + requirement_constraints(s.requirements, s.requirement_margin).size());
   CHECK(s.problem.constraints[0].metric == MetricId::kPeakVoltage);
   CHECK(s.problem.constraints[0].max == 10.0);
   CHECK(s.problem.constraints[0].scenario == 0);
@@ -184,20 +185,21 @@ TEST_CASE("tuning config: a good section is read field by field") {
   }
   SUBCASE("no method: multistart") {
     const TuningSetup u = parse_section(without("/method"));
-    CHECK(u.options.method == "multistart");
+    CHECK(u.options.method == "auto");
   }
 }
 
-TEST_CASE("tuning config: without a tuning section the bundled default problem is used") {
+TEST_CASE("tuning config: without a tuning section the robot-relative default problem is used") {
   const TuningSetup s = parse_tuning(test::paper_config(json::object()));
   CHECK(s.from_default);
-  REQUIRE(s.problem.scenarios.size() == 3);
-  CHECK(s.problem.scenarios[0].name == "fixed_target");
-  CHECK(s.problem.scenarios[1].name == "sine");
-  CHECK(s.problem.scenarios[2].name == "zigzag");
+  REQUIRE(s.problem.scenarios.size() == 6);
+  const char* names[] = {"fixed_target", "near", "mid", "far", "line", "sine"};
+  for (std::size_t i = 0; i < 6; ++i) CHECK(s.problem.scenarios[i].name == names[i]);
   CHECK(s.space.dim() == 6);
-  CHECK(s.options.method == "multistart");
-  CHECK(s.options.budget == 300);
+  CHECK(s.options.method == "auto");
+  CHECK(s.options.budget == 1500);
+  // Four requirements per stationary target, three per moving one.
+  CHECK(s.requirements.size() == 4 * 4 + 2 * 3);
 }
 
 // ------------------------------------------------------------------- bad input
@@ -208,7 +210,6 @@ TEST_CASE("tuning config: bad sections are rejected naming the field") {
   expect_error(with("/scenarios/0/xyz", 1), "/tuning/scenarios/0/xyz");
   expect_error(with("/constraints/0/xyz", 1), "/tuning/constraints/0/xyz");
   // Scenarios.
-  expect_error(without("/scenarios"), "/tuning/scenarios");
   expect_error(with("/scenarios", json::array()), "/tuning/scenarios");
   expect_error(with("/scenarios", json::object()), "/tuning/scenarios");
   expect_error(with("/scenarios/0/weight", -1), "/tuning/scenarios/0/weight");
@@ -288,7 +289,7 @@ TEST_CASE("tuning config: load_tuning_config fills in the default and lets the f
   const fs::path cfg = tmp.write("cfg.json", R"({"base": "paper", "tuning": {"budget": 40, "free": ["K3"]}})");
   const Config c = load_tuning_config(cfg);
   const TuningSetup s = parse_tuning(c);
-  CHECK(s.problem.scenarios.size() == 3);  // the default scenarios
+  CHECK(s.problem.scenarios.size() == 6);  // the default scenarios
   CHECK(s.options.budget == 40);
   REQUIRE(s.space.dim() == 1);
   CHECK(s.space.free[0].index == 2);

@@ -266,7 +266,7 @@ TEST_CASE("tuner: every method runs on a tiny problem within its budget") {
     const std::vector<double> x = space.coordinates(space.start);
     return obj.merit(x.data());
   }();
-  REQUIRE(tuner_methods().size() == 13);
+  REQUIRE(tuner_methods().size() == 14);
   for (const std::string& method : tuner_methods()) {
     for (long budget : {10L, 25L}) {
       CAPTURE(method);
