@@ -12,6 +12,7 @@ RobotLimits robot_limits(const RobotParams& robot, const MotorParams& motor) {
   // Steady state of N K_t (V - Kbg w) / R_a = b_v w at V = V_max.
   const double w = p.Vmax / (p.Kbg + p.Ra * p.bv / p.NKt);
   l.v_max = p.R * w;
+  l.v_no_load = max_speed(robot, motor);
   l.omega_max = l.v_max / p.L;
   l.a_max = 2.0 * p.NKt * p.Vmax / (p.Ra * p.R * p.mass_eff);
   l.tau_m = l.v_max / l.a_max;

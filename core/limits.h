@@ -17,6 +17,7 @@ namespace ddtune {
 
 struct RobotLimits {
   double v_max = 0;        ///< steady full-voltage speed, friction included [m/s]
+  double v_no_load = 0;    ///< R V_max / (K_b g), MODEL.md section 5's v_max (>= v_max) [m/s]
   double omega_max = 0;    ///< v_max / L, a spin on the spot [rad/s]
   double a_max = 0;        ///< acceleration from rest at V_max [m/s^2]
   double tau_m = 0;        ///< v_max / a_max, the mechanical time constant [s]

@@ -49,6 +49,8 @@ struct GainsT {
   T K1{0}, K2{0}, K3{0}, K4{0}, KP_tau{0}, KI_tau{0};
 
   static constexpr int kSize = 6;
+
+  bool operator==(const GainsT& o) const = default;
   static constexpr std::array<const char*, kSize> kNames = {"K1", "K2", "K3", "K4", "KP_tau", "KI_tau"};
 
   /// Gain i in the order of kNames.

@@ -30,6 +30,7 @@ constexpr std::array<std::pair<MetricId, const char*>, 17> kMetricNames = {{
 }  // namespace
 
 const char* metric_name(MetricId id) {
+  if (id == MetricId::kScenarioCost) return "scenario_cost";
   for (const auto& [m, name] : kMetricNames)
     if (m == id) return name;
   return "invalid";

@@ -39,6 +39,9 @@ enum class MetricId {
   kRmsError, kMaxError, kFinalError, kArrivalTime, kSettlingTime, kOvershoot, kHeadingOvershoot,
   kRmsHeadingError, kSaturationFraction, kSaturationExcess, kControlEffort, kEnergy, kPeakSpeed,
   kPeakYawRate, kPeakTorque, kPeakVoltage, kPeakCurrent,
+  /// Not a metric: a constraint on a scenario's own cost (its weighted terms),
+  /// as the staircase's guards use; not accepted in configuration files.
+  kScenarioCost,
 };
 
 /// The JSON name of a metric, and back (kInvalid for an unknown name).
@@ -196,7 +199,9 @@ Evaluation<T> evaluate(const TuningProblem& p, const GainsT<T>& g) {
         continue;
       }
       const SimOptions& sim = p.scenarios[s].scenario.sim;
-      const auto v = metric_value(e.metrics[s], c.metric, sim.duration, sim.arrival_radius);
+      const auto v = c.metric == MetricId::kScenarioCost
+                         ? std::optional<T>(e.scenario_cost[s])
+                         : metric_value(e.metrics[s], c.metric, sim.duration, sim.arrival_radius);
       e.constraints.push_back(v ? T(*v / c.max - 1.0) : T(-1.0));
     }
   }

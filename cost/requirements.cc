@@ -70,7 +70,7 @@ double settle_limit(const Scenario& s, const RobotLimits& lim) {
   const auto* t = std::get_if<StationaryTarget>(&s.target);
   if (!t) return NAN;
   const double D = std::hypot(t->position[0] - s.sim.initial_state.x, t->position[1] - s.sim.initial_state.y);
-  return 2.0 * D / lim.v_max + 2.0;
+  return 2.0 * D / lim.v_no_load + 2.0;
 }
 
 double peak_target_speed(const Scenario& s) {

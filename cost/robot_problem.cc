@@ -52,7 +52,7 @@ TuningProblem robot_relative_problem(const Scenario& base) {
   p.scenarios.push_back(stationary(base, lim, "fixed_target", 0.782, kPi / 4));
   p.scenarios.push_back(stationary(base, lim, "near", 0.25, -kPi / 2));
   p.scenarios.push_back(stationary(base, lim, "mid", 2.0, kPi / 8));
-  p.scenarios.push_back(stationary(base, lim, "far", 4.0, 3 * kPi / 4));
+  p.scenarios.push_back(stationary(base, lim, "far", 8.0, 3 * kPi / 4));
   p.scenarios.push_back(moving(base, "line", LineTarget{{0.0, 0.25 * v}, 0.5 * v, 0.0}, 8.0, 4.0));
   p.scenarios.push_back(
       moving(base, "sine", SineTarget{0.1106 * v, 0.553 * v, 0.2 * kPi, kPi / 4, 0.0, 0.0}, 15.0, 5.0));

@@ -13,7 +13,7 @@
 // | fixed_target | stationary, 0.782 v_max s away at 45 deg | (5, 5), as the paper's |
 // | near | stationary, 0.25 v_max s away at -90 deg | (0, -2.26) |
 // | mid | stationary, 2 v_max s away at 22.5 deg | (16.7, 6.9) |
-// | far | stationary, 4 v_max s away at 135 deg (behind the robot) | (-25.6, 25.6) |
+// | far | stationary, 8 v_max s away at 135 deg (behind the robot) | (-51.2, 51.2) |
 // | line | line from (0, 0.25 v_max s) along x at 0.5 v_max | 4.5 m/s |
 // | sine | the paper's sine (Eq. 49) scaled: x_speed 0.1106 v_max, amplitude 0.553 v_max s | 1 m/s, 5 m |
 //

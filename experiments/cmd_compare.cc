@@ -4,6 +4,7 @@
 #include "experiments/commands.h"
 #include "experiments/comparison.h"
 #include "experiments/output.h"
+#include "experiments/reports.h"
 #include "experiments/simulate.h"
 
 namespace ddtune {
@@ -11,73 +12,100 @@ namespace ddtune {
 namespace {
 struct TuneOpts {
   std::string config, out = ".";
-  long budget = 0, seed = -1;
+  TuneOverrides overrides;
   bool no_plots = false;
 };
 
 void add_common(CLI::App* sub, TuneOpts& o) {
   sub->add_option("config", o.config, "configuration file; robot and motor suffice")->required();
   sub->add_option("--out", o.out, "output folder")->capture_default_str();
-  sub->add_option("--budget", o.budget, "evaluations per method (default: tuning.budget, else 300)");
-  sub->add_option("--seed", o.seed, "seed of stochastic methods (default: tuning.seed, else 1)");
+  add_tuning_options(sub, o.overrides, false);
   sub->add_flag("--no-plots", o.no_plots, "skip the gnuplot figures");
 }
 
 TuningSetup setup_from(const Config& cfg, const TuneOpts& o) {
   TuningSetup setup = parse_tuning(cfg);
-  if (o.budget != 0) {
-    if (o.budget < 1) throw ConfigError("--budget", "must be >= 1");
-    setup.options.budget = o.budget;
-  }
-  if (o.seed >= 0) setup.options.seed = static_cast<std::uint64_t>(o.seed);
+  apply_overrides(setup, o.overrides);
   return setup;
+}
+
+void print_outcome(const char* label, const nlohmann::ordered_json& j) {
+  std::fprintf(stderr, "%s: requirements (%s):\n%s", label,
+               j.at("requirements_pass").get<bool>() ? "all pass" : "SOME FAIL",
+               requirements_table(j.at("requirements")).c_str());
 }
 }  // namespace
 
 void register_compare(CLI::App& app, Commands& cmds) {
   auto* sub = app.add_subcommand("compare",
-                                 "Compare the config's gains (\"paper\"), the automated staircase and each optimiser "
-                                 "(tuning.methods) on one combined cost and budget; write comparison.json and figures");
+                                 "Compare the config's start gains, the automated staircase and each optimiser "
+                                 "(tuning.methods) on one combined cost and budget, each checked against the "
+                                 "requirements; write comparison.json and figures");
   auto o = std::make_shared<TuneOpts>();
   add_common(sub, *o);
   sub->callback([&cmds, o] {
     cmds.run = [o] {
       const Config cfg = load_tuning_config(o->config);
-      const TuningSetup setup = setup_from(cfg, *o);
+      TuningSetup setup = setup_from(cfg, *o);
       make_output_dir(o->out, "--out");
-      std::fprintf(stderr, "compare: %zu methods + paper + staircase, budget %ld each, in parallel\n",
+      for (const std::string& w : setup.warnings) std::fprintf(stderr, "compare: warning: %s\n", w.c_str());
+      std::fprintf(stderr, "compare: %zu methods + start gains + staircase, budget %ld each, in parallel\n",
                    setup.methods.size(), setup.options.budget);
-      const auto j = run_comparison(cfg, setup, o->out, o->no_plots);
+      Progress progress("compare", 0);
+      setup.options.progress = &progress;
+      const auto j = run_comparison(cfg, setup, o->out, o->no_plots, "start");
+      progress.flush();
       for (const auto& m : j.at("methods"))
-        std::fprintf(stderr, "compare: %-12s cost %10.5g  evaluations %5ld  wall %6.2f s\n",
+        std::fprintf(stderr, "compare: %-12s cost %10.5g  evaluations %5ld  wall %6.2f s  requirements %s\n",
                      m.at("method").get<std::string>().c_str(), m.at("cost").get<double>(),
-                     m.at("evaluations").get<long>(), m.at("wall_time_s").get<double>());
+                     m.at("evaluations").get<long>(), m.at("wall_time_s").get<double>(),
+                     m.at("requirements_pass").get<bool>() ? "pass" : "FAIL");
       return 0;
     };
   });
 
   auto* st = app.add_subcommand("staircase",
-                                "Run the paper's six-step tuning procedure, automated (MODEL.md section 10); write "
+                                "Run the paper's six-step tuning procedure, automated (docs/TUNING.md): guarded "
+                                "sweeps until no step improves, or --literal for the paper's one pass; write "
                                 "staircase.json and staircase.png");
   auto so = std::make_shared<TuneOpts>();
   auto per_step = std::make_shared<long>(40);
+  auto literal = std::make_shared<bool>(false);
+  auto sweeps = std::make_shared<int>(4);
   add_common(st, *so);
   st->add_option("--budget-per-step", *per_step, "evaluations per one-gain step (step 6 gets twice this)")
       ->capture_default_str()
       ->check(CLI::Range(4L, 100000L));
-  st->callback([&cmds, so, per_step] {
-    cmds.run = [so, per_step] {
+  st->add_option("--max-sweeps", *sweeps, "six-step sweeps at most")->capture_default_str()->check(CLI::Range(1, 100));
+  st->add_flag("--literal", *literal,
+               "the paper's procedure as printed: one pass, each step judged by its own criterion only");
+  st->callback([&cmds, so, per_step, literal, sweeps] {
+    cmds.run = [so, per_step, literal, sweeps] {
       const Config cfg = load_tuning_config(so->config);
-      const TuningSetup setup = setup_from(cfg, *so);
+      TuningSetup setup = parse_tuning(cfg);
+      TuneOverrides ov = so->overrides;
+      if (ov.budget && *ov.budget < 1) throw ConfigError("--budget", "must be >= 1");
+      const std::optional<long> budget = ov.budget;
+      ov.budget.reset();  // the staircase's budget is a cap on all its steps, not a method's budget
+      apply_overrides(setup, ov);
       make_output_dir(so->out, "--out");
       StaircaseOptions opt;
       opt.budget_per_step = *per_step;
       opt.seed = setup.options.seed;
+      opt.literal = *literal;
+      opt.max_sweeps = *sweeps;
+      opt.budget = budget.value_or(0);
+      std::fprintf(stderr, "staircase: %s, %ld evaluations per step%s\n",
+                   opt.literal ? "the paper's one pass (literal)" : "guarded sweeps", opt.budget_per_step,
+                   opt.budget > 0 ? (", " + std::to_string(opt.budget) + " in all at most").c_str() : "");
       const auto j = write_staircase(cfg, setup, opt, so->out, so->no_plots);
       for (const auto& s : j.at("steps"))
-        std::fprintf(stderr, "staircase: step %d %-40s cost %.5g -> %.5g\n", s.at("step").get<int>(),
-                     s.at("title").get<std::string>().c_str(), s.at("cost_before").get<double>(),
-                     s.at("cost_after").get<double>());
+        std::fprintf(stderr, "staircase: sweep %d step %d %-40s cost %.5g -> %.5g\n", s.at("sweep").get<int>(),
+                     s.at("step").get<int>(), s.at("title").get<std::string>().c_str(),
+                     s.at("cost_before").get<double>(), s.at("cost_after").get<double>());
+      std::fprintf(stderr, "staircase: combined cost %.6g at the start gains, %.6g at the final gains\n",
+                   j.at("start_cost").get<double>(), j.at("final_cost").get<double>());
+      print_outcome("staircase", j);
       return 0;
     };
   });

@@ -14,16 +14,25 @@ namespace ddtune {
 
 using nlohmann::ordered_json;
 
-StaircaseResult staircase_for(const Config& cfg, const StaircaseOptions& o) {
+StaircaseResult staircase_for(const Config& cfg, const TuningSetup& setup, StaircaseOptions o) {
+  if (!o.literal) o.check = &setup.problem;
   return run_staircase(cfg.scenario, cfg.gains, o);
 }
 
-ordered_json staircase_to_json(const StaircaseResult& r, const TuningProblem* combined) {
+void add_requirements(ordered_json& j, const TuningSetup& setup, const Evaluation<double>& e) {
+  const std::vector<RequirementResult> r = check_requirements(setup.problem, setup.requirements, e);
+  j["requirements"] = requirements_to_json(r);
+  j["requirements_pass"] = all_pass(r);
+}
+
+ordered_json staircase_to_json(const StaircaseResult& r, const TuningSetup& setup, const Gains& start) {
   ordered_json steps = ordered_json::array();
   for (const StaircaseStep& s : r.steps) {
     ordered_json j;
+    j["sweep"] = s.sweep;
     j["step"] = s.number;
     j["title"] = s.title;
+    j["accepted"] = s.accepted;
     j["gains_tuned"] = s.gains_tuned;
     j["scenario"] = ordered_json::parse(s.scenario.dump());
     j["criterion"] = s.criterion;
@@ -38,13 +47,15 @@ ordered_json staircase_to_json(const StaircaseResult& r, const TuningProblem* co
   }
   ordered_json j;
   j["steps"] = steps;
+  j["sweeps"] = r.sweeps;
+  j["start_gains"] = gains_to_json(start);
+  j["start_cost"] = evaluate(setup.problem, start).cost;
   j["final_gains"] = gains_to_json(r.final_gains);
   j["evaluations"] = r.evaluations;
-  if (combined) {
-    const Evaluation<double> e = evaluate(*combined, r.final_gains);
-    j["final_cost"] = e.cost;
-    j["final_per_scenario"] = evaluation_to_json(e, *combined);
-  }
+  const Evaluation<double> e = evaluate(setup.problem, r.final_gains);
+  j["final_cost"] = e.cost;
+  add_requirements(j, setup, e);
+  j["final_per_scenario"] = evaluation_to_json(e, setup.problem);
   return j;
 }
 
@@ -113,18 +124,18 @@ std::string responses_script(const std::vector<CompareEntry>& entries, const Tun
 }  // namespace
 
 ordered_json run_comparison(const Config& cfg, const TuningSetup& setup, const std::filesystem::path& out,
-                            bool no_plots) {
+                            bool no_plots, const std::string& start_label) {
   std::vector<MethodSpec> specs;
-  specs.push_back({"paper", [&cfg](const TuningProblem& p, const SearchSpace&, const TunerOptions&) {
-                     return evaluate_fixed(p, cfg.gains, "paper");
+  specs.push_back({start_label, [&cfg, &start_label](const TuningProblem& p, const SearchSpace&, const TunerOptions&) {
+                     return evaluate_fixed(p, cfg.gains, start_label);
                    }});
-  specs.push_back({"staircase", [&cfg](const TuningProblem& p, const SearchSpace& s, const TunerOptions& o) {
+  specs.push_back({"staircase", [&cfg, &setup](const TuningProblem& p, const SearchSpace& s, const TunerOptions& o) {
                      // The same staircase as `ddtune staircase` (its default budget per step,
                      // about 190 evaluations on its own criteria); scored on the combined cost.
                      const auto t0 = std::chrono::steady_clock::now();
                      StaircaseOptions so;
                      so.seed = o.seed;
-                     const StaircaseResult r = staircase_for(cfg, so);
+                     const StaircaseResult r = staircase_for(cfg, setup, so);
                      TuneSummary t = evaluate_fixed(p, r.final_gains, "staircase");
                      t.evaluations = r.evaluations;
                      t.evaluations_to_best = r.evaluations;
@@ -154,6 +165,8 @@ ordered_json run_comparison(const Config& cfg, const TuningSetup& setup, const s
   std::string history;
   for (const CompareEntry& e : entries) {
     ordered_json s = summary_to_json(e.summary, setup.problem);
+    add_requirements(s, setup, e.summary.evaluation);
+    s["warnings"] = e.summary.warnings;
     s["evaluations_to_within_1pct"] = e.evaluations_to_within_1pct;
     s["wall_to_within_1pct_s"] = e.wall_to_within_1pct_s;
     list.push_back(s);
@@ -185,23 +198,33 @@ ordered_json run_comparison(const Config& cfg, const TuningSetup& setup, const s
 
 ordered_json write_staircase(const Config& cfg, const TuningSetup& setup, const StaircaseOptions& o,
                              const std::filesystem::path& out, bool no_plots) {
-  const StaircaseResult r = staircase_for(cfg, o);
-  ordered_json j = staircase_to_json(r, &setup.problem);
-  j["start_gains"] = gains_to_json(cfg.gains);
+  const StaircaseResult r = staircase_for(cfg, setup, o);
+  ordered_json j = staircase_to_json(r, setup, cfg.gains);
+  j["literal"] = o.literal;
   write_file_atomic(out / "staircase.json", j.dump(2) + "\n");
-  std::string dat = "step cost_before cost_after\n";
-  for (const StaircaseStep& s : r.steps)
-    dat += std::to_string(s.number) + " " + format_double(s.cost_before) + " " + format_double(s.cost_after) + "\n";
+  std::string dat = "index label cost_before cost_after\n";
+  for (std::size_t i = 0; i < r.steps.size(); ++i) {
+    const StaircaseStep& st = r.steps[i];
+    dat += std::to_string(i + 1) + " " + std::to_string(st.sweep) + "." + std::to_string(st.number) + " " +
+           format_double(st.cost_before) + " " + format_double(st.cost_after) + "\n";
+  }
   write_file_atomic(out / "staircase_steps.dat", dat);
   if (!no_plots) {
+    char title[256];
+    std::snprintf(title, sizeof title,
+                  "Automated staircase (%s): each step's criterion before and after its search\\n"
+                  "combined cost %.4g at the start gains, %.4g at the final gains; requirements %s",
+                  o.literal ? "the paper's one pass" : "guarded sweeps", j.at("start_cost").get<double>(),
+                  j.at("final_cost").get<double>(), j.at("requirements_pass").get<bool>() ? "all pass" : "some fail");
     std::string s = "# Generated by ddtune; redraw from this folder with: gnuplot staircase.gp\n";
-    s += "set terminal pngcairo size 900,550 font 'Sans,11'\nset output 'staircase.png'\nset termoption noenhanced\n";
-    s += "set grid\nset logscale y\nset xlabel 'staircase step (MODEL.md section 10)'\n";
-    s += "set ylabel 'cost of the step''s own criterion'\nset xtics 1\nset xrange [0.5:6.5]\nset key top right\n";
-    s += "set title 'Automated six-step staircase: each step''s criterion before and after its search'\n";
+    s += "set terminal pngcairo size 1000,560 font 'Sans,11'\nset output 'staircase.png'\nset termoption noenhanced\n";
+    s += "set grid\nset logscale y\nset xlabel 'sweep.step (docs/TUNING.md, the staircase)'\n";
+    s += "set ylabel 'cost of the step''s own criterion'\nset key top right\n";
+    s += "set xrange [0.5:" + std::to_string(r.steps.size()) + ".5]\n";
+    s += std::string("set title \"") + title + "\"\n";
     s += "set style fill solid 0.6\nset boxwidth 0.35\n";
-    s += "plot 'staircase_steps.dat' using ($1-0.18):2 with boxes title 'before', \\\n";
-    s += "     'staircase_steps.dat' using ($1+0.18):3 with boxes title 'after'\n";
+    s += "plot 'staircase_steps.dat' using ($1-0.18):3:xtic(2) with boxes title 'before', \\\n";
+    s += "     'staircase_steps.dat' using ($1+0.18):4 with boxes title 'after'\n";
     render_gnuplot(s, out, "staircase");
   }
   return j;

@@ -83,18 +83,22 @@ ordered_json requirements_to_json(const std::vector<RequirementResult>& r) {
   return a;
 }
 
-std::string requirements_table(const std::vector<RequirementResult>& r) {
+std::string requirements_table(const std::vector<RequirementResult>& r) { return requirements_table(requirements_to_json(r)); }
+
+std::string requirements_table(const ordered_json& r) {
   std::string out;
   char line[256];
-  std::snprintf(line, sizeof line, "  %-14s %-20s %12s %12s %9s  %s\n", "scenario", "metric", "value", "limit",
-                "margin", "");
+  std::snprintf(line, sizeof line, "  %-14s %-20s %12s %12s %9s\n", "scenario", "metric", "value", "limit", "margin");
   out += line;
-  for (const RequirementResult& x : r) {
+  for (const auto& x : r) {
     char value[32], margin[32];
-    if (x.value) std::snprintf(value, sizeof value, "%.4g", *x.value); else std::snprintf(value, sizeof value, "never");
-    if (x.margin) std::snprintf(margin, sizeof margin, "%+.0f %%", 100 * *x.margin); else std::snprintf(margin, sizeof margin, "-");
-    std::snprintf(line, sizeof line, "  %-14s %-20s %12s %12.4g %9s  %s\n", x.scenario.c_str(), x.metric.c_str(), value,
-                  x.limit, margin, x.pass ? "pass" : "FAIL");
+    if (x.at("value").is_number()) std::snprintf(value, sizeof value, "%.4g", x.at("value").get<double>());
+    else std::snprintf(value, sizeof value, "never");
+    if (x.at("margin").is_number()) std::snprintf(margin, sizeof margin, "%+.0f %%", 100 * x.at("margin").get<double>());
+    else std::snprintf(margin, sizeof margin, "-");
+    std::snprintf(line, sizeof line, "  %-14s %-20s %12s %12.4g %9s  %s\n", x.at("scenario").get<std::string>().c_str(),
+                  x.at("metric").get<std::string>().c_str(), value, x.at("limit").get<double>(), margin,
+                  x.at("pass").get<bool>() ? "pass" : "FAIL");
     out += line;
   }
   return out;

@@ -27,6 +27,7 @@ nlohmann::json config_with_gains(const nlohmann::json& resolved, const Gains& g)
 nlohmann::ordered_json requirements_to_json(const std::vector<RequirementResult>& r);
 /// The same as an aligned text table, one requirement a line, for stderr.
 std::string requirements_table(const std::vector<RequirementResult>& r);
+std::string requirements_table(const nlohmann::ordered_json& requirements);
 
 /// A configuration for `simulate` from a tuning run: the config's document in
 /// the usual section order (gains first, in K1..KI_tau order), `tuning` left

@@ -189,7 +189,7 @@ int run_reproduce(const ReproduceOptions& o) {
   progress("staircase: done, combined cost of its gains %.4g", stair.at("final_cost").get<double>());
   progress("compare: paper gains, staircase and %zu optimisers, budget %ld evaluations each, in parallel "
            "(about 20 s on 2 cores)", setup.methods.size(), setup.options.budget);
-  const ordered_json cmp = run_comparison(tcfg, setup, out, o.no_plots);
+  const ordered_json cmp = run_comparison(tcfg, setup, out, o.no_plots, "paper");
   std::string table_cmp = "| method | combined cost | evaluations | evaluations to within 1 % of the best | wall [s] |"
                           " K1 | K2 | K3 | K4 | KP_tau | KI_tau |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& m : cmp.at("methods")) {

@@ -13,6 +13,11 @@ namespace {
 
 enum { kK1 = 0, kK2, kK3, kK4, kKP, kKI };
 
+// Evaluations per local search of the global phase: on the test robots 40 (26
+// starts at the default budget) found gains meeting every requirement for 4 of
+// 4 seeds where 60 (17 starts) did for 2 of 4.
+constexpr long kEvaluationsPerStart = 40;
+
 FreeGain* find(SearchSpace& s, int index) {
   for (FreeGain& f : s.free)
     if (f.index == index) return &f;
@@ -81,11 +86,12 @@ TuneSummary run_auto(const TuningProblem& p, const SearchSpace& given, const Tun
   const SearchSpace space = auto_space(p, given, &details);
   const auto t0 = std::chrono::steady_clock::now();
 
-  // 4. Global: multistart with 70 % of the budget.
+  // 4. Global: many short local searches (a 6 x 6 scan of KP_tau and K1 as
+  // starts was tried and found feasible gains less often than uniform starts).
   TunerOptions g = o;
   g.method = "multistart";
   g.budget = std::max(1L, o.budget * 7 / 10);
-  g.starts = std::clamp(g.budget / 60, 2L, 32L);
+  g.starts = std::clamp(g.budget / kEvaluationsPerStart, 2L, 64L);
   const TuneSummary global = tune(p, space, g);
 
   // 5. Polish from the best point with what is left.

@@ -30,6 +30,17 @@
 //     circle_rate_limit(), target speed 0.5 v_max, 10 s.
 //  6. All six with tune() (LN_BOBYQA) on a sine of maximum speed 0.9 v_max.
 //
+// Guarded sweeps (the default; `literal` runs the paper's one pass). An
+// engineer does not accept a step that undoes an earlier one: each step's
+// search scores gains by its own criterion subject to guards, as constraints
+// (feasible first, then merit = criterion + 1000 sum max(0, g)^2): every other
+// step's criterion may not exceed (1 + tolerance) times its cost when that step
+// was last accepted, and the check (the tuning problem's scenarios, the large
+// fixed target among them, with its requirements: settling, overshoot, no
+// chattering on the limiter) must hold. The six steps are swept again until a
+// sweep improves no step (at most max_sweeps); every step of every sweep is
+// recorded.
+//
 // Steps 2-5 are one-dimensional: a 9-point grid in log10 over the gain's
 // default bounds plus the start value, evaluated in parallel with batch_map,
 // then golden-section search in the bracket around the best candidate. No step
@@ -47,16 +58,28 @@
 #include "core/limits.h"
 #include "core/params.h"
 #include "core/scenario.h"
+#include "cost/problem.h"
 
 namespace ddtune {
 
 struct StaircaseOptions {
   long budget_per_step = 40;  ///< evaluations per 1-D step; step 6 gets twice this
   std::uint64_t seed = 1;     ///< passed to tune() in step 6
+  /// The paper's procedure as printed: one pass, each step judged by its own
+  /// criterion alone (no guards, no check).
+  bool literal = false;
+  int max_sweeps = 4;         ///< six-step sweeps at most, until a sweep improves nothing
+  double tolerance = 0.05;    ///< how much worse an earlier step's criterion may get
+  long budget = 0;            ///< all evaluations at most (checked between steps; 0: no cap)
+  /// The large-error check every step must not fail: its scenarios and
+  /// constraints (the requirements of the tuning problem), or none.
+  const TuningProblem* check = nullptr;
 };
 
 struct StaircaseStep {
   int number = 0;                        ///< 1..6
+  int sweep = 1;                         ///< 1, 2, ...
+  bool accepted = false;                 ///< the step changed the gains
   std::string title;                     ///< e.g. "inner motor loop (KP_tau, KI_tau)"
   std::vector<std::string> gains_tuned;  ///< e.g. {"K1"}
   std::string criterion;                 ///< the terms and weights, e.g. "rms_error + 0.5 final_error"
@@ -69,7 +92,8 @@ struct StaircaseStep {
 };
 
 struct StaircaseResult {
-  std::vector<StaircaseStep> steps;
+  std::vector<StaircaseStep> steps;  ///< every step of every sweep, in order
+  int sweeps = 0;
   Gains final_gains;
   long evaluations = 0;  ///< over all steps
 };

@@ -24,6 +24,7 @@
 #include <unistd.h>
 #include <vector>
 
+#include "tests/support/fixtures.h"
 #include "tests/support/process.h"
 
 namespace {
@@ -254,4 +255,39 @@ TEST_CASE("cli config: a good run writes trajectory.csv and metrics.json as spec
   CHECK(m["diverged"] == false);
   CHECK(m["max_error"].is_number());
   CHECK(m["max_error"].get<double>() == doctest::Approx(std::sqrt(2.0)));
+}
+
+TEST_CASE("cli: tune refuses budgets and seeds it would silently change") {
+  TempDir tmp("cli_budget");
+  const std::string robot = ddtune::test::source_path("tests/data/robots/small12.json");
+  for (const char* args : {"--budget 0", "--seed -5", "--budget 10", "--method multistart --budget 20"}) {
+    CAPTURE(args);
+    const auto r = run_ddtune(tmp, "tune '" + robot + "' " + args + " --out " + quoted(tmp.path / "o"));
+    CHECK(r.status == 2);
+    CHECK(ddtune::test::count_lines(r.err) == 1);
+    CHECK(r.err.rfind("error: --", 0) == 0);
+    CHECK(files_in(tmp.path / "o") == 0);
+  }
+}
+
+TEST_CASE("cli: tune keeps the user's own scenario in tuned_config.json and writes the gains in order") {
+  TempDir tmp("cli_tuned_config");
+  const fs::path cfg = tmp.write("c.json", R"({"base": "paper", "tuning": {"method": "LN_BOBYQA", "budget": 20,
+    "scenarios": [{"name": "mine", "simulation": {"duration": 2, "dt": 0.002},
+                   "target": {"type": "line", "start": [0, 1], "speed": 1, "heading": 0},
+                   "terms": {"rms_error": 1}}],
+    "requirements": [{"metric": "rms_error", "limit": 5, "scenario": "mine"}]}})");
+  const auto r = run_ddtune(tmp, "tune " + quoted(cfg) + " --out " + quoted(tmp.path / "o"));
+  REQUIRE(r.status == 0);
+  const std::string text = slurp(tmp.path / "o" / "tuned_config.json");
+  const auto j = nlohmann::json::parse(text);
+  CHECK(j.at("target").at("type") == "line");
+  CHECK(j.at("simulation").at("duration") == 2.0);
+  CHECK(text.find("\"K1\"") < text.find("\"K2\""));
+  CHECK(text.find("\"KP_tau\"") < text.find("\"KI_tau\""));
+  const auto t = nlohmann::json::parse(slurp(tmp.path / "o" / "tuning.json"));
+  REQUIRE(t.at("requirements").size() == 1);
+  CHECK(t.at("requirements")[0].at("scenario") == "mine");
+  CHECK(t.at("requirements")[0].at("pass") == t.at("requirements_pass"));
+  CHECK(r.err.find("requirements") != std::string::npos);
 }

@@ -359,7 +359,7 @@ TEST_CASE("tuning config: ddtune compare writes the same comparison.json with 1 
   REQUIRE(j.at("methods").size() == 4);
   std::vector<std::string> names;
   for (const json& m : j.at("methods")) names.push_back(m.at("method").get<std::string>());
-  CHECK(names == std::vector<std::string>{"paper", "staircase", "LN_BOBYQA", "multistart"});
+  CHECK(names == std::vector<std::string>{"start", "staircase", "LN_BOBYQA", "multistart"});
   for (const json& m : j.at("methods"))
     if (m.at("method") != "staircase") CHECK(m.at("evaluations").get<long>() <= 20);
   // Wall times are measured; everything else is the same bits.

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "experiments/config.h"
 
@@ -15,5 +16,8 @@ inline Config paper_config(nlohmann::json patch) {
   if (patch.is_object()) doc.merge_patch(patch);
   return parse_config(resolve_base(doc, "."));
 }
+
+/// A file of the source tree (tests run from any directory).
+inline std::string source_path(const std::string& relative) { return std::string(DDTUNE_SOURCE_DIR) + "/" + relative; }
 
 }  // namespace ddtune::test

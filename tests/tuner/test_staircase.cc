@@ -8,6 +8,7 @@
 
 #include "core/model.h"
 #include "tests/support/fixtures.h"
+#include "experiments/tuning_config.h"
 #include "tuner/staircase.h"
 
 using namespace ddtune;
@@ -37,10 +38,12 @@ MotorParams simple_motor() {
   return m;
 }
 
+/// The literal (one-pass, unguarded) staircase on the paper robot.
 StaircaseResult paper_staircase(long budget) {
   const Config cfg = test::paper_config(nlohmann::json::object());
   StaircaseOptions o;
   o.budget_per_step = budget;
+  o.literal = true;
   return run_staircase(cfg.scenario, cfg.gains, o);
 }
 
@@ -110,7 +113,7 @@ TEST_CASE("circle_rate_limit is (v_max - v) / L without CG offset and friction")
   CHECK(circle_rate_limit(offset, m, 0.6) < (v_max - 0.6) / r.half_track);
 }
 
-TEST_CASE("the staircase on the paper robot: six steps, each no worse on its own criterion") {
+TEST_CASE("the literal staircase on the paper robot: six steps, each no worse on its own criterion") {
   const StaircaseResult res = paper_staircase(20);
   REQUIRE(res.steps.size() == 6);
   const std::vector<std::vector<std::string>> tuned = {
@@ -176,4 +179,44 @@ TEST_CASE("run_staircase is deterministic and independent of the thread count") 
     CHECK(a.steps[i].evaluations == b.steps[i].evaluations);
   }
   for (int k = 0; k < Gains::kSize; ++k) CHECK(a.final_gains[k] == b.final_gains[k]);
+}
+
+TEST_CASE("the guarded staircase beats the paper's gains on the paper robot's combined problem") {
+  // The paper robot with the tuning defaults, its robot-relative problem and requirements.
+  const Config cfg = load_tuning_config(test::source_path("experiments/robots/paper.json"));
+  const TuningSetup setup = parse_tuning(cfg);
+  StaircaseOptions o;
+  o.check = &setup.problem;
+  const StaircaseResult guarded = run_staircase(cfg.scenario, cfg.gains, o);
+  const double paper = evaluate(setup.problem, cfg.gains).cost;
+  const double final_cost = evaluate(setup.problem, guarded.final_gains).cost;
+  MESSAGE("combined cost: paper gains " << paper << ", guarded staircase " << final_cost << " after "
+                                        << guarded.sweeps << " sweeps, " << guarded.evaluations << " evaluations");
+  CHECK(final_cost < 0.5 * paper);
+  // Sweeps are recorded in order, six steps each, until one improved nothing.
+  REQUIRE(guarded.steps.size() == 6 * static_cast<std::size_t>(guarded.sweeps));
+  for (std::size_t i = 0; i < guarded.steps.size(); ++i) {
+    CHECK(guarded.steps[i].sweep == static_cast<int>(i / 6) + 1);
+    CHECK(guarded.steps[i].number == static_cast<int>(i % 6) + 1);
+    // A step never makes its guarded score worse: feasible first, then merit.
+    const nlohmann::json& d = guarded.steps[i].details;
+    CHECK(d.at("guarded_merit_after").get<double>() <= d.at("guarded_merit_before").get<double>() * (1 + 1e-12));
+  }
+  // The check is the difference: the literal pass ends chattering on the limiter.
+  const StaircaseResult literal = paper_staircase(40);
+  const Evaluation<double> lit = evaluate(setup.problem, literal.final_gains);
+  CHECK(final_cost < lit.cost);
+}
+
+TEST_CASE("the staircase's total budget caps its sweeps") {
+  const Config cfg = load_tuning_config(test::source_path("experiments/robots/paper.json"));
+  const TuningSetup setup = parse_tuning(cfg);
+  StaircaseOptions o;
+  o.check = &setup.problem;
+  o.budget = 30;  // checked between steps: the first step starting past it is not run
+  const StaircaseResult r = run_staircase(cfg.scenario, cfg.gains, o);
+  long before_last = 0;
+  for (std::size_t i = 0; i + 1 < r.steps.size(); ++i) before_last += r.steps[i].evaluations;
+  CHECK(before_last < 30);
+  CHECK(r.steps.size() < 6);
 }
