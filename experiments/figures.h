@@ -6,6 +6,8 @@
 #include <filesystem>
 #include <string>
 
+#include "experiments/safe_text.h"
+
 namespace ddtune {
 
 /// True if a `gnuplot` program can be run.
@@ -21,8 +23,5 @@ bool render_gnuplot(const std::string& script, const std::filesystem::path& dir,
 /// path of robot and target, v, omega, phi, wheel torques and motor voltages
 /// against t, from a trajectory.csv.
 std::string paper_figure_script(const std::string& csv, const std::string& name, const std::string& title);
-
-/// Quotes a path for a gnuplot string literal.
-std::string gp_quote(const std::filesystem::path& p);
 
 }  // namespace ddtune

@@ -4,6 +4,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "experiments/safe_text.h"
+
 namespace ddtune {
 
 using nlohmann::json;
@@ -64,6 +66,7 @@ CostScenario parse_scenario(const Config& cfg, const StrictObject& o, std::size_
                             const std::vector<CostTerm>* default_terms) {
   CostScenario cs;
   cs.name = o.string("name", "scenario_" + std::to_string(i));
+  check_name(cs.name, o.pointer("name"));
   cs.weight = o.number("weight", 1.0);
   if (!(cs.weight >= 0)) throw ConfigError(o.pointer("weight"), "must be >= 0");
   json doc = {{"robot", cfg.resolved.at("robot")},
@@ -135,6 +138,9 @@ TuningSetup parse_tuning(const Config& cfg) {
   for (std::size_t i = 0; i < scen.size(); ++i) {
     const StrictObject o(scen[i], "/tuning/scenarios/" + std::to_string(i));
     setup.problem.scenarios.push_back(parse_scenario(cfg, o, i, has_default_terms ? &default_terms : nullptr));
+    for (std::size_t k = 0; k < i; ++k)
+      if (setup.problem.scenarios[k].name == setup.problem.scenarios[i].name)
+        throw ConfigError(o.pointer("name"), "scenario name used twice (names become file names)");
   }
 
   if (t.has("constraints")) {

@@ -41,7 +41,13 @@ inline std::string slurp(const fs::path& p) {
   return ss.str();
 }
 
-inline std::string quoted(const fs::path& p) { return "'" + p.string() + "'"; }
+inline std::string quoted(const fs::path& p) {
+  // Appended rather than "'" + s + "'", which GCC 12 -O3 flags with a false -Wrestrict.
+  std::string q = "'";
+  q += p.string();
+  q += '\'';
+  return q;
+}
 
 struct RunResult {
   int status = -1;  ///< exit status, -1 if the program did not exit normally
