@@ -2,24 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
-#include <sstream>
 
 namespace ddtune {
 
 using nlohmann::json;
 
 namespace {
-
-std::string escape_pointer_token(const std::string& key) {
-  std::string out;
-  for (char c : key) {
-    if (c == '~') out += "~0";
-    else if (c == '/') out += "~1";
-    else out += c;
-  }
-  return out;
-}
 
 std::string type_name(const json& v) {
   if (v.is_number()) return "a number";
@@ -228,84 +216,6 @@ void merge_over(json& base, const json& patch) {
 }
 
 namespace {
-
-// Tracks the JSON pointer during parsing so that a key written twice in one
-// object (which nlohmann::json would silently resolve to its last value) is
-// reported where it stands.
-class DuplicateKeyCheck {
- public:
-  bool operator()(int depth, json::parse_event_t event, const json& parsed) {
-    (void)depth;
-    switch (event) {
-      case json::parse_event_t::object_start:
-        frames_.push_back({true, {}, "", 0});
-        break;
-      case json::parse_event_t::array_start:
-        frames_.push_back({false, {}, "", 0});
-        break;
-      case json::parse_event_t::key: {
-        Frame& f = frames_.back();
-        const std::string k = parsed.get<std::string>();
-        if (std::find(f.keys.begin(), f.keys.end(), k) != f.keys.end())
-          throw ConfigError(pointer() + "/" + escape_pointer_token(k), "key written twice in one object");
-        f.keys.push_back(k);
-        f.key = k;
-        break;
-      }
-      case json::parse_event_t::object_end:
-      case json::parse_event_t::array_end:
-        frames_.pop_back();
-        element_done();
-        break;
-      case json::parse_event_t::value:
-        element_done();
-        break;
-    }
-    return true;
-  }
-
- private:
-  struct Frame {
-    bool object;
-    std::vector<std::string> keys;
-    std::string key;
-    long index;
-  };
-  void element_done() {
-    if (!frames_.empty() && !frames_.back().object) ++frames_.back().index;
-  }
-  std::string pointer() const {
-    std::string p;
-    for (std::size_t i = 0; i + 1 < frames_.size(); ++i)
-      p += "/" + (frames_[i].object ? escape_pointer_token(frames_[i].key) : std::to_string(frames_[i].index));
-    return p;
-  }
-  std::vector<Frame> frames_;
-};
-
-}  // namespace
-
-json parse_json_text(const std::string& text, const std::string& source) {
-  try {
-    DuplicateKeyCheck check;
-    return json::parse(text, [&check](int d, json::parse_event_t e, json& v) { return check(d, e, v); });
-  } catch (const json::exception& e) {
-    std::string msg = e.what();
-    const auto pos = msg.find("parse error");
-    if (pos != std::string::npos) msg = msg.substr(pos);
-    throw ConfigError(source, "malformed JSON: " + msg);
-  }
-}
-
-namespace {
-
-json read_json_file(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw ConfigError(path.string(), "cannot open file");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return parse_json_text(ss.str(), path.string());
-}
 
 json resolve_base_depth(json doc, const std::filesystem::path& dir, int depth) {
   if (!doc.is_object()) throw ConfigError("/", "must be an object, not " + type_name(doc));

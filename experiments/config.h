@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "core/scenario.h"
+#include "experiments/json_input.h"
 
 namespace ddtune {
 
@@ -61,9 +62,6 @@ Config parse_config(const nlohmann::json& resolved);
 
 /// Reads, resolves and parses a file. Throws ConfigError (malformed JSON included).
 Config load_config(const std::filesystem::path& path);
-
-/// Parses JSON text; a syntax error is a ConfigError at `source`.
-nlohmann::json parse_json_text(const std::string& text, const std::string& source);
 
 /// Helper for strict reading of one JSON object: each getter marks its key
 /// used; finish() reports the first key nobody asked for.

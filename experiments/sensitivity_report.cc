@@ -1,8 +1,6 @@
 #include "experiments/sensitivity_report.h"
 
 #include <cstdio>
-#include <fstream>
-#include <sstream>
 
 #include "experiments/figures.h"
 #include "experiments/output.h"
@@ -80,17 +78,18 @@ SensitivityOptions parse_sensitivity(const Config& cfg, const TuningProblem& pro
 }
 
 Gains gains_from_tuning_json(const std::filesystem::path& path, const Gains& fallback) {
-  std::ifstream in(path);
-  if (!in) throw ConfigError(path.string(), "cannot open file");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  const json j = parse_json_text(ss.str(), path.string());
-  if (!j.is_object() || !j.contains("gains")) throw ConfigError(path.string() + ": /gains", "required key is missing");
-  const StrictObject g(j.at("gains"), "/gains");
-  Gains out = fallback;
-  for (int i = 0; i < Gains::kSize; ++i) out[i] = g.number(Gains::kNames[static_cast<std::size_t>(i)]);
-  g.finish();
-  return out;
+  const json j = read_json_file(path);
+  // Errors inside the file name the file as well as the pointer.
+  try {
+    if (!j.is_object() || !j.contains("gains")) throw ConfigError("/gains", "required key is missing");
+    const StrictObject g(j.at("gains"), "/gains");
+    Gains out = fallback;
+    for (int i = 0; i < Gains::kSize; ++i) out[i] = g.number(Gains::kNames[static_cast<std::size_t>(i)]);
+    g.finish();
+    return out;
+  } catch (const ConfigError& e) {
+    throw ConfigError(path.string() + ": " + e.where(), e.message());
+  }
 }
 
 namespace {

@@ -1,8 +1,8 @@
 #include "experiments/tuning_config.h"
 
 #include <algorithm>
-#include <fstream>
-#include <sstream>
+
+#include "experiments/safe_text.h"
 
 #include "experiments/safe_text.h"
 
@@ -100,15 +100,7 @@ int gain_index(const std::string& name, const std::string& where) {
 }  // namespace
 
 Config load_tuning_config(const std::filesystem::path& path) {
-  json user;
-  {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw ConfigError(path.string(), "cannot open file");
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    user = parse_json_text(ss.str(), path.string());
-  }
-  return tuning_config_from(std::move(user), path.parent_path());
+  return tuning_config_from(read_json_file(path), path.parent_path());
 }
 
 Config tuning_config_from(json user, const std::filesystem::path& dir) {
