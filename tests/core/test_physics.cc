@@ -266,9 +266,11 @@ TEST_CASE("the inductive motor at dt = 1 ms is within 1e-6 m of a 100 times fine
         });
         return std::make_pair(st, p);
       };
-      const auto [st_auto, p_auto] = positions(0);
-      const auto [st_ref, p_ref] = positions(100 * m_auto);
-      const auto [st_one, p_one] = positions(1);
+      // Plain references, not structured bindings: lambdas (CAPTURE, max_dev)
+      // capture them, which clang before 16 does not allow.
+      const auto run_auto = positions(0), run_ref = positions(100 * m_auto), run_one = positions(1);
+      const RolloutStatus &st_auto = run_auto.first, &st_ref = run_ref.first, &st_one = run_one.first;
+      const auto &p_auto = run_auto.second, &p_ref = run_ref.second, &p_one = run_one.second;
       REQUIRE_FALSE(st_auto.diverged);
       REQUIRE_FALSE(st_ref.diverged);
       REQUIRE(p_auto.size() == 5001);

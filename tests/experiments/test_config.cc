@@ -615,7 +615,9 @@ TEST_CASE("config: a base file is resolved relative to the file that names it") 
 TEST_CASE("config: every bundled robot profile and paper experiment is a valid base") {
   REQUIRE_FALSE(bundled_profiles().empty());
   bool has_paper = false;
-  for (const auto& [name, text] : bundled_profiles()) {
+  for (const auto& profile : bundled_profiles()) {
+    const std::string& name = profile.first;  // not a structured binding: CAPTURE's lambda captures it
+    const std::string& text = profile.second;
     CAPTURE(name);
     CHECK(where_of_text(text, name) == "(no error)");  // every bundled file is valid JSON
     // Robot profiles (experiments/robots/NAME.json, keyed NAME) give no

@@ -303,7 +303,7 @@ TEST_CASE("sensitivity: real output validates against the schema") {
     }
   }
   SUBCASE("the validator rejects a wrong type") {
-    for (const auto& [ptr, value] : std::vector<std::pair<std::string, json>>{
+    for (const auto& entry : std::vector<std::pair<std::string, json>>{
              {"/robustness/samples", "8"},
              {"/robustness/samples", 8.5},
              {"/local/cost", nullptr},
@@ -311,6 +311,8 @@ TEST_CASE("sensitivity: real output validates against the schema") {
              {"/sweeps/0/cost/1", nullptr},
              {"/local/gauss_newton/warnings", "none"},
              {"/local/terms/0/gradient/K2", json::array()}}) {
+      const std::string& ptr = entry.first;  // not a structured binding: INFO's lambda captures it
+      const json& value = entry.second;
       json bad = out;
       bad[json::json_pointer(ptr)] = value;
       const auto e = validator.validate(bad);
