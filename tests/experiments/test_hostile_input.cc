@@ -233,7 +233,9 @@ TEST_CASE("cli: input files must be regular files of at most 16 MiB, and nothing
       {"/dev/zero", "not a regular file"},
       {big, "larger than 16 MiB, the limit of input files"},
       {missing, "cannot open file: No such file or directory"}};
-  for (const auto& [file, what] : cases) {
+  for (const auto& c : cases) {
+    const fs::path& file = c.first;  // not a structured binding: CAPTURE's lambda captures it
+    const std::string& what = c.second;
     CAPTURE(file);
     const std::string expected = "error: " + file.string() + ": " + what + "\n";
     // `timeout`: a read that blocks (a FIFO without writer) fails the test instead of hanging it.
