@@ -1,6 +1,7 @@
 #include "core/params.h"
 
 #include <cmath>
+#include <string>
 
 namespace ddtune {
 namespace {
@@ -33,6 +34,8 @@ std::optional<FieldError> first_error(Checks&&... checks) {
 }  // namespace
 
 long SimOptions::steps() const { return std::lround(duration / dt); }
+
+double automatic_substeps(const MotorParams& m, double dt) { return std::ceil(dt * m.R_a / m.L_a / 0.1); }
 
 std::optional<FieldError> validate(const RobotParams& r) {
   return first_error(positive("/robot/m_body", r.m_body), positive("/robot/m_wheel", r.m_wheel),
@@ -70,11 +73,11 @@ std::optional<FieldError> validate(const SimOptions& s) {
   if (err) return err;
   const double n = std::round(s.duration / s.dt);
   if (n < 1) return FieldError{"/simulation/duration", "must be at least one step dt"};
-  if (n > 1e9) return FieldError{"/simulation/duration", "round(duration / dt) must be at most 1e9 steps"};
+  if (n > kMaxSteps) return FieldError{"/simulation/duration", "round(duration / dt) must be at most 1e9 steps"};
   if (s.output_every < 1) return FieldError{"/simulation/output_every", "must be >= 1"};
   if (s.metrics_from >= s.duration) return FieldError{"/metrics/from", "must be < simulation.duration"};
-  if (s.electrical_substeps < 0 || s.electrical_substeps > 1000)
-    return FieldError{"/simulation/substeps", "must be in [0, 1000] (0 = automatic)"};
+  if (s.electrical_substeps < 0 || s.electrical_substeps > kMaxSubsteps)
+    return FieldError{"/simulation/substeps", "must be in [0, " + std::to_string(kMaxSubsteps) + "] (0 = automatic)"};
   return std::nullopt;
 }
 
@@ -83,6 +86,9 @@ std::optional<FieldError> validate(const ControllerOptions& c, const SimOptions&
                          finite("/controller/K_aw", c.K_aw), non_negative("/controller/period", c.period));
   if (err) return err;
   if (c.mode == ControllerMode::kSampled && c.period > 0) {
+    // Bounded first, so that the ratio below is at most the step count (an
+    // infinite ratio would pass the whole-multiple test).
+    if (c.period > s.duration) return FieldError{"/controller/period", "must be at most simulation.duration"};
     const double ratio = c.period / s.dt;
     if (std::abs(ratio - std::round(ratio)) > 1e-9 * ratio || std::round(ratio) < 1)
       return FieldError{"/controller/period", "must be a whole multiple of simulation.dt"};

@@ -104,6 +104,14 @@ struct SimOptions {
   long steps() const;
 };
 
+/// Limits that keep every run finishable (docs/CONFIG.md, "Limits on input").
+inline constexpr double kMaxSteps = 1e9;   ///< round(duration / dt)
+inline constexpr int kMaxSubsteps = 1000;  ///< RK4 sub-steps per dt, given or automatic
+
+/// The automatic RK4 sub-step count of the inductive motor, ceil(10 dt R_a / L_a)
+/// (see core/rollout.h), as a double: it may be huge or not finite for bad input.
+double automatic_substeps(const MotorParams& m, double dt);
+
 std::optional<FieldError> validate(const RobotParams& r);
 std::optional<FieldError> validate(const MotorParams& m);
 std::optional<FieldError> validate(const Gains& g);

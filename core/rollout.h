@@ -36,8 +36,11 @@ struct RolloutStatus {
 inline int substeps_per_step(const Scenario& sc) {
   if (sc.sim.electrical_substeps > 0) return sc.sim.electrical_substeps;
   if (!sc.motor.inductance) return 1;
-  const double ratio = sc.sim.dt * sc.motor.R_a / sc.motor.L_a;  // dt / tau_e
-  return std::max(1, static_cast<int>(std::ceil(ratio / 0.1)));
+  // validate() bounds m by kMaxSubsteps; clamped here too, so that the
+  // conversion is defined for any input (huge, infinite or NaN).
+  const double m = automatic_substeps(sc.motor, sc.sim.dt);
+  if (!(m >= 1)) return 1;
+  return m < kMaxSubsteps ? static_cast<int>(m) : kMaxSubsteps;
 }
 
 namespace detail {

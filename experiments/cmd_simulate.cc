@@ -1,4 +1,5 @@
 #include "experiments/commands.h"
+#include "experiments/run_limits.h"
 #include "experiments/sensitivity_report.h"
 #include "experiments/simulate.h"
 #include "experiments/tuning_config.h"
@@ -14,6 +15,7 @@ void register_simulate(CLI::App& app, Commands& cmds) {
   sub->callback([&cmds, config, out] {
     cmds.run = [config, out] {
       const Config cfg = load_config(*config);
+      check_trajectory_rows(cfg.scenario.sim);
       // simulate does not use the tuning and sensitivity sections, but a typo in
       // them must not pass silently: check them as the tuning commands would.
       if (!cfg.tuning.is_null() || !cfg.sensitivity.is_null()) {

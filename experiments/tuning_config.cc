@@ -2,6 +2,7 @@
 
 #include <algorithm>
 
+#include "experiments/run_limits.h"
 #include "experiments/safe_text.h"
 
 #include "experiments/safe_text.h"
@@ -80,6 +81,7 @@ CostScenario parse_scenario(const Config& cfg, const StrictObject& o, std::size_
   } catch (const ConfigError& e) {
     throw ConfigError(o.pointer() + e.where(), e.message());
   }
+  check_tuning_steps(cs.scenario.sim, o.pointer());
   if (o.has("terms")) {
     cs.terms = parse_terms(o, "terms");
   } else if (default_terms) {

@@ -1,0 +1,24 @@
+#include "experiments/run_limits.h"
+
+#include "experiments/config.h"
+
+namespace ddtune {
+
+long trajectory_rows(const SimOptions& s) { return s.steps() / s.output_every + 1; }
+
+void check_trajectory_rows(const SimOptions& s) {
+  const long rows = trajectory_rows(s);
+  if (rows > kMaxTrajectoryRows)
+    throw ConfigError("/simulation/output_every",
+                      "the trajectory would have " + std::to_string(rows) + " rows, more than the limit of " +
+                          std::to_string(kMaxTrajectoryRows) + " (raise output_every or shorten the duration)");
+}
+
+void check_tuning_steps(const SimOptions& s, const std::string& pointer) {
+  if (s.steps() > kMaxTuningSteps)
+    throw ConfigError(pointer + "/simulation/duration",
+                      "round(duration / dt) must be at most 1e7 steps in a scenario that tuning runs once per cost "
+                      "evaluation (this one has " + std::to_string(s.steps()) + ")");
+}
+
+}  // namespace ddtune
