@@ -76,6 +76,22 @@ DDTUNE_INLINE void stage_heading(const T& c0, const T& s0, const T& phi0, const 
   s = s0 * cd + c0 * sd;
 }
 
+// The controller's and motors' outputs at a sample: tracking errors, Err,
+// V_cmd, V, the integrator rates, currents and torques, and the target. A gain
+// near the largest double can make them infinite while the (limited) state
+// stays finite. 0 * x is 0 for a finite x and NaN otherwise, so the sum is NaN
+// exactly when one of them is not finite (no branch per value, no overflow).
+template <typename T>
+bool outputs_are_bad(const ControlSignals<T>& u, const MotorOutputs<T>& mo, const TargetSample& tg) {
+  const TrackingErrors<T>& e = u.err;
+  double z = 0.0 * tg.x + 0.0 * tg.y;
+  for (const T* x : {&e.e_x, &e.e_y, &e.e_r, &e.e_long, &e.e_lat, &e.e_phi, &e.e_long_dot, &e.e_phi_dot, &u.Err_r,
+                     &u.Err_l, &u.V_cmd_r, &u.V_cmd_l, &u.V_r, &u.V_l, &u.zdot_r, &u.zdot_l, &mo.i_r, &mo.i_l, &mo.tau_r,
+                     &mo.tau_l})
+    z += 0.0 * value_of(*x);
+  return !(z == 0.0);
+}
+
 template <typename T>
 void axpy(State<T>& out, const State<T>& X, double h, const State<T>& dX) {
   for (int i = 0; i < kStateSize; ++i) out[i] = X[i] + h * dX[i];
@@ -145,7 +161,9 @@ RolloutStatus rollout_impl(const Scenario& sc, const TG& target, const GainsT<T>
     const double t_next = static_cast<double>(k + 1) * dt;
     const T c = cos(X[kPhi]), s = sin(X[kPhi]);
     const ControlSignals<T> u = controller_at(k, X, tg, c, s);
-    observe(Sample<T>{k, t, true, X, tg, u, motor_outputs(p, X, u.V_r, u.V_l)});
+    const MotorOutputs<T> mo = motor_outputs(p, X, u.V_r, u.V_l);
+    if (outputs_are_bad(u, mo, tg)) return {k, true};
+    observe(Sample<T>{k, t, true, X, tg, u, mo});
 
     TargetSample ts = tg;  // target at the current sub-step start
     T cj = c, sj = s;      // heading cos/sin at the sub-step start
@@ -179,7 +197,9 @@ RolloutStatus rollout_impl(const Scenario& sc, const TG& target, const GainsT<T>
   }
   const T c = cos(X[kPhi]), s = sin(X[kPhi]);
   const ControlSignals<T> u = controller_at(n, X, tg, c, s);
-  observe(Sample<T>{n, static_cast<double>(n) * dt, false, X, tg, u, motor_outputs(p, X, u.V_r, u.V_l)});
+  const MotorOutputs<T> mo = motor_outputs(p, X, u.V_r, u.V_l);
+  if (outputs_are_bad(u, mo, tg)) return {n, true};
+  observe(Sample<T>{n, static_cast<double>(n) * dt, false, X, tg, u, mo});
   return {n, false};
 }
 
@@ -187,7 +207,8 @@ RolloutStatus rollout_impl(const Scenario& sc, const TG& target, const GainsT<T>
 
 /// Simulates `sc` with gains `g`, calling `observe(const Sample<T>&)` at every
 /// step start and at the final state. Stops early, with `diverged`, when a state
-/// becomes non-finite or |v| exceeds 10 v_max; the bad state is not observed.
+/// becomes non-finite or |v| exceeds 10 v_max, or when the controller's or the
+/// motors' outputs at a sample are not finite; the bad sample is not observed.
 /// The scenario must be valid (see validate()).
 template <typename T, typename Observer>
 RolloutStatus rollout(const Scenario& sc, const GainsT<T>& g, Observer&& observe) {

@@ -16,7 +16,7 @@ constexpr double kArrival = 13.0, kPeakSpeed = 2.5, kPeakYaw = 1.2, kPeakTorque 
 // the end of the run plus its remaining distance at the paper's peak speed.
 double misfit(const Metrics& m, double duration) {
   if (m.diverged) return 1e6;
-  const double arrival = m.arrival_time ? *m.arrival_time : duration + *m.final_error / kPeakSpeed;
+  const double arrival = m.arrival_time ? *m.arrival_time : duration + m.final_error.value_or(0.0) / kPeakSpeed;
   auto sq = [](double x) { return x * x; };
   return sq((arrival - kArrival) / kArrival) + sq((m.peak_speed - kPeakSpeed) / kPeakSpeed) +
          sq((m.peak_yaw_rate - kPeakYaw) / kPeakYaw);
@@ -82,7 +82,7 @@ nlohmann::ordered_json calibrate_to_paper(const Config& cfg) {
                   {"misfit", f},
                   {"grid_best_misfit", grid[best]},
                   {"arrival_time", m.arrival_time ? ordered_json(*m.arrival_time) : ordered_json(nullptr)},
-                  {"final_error", *m.final_error},
+                  {"final_error", m.final_error ? ordered_json(*m.final_error) : ordered_json(nullptr)},
                   {"peak_speed", m.peak_speed},
                   {"peak_yaw_rate", m.peak_yaw_rate},
                   {"peak_torque", m.peak_torque},

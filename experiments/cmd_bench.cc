@@ -38,7 +38,7 @@ Throughput measure(const Scenario& sc, const Gains& g, int threads, double min_s
   std::vector<double> results(static_cast<std::size_t>(threads));
   while (elapsed < min_seconds) {
 #pragma omp parallel for num_threads(threads) schedule(static)
-    for (int i = 0; i < threads; ++i) results[static_cast<std::size_t>(i)] = *simulate_metrics(sc, g).rms_error;
+    for (int i = 0; i < threads; ++i) results[static_cast<std::size_t>(i)] = simulate_metrics(sc, g).rms_error.value_or(0.0);
     for (double r : results) sink = sink + r;
     done += threads;
     elapsed = std::chrono::duration<double>(clock::now() - t0).count();

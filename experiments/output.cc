@@ -1,6 +1,7 @@
 #include "experiments/output.h"
 
 #include <charconv>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <system_error>
@@ -14,6 +15,7 @@ const char* const kTrajectoryColumns =
     "t,x,y,phi,v,omega,x_T,y_T,e_r,e_phi,V_r,V_l,V_r_cmd,V_l_cmd,tau_r,tau_l,i_r,i_l,z_r,z_l";
 
 std::string format_double(double x) {
+  if (!std::isfinite(x)) return "null";  // never inf or nan in a file; gnuplot skips it as not a number
   char buf[32];
   const auto res = std::to_chars(buf, buf + sizeof buf, x);
   return std::string(buf, res.ptr);
@@ -21,7 +23,10 @@ std::string format_double(double x) {
 
 nlohmann::json metrics_to_json(const Metrics& m) {
   using nlohmann::json;
-  auto opt = [](const auto& o) { return o ? json(*o) : json(nullptr); };
+  // A number that is not finite (a metric of a diverged run, a sum that
+  // overflowed) is written as null, like a metric that does not apply.
+  auto num = [](double x) { return std::isfinite(x) ? json(x) : json(nullptr); };
+  auto opt = [&](const auto& o) { return o ? num(*o) : json(nullptr); };
   json j;
   j["rms_error"] = opt(m.rms_error);
   j["max_error"] = opt(m.max_error);
@@ -31,15 +36,15 @@ nlohmann::json metrics_to_json(const Metrics& m) {
   j["overshoot"] = opt(m.overshoot);
   j["heading_overshoot"] = opt(m.heading_overshoot);
   j["rms_heading_error"] = opt(m.rms_heading_error);
-  j["saturation_fraction"] = m.saturation_fraction;
-  j["saturation_excess"] = m.saturation_excess;
-  j["control_effort"] = m.control_effort;
-  j["energy"] = m.energy;
-  j["peak_speed"] = m.peak_speed;
-  j["peak_yaw_rate"] = m.peak_yaw_rate;
-  j["peak_torque"] = m.peak_torque;
-  j["peak_voltage"] = m.peak_voltage;
-  j["peak_current"] = m.peak_current;
+  j["saturation_fraction"] = num(m.saturation_fraction);
+  j["saturation_excess"] = num(m.saturation_excess);
+  j["control_effort"] = num(m.control_effort);
+  j["energy"] = num(m.energy);
+  j["peak_speed"] = num(m.peak_speed);
+  j["peak_yaw_rate"] = num(m.peak_yaw_rate);
+  j["peak_torque"] = num(m.peak_torque);
+  j["peak_voltage"] = num(m.peak_voltage);
+  j["peak_current"] = num(m.peak_current);
   j["diverged"] = m.diverged;
   return j;
 }
@@ -102,9 +107,13 @@ TrajectoryWriter::TrajectoryWriter(long output_every) : every_(output_every) {
 }
 
 void TrajectoryWriter::put(double x, bool last) {
-  char buf[32];
-  const auto res = std::to_chars(buf, buf + sizeof buf, x);
-  csv_.append(buf, res.ptr);
+  // The rollout stops before a non-finite sample (core/rollout.h), so every
+  // value here is finite; were one not, its cell is left empty, never inf or nan.
+  if (std::isfinite(x)) {
+    char buf[32];
+    const auto res = std::to_chars(buf, buf + sizeof buf, x);
+    csv_.append(buf, res.ptr);
+  }
   csv_ += last ? '\n' : ',';
 }
 

@@ -13,10 +13,12 @@
 
 namespace ddtune {
 
-/// Shortest decimal form that reads back to the same double (std::to_chars).
+/// Shortest decimal form that reads back to the same double (std::to_chars);
+/// "null" for a number that is not finite.
 std::string format_double(double x);
 
-/// metrics.json: every key of MODEL.md section 9, null where a metric does not apply.
+/// metrics.json: every key of MODEL.md section 9, null where a metric does not
+/// apply or is not finite.
 nlohmann::json metrics_to_json(const Metrics& m);
 
 /// Writes `content` to `path` atomically (temporary file + rename).

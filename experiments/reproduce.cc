@@ -78,7 +78,7 @@ ordered_json paper_experiments(const ReproduceOptions& o, const Progress& progre
       drawn = render_gnuplot(paper_figure_script(name + "/trajectory.csv", name, figure_title(name, cfg)), out, name);
     }
     progress("paper experiment %-12s arrival %s, final error %.3g m%s", name.c_str(),
-             fmt(res.metrics.arrival_time, "%.2f s").c_str(), *res.metrics.final_error, drawn ? ", figure drawn" : "");
+             fmt(res.metrics.arrival_time, "%.2f s").c_str(), res.metrics.final_error.value_or(NAN), drawn ? ", figure drawn" : "");
     ordered_json e;
     e["description"] = cfg.description;
     e["config"] = cfg.resolved;
@@ -123,9 +123,9 @@ ordered_json integrator_init_check(const Progress& progress, std::string& table)
     ordered_json arrival = ordered_json::array(), final_error = ordered_json::array();
     for (const Metrics& m : metrics) {
       arrived += m.arrival_time ? 1 : 0;
-      best = std::min(best, *m.final_error);
+      if (m.final_error) best = std::min(best, *m.final_error);
       arrival.push_back(m.arrival_time ? ordered_json(*m.arrival_time) : ordered_json(nullptr));
-      final_error.push_back(*m.final_error);
+      final_error.push_back(m.final_error ? ordered_json(*m.final_error) : ordered_json(nullptr));
     }
     out[label] = {{"arrived", arrived}, {"best_final_error", best}, {"arrival_time", arrival},
                   {"final_error", final_error}};
