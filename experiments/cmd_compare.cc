@@ -23,11 +23,6 @@ void add_common(CLI::App* sub, TuneOpts& o) {
   sub->add_flag("--no-plots", o.no_plots, "skip the gnuplot figures");
 }
 
-TuningSetup setup_from(const Config& cfg, const TuneOpts& o) {
-  TuningSetup setup = parse_tuning(cfg);
-  apply_overrides(setup, o.overrides);
-  return setup;
-}
 
 void print_outcome(const char* label, const nlohmann::ordered_json& j) {
   std::fprintf(stderr, "%s: requirements (%s):\n%s", label,
@@ -46,7 +41,8 @@ void register_compare(CLI::App& app, Commands& cmds) {
   sub->callback([&cmds, o] {
     cmds.run = [o] {
       const Config cfg = load_tuning_config(o->config);
-      TuningSetup setup = setup_from(cfg, *o);
+      TuningSetup setup = parse_tuning(cfg);
+      apply_overrides(setup, o->overrides, &setup.methods);
       make_output_dir(o->out, "--out");
       for (const std::string& w : setup.warnings) std::fprintf(stderr, "compare: warning: %s\n", w.c_str());
       std::fprintf(stderr, "compare: %zu methods + start gains + staircase, budget %ld each, in parallel\n",
@@ -87,7 +83,8 @@ void register_compare(CLI::App& app, Commands& cmds) {
       if (ov.budget && *ov.budget < 1) throw ConfigError("--budget", "must be >= 1");
       const std::optional<long> budget = ov.budget;
       ov.budget.reset();  // the staircase's budget is a cap on all its steps, not a method's budget
-      apply_overrides(setup, ov);
+      const std::vector<std::string> none;
+      apply_overrides(setup, ov, &none);
       make_output_dir(so->out, "--out");
       StaircaseOptions opt;
       opt.budget_per_step = *per_step;

@@ -3,8 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
-#include <sstream>
+
+#include "experiments/run_limits.h"
+#include "experiments/safe_text.h"
 
 #include "cost/robot_problem.h"
 
@@ -68,6 +69,7 @@ CostScenario parse_scenario(const Config& cfg, const StrictObject& o, std::size_
                             const std::vector<CostTerm>* default_terms) {
   CostScenario cs;
   cs.name = o.string("name", "scenario_" + std::to_string(i));
+  check_name(cs.name, o.pointer("name"));
   cs.weight = o.number("weight", 1.0);
   if (!(cs.weight >= 0)) throw ConfigError(o.pointer("weight"), "must be >= 0");
   json doc = {{"robot", cfg.resolved.at("robot")},
@@ -81,6 +83,7 @@ CostScenario parse_scenario(const Config& cfg, const StrictObject& o, std::size_
   } catch (const ConfigError& e) {
     throw ConfigError(o.pointer() + e.where(), e.message());
   }
+  check_tuning_steps(cs.scenario.sim, o.pointer());
   if (o.has("terms")) {
     cs.terms = parse_terms(o, "terms");
   } else if (default_terms) {
@@ -140,7 +143,7 @@ std::vector<std::string> feasibility_warnings(const TuningProblem& p, const Robo
   return out;
 }
 
-void apply_overrides(TuningSetup& setup, const TuneOverrides& o) {
+void apply_overrides(TuningSetup& setup, const TuneOverrides& o, const std::vector<std::string>* methods) {
   TunerOptions& opt = setup.options;
   if (o.method) {
     const auto& m = tuner_methods();
@@ -160,23 +163,18 @@ void apply_overrides(TuningSetup& setup, const TuneOverrides& o) {
   } else if (!setup.budget_given) {
     opt.budget = default_budget(opt.method);
   }
-  const long min = minimum_budget(opt.method, setup.space.dim());
-  if (opt.budget < min)
-    throw ConfigError(where, opt.method + " needs a budget of at least " + std::to_string(min) + " evaluations for " +
-                                 std::to_string(setup.space.dim()) + " free gains (got " +
-                                 std::to_string(opt.budget) + ")");
+  const std::vector<std::string> one{opt.method};
+  for (const std::string& m : methods ? *methods : one) {
+    const long min = minimum_budget(m, setup.space.dim());
+    if (opt.budget < min)
+      throw ConfigError(where, m + " needs a budget of at least " + std::to_string(min) + " evaluations for " +
+                                   std::to_string(setup.space.dim()) + " free gains (got " +
+                                   std::to_string(opt.budget) + ")");
+  }
 }
 
 Config load_tuning_config(const std::filesystem::path& path) {
-  json user;
-  {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw ConfigError(path.string(), "cannot open file");
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    user = parse_json_text(ss.str(), path.string());
-  }
-  return tuning_config_from(std::move(user), path.parent_path());
+  return tuning_config_from(read_json_file(path), path.parent_path());
 }
 
 Config tuning_config_from(json user, const std::filesystem::path& dir) {
@@ -218,7 +216,7 @@ TuningSetup parse_tuning(const Config& cfg) {
       setup.problem.scenarios.push_back(parse_scenario(cfg, o, i, has_default_terms ? &default_terms : nullptr));
       for (std::size_t k = 0; k < i; ++k)
         if (setup.problem.scenarios[k].name == setup.problem.scenarios.back().name)
-          throw ConfigError(o.pointer("name"), "scenario name used twice");
+          throw ConfigError(o.pointer("name"), "scenario name used twice (names become file names)");
     }
     setup.warnings = feasibility_warnings(setup.problem, setup.limits);
   }

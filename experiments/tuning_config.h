@@ -47,8 +47,9 @@ struct TuneOverrides {
 
 /// Applies the overrides (errors name the option: exit 2), then the method's
 /// default budget when neither the file nor the command line gave one, and
-/// checks the budget against the method's minimum.
-void apply_overrides(TuningSetup& setup, const TuneOverrides& o);
+/// checks the budget against the minimum of each of `methods` (default: the
+/// tuning method; compare passes its list, the staircase an empty one).
+void apply_overrides(TuningSetup& setup, const TuneOverrides& o, const std::vector<std::string>* methods = nullptr);
 
 /// One line per scenario that asks more than the robot can do (a target faster
 /// than 0.9 v_max, a circle above the steady-circle limit, a stationary target
