@@ -22,6 +22,7 @@ void register_simulate(CLI::App& app, Commands& cmds) {
         const Config tc = load_tuning_config(*config);
         parse_sensitivity(tc, parse_tuning(tc).problem);
       }
+      make_output_dir(*out, "--out");  // before computing: an unwritable folder is found at once
       write_simulation(*out, run_simulation(cfg));
       return 0;
     };

@@ -1,5 +1,11 @@
 #include "experiments/simulate.h"
 
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+
 #include "core/rollout.h"
 #include "experiments/output.h"
 
@@ -17,10 +23,28 @@ SimulationOutput run_simulation(const Config& cfg) {
 }
 
 void make_output_dir(const std::filesystem::path& dir, const std::string& option) {
+  namespace fs = std::filesystem;
   std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec || !std::filesystem::is_directory(dir))
-    throw ConfigError(option, "cannot create output folder " + dir.string() + (ec ? ": " + ec.message() : ""));
+  const fs::file_status link = fs::symlink_status(dir, ec);
+  if (fs::is_symlink(link) && !fs::exists(fs::status(dir, ec)))
+    throw ConfigError(option, dir.string() + " is a symbolic link to " + fs::read_symlink(dir, ec).string() +
+                                  ", which does not exist (remove the link or create its target folder)");
+  if (fs::exists(link) && !fs::is_directory(fs::status(dir, ec)))
+    throw ConfigError(option, dir.string() + " exists and is not a folder");
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir)) {
+    // create_directories reports a dangling link or a file among the parents as "File exists".
+    std::string why = ec ? ec.message() : "not a folder";
+    if (ec == std::errc::file_exists) why = "a part of the path exists and is not a folder (or is a dangling link)";
+    throw ConfigError(option, "cannot create output folder " + dir.string() + ": " + why);
+  }
+  // Probe: a file must be creatable here, found now rather than after the computing.
+  std::string probe = (dir / ".ddtune-probe-XXXXXX").string();
+  const int fd = ::mkstemp(probe.data());  // O_CREAT | O_EXCL, mode 0600
+  if (fd < 0)
+    throw ConfigError(option, "cannot write into output folder " + dir.string() + ": " + std::strerror(errno));
+  ::close(fd);
+  ::unlink(probe.c_str());
 }
 
 void write_simulation(const std::filesystem::path& dir, const SimulationOutput& out) {

@@ -21,7 +21,10 @@ SimulationOutput run_simulation(const Config& cfg);
 /// Writes DIR/trajectory.csv and DIR/metrics.json (DIR is created), atomically.
 void write_simulation(const std::filesystem::path& dir, const SimulationOutput& out);
 
-/// Creates `dir` (and parents); a failure is a ConfigError at `option`.
+/// Creates `dir` (and parents) and checks that a file can be created in it (a
+/// probe file is created with O_EXCL and removed); a failure, a dangling link or
+/// a file at `dir` is a ConfigError at `option`. Every command calls it before
+/// computing.
 void make_output_dir(const std::filesystem::path& dir, const std::string& option);
 
 }  // namespace ddtune
