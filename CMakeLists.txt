@@ -57,7 +57,7 @@ add_library(ddtune_experiments
   experiments/cmd_simulate.cc experiments/cmd_bench.cc experiments/cmd_reproduce.cc
   experiments/figures.cc experiments/reproduce.cc experiments/reports.cc experiments/tuning_config.cc
   experiments/cmd_tune.cc experiments/cmd_compare.cc experiments/comparison.cc experiments/calibration.cc
-  experiments/sensitivity_report.cc experiments/cmd_sensitivity.cc experiments/safe_text.cc experiments/json_input.cc experiments/run_limits.cc
+  experiments/sensitivity_report.cc experiments/cmd_sensitivity.cc experiments/safe_text.cc experiments/json_input.cc experiments/run_limits.cc experiments/output_set.cc
   ${DDTUNE_PROFILES_CC})
 target_link_libraries(ddtune_experiments PUBLIC ddtune_tuner nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX CLI11::CLI11)
 

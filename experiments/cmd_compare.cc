@@ -4,6 +4,7 @@
 #include "experiments/commands.h"
 #include "experiments/comparison.h"
 #include "experiments/output.h"
+#include "experiments/output_set.h"
 #include "experiments/simulate.h"
 
 namespace ddtune {
@@ -44,10 +45,11 @@ void register_compare(CLI::App& app, Commands& cmds) {
     cmds.run = [o] {
       const Config cfg = load_tuning_config(o->config);
       const TuningSetup setup = setup_from(cfg, *o);
-      make_output_dir(o->out, "--out");
+      OutputSet out(o->out, "--out");
       std::fprintf(stderr, "compare: %zu methods + paper + staircase, budget %ld each, in parallel\n",
                    setup.methods.size(), setup.options.budget);
       const auto j = run_comparison(cfg, setup, o->out, o->no_plots);
+      out.commit();
       for (const auto& m : j.at("methods"))
         std::fprintf(stderr, "compare: %-12s cost %10.5g  evaluations %5ld  wall %6.2f s\n",
                      m.at("method").get<std::string>().c_str(), m.at("cost").get<double>(),
@@ -69,11 +71,12 @@ void register_compare(CLI::App& app, Commands& cmds) {
     cmds.run = [so, per_step] {
       const Config cfg = load_tuning_config(so->config);
       const TuningSetup setup = setup_from(cfg, *so);
-      make_output_dir(so->out, "--out");
+      OutputSet out(so->out, "--out");
       StaircaseOptions opt;
       opt.budget_per_step = *per_step;
       opt.seed = setup.options.seed;
       const auto j = write_staircase(cfg, setup, opt, so->out, so->no_plots);
+      out.commit();
       for (const auto& s : j.at("steps"))
         std::fprintf(stderr, "staircase: step %d %-40s cost %.5g -> %.5g\n", s.at("step").get<int>(),
                      s.at("title").get<std::string>().c_str(), s.at("cost_before").get<double>(),

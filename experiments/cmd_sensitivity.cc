@@ -2,6 +2,7 @@
 #include <cstdio>
 
 #include "experiments/commands.h"
+#include "experiments/output_set.h"
 #include "experiments/sensitivity_report.h"
 #include "experiments/simulate.h"
 
@@ -29,10 +30,11 @@ void register_sensitivity(CLI::App& app, Commands& cmds) {
       const TuningSetup setup = parse_tuning(cfg);
       const SensitivityOptions so = parse_sensitivity(cfg, setup.problem);
       const Gains g = o->gains.empty() ? cfg.gains : gains_from_tuning_json(o->gains, cfg.gains);
-      make_output_dir(o->out, "--out");
+      OutputSet out(o->out, "--out");
       std::fprintf(stderr, "sensitivity: local, sweeps, %ld Monte Carlo samples, Sobol (%ld base samples), Morris\n",
                    so.samples, so.sobol.base_samples);
       run_sensitivity(setup, so, g, o->out, o->plots);
+      out.commit();
       std::fprintf(stderr, "sensitivity: wrote %s/sensitivity.json\n", o->out.c_str());
       return 0;
     };

@@ -1,4 +1,5 @@
 #include "experiments/commands.h"
+#include "experiments/output_set.h"
 #include "experiments/run_limits.h"
 #include "experiments/sensitivity_report.h"
 #include "experiments/simulate.h"
@@ -22,8 +23,9 @@ void register_simulate(CLI::App& app, Commands& cmds) {
         const Config tc = load_tuning_config(*config);
         parse_sensitivity(tc, parse_tuning(tc).problem);
       }
-      make_output_dir(*out, "--out");  // before computing: an unwritable folder is found at once
+      OutputSet set(*out, "--out");  // before computing: an unwritable or busy folder is found at once
       write_simulation(*out, run_simulation(cfg));
+      set.commit();
       return 0;
     };
   });

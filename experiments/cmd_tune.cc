@@ -4,6 +4,7 @@
 
 #include "experiments/commands.h"
 #include "experiments/output.h"
+#include "experiments/output_set.h"
 #include "experiments/reports.h"
 #include "experiments/sensitivity_report.h"
 #include "experiments/simulate.h"
@@ -53,7 +54,7 @@ void register_tune(CLI::App& app, Commands& cmds) {
         setup.options.budget = o->budget;
       }
       if (o->seed >= 0) setup.options.seed = static_cast<std::uint64_t>(o->seed);
-      make_output_dir(o->out, "--out");
+      OutputSet out(o->out, "--out");
       std::fprintf(stderr, "tune: %s, budget %ld evaluations, %zu scenarios, %d free gains\n",
                    setup.options.method.c_str(), setup.options.budget, setup.problem.scenarios.size(),
                    setup.space.dim());
@@ -92,10 +93,11 @@ void register_tune(CLI::App& app, Commands& cmds) {
       if (o->robust) j["robust"] = robust_report;
       j["start_gains"] = gains_to_json(setup.space.start);
       j["problem"] = problem_to_json(setup.problem);
-      write_file_atomic(std::filesystem::path(o->out) / "tuning.json", j.dump(2) + "\n");
+      out.write("tuning.json", j.dump(2) + "\n");
       nlohmann::json tuned = config_with_gains(cfg.resolved, s.gains);
       tuned.erase("tuning");
-      write_file_atomic(std::filesystem::path(o->out) / "tuned_config.json", tuned.dump(2) + "\n");
+      out.write("tuned_config.json", tuned.dump(2) + "\n");
+      out.commit();
       std::fprintf(stderr, "tune: cost %.6g after %ld evaluations (%.2f s); K1 %.4g K2 %.4g K3 %.4g K4 %.4g KP_tau %.4g KI_tau %.4g\n",
                    s.cost, s.evaluations, s.wall_time_s, s.gains.K1, s.gains.K2, s.gains.K3, s.gains.K4,
                    s.gains.KP_tau, s.gains.KI_tau);

@@ -1,11 +1,19 @@
 #include "experiments/output.h"
 
+#include "experiments/output_set.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
+#include <cstdlib>
+#include <cstring>
+#include <stdexcept>
 #include <system_error>
-#include <unistd.h>
 
 #include <vector>
 
@@ -51,33 +59,41 @@ nlohmann::json metrics_to_json(const Metrics& m) {
 
 namespace {
 
-std::filesystem::path temp_name(const std::filesystem::path& path) {
-  return path.parent_path() / ("." + path.filename().string() + ".tmp" + std::to_string(::getpid()));
-}
-
-void write_temp(const std::filesystem::path& tmp, const std::string& content) {
-  std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-  if (out) {
-    out.write(content.data(), static_cast<std::streamsize>(content.size()));
-    out.flush();
+// Writes `content` to a new temporary file beside `path` and returns its name:
+// `.NAME.tmp-XXXXXX` with a random suffix, created by mkstemp (O_CREAT | O_EXCL,
+// so an existing file or a planted symbolic link is never opened or followed).
+std::filesystem::path write_temp(const std::filesystem::path& path, const std::string& content) {
+  std::string name = ".";  // appended, not "." + s + "...": GCC 12 -O3 flags that with a false -Wrestrict
+  name += path.filename().string();
+  name += ".tmp-XXXXXX";
+  std::string tmpl = (path.parent_path() / name).string();
+  const int fd = ::mkostemp(tmpl.data(), O_CLOEXEC);
+  if (fd < 0) throw std::runtime_error("cannot create a temporary file for " + path.string() + ": " + std::strerror(errno));
+  bool ok = ::fchmod(fd, 0644) == 0;
+  for (std::size_t done = 0; ok && done < content.size();) {
+    const ssize_t w = ::write(fd, content.data() + done, content.size() - done);
+    if (w < 0 && errno == EINTR) continue;
+    ok = w > 0;
+    if (ok) done += static_cast<std::size_t>(w);
   }
-  if (!out) {
-    std::error_code ec;
-    std::filesystem::remove(tmp, ec);
-    throw std::runtime_error("cannot write " + tmp.string());
+  ok = ::close(fd) == 0 && ok;
+  if (!ok) {
+    ::unlink(tmpl.c_str());
+    throw std::runtime_error("cannot write " + path.string());
   }
+  return tmpl;
 }
 
 }  // namespace
 
-void write_files_atomic(const std::vector<std::pair<std::filesystem::path, std::string>>& files) {
+void write_files_atomic(const std::vector<std::pair<std::filesystem::path, std::string>>& given) {
+  // Below the folder of an open OutputSet, files go into its staging folder.
+  std::vector<std::pair<std::filesystem::path, std::string>> files;
+  for (const auto& [path, content] : given) files.emplace_back(OutputSet::staged(path), content);
   std::vector<std::filesystem::path> temps;
   std::error_code ec;
   try {
-    for (const auto& [path, content] : files) {
-      temps.push_back(temp_name(path));
-      write_temp(temps.back(), content);
-    }
+    for (const auto& [path, content] : files) temps.push_back(write_temp(path, content));
   } catch (...) {
     for (const auto& t : temps) std::filesystem::remove(t, ec);
     throw;

@@ -10,6 +10,7 @@
 #include "experiments/calibration.h"
 #include "experiments/comparison.h"
 #include "experiments/config.h"
+#include "experiments/output_set.h"
 #include "experiments/sensitivity_report.h"
 #include "experiments/tuning_config.h"
 #include "experiments/figures.h"
@@ -142,7 +143,7 @@ ordered_json integrator_init_check(const Progress& progress, std::string& table)
 int run_reproduce(const ReproduceOptions& o) {
   const Progress progress(o.quiet);
   const std::filesystem::path out = o.out;
-  make_output_dir(out, "--out");
+  OutputSet set(out, "--out");  // every file below goes into it, published together at the end
   if (!o.no_plots && !gnuplot_available()) progress("gnuplot not found: figures are skipped");
 
   std::string table_paper, table_init;
@@ -256,6 +257,7 @@ int run_reproduce(const ReproduceOptions& o) {
   readme += "\n![tornado](sensitivity_tornado.png)\n\n![sweeps](sensitivity_sweeps.png)\n\n"
             "![sobol](sensitivity_sobol.png)\n\n![robustness](sensitivity_robustness.png)\n";
   write_file_atomic(out / "README.md", readme);
+  set.commit();
   progress("done: %s", (out / "README.md").string().c_str());
   return 0;
 }

@@ -8,6 +8,7 @@
 
 #include "core/rollout.h"
 #include "experiments/output.h"
+#include "experiments/output_set.h"
 
 namespace ddtune {
 
@@ -25,6 +26,11 @@ SimulationOutput run_simulation(const Config& cfg) {
 void make_output_dir(const std::filesystem::path& dir, const std::string& option) {
   namespace fs = std::filesystem;
   std::error_code ec;
+  if (const fs::path st = OutputSet::staged(dir); st != dir) {  // inside an open output set: its staging folder
+    fs::create_directories(st, ec);
+    if (ec) throw std::runtime_error("cannot create " + st.string() + ": " + ec.message());
+    return;
+  }
   const fs::file_status link = fs::symlink_status(dir, ec);
   if (fs::is_symlink(link) && !fs::exists(fs::status(dir, ec)))
     throw ConfigError(option, dir.string() + " is a symbolic link to " + fs::read_symlink(dir, ec).string() +

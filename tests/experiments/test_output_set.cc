@@ -1,0 +1,259 @@
+// Output sets (review issue 8, item D): a command's files are published all or
+// nothing, concurrent runs into one folder never mix, a killed run leaves a
+// complete set, and planted symbolic links are not followed.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Warray-bounds"
+#endif
+#include <doctest/doctest.h>
+
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "experiments/output.h"
+#include "experiments/output_set.h"
+#include "tests/support/process.h"
+
+namespace {
+
+using namespace ddtune;
+namespace fs = std::filesystem;
+using nlohmann::json;
+using ddtune::test::quoted;
+using ddtune::test::run_ddtune;
+using ddtune::test::RunResult;
+using ddtune::test::slurp;
+using ddtune::test::TempDir;
+
+json sim_doc(double duration) {
+  return {{"base", "paper"},
+          {"simulation", {{"dt", 0.001}, {"duration", duration}, {"output_every", 100}}},
+          {"target", {{"type", "stationary"}, {"position", {1.0, 1.0}}}}};
+}
+
+/// True if `dir` holds a manifest and every file it lists has its size and hash.
+bool manifest_matches(const fs::path& dir) {
+  if (!fs::exists(dir / OutputSet::kManifest)) return false;
+  const json m = json::parse(slurp(dir / OutputSet::kManifest));
+  for (const auto& f : m.at("files")) {
+    const fs::path p = dir / f.at("path").get<std::string>();
+    if (!fs::is_regular_file(fs::symlink_status(p))) return false;
+    const std::string text = slurp(p);
+    if (text.size() != f.at("size").get<std::size_t>() || fnv1a64_hex(text) != f.at("fnv1a64")) return false;
+  }
+  return true;
+}
+
+/// The last t of a trajectory.csv.
+double last_t(const std::string& csv) {
+  const std::size_t end = csv.find_last_not_of('\n');
+  const std::size_t start = csv.rfind('\n', end) + 1;
+  return std::stod(csv.substr(start, csv.find(',', start) - start));
+}
+
+bool no_leftovers(const fs::path& dir) {
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string n = e.path().filename().string();
+    if (n.rfind(".ddtune-staging-", 0) == 0 || n == OutputSet::kPublish || n.find(".tmp") != std::string::npos)
+      return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+TEST_CASE("output set: a second run into a folder that is being written fails at once, naming it") {
+  TempDir tmp("oset_lock");
+  const fs::path cfg = tmp.write("c.json", sim_doc(1.0).dump());
+  const fs::path out = tmp.path / "out";
+  {
+    OutputSet held(out, "--out");
+    const RunResult r = run_ddtune(tmp, "simulate " + quoted(cfg) + " --out " + quoted(out));
+    CHECK(r.status == 1);
+    CHECK(r.err == "error: --out: another ddtune run is writing into " + out.string() + "\n");
+  }
+  const RunResult r = run_ddtune(tmp, "simulate " + quoted(cfg) + " --out " + quoted(out));
+  CHECK(r.status == 0);
+  CHECK(manifest_matches(out));
+  CHECK(no_leftovers(out));
+}
+
+TEST_CASE("output set: an uncommitted set publishes nothing and leaves no staging folder") {
+  TempDir tmp("oset_uncommitted");
+  const fs::path out = tmp.path / "out";
+  {
+    OutputSet s(out, "--out");
+    s.write("a.json", "{}\n");
+    CHECK_THROWS(write_file_atomic(out / "sub" / "b.csv", "1\n"));  // staged, and its folder was not made
+  }
+  CHECK(ddtune::test::files_in(out) == 0);
+  {
+    OutputSet s(out, "--out");
+    s.write("a.json", "{}\n");
+    s.write("sub/b.csv", "1\n");
+    write_file_atomic(out / "c.txt", "c\n");  // code that writes dir / name joins the set
+    CHECK_FALSE(fs::exists(out / "a.json"));
+    CHECK_FALSE(fs::exists(out / "c.txt"));
+    s.commit();
+  }
+  CHECK(slurp(out / "a.json") == "{}\n");
+  CHECK(slurp(out / "sub" / "b.csv") == "1\n");
+  CHECK(slurp(out / "c.txt") == "c\n");
+  CHECK(manifest_matches(out));
+  CHECK(no_leftovers(out));
+}
+
+TEST_CASE("output set: two concurrent simulate runs into one folder never mix (20 rounds)") {
+  TempDir tmp("oset_concurrent");
+  const fs::path a = tmp.write("a.json", sim_doc(1.0).dump()), b = tmp.write("b.json", sim_doc(1.5).dump());
+  // Reference outputs of each run alone.
+  REQUIRE(run_ddtune(tmp, "simulate " + quoted(a) + " --out " + quoted(tmp.path / "ra")).status == 0);
+  REQUIRE(run_ddtune(tmp, "simulate " + quoted(b) + " --out " + quoted(tmp.path / "rb")).status == 0);
+  const std::string ma = slurp(tmp.path / "ra" / "metrics.json"), mb = slurp(tmp.path / "rb" / "metrics.json");
+  REQUIRE(ma != mb);
+  const fs::path out = tmp.path / "out";
+  int both_ok = 0, refused = 0;
+  for (int round = 0; round < 20; ++round) {
+    const std::string exe = std::string("'") + DDTUNE_EXE + "'";
+    const std::string cmd = "cd " + quoted(tmp.path) + " && { (" + exe + " simulate a.json --out out 2>ea; echo $? >sa) & (" +
+                            exe + " simulate b.json --out out 2>eb; echo $? >sb) & wait; }";
+    REQUIRE(std::system(cmd.c_str()) == 0);
+    const std::string sa = slurp(tmp.path / "sa"), sb = slurp(tmp.path / "sb");
+    for (const auto& [s, e] : {std::pair{sa, std::string("ea")}, std::pair{sb, std::string("eb")}}) {
+      INFO("round " << round << " stderr: " << slurp(tmp.path / e));
+      CAPTURE(s);
+      CHECK((s == "0\n" || s == "1\n"));
+      if (s == "1\n") {
+        ++refused;
+        CHECK(slurp(tmp.path / e).find("another ddtune run is writing into out") != std::string::npos);
+      }
+    }
+    both_ok += sa == "0\n" && sb == "0\n";
+    const std::string csv = slurp(out / "trajectory.csv"), metrics = slurp(out / "metrics.json");
+    const double t = last_t(csv);
+    CAPTURE(round);
+    CHECK((t == 1.0 || t == 1.5));
+    CHECK(metrics == (t == 1.0 ? ma : mb));  // the pair comes from one run
+    CHECK(manifest_matches(out));
+    CHECK(no_leftovers(out));
+  }
+  MESSAGE("rounds where both ran: " << both_ok << ", runs refused as busy: " << refused);
+}
+
+TEST_CASE("output set: kill -9 at random points of tune leaves the old or the new complete set") {
+  TempDir tmp("oset_kill");
+  json doc = sim_doc(1.0);
+  doc["tuning"] = {{"scenarios",
+                    {{{"name", "short"},
+                      {"simulation", {{"dt", 0.002}, {"duration", 1.0}}},
+                      {"target", {{"type", "stationary"}, {"position", {1.0, 0.5}}}},
+                      {"terms", {{"rms_error", 1}}}}}},
+                   {"free", {"K3", "KP_tau", "KI_tau"}},
+                   {"budget", 60},
+                   {"method", "GN_CRS2_LM"}};
+  const fs::path cfg = tmp.write("c.json", doc.dump());
+  const fs::path out = tmp.path / "out";
+  const auto t0 = std::chrono::steady_clock::now();
+  REQUIRE(run_ddtune(tmp, "tune " + quoted(cfg) + " --out " + quoted(out) + " --seed 1").status == 0);
+  const double full = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  auto consistent = [&] {
+    if (!manifest_matches(out)) return false;
+    const json t = json::parse(slurp(out / "tuning.json")), c = json::parse(slurp(out / "tuned_config.json"));
+    for (const char* k : {"K1", "K2", "K3", "K4", "KP_tau", "KI_tau"})
+      if (t.at("gains").at(k) != c.at("controller").at(k)) return false;
+    return true;
+  };
+  REQUIRE(consistent());
+  std::mt19937 rng(8);
+  std::uniform_real_distribution<double> when(0.0, 1.2 * full);
+  int killed = 0, finished = 0, rolled_forward = 0;
+  for (int round = 0; round < 20; ++round) {
+    const pid_t pid = ::fork();
+    REQUIRE(pid >= 0);
+    if (pid == 0) {
+      const std::string seed = std::to_string(round + 2);
+      ::freopen("/dev/null", "w", stderr);
+      ::execl(DDTUNE_EXE, "ddtune", "tune", cfg.c_str(), "--out", out.c_str(), "--seed", seed.c_str(), nullptr);
+      ::_exit(127);
+    }
+    std::this_thread::sleep_for(std::chrono::duration<double>(when(rng)));
+    ::kill(pid, SIGKILL);
+    int st = 0;
+    ::waitpid(pid, &st, 0);
+    (WIFSIGNALED(st) ? killed : finished) += 1;
+    CAPTURE(round);
+    if (fs::exists(out / OutputSet::kPublish)) {  // killed after the commit point: the next set rolls it forward
+      ++rolled_forward;
+      OutputSet next(out, "--out");
+    }
+    CHECK(consistent());
+    { OutputSet next(out, "--out"); }  // removes a killed run's staging folder
+    CHECK(no_leftovers(out));
+  }
+  MESSAGE("tune alone: " << full << " s; killed " << killed << ", finished " << finished << ", rolled forward "
+                         << rolled_forward);
+}
+
+TEST_CASE("output set: a publish interrupted after its commit point is rolled forward") {
+  TempDir tmp("oset_rollforward");
+  const fs::path out = tmp.path / "out";
+  {
+    OutputSet s(out, "--out");
+    s.write("x.json", "old x\n");
+    s.write("y.json", "old y\n");
+    s.commit();
+  }
+  // What a kill between the renames leaves: x already moved, y and the manifest not.
+  const fs::path pub = out / OutputSet::kPublish;
+  fs::create_directories(pub);
+  std::ofstream(pub / "y.json") << "new y\n";
+  std::ofstream(out / "x.json") << "new x\n";
+  const json manifest = {{"files",
+                          {{{"path", "x.json"}, {"size", 6}, {"fnv1a64", fnv1a64_hex("new x\n")}},
+                           {{"path", "y.json"}, {"size", 6}, {"fnv1a64", fnv1a64_hex("new y\n")}}}}};
+  std::ofstream(pub / OutputSet::kManifest) << manifest.dump();
+  fs::remove(out / OutputSet::kManifest);
+  CHECK_FALSE(manifest_matches(out));  // a reader sees the set is incomplete
+  { OutputSet next(out, "--out"); }
+  CHECK(slurp(out / "y.json") == "new y\n");
+  CHECK(manifest_matches(out));
+  CHECK(no_leftovers(out));
+}
+
+TEST_CASE("output set: planted symbolic links are not followed") {
+  TempDir tmp("oset_symlinks");
+  const fs::path cfg = tmp.write("c.json", sim_doc(1.0).dump());
+  const fs::path victim = tmp.write("victim.txt", "precious\n");
+  const fs::path victim_dir = tmp.path / "victim_dir";
+  fs::create_directories(victim_dir);
+  const fs::path out = tmp.path / "out";
+  fs::create_directories(out);
+  // The old predictable temporary names, a would-be publish folder, a stale
+  // staging folder and the outputs themselves, each a link to the victim.
+  const std::vector<std::string> planted = {".metrics.json.tmp" + std::to_string(::getpid() + 1),
+                                           ".trajectory.csv.tmp-AAAAAA", "metrics.json", ".ddtune-staging-AAAAAA"};
+  for (const std::string& name : planted)
+    fs::create_symlink(victim, out / name);
+  fs::create_symlink(victim_dir, out / OutputSet::kPublish);
+  const RunResult r = run_ddtune(tmp, "simulate " + quoted(cfg) + " --out " + quoted(out));
+  INFO("stderr was: " << r.err);
+  REQUIRE(r.status == 0);
+  CHECK(slurp(victim) == "precious\n");
+  CHECK(fs::is_empty(victim_dir));
+  CHECK(fs::is_regular_file(fs::symlink_status(out / "metrics.json")));
+  CHECK(manifest_matches(out));
+
+  // A temporary is created with O_EXCL beside its file: a link there is never opened.
+  fs::create_symlink(victim, tmp.path / "plain.tmp-link");
+  write_file_atomic(tmp.path / "plain", "new\n");
+  CHECK(slurp(victim) == "precious\n");
+  CHECK(slurp(tmp.path / "plain") == "new\n");
+}
