@@ -4,6 +4,7 @@
 #include "experiments/commands.h"
 #include "experiments/comparison.h"
 #include "experiments/output.h"
+#include "experiments/output_set.h"
 #include "experiments/reports.h"
 #include "experiments/simulate.h"
 
@@ -43,13 +44,14 @@ void register_compare(CLI::App& app, Commands& cmds) {
       const Config cfg = load_tuning_config(o->config);
       TuningSetup setup = parse_tuning(cfg);
       apply_overrides(setup, o->overrides, &setup.methods);
-      make_output_dir(o->out, "--out");
+      OutputSet out(o->out, "--out");
       for (const std::string& w : setup.warnings) std::fprintf(stderr, "compare: warning: %s\n", w.c_str());
       std::fprintf(stderr, "compare: %zu methods + start gains + staircase, budget %ld each, in parallel\n",
                    setup.methods.size(), setup.options.budget);
       Progress progress("compare", 0);
       setup.options.progress = &progress;
       const auto j = run_comparison(cfg, setup, o->out, o->no_plots, "start");
+      out.commit();
       progress.flush();
       for (const auto& m : j.at("methods"))
         std::fprintf(stderr, "compare: %-12s cost %10.5g  evaluations %5ld  wall %6.2f s  requirements %s\n",
@@ -85,7 +87,7 @@ void register_compare(CLI::App& app, Commands& cmds) {
       ov.budget.reset();  // the staircase's budget is a cap on all its steps, not a method's budget
       const std::vector<std::string> none;
       apply_overrides(setup, ov, &none);
-      make_output_dir(so->out, "--out");
+      OutputSet out(so->out, "--out");
       StaircaseOptions opt;
       opt.budget_per_step = *per_step;
       opt.seed = setup.options.seed;
@@ -96,6 +98,7 @@ void register_compare(CLI::App& app, Commands& cmds) {
                    opt.literal ? "the paper's one pass (literal)" : "guarded sweeps", opt.budget_per_step,
                    opt.budget > 0 ? (", " + std::to_string(opt.budget) + " in all at most").c_str() : "");
       const auto j = write_staircase(cfg, setup, opt, so->out, so->no_plots);
+      out.commit();
       for (const auto& s : j.at("steps"))
         std::fprintf(stderr, "staircase: sweep %d step %d %-40s cost %.5g -> %.5g\n", s.at("sweep").get<int>(),
                      s.at("step").get<int>(), s.at("title").get<std::string>().c_str(),

@@ -3,6 +3,7 @@
 
 #include "experiments/commands.h"
 #include "experiments/output.h"
+#include "experiments/output_set.h"
 #include "experiments/reports.h"
 #include "experiments/sensitivity_report.h"
 #include "experiments/simulate.h"
@@ -35,7 +36,7 @@ int run_tune(const Opts& o) {
   const Config cfg = load_tuning_config(o.config);
   TuningSetup setup = parse_tuning(cfg);
   apply_overrides(setup, o.overrides);
-  make_output_dir(o.out, "--out");
+  OutputSet out(o.out, "--out");
   for (const std::string& w : setup.warnings) std::fprintf(stderr, "tune: warning: %s\n", w.c_str());
   std::fprintf(stderr, "tune: %s, budget %ld evaluations, %zu scenarios%s, %d free gains, %zu requirements\n",
                setup.options.method.c_str(), setup.options.budget, setup.problem.scenarios.size(),
@@ -99,9 +100,9 @@ int run_tune(const Opts& o) {
   j["seed"] = setup.options.seed;
   j["budget"] = setup.options.budget;
   j["problem"] = problem_to_json(setup.problem);
-  write_file_atomic(std::filesystem::path(o.out) / "tuning.json", j.dump(2) + "\n");
-  write_file_atomic(std::filesystem::path(o.out) / "tuned_config.json",
-                    tuned_config_json(cfg, setup.problem, s.gains).dump(2) + "\n");
+  out.write("tuning.json", j.dump(2) + "\n");
+  out.write("tuned_config.json", tuned_config_json(cfg, setup.problem, s.gains).dump(2) + "\n");
+  out.commit();
 
   std::fprintf(stderr, "tune: %ld evaluations in %.1f s\n", s.evaluations, s.wall_time_s);
   print_gains("start", setup.space.start);
