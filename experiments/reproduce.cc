@@ -11,6 +11,7 @@
 #include "experiments/comparison.h"
 #include "experiments/config.h"
 #include "experiments/output_set.h"
+#include "experiments/reports.h"
 #include "experiments/sensitivity_report.h"
 #include "experiments/tuning_config.h"
 #include "experiments/figures.h"
@@ -19,6 +20,24 @@
 #include "tuner/batch.h"
 
 namespace ddtune {
+
+namespace {
+/// Removes every key whose name contains "wall" (measured times), recursively.
+void strip_wall(nlohmann::ordered_json& j) {
+  if (j.is_object()) {
+    for (auto it = j.begin(); it != j.end();) {
+      if (it.key().find("wall") != std::string::npos) {
+        it = j.erase(it);
+      } else {
+        strip_wall(it.value());
+        ++it;
+      }
+    }
+  } else if (j.is_array()) {
+    for (auto& v : j) strip_wall(v);
+  }
+}
+}  // namespace
 namespace {
 
 using nlohmann::ordered_json;
@@ -173,15 +192,18 @@ int run_reproduce(const ReproduceOptions& o) {
 
   // The staircase and the comparison, on the paper robot and the default tuning problem.
   const Config tcfg = tuning_config_from(nlohmann::json{{"base", "paper"}}, ".");
-  const TuningSetup setup = parse_tuning(tcfg);
-  progress("staircase: six steps on the paper robot (MODEL.md section 10)");
+  TuningSetup setup = parse_tuning(tcfg);
+  apply_overrides(setup, {}, &setup.methods);  // every method gets auto's default budget
+  progress("staircase: guarded sweeps of the six steps on the paper robot (docs/TUNING.md)");
   const ordered_json stair = write_staircase(tcfg, setup, StaircaseOptions{}, out, o.no_plots);
-  std::string table_stair = "| step | tunes | criterion | cost before | cost after | evaluations |\n|---|---|---|---|---|---|\n";
+  std::string table_stair =
+      "| sweep | step | tunes | criterion | cost before | cost after | evaluations |\n|---|---|---|---|---|---|---|\n";
   for (const auto& st : stair.at("steps")) {
     std::string gains;
     for (const auto& g : st.at("gains_tuned")) gains += (gains.empty() ? "" : ", ") + g.get<std::string>();
     char row[512];
-    std::snprintf(row, sizeof row, "| %d %s | %s | %s | %.4g | %.4g | %ld |\n", st.at("step").get<int>(),
+    std::snprintf(row, sizeof row, "| %d | %d %s | %s | %s | %.4g | %.4g | %ld |\n", st.at("sweep").get<int>(),
+                  st.at("step").get<int>(),
                   st.at("title").get<std::string>().c_str(), gains.c_str(),
                   st.at("criterion").get<std::string>().c_str(), st.at("cost_before").get<double>(),
                   st.at("cost_after").get<double>(), st.at("evaluations").get<long>());
@@ -189,22 +211,64 @@ int run_reproduce(const ReproduceOptions& o) {
   }
   progress("staircase: done, combined cost of its gains %.4g", stair.at("final_cost").get<double>());
   progress("compare: paper gains, staircase and %zu optimisers, budget %ld evaluations each, in parallel "
-           "(about 20 s on 2 cores)", setup.methods.size(), setup.options.budget);
-  const ordered_json cmp = run_comparison(tcfg, setup, out, o.no_plots, "paper");
-  std::string table_cmp = "| method | combined cost | evaluations | evaluations to within 1 % of the best | wall [s] |"
+           "(about 2 min on 2 cores)", setup.methods.size(), setup.options.budget);
+  ordered_json cmp = run_comparison(tcfg, setup, out, o.no_plots, "paper");
+  // Measured times change from run to run: they go to an ignored file, so that
+  // results/ changes only when the numbers do.
+  ordered_json walls = ordered_json::object();
+  for (auto& m : cmp.at("methods")) {
+    walls[m.at("method").get<std::string>()] = {{"wall_time_s", m.at("wall_time_s")},
+                                                {"wall_to_best_s", m.at("wall_to_best_s")}};
+    strip_wall(m);
+  }
+  write_file_atomic(out / "comparison.json", cmp.dump(2) + "\n");
+  write_file_atomic(out / "wall_times.json", walls.dump(2) + "\n");
+  std::string table_cmp = "| method | combined cost | requirements | evaluations | evaluations to within 1 % of the best |"
                           " K1 | K2 | K3 | K4 | KP_tau | KI_tau |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& m : cmp.at("methods")) {
     const auto& g = m.at("gains");
     char row[512];
     const long within = m.at("evaluations_to_within_1pct").get<long>();
-    std::snprintf(row, sizeof row, "| %s | %.4g | %ld | %s | %.1f | %.3g | %.3g | %.3g | %.3g | %.3g | %.3g |\n",
+    std::snprintf(row, sizeof row, "| %s | %.4g | %s | %ld | %s | %.3g | %.3g | %.3g | %.3g | %.3g | %.3g |\n",
                   m.at("method").get<std::string>().c_str(), m.at("cost").get<double>(),
+                  m.at("requirements_pass").get<bool>() ? "all pass" : "some fail",
                   m.at("evaluations").get<long>(), within < 0 ? "never" : std::to_string(within).c_str(),
-                  m.at("wall_time_s").get<double>(), g.at("K1").get<double>(), g.at("K2").get<double>(),
+                  g.at("K1").get<double>(), g.at("K2").get<double>(),
                   g.at("K3").get<double>(), g.at("K4").get<double>(), g.at("KP_tau").get<double>(),
                   g.at("KI_tau").get<double>());
     table_cmp += row;
     progress("compare: %-12s cost %.4g", m.at("method").get<std::string>().c_str(), m.at("cost").get<double>());
+  }
+
+  // Tuning a robot that is not the paper's, as a user would: robot and motor only.
+  std::string table_own;
+  {
+    progress("own robot: tune (auto, default budget) the bundled example_heavy robot, robot and motor only");
+    const Config ocfg = tuning_config_from(nlohmann::json{{"base", "example_heavy"}}, ".");
+    TuningSetup os = parse_tuning(ocfg);
+    apply_overrides(os, {});
+    const TuneSummary t = tune(os.problem, os.space, os.options);
+    const auto req = check_requirements(os.problem, os.requirements, t.evaluation);
+    ordered_json j = summary_to_json(t, os.problem);
+    j["requirements"] = requirements_to_json(req);
+    j["requirements_pass"] = all_pass(req);
+    j["warnings"] = t.warnings;
+    strip_wall(j);
+    make_output_dir(out / "own_robot", "--out");
+    write_file_atomic(out / "own_robot" / "tuning.json", j.dump(2) + "\n");
+    const ordered_json tuned = tuned_config_json(ocfg, os.problem, t.gains);
+    write_file_atomic(out / "own_robot" / "tuned_config.json", tuned.dump(2) + "\n");
+    Config run = parse_config(nlohmann::json::parse(tuned.dump()));
+    run.scenario.sim.output_every = 10;
+    write_file_atomic(out / "own_robot" / "trajectory.csv", run_simulation(run).trajectory_csv);
+    if (!o.no_plots)
+      render_gnuplot(paper_figure_script("own_robot/trajectory.csv", "own_robot",
+                                         "example_heavy robot (60 kg, 24 V), gains tuned by ddtune tune (auto)"),
+                     out, "own_robot");
+    table_own = "Start gains: cost " + fmt(evaluate(os.problem, os.space.start).cost, "%.4g") + "; tuned (" +
+                std::to_string(t.evaluations) + " evaluations): cost " + fmt(t.cost, "%.4g") + ", requirements " +
+                (all_pass(req) ? "all pass" : "some fail") + ".\n\n```\n" + requirements_table(req) + "```\n";
+    progress("own robot: cost %.4g, requirements %s", t.cost, all_pass(req) ? "all pass" : "some fail");
   }
 
   // Sensitivity of the combined cost at the paper's gains.
@@ -249,10 +313,17 @@ int run_reproduce(const ReproduceOptions& o) {
   readme += "\n![fixed target](fixed_target.png)\n\n![sine](sine.png)\n\n![zigzag](zigzag.png)\n";
   readme += "\n## Does the robot reach (5, 5) in 20 s with the paper's K1..K4?\n\n" + table_init;
   readme += "\n## Calibration of KP_tau, KI_tau against the paper's report (calibration.json)\n\n" + table_cal;
-  readme += "\n## The automated six-step staircase (staircase.json)\n\n" + table_stair;
+  readme += "\n## The automated six-step staircase (staircase.json)\n\nGuarded sweeps; combined cost " +
+            fmt(stair.at("start_cost").get<double>(), "%.4g") + " at the paper's gains, " +
+            fmt(stair.at("final_cost").get<double>(), "%.4g") + " at the staircase's, requirements " +
+            (stair.at("requirements_pass").get<bool>() ? "all pass" : "some fail") + ":\n\n```\n" +
+            requirements_table(stair.at("requirements")) + "```\n\n" + table_stair;
   readme += "\n![staircase](staircase.png)\n";
   readme += "\n## Side-by-side comparison on the default tuning problem (comparison.json)\n\n" + table_cmp;
   readme += "\n![convergence](comparison_convergence.png)\n\n![responses](comparison_responses.png)\n";
+  readme += "\n## Tuning a robot that is not the paper's (own_robot/)\n\n`ddtune tune` on "
+            "experiments/robots/example_heavy.json (robot and motor only), default method and budget:\n\n" +
+            table_own + "\n![own robot](own_robot.png)\n";
   readme += "\n## Sensitivity at the paper's gains (sensitivity.json, docs/SENSITIVITY.md)\n\n" + table_sens;
   readme += "\n![tornado](sensitivity_tornado.png)\n\n![sweeps](sensitivity_sweeps.png)\n\n"
             "![sobol](sensitivity_sobol.png)\n\n![robustness](sensitivity_robustness.png)\n";

@@ -318,7 +318,7 @@ TuningSetup parse_tuning(const Config& cfg) {
       setup.methods.push_back(m[i].get<std::string>());
     }
   } else {
-    setup.methods = {"GN_CRS2_LM", "GN_ISRES", "multistart", "LN_BOBYQA", "LN_SBPLX", "LD_LBFGS", "ceres"};
+    setup.methods = {"auto", "GN_CRS2_LM", "GN_ISRES", "multistart", "LN_BOBYQA", "LN_SBPLX", "LD_LBFGS", "ceres"};
   }
   if (t.has("description")) (void)t.string("description");
   t.finish();
