@@ -5,7 +5,7 @@ set termoption noenhanced
 set datafile separator ','
 set grid
 set key bottom right font 'Sans,8'
-set multiplot layout 1,3 title 'Tuned responses: path of the robot under each method''s gains (dashed: target)'
+set multiplot layout 1,6 title 'Tuned responses: path of the robot under each method''s gains (dashed: target)'
 set title 'fixed_target'
 set xlabel 'x [m]'
 set ylabel 'y [m]'
@@ -13,6 +13,7 @@ set size ratio -1
 plot 'responses/paper_fixed_target.csv' using 'x_T':'y_T' with lines dt 2 lw 2 lc rgb 'black' title 'target', \
   'responses/paper_fixed_target.csv' using 'x':'y' with lines lw 1.5 title 'paper', \
   'responses/staircase_fixed_target.csv' using 'x':'y' with lines lw 1.5 title 'staircase', \
+  'responses/auto_fixed_target.csv' using 'x':'y' with lines lw 1.5 title 'auto', \
   'responses/GN_CRS2_LM_fixed_target.csv' using 'x':'y' with lines lw 1.5 title 'GN_CRS2_LM', \
   'responses/GN_ISRES_fixed_target.csv' using 'x':'y' with lines lw 1.5 title 'GN_ISRES', \
   'responses/multistart_fixed_target.csv' using 'x':'y' with lines lw 1.5 title 'multistart', \
@@ -20,6 +21,66 @@ plot 'responses/paper_fixed_target.csv' using 'x_T':'y_T' with lines dt 2 lw 2 l
   'responses/LN_SBPLX_fixed_target.csv' using 'x':'y' with lines lw 1.5 title 'LN_SBPLX', \
   'responses/LD_LBFGS_fixed_target.csv' using 'x':'y' with lines lw 1.5 title 'LD_LBFGS', \
   'responses/ceres_fixed_target.csv' using 'x':'y' with lines lw 1.5 title 'ceres'
+set title 'near'
+set xlabel 'x [m]'
+set ylabel 'y [m]'
+set size ratio -1
+plot 'responses/paper_near.csv' using 'x_T':'y_T' with lines dt 2 lw 2 lc rgb 'black' title 'target', \
+  'responses/paper_near.csv' using 'x':'y' with lines lw 1.5 title 'paper', \
+  'responses/staircase_near.csv' using 'x':'y' with lines lw 1.5 title 'staircase', \
+  'responses/auto_near.csv' using 'x':'y' with lines lw 1.5 title 'auto', \
+  'responses/GN_CRS2_LM_near.csv' using 'x':'y' with lines lw 1.5 title 'GN_CRS2_LM', \
+  'responses/GN_ISRES_near.csv' using 'x':'y' with lines lw 1.5 title 'GN_ISRES', \
+  'responses/multistart_near.csv' using 'x':'y' with lines lw 1.5 title 'multistart', \
+  'responses/LN_BOBYQA_near.csv' using 'x':'y' with lines lw 1.5 title 'LN_BOBYQA', \
+  'responses/LN_SBPLX_near.csv' using 'x':'y' with lines lw 1.5 title 'LN_SBPLX', \
+  'responses/LD_LBFGS_near.csv' using 'x':'y' with lines lw 1.5 title 'LD_LBFGS', \
+  'responses/ceres_near.csv' using 'x':'y' with lines lw 1.5 title 'ceres'
+set title 'mid'
+set xlabel 'x [m]'
+set ylabel 'y [m]'
+set size ratio -1
+plot 'responses/paper_mid.csv' using 'x_T':'y_T' with lines dt 2 lw 2 lc rgb 'black' title 'target', \
+  'responses/paper_mid.csv' using 'x':'y' with lines lw 1.5 title 'paper', \
+  'responses/staircase_mid.csv' using 'x':'y' with lines lw 1.5 title 'staircase', \
+  'responses/auto_mid.csv' using 'x':'y' with lines lw 1.5 title 'auto', \
+  'responses/GN_CRS2_LM_mid.csv' using 'x':'y' with lines lw 1.5 title 'GN_CRS2_LM', \
+  'responses/GN_ISRES_mid.csv' using 'x':'y' with lines lw 1.5 title 'GN_ISRES', \
+  'responses/multistart_mid.csv' using 'x':'y' with lines lw 1.5 title 'multistart', \
+  'responses/LN_BOBYQA_mid.csv' using 'x':'y' with lines lw 1.5 title 'LN_BOBYQA', \
+  'responses/LN_SBPLX_mid.csv' using 'x':'y' with lines lw 1.5 title 'LN_SBPLX', \
+  'responses/LD_LBFGS_mid.csv' using 'x':'y' with lines lw 1.5 title 'LD_LBFGS', \
+  'responses/ceres_mid.csv' using 'x':'y' with lines lw 1.5 title 'ceres'
+set title 'far'
+set xlabel 'x [m]'
+set ylabel 'y [m]'
+set size ratio -1
+plot 'responses/paper_far.csv' using 'x_T':'y_T' with lines dt 2 lw 2 lc rgb 'black' title 'target', \
+  'responses/paper_far.csv' using 'x':'y' with lines lw 1.5 title 'paper', \
+  'responses/staircase_far.csv' using 'x':'y' with lines lw 1.5 title 'staircase', \
+  'responses/auto_far.csv' using 'x':'y' with lines lw 1.5 title 'auto', \
+  'responses/GN_CRS2_LM_far.csv' using 'x':'y' with lines lw 1.5 title 'GN_CRS2_LM', \
+  'responses/GN_ISRES_far.csv' using 'x':'y' with lines lw 1.5 title 'GN_ISRES', \
+  'responses/multistart_far.csv' using 'x':'y' with lines lw 1.5 title 'multistart', \
+  'responses/LN_BOBYQA_far.csv' using 'x':'y' with lines lw 1.5 title 'LN_BOBYQA', \
+  'responses/LN_SBPLX_far.csv' using 'x':'y' with lines lw 1.5 title 'LN_SBPLX', \
+  'responses/LD_LBFGS_far.csv' using 'x':'y' with lines lw 1.5 title 'LD_LBFGS', \
+  'responses/ceres_far.csv' using 'x':'y' with lines lw 1.5 title 'ceres'
+set title 'line'
+set xlabel 'x [m]'
+set ylabel 'y [m]'
+set size ratio -1
+plot 'responses/paper_line.csv' using 'x_T':'y_T' with lines dt 2 lw 2 lc rgb 'black' title 'target', \
+  'responses/paper_line.csv' using 'x':'y' with lines lw 1.5 title 'paper', \
+  'responses/staircase_line.csv' using 'x':'y' with lines lw 1.5 title 'staircase', \
+  'responses/auto_line.csv' using 'x':'y' with lines lw 1.5 title 'auto', \
+  'responses/GN_CRS2_LM_line.csv' using 'x':'y' with lines lw 1.5 title 'GN_CRS2_LM', \
+  'responses/GN_ISRES_line.csv' using 'x':'y' with lines lw 1.5 title 'GN_ISRES', \
+  'responses/multistart_line.csv' using 'x':'y' with lines lw 1.5 title 'multistart', \
+  'responses/LN_BOBYQA_line.csv' using 'x':'y' with lines lw 1.5 title 'LN_BOBYQA', \
+  'responses/LN_SBPLX_line.csv' using 'x':'y' with lines lw 1.5 title 'LN_SBPLX', \
+  'responses/LD_LBFGS_line.csv' using 'x':'y' with lines lw 1.5 title 'LD_LBFGS', \
+  'responses/ceres_line.csv' using 'x':'y' with lines lw 1.5 title 'ceres'
 set title 'sine'
 set xlabel 'x [m]'
 set ylabel 'y [m]'
@@ -27,6 +88,7 @@ set size ratio -1
 plot 'responses/paper_sine.csv' using 'x_T':'y_T' with lines dt 2 lw 2 lc rgb 'black' title 'target', \
   'responses/paper_sine.csv' using 'x':'y' with lines lw 1.5 title 'paper', \
   'responses/staircase_sine.csv' using 'x':'y' with lines lw 1.5 title 'staircase', \
+  'responses/auto_sine.csv' using 'x':'y' with lines lw 1.5 title 'auto', \
   'responses/GN_CRS2_LM_sine.csv' using 'x':'y' with lines lw 1.5 title 'GN_CRS2_LM', \
   'responses/GN_ISRES_sine.csv' using 'x':'y' with lines lw 1.5 title 'GN_ISRES', \
   'responses/multistart_sine.csv' using 'x':'y' with lines lw 1.5 title 'multistart', \
@@ -34,18 +96,4 @@ plot 'responses/paper_sine.csv' using 'x_T':'y_T' with lines dt 2 lw 2 lc rgb 'b
   'responses/LN_SBPLX_sine.csv' using 'x':'y' with lines lw 1.5 title 'LN_SBPLX', \
   'responses/LD_LBFGS_sine.csv' using 'x':'y' with lines lw 1.5 title 'LD_LBFGS', \
   'responses/ceres_sine.csv' using 'x':'y' with lines lw 1.5 title 'ceres'
-set title 'zigzag'
-set xlabel 'x [m]'
-set ylabel 'y [m]'
-set size ratio -1
-plot 'responses/paper_zigzag.csv' using 'x_T':'y_T' with lines dt 2 lw 2 lc rgb 'black' title 'target', \
-  'responses/paper_zigzag.csv' using 'x':'y' with lines lw 1.5 title 'paper', \
-  'responses/staircase_zigzag.csv' using 'x':'y' with lines lw 1.5 title 'staircase', \
-  'responses/GN_CRS2_LM_zigzag.csv' using 'x':'y' with lines lw 1.5 title 'GN_CRS2_LM', \
-  'responses/GN_ISRES_zigzag.csv' using 'x':'y' with lines lw 1.5 title 'GN_ISRES', \
-  'responses/multistart_zigzag.csv' using 'x':'y' with lines lw 1.5 title 'multistart', \
-  'responses/LN_BOBYQA_zigzag.csv' using 'x':'y' with lines lw 1.5 title 'LN_BOBYQA', \
-  'responses/LN_SBPLX_zigzag.csv' using 'x':'y' with lines lw 1.5 title 'LN_SBPLX', \
-  'responses/LD_LBFGS_zigzag.csv' using 'x':'y' with lines lw 1.5 title 'LD_LBFGS', \
-  'responses/ceres_zigzag.csv' using 'x':'y' with lines lw 1.5 title 'ceres'
 unset multiplot

@@ -318,6 +318,11 @@ TuneSummary tune_method(const TuningProblem& problem, const SearchSpace& space, 
 TuneSummary tune(const TuningProblem& problem, const SearchSpace& space, const TunerOptions& options) {
   TuneSummary s = tune_method(problem, space, options);
   if (s.space.free.empty()) s.space = space;
+  const long min = minimum_budget(options.method, space.dim());
+  if (options.budget < min)
+    s.warnings.push_back("budget " + std::to_string(options.budget) + " is below the " + std::to_string(min) +
+                         " evaluations " + options.method + " needs for " + std::to_string(space.dim()) +
+                         " free gains: the result may be the start gains");
   for (const std::string& w : bound_warnings(s.space, s.gains)) s.warnings.push_back(w);
   return s;
 }

@@ -361,3 +361,18 @@ TEST_CASE("tuner: evaluate_fixed reports the exact gains and one evaluation") {
   CHECK(s.cost == evaluate(p, cfg.gains).cost);
   CHECK(s.evaluations == 1);
 }
+
+TEST_CASE("tuner: a budget below the method's minimum is said, not silent") {
+  const Config cfg = circle_config(2.0);
+  const TuningProblem p = one_scenario(cfg.scenario, {{MetricId::kRmsError, 1, 1}});
+  const SearchSpace space = make_search_space(cfg.gains);
+  TunerOptions o;
+  o.method = "multistart";
+  o.budget = 20;  // two BOBYQA starts need 2 (2 x 6 + 2) = 28
+  REQUIRE(minimum_budget("multistart", 6) == 28);
+  const TuneSummary s = tune(p, space, o);
+  REQUIRE(!s.warnings.empty());
+  CHECK(s.warnings.back().find("below the 28 evaluations multistart needs") != std::string::npos);
+  o.budget = 28;
+  for (const std::string& w : tune(p, space, o).warnings) CHECK(w.find("below the") == std::string::npos);
+}
