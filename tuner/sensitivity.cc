@@ -70,7 +70,17 @@ TuningProblem robust_problem(const TuningProblem& problem, const std::vector<Unc
   const auto factors = draw_factors(u, samples, seed);
   TuningProblem out = problem;
   out.scenarios.clear();
-  out.constraints.clear();  // constraints apply to the nominal robot
+  // Each constraint (the requirements among them) holds on every sample of its
+  // scenario: scenario i's copies are i N .. i N + N - 1.
+  out.constraints.clear();
+  for (const Constraint& c : problem.constraints) {
+    if (c.scenario < 0) {
+      out.constraints.push_back(c);
+      continue;
+    }
+    for (long s = 0; s < samples; ++s)
+      out.constraints.push_back({c.metric, c.max, static_cast<int>(c.scenario * samples + s)});
+  }
   out.samples = static_cast<int>(samples);
   out.robust = objective;
   for (const CostScenario& cs : problem.scenarios) {

@@ -68,8 +68,9 @@ std::vector<std::vector<double>> draw_factors(const std::vector<UncertainParamet
 
 /// `problem` with every scenario replicated for each sample of the robot and
 /// motor parameters, weights divided by the sample count: its cost is the mean,
-/// CVaR or worst cost over the samples (robust tuning, `tune --robust`). Its
-/// least-squares residuals (Ceres) always stand for the mean.
+/// CVaR or worst cost over the samples (robust tuning, `tune --robust`); each
+/// constraint holds on every sample. Its least-squares residuals (Ceres) always
+/// stand for the mean.
 TuningProblem robust_problem(const TuningProblem& problem, const std::vector<UncertainParameter>& u, long samples,
                              std::uint64_t seed, const RobustObjective& objective = {});
 

@@ -134,3 +134,25 @@ TEST_CASE("robot limits: hand-computed for a frictionless robot and with frictio
   CHECK(l.v_max == doctest::Approx(0.1 * 12 / 0.52));
   CHECK(l.v_no_load == doctest::Approx(2.4));
 }
+
+TEST_CASE("robust objectives: mean, CVaR and worst of per-sample costs by hand") {
+  // Two scenarios x four samples, weights already divided by N = 4 (as robust_problem makes them).
+  TuningProblem p;
+  p.samples = 4;
+  const Config cfg = test::paper_config(nlohmann::json::object());
+  for (int s = 0; s < 2; ++s)
+    for (int k = 0; k < 4; ++k) {
+      p.scenarios.push_back({"s", cfg.scenario, 0.25, {}});
+      p.sample_of.push_back(k);
+    }
+  // Per-sample sums of the scenario costs: 1 + 2, 3 + 0, 10 + 1, 4 + 4 -> 3, 3, 11, 8.
+  const std::vector<double> c = {1, 3, 10, 4, 2, 0, 1, 4};
+  p.robust.kind = RobustObjective::kWorst;
+  CHECK(detail::robust_cost(p, c) == doctest::Approx(11.0));
+  p.robust.kind = RobustObjective::kCvar;
+  p.robust.alpha = 0.5;  // the worst ceil(0.5 x 4) = 2 samples: (11 + 8) / 2
+  CHECK(detail::robust_cost(p, c) == doctest::Approx(9.5));
+  p.robust.alpha = 0.9;  // ceil(0.4) = 1: the worst
+  CHECK(detail::robust_cost(p, c) == doctest::Approx(11.0));
+  CHECK(describe(p.robust) == "CVaR(0.9)");
+}

@@ -592,7 +592,21 @@ TEST_CASE("sensitivity: robust_problem's cost is the mean over samples") {
   const std::uint64_t seed = 9;
   const TuningProblem rp = robust_problem(p, u, S, seed);
   CHECK(rp.scenarios.size() == p.scenarios.size() * S);
-  CHECK(rp.constraints.empty());
+  // Each constraint on one scenario holds on each of its S copies; one on all scenarios stays one.
+  std::size_t expected = 0;
+  for (const Constraint& c : p.constraints) expected += c.scenario < 0 ? 1 : S;
+  REQUIRE(rp.constraints.size() == expected);
+  for (std::size_t k = 0, i = 0; k < p.constraints.size(); ++k) {
+    const Constraint& c = p.constraints[k];
+    for (long s = 0; s < (c.scenario < 0 ? 1 : S); ++s, ++i) {
+      CHECK(rp.constraints[i].metric == c.metric);
+      CHECK(rp.constraints[i].max == c.max);
+      CHECK(rp.constraints[i].scenario == (c.scenario < 0 ? -1 : static_cast<int>(c.scenario * S + s)));
+      if (c.scenario >= 0)
+        CHECK(rp.scenarios[static_cast<std::size_t>(rp.constraints[i].scenario)].name.rfind(
+                  p.scenarios[static_cast<std::size_t>(c.scenario)].name + "#", 0) == 0);
+    }
+  }
 
   const auto f = draw_factors(u, S, seed);
   const Gains g = cfg.gains;
