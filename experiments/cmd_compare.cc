@@ -3,6 +3,7 @@
 
 #include "experiments/commands.h"
 #include "experiments/comparison.h"
+#include "experiments/journal_run.h"
 #include "experiments/output.h"
 #include "experiments/output_set.h"
 #include "experiments/reports.h"
@@ -45,6 +46,7 @@ void register_compare(CLI::App& app, Commands& cmds) {
       TuningSetup setup = parse_tuning(cfg);
       apply_overrides(setup, o->overrides, &setup.methods);
       OutputSet out(o->out, "--out");
+      CommandJournal journal(o->out, "compare", cfg, setup, o->overrides.resume, nlohmann::json(setup.methods).dump());
       for (const std::string& w : setup.warnings) std::fprintf(stderr, "compare: warning: %s\n", w.c_str());
       std::fprintf(stderr, "compare: %zu methods + start gains + staircase, budget %ld each, in parallel\n",
                    setup.methods.size(), setup.options.budget);
@@ -88,6 +90,9 @@ void register_compare(CLI::App& app, Commands& cmds) {
       const std::vector<std::string> none;
       apply_overrides(setup, ov, &none);
       OutputSet out(so->out, "--out");
+      CommandJournal journal(so->out, "staircase", cfg, setup, ov.resume,
+                             "per_step " + std::to_string(*per_step) + " literal " + std::to_string(*literal) +
+                                 " sweeps " + std::to_string(*sweeps) + " cap " + std::to_string(budget.value_or(0)));
       StaircaseOptions opt;
       opt.budget_per_step = *per_step;
       opt.seed = setup.options.seed;

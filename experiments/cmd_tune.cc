@@ -2,6 +2,7 @@
 #include <cstdio>
 
 #include "experiments/commands.h"
+#include "experiments/journal_run.h"
 #include "experiments/output.h"
 #include "experiments/output_set.h"
 #include "experiments/reports.h"
@@ -37,6 +38,8 @@ int run_tune(const Opts& o) {
   TuningSetup setup = parse_tuning(cfg);
   apply_overrides(setup, o.overrides);
   OutputSet out(o.out, "--out");
+  CommandJournal journal(o.out, "tune", cfg, setup, o.overrides.resume,
+                         "robust " + std::to_string(o.robust) + " " + std::to_string(o.robust_samples) + " " + o.robust_objective);
   for (const std::string& w : setup.warnings) std::fprintf(stderr, "tune: warning: %s\n", w.c_str());
   std::fprintf(stderr, "tune: %s, budget %ld evaluations, %zu scenarios%s, %d free gains, %zu requirements\n",
                setup.options.method.c_str(), setup.options.budget, setup.problem.scenarios.size(),

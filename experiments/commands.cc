@@ -26,6 +26,9 @@ void add_tuning_options(CLI::App* sub, TuneOverrides& o, bool method) {
       "maximum cost evaluations (default: tuning.budget, else 1500 for auto and 300 for the other methods)");
   sub->add_option_function<long>("--seed", [&o](const long& v) { o.seed = v; },
                                  "seed of stochastic methods, >= 0 (default: tuning.seed, else 1)");
+  sub->add_flag("--resume", o.resume,
+                "continue a killed run from the journal in --out (.ddtune-journal): same config and options, same "
+                "outputs as an uninterrupted run");
 }
 
 }  // namespace ddtune

@@ -43,6 +43,7 @@ TuningSetup parse_tuning(const Config& cfg);
 struct TuneOverrides {
   std::optional<std::string> method;
   std::optional<long> budget, seed;
+  bool resume = false;  ///< --resume: continue the journal in --out (experiments/journal_run.h)
 };
 
 /// Applies the overrides (errors name the option: exit 2), then the method's

@@ -5,6 +5,8 @@
 
 #include <cmath>
 
+#include "tuner/journal.h"
+
 namespace ddtune {
 namespace {
 
@@ -27,7 +29,17 @@ class TrackingCost final : public ceres::CostFunction {
     const std::size_t m = static_cast<std::size_t>(num_residuals());
     double cost = 0;
     const bool with_jacobian = jacobians && jacobians[0];
-    if (with_jacobian) {
+    // Journal record: cost, the m residuals, then (with the Jacobian) its m x n entries.
+    const std::uint64_t key = current_journal() ? problem_fingerprint(obj_.problem()) ^
+                                                      space_fingerprint(obj_.space(), with_jacobian ? 4 : 3)
+                                                : 0;
+    const std::size_t values = 1 + m + (with_jacobian ? m * static_cast<std::size_t>(n) : 0);
+    std::vector<double> memo;
+    if (key && journal_lookup(key, x, n, memo) && memo.size() == values) {
+      cost = memo[0];
+      std::copy(memo.begin() + 1, memo.begin() + 1 + static_cast<long>(m), residual_out);
+      if (with_jacobian) std::copy(memo.begin() + 1 + static_cast<long>(m), memo.end(), jacobians[0]);
+    } else if (with_jacobian) {
       Jet6 xj[6];
       for (int j = 0; j < n; ++j) xj[j] = Jet6(x[j], j);
       std::vector<Jet6> r;
@@ -40,6 +52,12 @@ class TrackingCost final : public ceres::CostFunction {
       std::vector<double> r;
       residuals(obj_.problem(), obj_.space().gains(x), r, &cost);
       std::copy(r.begin(), r.end(), residual_out);
+    }
+    if (key && memo.size() != values) {
+      memo.assign(1, cost);
+      memo.insert(memo.end(), residual_out, residual_out + m);
+      if (with_jacobian) memo.insert(memo.end(), jacobians[0], jacobians[0] + m * static_cast<std::size_t>(n));
+      journal_insert(key, x, n, memo);
     }
     // Constraints are not part of the least-squares model; the merit recorded
     // for the comparison still charges them (evaluated by the summary).

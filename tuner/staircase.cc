@@ -8,6 +8,7 @@
 #include "core/model.h"
 #include "cost/problem.h"
 #include "tuner/batch.h"
+#include "tuner/journal.h"
 #include "tuner/search_space.h"
 #include "tuner/tuner.h"
 
@@ -70,7 +71,7 @@ struct Score {
 bool better(const Score& a, const Score& b) { return better_point(a.merit, a.violation, b.merit, b.violation); }
 
 Score score_of(const TuningProblem& p, const Gains& g) {
-  const Evaluation<double> e = evaluate<double>(p, g);
+  const Evaluation<double> e = journaled_evaluate(p, g);  // cost and constraints only on a memo hit
   Score s;
   s.own = e.scenario_cost.front();
   s.merit = e.cost;

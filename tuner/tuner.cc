@@ -10,6 +10,7 @@
 #include "tuner/auto_tuner.h"
 #include "tuner/batch.h"
 #include "tuner/ceres_tuner.h"
+#include "tuner/journal.h"
 
 namespace ddtune {
 
@@ -122,7 +123,7 @@ void Objective::record(const double* x, const Evaluation<double>& e) {
 
 const Evaluation<double>& Objective::evaluation_at(const double* x) {
   if (cache_x_.size() != static_cast<std::size_t>(space_.dim()) || !std::equal(cache_x_.begin(), cache_x_.end(), x)) {
-    cache_ = evaluate(problem_, space_.gains(x));
+    cache_ = journaled_evaluate(problem_, space_.gains(x));  // cost and constraints only on a memo hit
     cache_x_.assign(x, x + space_.dim());
   }
   return cache_;
@@ -136,6 +137,15 @@ double Objective::merit(const double* x) {
 
 double Objective::merit_and_gradient(const double* x, double* grad) {
   const int n = space_.dim();
+  // Journal record: merit, gradient (n), cost, constraints.
+  const std::uint64_t key = current_journal() ? problem_fingerprint(problem_) ^ space_fingerprint(space_, 1) : 0;
+  std::vector<double> memo;
+  if (key && journal_lookup(key, x, n, memo) && memo.size() >= static_cast<std::size_t>(n) + 2) {
+    std::copy(memo.begin() + 1, memo.begin() + 1 + n, grad);
+    const std::vector<double> gv(memo.begin() + 2 + n, memo.end());
+    record(x, memo[static_cast<std::size_t>(n) + 1], violation_sq(gv), max_violation(gv), 1 + n);
+    return memo[0];
+  }
   Jet6 xj[6];
   for (int j = 0; j < n; ++j) xj[j] = Jet6(x[j], j);
   const Evaluation<Jet6> e = evaluate(problem_, space_.gains(xj));
@@ -145,6 +155,13 @@ double Objective::merit_and_gradient(const double* x, double* grad) {
   for (int j = 0; j < n; ++j) grad[j] = std::isfinite(m.v[j]) ? m.v[j] : 0.0;
   std::vector<double> gv;
   for (const Jet6& g : e.constraints) gv.push_back(g.a);
+  if (key) {
+    memo.assign(1, m.a);
+    memo.insert(memo.end(), grad, grad + n);
+    memo.push_back(e.cost.a);
+    memo.insert(memo.end(), gv.begin(), gv.end());
+    journal_insert(key, x, n, memo);
+  }
   record(x, e.cost.a, violation_sq(gv), max_violation(gv), 1 + n);
   return m.a;
 }
@@ -196,12 +213,26 @@ void nlopt_constraints(unsigned m, double* result, unsigned n, const double* x, 
     for (unsigned i = 0; i < m; ++i) result[i] = e.constraints[i];
     return;
   }
+  // Journal record: the m constraints, then their m x n gradient.
+  const std::uint64_t key =
+      current_journal() ? problem_fingerprint(ctx->obj->problem()) ^ space_fingerprint(ctx->obj->space(), 2) : 0;
+  std::vector<double> memo;
+  if (key && journal_lookup(key, x, static_cast<int>(n), memo) && memo.size() == m * (n + 1)) {
+    std::copy(memo.begin(), memo.begin() + m, result);
+    std::copy(memo.begin() + m, memo.end(), grad);
+    return;
+  }
   Jet6 xj[6];
   for (unsigned j = 0; j < n; ++j) xj[j] = Jet6(x[j], static_cast<int>(j));
   const Evaluation<Jet6> e = evaluate(ctx->obj->problem(), ctx->obj->space().gains(xj));
   for (unsigned i = 0; i < m; ++i) {
     result[i] = e.constraints[i].a;
     for (unsigned j = 0; j < n; ++j) grad[i * n + j] = std::isfinite(e.constraints[i].v[j]) ? e.constraints[i].v[j] : 0;
+  }
+  if (key) {
+    memo.assign(result, result + m);
+    memo.insert(memo.end(), grad, grad + m * n);
+    journal_insert(key, x, static_cast<int>(n), memo);
   }
 }
 

@@ -1,0 +1,149 @@
+// --resume (issue 8): a run killed with SIGKILL and resumed from its journal
+// publishes the files of an uninterrupted run, bit for bit apart from keys
+// naming wall time; a journal of another config is refused with exit 2.
+#include <doctest/doctest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <string>
+#include <thread>
+
+#include "tests/support/fixtures.h"
+#include "tests/support/process.h"
+
+using ddtune::test::count_lines;
+using ddtune::test::quoted;
+using ddtune::test::run_ddtune;
+using ddtune::test::slurp;
+using ddtune::test::TempDir;
+namespace fs = std::filesystem;
+
+namespace {
+
+/// `j` without the keys whose names contain "wall", recursively.
+nlohmann::json without_wall(const nlohmann::json& j) {
+  if (j.is_object()) {
+    nlohmann::json o = nlohmann::json::object();
+    for (auto it = j.begin(); it != j.end(); ++it)
+      if (it.key().find("wall") == std::string::npos) o[it.key()] = without_wall(it.value());
+    return o;
+  }
+  if (j.is_array()) {
+    nlohmann::json a = nlohmann::json::array();
+    for (const auto& v : j) a.push_back(without_wall(v));
+    return a;
+  }
+  return j;
+}
+
+std::string stripped(const fs::path& p) { return without_wall(nlohmann::json::parse(slurp(p))).dump(1); }
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+/// Starts `ddtune args...` (stdout and stderr to /dev/null), kills it with
+/// SIGKILL once its journal has records and a further random delay has passed
+/// (or lets it finish); true if it was killed.
+bool run_and_kill(const std::vector<std::string>& args, const fs::path& journal, double max_delay_s) {
+  const pid_t pid = ::fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    std::vector<char*> argv;
+    std::string exe = DDTUNE_EXE;
+    argv.push_back(exe.data());
+    std::vector<std::string> copy = args;
+    for (std::string& a : copy) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    if (!std::freopen("/dev/null", "w", stdout) || !std::freopen("/dev/null", "w", stderr)) ::_exit(127);
+    ::execv(exe.c_str(), argv.data());
+    ::_exit(127);
+  }
+  std::mt19937_64 rng(std::random_device{}());
+  const double delay = std::uniform_real_distribution<double>(0.0, max_delay_s)(rng);
+  const auto t0 = std::chrono::steady_clock::now();
+  int status = 0;
+  // Wait for the journal to hold its header and at least one flushed record.
+  while (::waitpid(pid, &status, WNOHANG) == 0) {
+    if (fs::exists(journal) && count_lines(slurp(journal)) >= 2) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  const auto t1 = std::chrono::steady_clock::now();
+  bool killed = false;
+  while (true) {
+    const pid_t r = ::waitpid(pid, &status, WNOHANG);
+    if (r == pid) break;
+    if (seconds_since(t1) >= delay) {
+      ::kill(pid, SIGKILL);
+      ::waitpid(pid, &status, 0);
+      killed = WIFSIGNALED(status);
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  MESSAGE("killed " << killed << " after " << seconds_since(t0) << " s (random delay " << delay << " s)");
+  return killed;
+}
+
+}  // namespace
+
+TEST_CASE("resume: tune killed with SIGKILL and resumed publishes the files of an uninterrupted run") {
+  TempDir tmp("resume_tune");
+  const fs::path cfg = tmp.write("c.json", R"({"base": "paper", "tuning": {
+    "scenarios": [{"name": "line", "simulation": {"duration": 8, "dt": 0.002},
+                   "target": {"type": "line", "start": [0, 1], "speed": 0.5, "heading": 0},
+                   "terms": {"rms_error": 1, "control_effort": 0.01}}]}})");
+  const fs::path a = tmp.path / "a", b = tmp.path / "b";
+  for (const std::string method : {"multistart", "LN_BOBYQA"}) {
+    CAPTURE(method);
+    const std::string opts = " --method " + method + " --budget 120 --seed 3";
+    auto t0 = std::chrono::steady_clock::now();
+    const auto ra = run_ddtune(tmp, "tune " + quoted(cfg) + opts + " --out " + quoted(a));
+    const double full_s = seconds_since(t0);
+    REQUIRE(ra.status == 0);
+    REQUIRE(fs::exists(a / ".ddtune-journal"));
+
+    fs::remove_all(b);
+    const bool killed = run_and_kill({"tune", cfg.string(), "--method", method, "--budget", "120", "--seed", "3",
+                                      "--out", b.string()},
+                                     b / ".ddtune-journal", 0.6 * full_s);
+    (void)killed;
+    const auto rb = run_ddtune(tmp, "tune " + quoted(cfg) + opts + " --resume --out " + quoted(b));
+    REQUIRE(rb.status == 0);
+    CHECK(rb.err.find("resuming from") != std::string::npos);
+    for (const char* f : {"tuning.json", "tuned_config.json"}) {
+      CAPTURE(f);
+      CHECK(stripped(a / f) == stripped(b / f));
+    }
+
+    // A finished journal replays much faster than the run.
+    t0 = std::chrono::steady_clock::now();
+    const auto rr = run_ddtune(tmp, "tune " + quoted(cfg) + opts + " --resume --out " + quoted(a));
+    const double replay_s = seconds_since(t0);
+    REQUIRE(rr.status == 0);
+    MESSAGE(method << ": run " << full_s << " s, replay of the finished journal " << replay_s << " s");
+    CHECK(replay_s < 0.5 * full_s);
+    CHECK(stripped(a / "tuning.json") == stripped(b / "tuning.json"));
+  }
+
+  // Another budget, seed or config: refused, one line, exit 2, the journal left alone.
+  const std::string before = slurp(a / ".ddtune-journal");
+  for (const std::string other : {" --method LN_BOBYQA --budget 100 --seed 3", " --method LN_BOBYQA --budget 120 --seed 4",
+                                  " --method LN_SBPLX --budget 120 --seed 3"}) {
+    CAPTURE(other);
+    const auto r = run_ddtune(tmp, "tune " + quoted(cfg) + other + " --resume --out " + quoted(a));
+    CHECK(r.status == 2);
+    CHECK(count_lines(r.err) == 1);
+    CHECK(r.err.rfind("error: --resume: ", 0) == 0);
+  }
+  CHECK(slurp(a / ".ddtune-journal") == before);
+  const auto none = run_ddtune(tmp, "tune " + quoted(cfg) + " --resume --out " + quoted(tmp.path / "c"));
+  CHECK(none.status == 2);
+  CHECK(none.err.rfind("error: --resume: ", 0) == 0);
+}

@@ -1,0 +1,206 @@
+// The memo journal (tuner/journal.h): record format, torn and bad lines, the
+// header check, and replays that give the same bits as the run they replay.
+#include <doctest/doctest.h>
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "cost/problem.h"
+#include "tests/support/fixtures.h"
+#include "tests/support/problems.h"
+#include "tests/support/process.h"
+#include "tuner/journal.h"
+#include "tuner/tuner.h"
+
+using namespace ddtune;
+using ddtune::test::one_scenario;
+using ddtune::test::TempDir;
+
+namespace {
+
+std::vector<std::string> lines_of(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::vector<std::string> v;
+  for (std::string l; std::getline(in, l);) v.push_back(l + "\n");
+  return v;
+}
+
+Config circle_config(double duration) {
+  return test::paper_config(
+      {{"simulation",
+        {{"dt", 0.002}, {"duration", duration},
+         {"initial_state", {{"x", 0.8}, {"y", -0.3}, {"phi", 1.2}, {"v", 0.3}}}}},
+       {"target",
+        {{"type", "circle"}, {"position", nullptr}, {"center", {0.0, 0.0}}, {"radius", 1.0}, {"rate", 0.5},
+         {"phase", 0.0}}}});
+}
+
+int gain_index(const char* name) {
+  for (int i = 0; i < Gains::kSize; ++i)
+    if (std::string(name) == Gains::kNames[static_cast<std::size_t>(i)]) return i;
+  return -1;
+}
+
+void write_text(const std::filesystem::path& p, const std::string& s) { std::ofstream(p, std::ios::binary) << s; }
+
+std::uint64_t bits_of(double x) {
+  std::uint64_t b;
+  std::memcpy(&b, &x, sizeof b);
+  return b;
+}
+
+void check_same(const TuneSummary& a, const TuneSummary& b) {
+  for (int i = 0; i < Gains::kSize; ++i) CHECK(bits_of(a.gains[i]) == bits_of(b.gains[i]));
+  CHECK(bits_of(a.cost) == bits_of(b.cost));
+  CHECK(bits_of(a.merit) == bits_of(b.merit));
+  CHECK(a.evaluations == b.evaluations);
+  CHECK(a.evaluations_to_best == b.evaluations_to_best);
+  REQUIRE(a.history.size() == b.history.size());
+  for (std::size_t k = 0; k < a.history.size(); ++k) {
+    CHECK(a.history[k].evaluations == b.history[k].evaluations);
+    CHECK(bits_of(a.history[k].best_merit) == bits_of(b.history[k].best_merit));
+  }
+  CHECK(a.details.dump() == b.details.dump());
+}
+
+}  // namespace
+
+TEST_CASE("journal: records round trip exactly, torn and damaged lines are rejected") {
+  JournalRecord r;
+  r.problem = 0x0123456789abcdefull;
+  const double gains[6] = {0.1, 1.0 / 3.0, 1e-300, -0.0, 5e-324, 12345.678};
+  for (std::size_t i = 0; i < 6; ++i) r.gains[i] = bits_of(gains[i]);
+  r.values = {1.0 / 7.0, INFINITY, -INFINITY, std::nan(""), 0.0, -2.5e-310};
+  const std::string line = format_journal_record(r);
+  REQUIRE(line.back() == '\n');
+  const auto back = parse_journal_record(line);
+  REQUIRE(back);
+  CHECK(back->problem == r.problem);
+  CHECK(back->gains == r.gains);
+  REQUIRE(back->values.size() == r.values.size());
+  for (std::size_t i = 0; i < r.values.size(); ++i) CHECK(bits_of(back->values[i]) == bits_of(r.values[i]));
+  // Any cut line is rejected (the checksum is last), and so is any changed digit.
+  for (std::size_t n = 0; n + 1 < line.size(); ++n) CHECK_FALSE(parse_journal_record(line.substr(0, n)));
+  std::string bad = line;
+  bad[20] = bad[20] == '0' ? '1' : '0';
+  CHECK_FALSE(parse_journal_record(bad));
+  CHECK_FALSE(parse_journal_record("garbage\n"));
+}
+
+TEST_CASE("journal: resume preloads good lines, ignores a torn last line and bad lines, refuses another header") {
+  TempDir tmp("journal_file");
+  const auto file = tmp.path / Journal::kFileName;
+  Gains g{1, 2, 3, 4, 5, 6};
+  {
+    Journal j(file, "header A", false);
+    for (int k = 0; k < 100; ++k) {
+      g.K1 = k;
+      j.insert(7, g, {double(k), 0.5 * k});
+    }
+  }
+  std::vector<std::string> lines = lines_of(file);
+  REQUIRE(lines.size() == 101);
+  // Damage line 10 (record k = 9), tear the last (k = 99).
+  lines[10][30] = lines[10][30] == 'a' ? 'b' : 'a';
+  std::string text;
+  for (const auto& l : lines) text += l;
+  text.resize(text.size() - 7);
+  write_text(file, text);
+  {
+    CHECK_THROWS_AS(Journal(file, "header B", true), JournalError);
+    Journal j(file, "header A", true);
+    CHECK(j.preloaded() == 98);
+    CHECK(j.ignored() == 2);
+    std::vector<double> v;
+    g.K1 = 5;
+    REQUIRE(j.lookup(7, g, v));
+    CHECK(v == std::vector<double>{5.0, 2.5});
+    g.K1 = 9;
+    CHECK_FALSE(j.lookup(7, g, v));
+    g.K1 = 99;
+    CHECK_FALSE(j.lookup(7, g, v));
+    CHECK_FALSE(j.lookup(8, Gains{}, v));
+    j.insert(7, g, {99.0, 49.5});
+  }
+  // The torn tail was cut: the appended record is a line of its own and is read back.
+  {
+    Journal j(file, "header A", true);
+    CHECK(j.preloaded() == 99);
+    CHECK(j.ignored() == 1);
+    std::vector<double> v;
+    REQUIRE(j.lookup(7, g, v));
+    CHECK(v == std::vector<double>{99.0, 49.5});
+  }
+  CHECK_THROWS_AS(Journal(tmp.path / "none", "header A", true), JournalError);
+}
+
+TEST_CASE("journal: problems with different scenarios, constraints or robust settings have different fingerprints") {
+  const Config cfg = circle_config(2.0);
+  TuningProblem p = one_scenario(cfg.scenario, {{MetricId::kRmsError, 1, 1}});
+  const std::uint64_t f = problem_fingerprint(p);
+  CHECK(problem_fingerprint(p) == f);
+  TuningProblem q = p;
+  q.scenarios[0].scenario.sim.duration = 2.5;
+  CHECK(problem_fingerprint(q) != f);
+  q = p;
+  q.constraints = {{MetricId::kPeakVoltage, 10.0, -1}};
+  CHECK(problem_fingerprint(q) != f);
+  q = p;
+  q.scenarios[0].terms[0].weight = 2;
+  CHECK(problem_fingerprint(q) != f);
+  q = p;
+  q.scenarios[0].scenario.robot.m_body *= 1.01;
+  CHECK(problem_fingerprint(q) != f);
+}
+
+TEST_CASE("journal: a replay from a full or a cut journal gives the bits of the run, with no new evaluations") {
+  TempDir tmp("journal_replay");
+  const auto file = tmp.path / Journal::kFileName;
+  const Config cfg = circle_config(2.0);
+  TuningProblem p = one_scenario(cfg.scenario, {{MetricId::kRmsError, 1, 1}, {MetricId::kControlEffort, 0.05, 1}});
+  p.constraints = {{MetricId::kPeakVoltage, 10.0, -1}};
+  SearchSpace space = make_search_space(cfg.gains, {gain_index("K3"), gain_index("KP_tau"), gain_index("KI_tau")});
+  for (const char* method : {"LN_BOBYQA", "LN_COBYLA", "LD_SLSQP", "multistart", "ceres", "GN_ISRES"}) {
+    CAPTURE(method);
+    TunerOptions o;
+    o.method = method;
+    o.budget = 40;
+    const TuneSummary plain = tune(p, space, o);
+    TuneSummary first, replay, resumed;
+    long written = 0;
+    {
+      Journal j(file, method, false);
+      JournalScope scope(&j);
+      first = tune(p, space, o);
+      written = j.appended();
+    }
+    check_same(plain, first);
+    CHECK(written > 0);
+    {
+      Journal j(file, method, true);
+      JournalScope scope(&j);
+      replay = tune(p, space, o);
+      CHECK(j.appended() == 0);
+      CHECK(j.hits() >= written);
+    }
+    check_same(first, replay);
+    // Keep the header and the first third of the records, plus a torn line.
+    std::vector<std::string> lines = lines_of(file);
+    std::string text;
+    for (std::size_t k = 0; k < 1 + (lines.size() - 1) / 3; ++k) text += lines[k];
+    text += lines.back().substr(0, lines.back().size() / 2);
+    write_text(file, text);
+    {
+      Journal j(file, method, true);
+      JournalScope scope(&j);
+      resumed = tune(p, space, o);
+      CHECK(j.appended() > 0);
+    }
+    check_same(first, resumed);
+  }
+  CHECK(current_journal() == nullptr);
+}

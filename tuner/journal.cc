@@ -1,0 +1,337 @@
+#include "tuner/journal.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include "tuner/staircase.h"
+
+namespace ddtune {
+
+namespace {
+
+constexpr long kFlushRecords = 64;
+constexpr double kFlushSeconds = 0.5;
+
+std::uint64_t fnv1a(const std::string& s, std::uint64_t h = 1469598103934665603ull) {
+  for (unsigned char c : s) {
+    h ^= c;
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+std::string hex16(std::uint64_t v) {
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(v));
+  return buf;
+}
+
+bool parse_hex16(const std::string& s, std::uint64_t& v) {
+  if (s.size() != 16) return false;
+  v = 0;
+  for (char c : s) {
+    int d;
+    if (c >= '0' && c <= '9') d = c - '0';
+    else if (c >= 'a' && c <= 'f') d = c - 'a' + 10;
+    else return false;
+    v = v << 4 | static_cast<std::uint64_t>(d);
+  }
+  return true;
+}
+
+std::uint64_t bits(double x) {
+  std::uint64_t b;
+  std::memcpy(&b, &x, sizeof b);
+  return b;
+}
+double from_bits(std::uint64_t b) {
+  double x;
+  std::memcpy(&x, &b, sizeof x);
+  return x;
+}
+
+std::array<std::uint64_t, 7> key_of(std::uint64_t problem, const Gains& g) {
+  std::array<std::uint64_t, 7> k{};
+  k[0] = problem;
+  for (int i = 0; i < Gains::kSize; ++i) k[static_cast<std::size_t>(i) + 1] = bits(g[i]);
+  return k;
+}
+
+void write_all(int fd, const std::string& s, const std::filesystem::path& file) {
+  std::size_t done = 0;
+  while (done < s.size()) {
+    const ssize_t n = ::write(fd, s.data() + done, s.size() - done);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      throw std::runtime_error("cannot write the journal " + file.string() + ": " + std::strerror(errno));
+    }
+    done += static_cast<std::size_t>(n);
+  }
+}
+
+std::string header_line(const std::string& header) {
+  std::string text = header;
+  for (char& c : text)
+    if (c == '\n' || c == '\r') c = ' ';
+  return "ddtune-journal 1 " + hex16(fnv1a(header)) + " " + text + "\n";
+}
+
+std::atomic<Journal*> g_current{nullptr};  // see JournalScope; read by batch_map's threads
+
+}  // namespace
+
+std::string format_journal_record(const JournalRecord& r) {
+  std::string s = "r " + hex16(r.problem);
+  for (std::uint64_t g : r.gains) s += " " + hex16(g);
+  s += " " + std::to_string(r.values.size());
+  for (double v : r.values) s += " " + hex16(bits(v));
+  return s + " " + hex16(fnv1a(s)) + "\n";
+}
+
+std::optional<JournalRecord> parse_journal_record(const std::string& line_in) {
+  std::string line = line_in;
+  if (!line.empty() && line.back() == '\n') line.pop_back();
+  if (line.size() < 18 || line.compare(0, 2, "r ") != 0) return std::nullopt;
+  const std::size_t sp = line.rfind(' ');
+  std::uint64_t sum;
+  if (!parse_hex16(line.substr(sp + 1), sum) || fnv1a(line.substr(0, sp)) != sum) return std::nullopt;
+  std::istringstream in(line.substr(2, sp - 2));
+  std::string tok;
+  JournalRecord r;
+  if (!(in >> tok) || !parse_hex16(tok, r.problem)) return std::nullopt;
+  for (std::uint64_t& g : r.gains)
+    if (!(in >> tok) || !parse_hex16(tok, g)) return std::nullopt;
+  long n = -1;
+  if (!(in >> n) || n < 0 || n > (1L << 24)) return std::nullopt;
+  for (long i = 0; i < n; ++i) {
+    std::uint64_t v;
+    if (!(in >> tok) || !parse_hex16(tok, v)) return std::nullopt;
+    r.values.push_back(from_bits(v));
+  }
+  if (in >> tok) return std::nullopt;
+  return r;
+}
+
+std::size_t Journal::KeyHash::operator()(const std::array<std::uint64_t, 7>& k) const {
+  std::uint64_t h = 1469598103934665603ull;
+  for (std::uint64_t v : k) h = (h ^ v) * 1099511628211ull;
+  return static_cast<std::size_t>(h ^ (h >> 29));
+}
+
+Journal::Journal(std::filesystem::path file, const std::string& header, bool resume)
+    : file_(std::move(file)), last_flush_(std::chrono::steady_clock::now()) {
+  const std::string head = header_line(header);
+  if (resume) {
+    std::error_code ec;
+    if (std::filesystem::is_symlink(file_, ec))
+      throw JournalError(file_.string() + " is a symbolic link, not a journal; remove it");
+    std::ifstream in(file_, std::ios::binary);
+    if (!in) throw JournalError("no journal " + file_.string() + " to resume (run without --resume to start afresh)");
+    std::string line;
+    if (!std::getline(in, line) || line.rfind("ddtune-journal ", 0) != 0)
+      throw JournalError(file_.string() + " is not a ddtune journal");
+    if (line + "\n" != head) {
+      std::istringstream h(line);
+      std::string magic, format, hash;
+      h >> magic >> format >> hash;
+      throw JournalError("the journal " + file_.string() + " is from another config, command, options or version (" +
+                         (format != "1" ? "format " + format : "header " + hash) + ", this run " +
+                         hex16(fnv1a(header)) + "); run without --resume to start afresh");
+    }
+    std::uintmax_t good = head.size();
+    std::uintmax_t pos = head.size();
+    while (std::getline(in, line)) {
+      const bool complete = !in.eof();  // a last line without its newline is torn
+      pos += line.size() + (complete ? 1 : 0);
+      const auto r = complete ? parse_journal_record(line) : std::nullopt;
+      if (!r) {
+        ++ignored_;
+        continue;
+      }
+      std::array<std::uint64_t, 7> k{};
+      k[0] = r->problem;
+      for (std::size_t i = 0; i < 6; ++i) k[i + 1] = r->gains[i];
+      map_[k] = r->values;
+      ++preloaded_;
+      good = pos;
+    }
+    in.close();
+    // Cut a torn tail so that appended records start on a line of their own.
+    std::filesystem::resize_file(file_, good);
+    fd_ = ::open(file_.c_str(), O_WRONLY | O_APPEND | O_CLOEXEC | O_NOFOLLOW);
+  } else {
+    ::unlink(file_.c_str());  // a new file, never through a planted link
+    fd_ = ::open(file_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC | O_NOFOLLOW, 0644);
+    if (fd_ >= 0) {
+      write_all(fd_, head, file_);
+      ::fsync(fd_);
+    }
+  }
+  if (fd_ < 0) throw std::runtime_error("cannot open the journal " + file_.string() + ": " + std::strerror(errno));
+}
+
+Journal::~Journal() {
+  try {
+    std::lock_guard<std::mutex> lock(mu_);
+    flush_locked();
+  } catch (...) {
+  }
+  if (fd_ >= 0) ::close(fd_);
+}
+
+bool Journal::lookup(std::uint64_t problem, const Gains& g, std::vector<double>& values) {
+  std::lock_guard<std::mutex> lock(mu_);
+  const auto it = map_.find(key_of(problem, g));
+  if (it == map_.end()) return false;
+  values = it->second;
+  ++hits_;
+  return true;
+}
+
+void Journal::insert(std::uint64_t problem, const Gains& g, const std::vector<double>& values) {
+  JournalRecord r;
+  r.problem = problem;
+  for (int i = 0; i < Gains::kSize; ++i) r.gains[static_cast<std::size_t>(i)] = bits(g[i]);
+  r.values = values;
+  const std::string line = format_journal_record(r);
+  std::lock_guard<std::mutex> lock(mu_);
+  if (!map_.emplace(key_of(problem, g), values).second) return;
+  buffer_ += line;
+  ++buffered_;
+  ++appended_;
+  const auto now = std::chrono::steady_clock::now();
+  if (buffered_ >= kFlushRecords || std::chrono::duration<double>(now - last_flush_).count() >= kFlushSeconds)
+    flush_locked();
+}
+
+void Journal::flush() {
+  std::lock_guard<std::mutex> lock(mu_);
+  flush_locked();
+}
+
+void Journal::flush_locked() {
+  last_flush_ = std::chrono::steady_clock::now();
+  if (buffer_.empty()) return;
+  write_all(fd_, buffer_, file_);
+  ::fdatasync(fd_);
+  buffer_.clear();
+  buffered_ = 0;
+}
+
+long Journal::hits() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return hits_;
+}
+long Journal::appended() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return appended_;
+}
+
+Journal* current_journal() { return g_current.load(std::memory_order_acquire); }
+
+JournalScope::JournalScope(Journal* j) : previous_(g_current.exchange(j)) {}
+JournalScope::~JournalScope() { g_current.store(previous_); }
+
+std::uint64_t space_fingerprint(const SearchSpace& s, std::uint64_t tag) {
+  std::string t = hex16(tag);
+  for (int i = 0; i < Gains::kSize; ++i) t += "," + hex16(bits(s.start[i]));
+  for (const FreeGain& f : s.free)
+    t += ";" + std::to_string(f.index) + "," + hex16(bits(f.lower)) + "," + hex16(bits(f.upper)) + "," +
+         std::to_string(static_cast<int>(f.scale));
+  return fnv1a(t);
+}
+
+bool journal_lookup(std::uint64_t key, const double* x, int n, std::vector<double>& values) {
+  Journal* j = current_journal();
+  if (!j) return false;
+  Gains g;
+  for (int i = 0; i < n && i < Gains::kSize; ++i) g[i] = x[i];
+  return j->lookup(key, g, values);
+}
+
+void journal_insert(std::uint64_t key, const double* x, int n, const std::vector<double>& values) {
+  Journal* j = current_journal();
+  if (!j) return;
+  Gains g;
+  for (int i = 0; i < n && i < Gains::kSize; ++i) g[i] = x[i];
+  j->insert(key, g, values);
+}
+
+std::uint64_t problem_fingerprint(const TuningProblem& p) {
+  std::string s;
+  auto num = [&](double x) { s += hex16(bits(x)) + ","; };
+  for (const CostScenario& cs : p.scenarios) {
+    const Scenario& sc = cs.scenario;
+    s += cs.name + "|";
+    num(cs.weight);
+    for (const CostTerm& t : cs.terms) {
+      num(static_cast<double>(t.metric));
+      num(t.weight);
+      num(t.scale);
+    }
+    const RobotParams& r = sc.robot;
+    for (double x : {r.m_body, r.m_wheel, r.I_body, r.I_wheel, r.I_wheel_diam, r.cg_offset, r.wheel_radius,
+                     r.half_track, r.gear_ratio, r.viscous_friction})
+      num(x);
+    const MotorParams& m = sc.motor;
+    for (double x : {m.R_a, m.L_a, m.K_b, m.K_t, m.V_max, double(m.back_emf_through_gear), double(m.inductance)}) num(x);
+    const ControllerOptions& c = sc.controller;
+    for (double x : {c.heading_gate_radius, double(c.integrator_init), double(c.anti_windup), c.K_aw, double(c.mode),
+                     c.period})
+      num(x);
+    const SimOptions& o = sc.sim;
+    for (double x : {o.dt, o.duration, o.initial_state.x, o.initial_state.y, o.initial_state.phi, o.initial_state.v,
+                     o.initial_state.omega, o.arrival_radius, o.metrics_from, double(o.electrical_substeps)})
+      num(x);
+    s += target_to_json(sc.target).dump() + "|";
+  }
+  for (const Constraint& c : p.constraints) {
+    num(static_cast<double>(c.metric));
+    num(c.max);
+    num(c.scenario);
+  }
+  num(p.divergence_penalty);
+  num(p.residual_period);
+  for (int k : p.sample_of) num(k);
+  num(p.samples);
+  num(static_cast<double>(p.robust.kind));
+  num(p.robust.alpha);
+  return fnv1a(s);
+}
+
+Evaluation<double> journaled_evaluate(const TuningProblem& p, const Gains& g) {
+  if (!current_journal()) return evaluate(p, g);
+  return journaled_evaluate(p, problem_fingerprint(p), g);
+}
+
+Evaluation<double> journaled_evaluate(const TuningProblem& p, std::uint64_t fingerprint, const Gains& g) {
+  Journal* j = current_journal();
+  if (!j) return evaluate(p, g);
+  std::vector<double> v;
+  const std::size_t ns = p.scenarios.size();
+  if (j->lookup(fingerprint, g, v) && v.size() >= 2 + ns) {
+    Evaluation<double> e;
+    e.cost = v[0];
+    e.diverged = v[1] != 0;
+    e.scenario_cost.assign(v.begin() + 2, v.begin() + 2 + static_cast<long>(ns));
+    e.constraints.assign(v.begin() + 2 + static_cast<long>(ns), v.end());
+    return e;
+  }
+  Evaluation<double> e = evaluate(p, g);
+  v.clear();
+  v.push_back(e.cost);
+  v.push_back(e.diverged ? 1.0 : 0.0);
+  v.insert(v.end(), e.scenario_cost.begin(), e.scenario_cost.end());
+  v.insert(v.end(), e.constraints.begin(), e.constraints.end());
+  j->insert(fingerprint, g, v);
+  return e;
+}
+
+}  // namespace ddtune
