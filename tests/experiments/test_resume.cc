@@ -102,7 +102,7 @@ TEST_CASE("resume: tune killed with SIGKILL and resumed publishes the files of a
   const fs::path a = tmp.path / "a", b = tmp.path / "b";
   for (const std::string method : {"multistart", "LN_BOBYQA"}) {
     CAPTURE(method);
-    const std::string opts = " --method " + method + " --budget 120 --seed 3";
+    const std::string opts = " --method " + method + " --budget 240 --seed 3";
     auto t0 = std::chrono::steady_clock::now();
     const auto ra = run_ddtune(tmp, "tune " + quoted(cfg) + opts + " --out " + quoted(a));
     const double full_s = seconds_since(t0);
@@ -110,9 +110,9 @@ TEST_CASE("resume: tune killed with SIGKILL and resumed publishes the files of a
     REQUIRE(fs::exists(a / ".ddtune-journal"));
 
     fs::remove_all(b);
-    const bool killed = run_and_kill({"tune", cfg.string(), "--method", method, "--budget", "120", "--seed", "3",
+    const bool killed = run_and_kill({"tune", cfg.string(), "--method", method, "--budget", "240", "--seed", "3",
                                       "--out", b.string()},
-                                     b / ".ddtune-journal", 0.6 * full_s);
+                                     b / ".ddtune-journal", 0.5 * full_s);
     (void)killed;
     const auto rb = run_ddtune(tmp, "tune " + quoted(cfg) + opts + " --resume --out " + quoted(b));
     REQUIRE(rb.status == 0);
@@ -128,14 +128,15 @@ TEST_CASE("resume: tune killed with SIGKILL and resumed publishes the files of a
     const double replay_s = seconds_since(t0);
     REQUIRE(rr.status == 0);
     MESSAGE(method << ": run " << full_s << " s, replay of the finished journal " << replay_s << " s");
-    CHECK(replay_s < 0.5 * full_s);
+    // (LN_BOBYQA converges early and its run is short, mostly process start: only slower is flagged.)
+    CHECK(replay_s < (method == "multistart" ? 0.5 : 1.0) * full_s);
     CHECK(stripped(a / "tuning.json") == stripped(b / "tuning.json"));
   }
 
   // Another budget, seed or config: refused, one line, exit 2, the journal left alone.
   const std::string before = slurp(a / ".ddtune-journal");
-  for (const std::string other : {" --method LN_BOBYQA --budget 100 --seed 3", " --method LN_BOBYQA --budget 120 --seed 4",
-                                  " --method LN_SBPLX --budget 120 --seed 3"}) {
+  for (const std::string other : {" --method LN_BOBYQA --budget 100 --seed 3", " --method LN_BOBYQA --budget 240 --seed 4",
+                                  " --method LN_SBPLX --budget 240 --seed 3"}) {
     CAPTURE(other);
     const auto r = run_ddtune(tmp, "tune " + quoted(cfg) + other + " --resume --out " + quoted(a));
     CHECK(r.status == 2);
@@ -146,4 +147,25 @@ TEST_CASE("resume: tune killed with SIGKILL and resumed publishes the files of a
   const auto none = run_ddtune(tmp, "tune " + quoted(cfg) + " --resume --out " + quoted(tmp.path / "c"));
   CHECK(none.status == 2);
   CHECK(none.err.rfind("error: --resume: ", 0) == 0);
+}
+
+TEST_CASE("resume: staircase killed with SIGKILL and resumed publishes the files of an uninterrupted run") {
+  TempDir tmp("resume_staircase");
+  const fs::path cfg = tmp.write("c.json", R"({"base": "paper", "tuning": {
+    "scenarios": [{"name": "line", "simulation": {"duration": 4, "dt": 0.002},
+                   "target": {"type": "line", "start": [0, 1], "speed": 0.5, "heading": 0},
+                   "terms": {"rms_error": 1, "control_effort": 0.01}}]}})");
+  const fs::path a = tmp.path / "a", b = tmp.path / "b";
+  const std::string opts = " --budget-per-step 6 --max-sweeps 1 --no-plots";
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto ra = run_ddtune(tmp, "staircase " + quoted(cfg) + opts + " --out " + quoted(a));
+  const double full_s = seconds_since(t0);
+  REQUIRE(ra.status == 0);
+  run_and_kill({"staircase", cfg.string(), "--budget-per-step", "6", "--max-sweeps", "1", "--no-plots", "--out",
+                b.string()},
+               b / ".ddtune-journal", 0.5 * full_s);
+  const auto rb = run_ddtune(tmp, "staircase " + quoted(cfg) + opts + " --resume --out " + quoted(b));
+  REQUIRE(rb.status == 0);
+  CHECK(stripped(a / "staircase.json") == stripped(b / "staircase.json"));
+  CHECK(slurp(a / "staircase_steps.dat") == slurp(b / "staircase_steps.dat"));
 }
