@@ -19,6 +19,23 @@ add_compile_options(-Wall -Wextra -fno-math-errno)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_GREATER_EQUAL 12)
   add_compile_options(-Wno-array-bounds -Wno-restrict -Wno-maybe-uninitialized)
 endif()
+# Sanitizers and fuzzing (README, "Fuzzing and sanitizers"); both OFF by default.
+option(DDTUNE_SANITIZE "Build every target with AddressSanitizer and UBSan" OFF)
+option(DDTUNE_FUZZ "Build the libFuzzer harnesses in tests/fuzz (clang only)" OFF)
+option(DDTUNE_CI_EXTRA "Register the fuzz and sanitize CTest entries (experiments/setup.sh sets it when CI=true)" OFF)
+if(DDTUNE_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+endif()
+if(DDTUNE_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "DDTUNE_FUZZ needs clang (libFuzzer); configure with -DCMAKE_CXX_COMPILER=clang++ "
+                        "(the compiler is ${CMAKE_CXX_COMPILER_ID})")
+  endif()
+  # Coverage instrumentation for the libraries the fuzzers call; the fuzzer
+  # targets themselves link with -fsanitize=fuzzer (libFuzzer's main).
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 # JSON pointers in nlohmann errors; must be the same in every target (it changes the ABI).
 add_compile_definitions(JSON_DIAGNOSTICS=1)
 
@@ -77,6 +94,8 @@ target_link_libraries(ddtune PRIVATE CLI11::CLI11)
 
 enable_testing()
 file(GLOB_RECURSE DDTUNE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/*.cc)
+# tests/fuzz holds the libFuzzer harnesses (each has its own entry point).
+list(FILTER DDTUNE_TEST_SOURCES EXCLUDE REGEX "/tests/fuzz/")
 add_executable(ddtune_tests ${DDTUNE_TEST_SOURCES})
 target_link_libraries(ddtune_tests PRIVATE ddtune_experiments Ceres::ceres doctest::doctest)
 target_include_directories(ddtune_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -88,3 +107,38 @@ add_dependencies(ddtune_tests ddtune)
 foreach(dir core cost tuner experiments)
   add_test(NAME ${dir} COMMAND ddtune_tests --source-file=*tests/${dir}/* --no-version=true)
 endforeach()
+
+# libFuzzer harnesses (tests/fuzz/run.sh builds and runs them).
+if(DDTUNE_FUZZ)
+  foreach(fuzzer fuzz_config fuzz_tuning)
+    add_executable(${fuzzer} tests/fuzz/${fuzzer}.cc)
+    target_link_libraries(${fuzzer} PRIVATE ddtune_experiments)
+    target_compile_definitions(${fuzzer} PRIVATE
+      DDTUNE_FUZZ_BASE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/experiments/robots")
+    target_compile_options(${fuzzer} PRIVATE -fsanitize=fuzzer)
+    target_link_options(${fuzzer} PRIVATE -fsanitize=fuzzer)
+  endforeach()
+  # The seed corpus: the bundled configurations, read in place, plus
+  # tests/fuzz/seeds_tuning (tuning and sensitivity sections, which no bundled
+  # file has). Written to build-fuzz/<fuzzer>.seeds, one folder a line, for
+  # tests/fuzz/run.sh; new inputs go to build-fuzz/corpus/<fuzzer>/.
+  set(DDTUNE_FUZZ_SEEDS
+    ${CMAKE_CURRENT_SOURCE_DIR}/experiments/robots ${CMAKE_CURRENT_SOURCE_DIR}/experiments/paper
+    ${CMAKE_CURRENT_SOURCE_DIR}/experiments/tuning ${CMAKE_CURRENT_SOURCE_DIR}/tests/data/robots
+    ${CMAKE_CURRENT_SOURCE_DIR}/tests/fuzz/seeds_tuning)
+  string(REPLACE ";" "\n" DDTUNE_FUZZ_SEEDS_LINES "${DDTUNE_FUZZ_SEEDS}")
+  foreach(fuzzer fuzz_config fuzz_tuning)
+    file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/${fuzzer}.seeds "${DDTUNE_FUZZ_SEEDS_LINES}\n")
+  endforeach()
+endif()
+
+# CI only: the fuzzers and the ASan/UBSan test suite as two CTest entries,
+# each building its own folder (build-fuzz/, build-asan/). RUN_SERIAL: each
+# builds with -j2 and must not share the two cores with other tests.
+if(DDTUNE_CI_EXTRA)
+  add_test(NAME fuzz COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/fuzz/run.sh
+           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+  add_test(NAME sanitize COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/sanitize/run.sh
+           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+  set_tests_properties(fuzz sanitize PROPERTIES RUN_SERIAL TRUE TIMEOUT 2400)
+endif()

@@ -6,6 +6,14 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 packages=(cmake g++ make libeigen3-dev libnlopt-cxx-dev libceres-dev nlohmann-json3-dev doctest-dev libcli11-dev gnuplot-nox)
+# CI (CI=true) also runs the fuzzers (tests/fuzz/run.sh: clang, its libFuzzer
+# and sanitizer runtimes, and its OpenMP) and the ASan/UBSan test suite
+# (tests/sanitize/run.sh), as the CTest entries fuzz and sanitize.
+ci_extra=OFF
+if [ "${CI:-}" = true ]; then
+  ci_extra=ON
+  packages+=(clang libclang-rt-dev libomp-dev)
+fi
 missing=()
 for p in "${packages[@]}"; do
   dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
@@ -18,5 +26,5 @@ if ((${#missing[@]})); then
   DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
 
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DDDTUNE_CI_EXTRA="$ci_extra" >/dev/null
 cmake --build build -j"$(nproc)"

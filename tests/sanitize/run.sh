@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Builds the test suite with g++, AddressSanitizer and UBSan (DDTUNE_SANITIZE)
+# into build-asan/ and runs its CTest entries there. Release flags as in the
+# normal build, so the tuner tests stay fast enough. Run from anywhere;
+# README, "Fuzzing and sanitizers".
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+cmake -S . -B build-asan -DCMAKE_CXX_COMPILER="${DDTUNE_SANITIZE_CXX:-g++}" -DCMAKE_BUILD_TYPE=Release \
+  -DDDTUNE_SANITIZE=ON -DDDTUNE_FUZZ=OFF -DDDTUNE_CI_EXTRA=OFF >/dev/null
+start=$(date +%s)
+cmake --build build-asan -j2
+echo "sanitize: build took $(( $(date +%s) - start )) s"
+start=$(date +%s)
+# detect_leaks: leaks fail the run as well. halt_on_error: the first report fails it.
+export ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1:halt_on_error=1}"
+export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
+ctest --test-dir build-asan --output-on-failure -j2
+echo "sanitize: tests took $(( $(date +%s) - start )) s"
