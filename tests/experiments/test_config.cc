@@ -20,6 +20,7 @@
 
 #include "core/params.h"
 #include "experiments/config.h"
+#include "experiments/tuning_config.h"
 #include "tests/support/fixtures.h"
 
 using namespace ddtune;
@@ -631,6 +632,11 @@ TEST_CASE("config: every bundled robot profile and paper experiment is a valid b
     const json resolved = resolve_base(doc, ".");
     if (!resolved.contains("simulation")) doc["simulation"] = {{"duration", 5.0}};
     if (!resolved.contains("target")) doc["target"] = {{"type", "stationary"}, {"position", {5.0, 5.0}}};
+    if (!resolved.contains("controller")) {
+      // A robot-only profile (e.g. example_heavy) is for `tune`: the tuning defaults complete it.
+      CHECK_NOTHROW(tuning_config_from(doc, "."));
+      continue;
+    }
     CHECK(where_of(doc) == "(no error)");
   }
   CHECK(has_paper);

@@ -122,14 +122,11 @@ TEST_CASE("resume: tune killed with SIGKILL and resumed publishes the files of a
       CHECK(stripped(a / f) == stripped(b / f));
     }
 
-    // A finished journal replays much faster than the run.
-    t0 = std::chrono::steady_clock::now();
+    // A finished journal is replayed whole: no search evaluation is simulated again
+    // (behaviour, not wall time: timed tests are not kept here).
     const auto rr = run_ddtune(tmp, "tune " + quoted(cfg) + opts + " --resume --out " + quoted(a));
-    const double replay_s = seconds_since(t0);
     REQUIRE(rr.status == 0);
-    MESSAGE(method << ": run " << full_s << " s, replay of the finished journal " << replay_s << " s");
-    // (LN_BOBYQA converges early and its run is short, mostly process start: only slower is flagged.)
-    CHECK(replay_s < (method == "multistart" ? 0.5 : 1.0) * full_s);
+    CHECK(rr.err.find(", 0 new") != std::string::npos);
     CHECK(stripped(a / "tuning.json") == stripped(b / "tuning.json"));
   }
 

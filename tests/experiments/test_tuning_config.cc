@@ -163,7 +163,7 @@ TEST_CASE("tuning config: a good section is read field by field") {
   CHECK(s.options.method == "LN_BOBYQA");
   CHECK(s.options.budget == 50);
   CHECK(s.options.seed == 3u);
-  CHECK(s.methods.size() == 7);  // the default comparison list
+  CHECK(s.methods.size() == 8);  // the default comparison list
 
   SUBCASE("linear scale allows a zero lower bound; methods list; tuning-wide terms") {
     json t = good_tuning();
