@@ -2,6 +2,7 @@
 #include <cstdio>
 
 #include "experiments/commands.h"
+#include "experiments/run_limits.h"
 #include "experiments/comparison.h"
 #include "experiments/journal_run.h"
 #include "experiments/output.h"
@@ -82,6 +83,7 @@ void register_compare(CLI::App& app, Commands& cmds) {
   st->callback([&cmds, so, per_step, literal, sweeps] {
     cmds.run = [so, per_step, literal, sweeps] {
       const Config cfg = load_tuning_config(so->config);
+      check_staircase_steps(cfg.scenario.sim);
       TuningSetup setup = parse_tuning(cfg);
       TuneOverrides ov = so->overrides;
       if (ov.budget && *ov.budget < 1) throw ConfigError("--budget", "must be >= 1");

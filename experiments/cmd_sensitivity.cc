@@ -2,6 +2,8 @@
 #include <cstdio>
 
 #include "experiments/commands.h"
+#include "experiments/journal_run.h"
+#include "experiments/output.h"
 #include "experiments/output_set.h"
 #include "experiments/sensitivity_report.h"
 #include "experiments/simulate.h"
@@ -16,7 +18,7 @@ void register_sensitivity(CLI::App& app, Commands& cmds) {
       "sensitivity.json (docs/SENSITIVITY.md)");
   struct Opts {
     std::string config, out = ".", gains;
-    bool plots = false;
+    bool plots = false, resume = false;
   };
   auto o = std::make_shared<Opts>();
   sub->add_option("config", o->config, "configuration file (its tuning and sensitivity sections, or the defaults)")
@@ -24,6 +26,9 @@ void register_sensitivity(CLI::App& app, Commands& cmds) {
   sub->add_option("--out", o->out, "output folder")->capture_default_str();
   sub->add_option("--gains", o->gains, "analyse the gains of this tuning.json instead of the config's");
   sub->add_flag("--plots", o->plots, "draw the figures (tornado, sweeps, Sobol bars, robustness histogram)");
+  sub->add_flag("--resume", o->resume,
+                "continue a killed run from the journal in --out (.ddtune-journal): the Monte Carlo, Sobol and Morris "
+                "evaluations it had are replayed; same outputs as an uninterrupted run");
   sub->callback([&cmds, o] {
     cmds.run = [o] {
       const Config cfg = load_tuning_config(o->config);
@@ -31,6 +36,10 @@ void register_sensitivity(CLI::App& app, Commands& cmds) {
       const SensitivityOptions so = parse_sensitivity(cfg, setup.problem);
       const Gains g = o->gains.empty() ? cfg.gains : gains_from_tuning_json(o->gains, cfg.gains);
       OutputSet out(o->out, "--out");
+      // The gains analysed (from --gains or the config) are part of the header.
+      std::string extra = "gains";
+      for (int i = 0; i < Gains::kSize; ++i) extra += " " + format_double(g[i]);
+      CommandJournal journal(o->out, "sensitivity", cfg, setup, o->resume, extra);
       std::fprintf(stderr, "sensitivity: local, sweeps, %ld Monte Carlo samples, Sobol (%ld base samples), Morris\n",
                    so.samples, so.sobol.base_samples);
       run_sensitivity(setup, so, g, o->out, o->plots);

@@ -1,6 +1,8 @@
 #include "experiments/run_limits.h"
 
 #include "experiments/config.h"
+#include "experiments/output.h"
+#include "tuner/staircase.h"
 
 namespace ddtune {
 
@@ -19,6 +21,15 @@ void check_tuning_steps(const SimOptions& s, const std::string& pointer) {
     throw ConfigError(pointer + "/simulation/duration",
                       "round(duration / dt) must be at most 1e7 steps in a scenario that tuning runs once per cost "
                       "evaluation (this one has " + std::to_string(s.steps()) + ")");
+}
+
+void check_staircase_steps(const SimOptions& s) {
+  SimOptions longest = s;
+  longest.duration = kStaircaseLongestStep;
+  if (longest.steps() > kMaxTuningSteps)
+    throw ConfigError("/simulation/dt",
+                      "the staircase's steps run up to " + format_double(kStaircaseLongestStep) + " s at this dt, " +
+                          std::to_string(longest.steps()) + " steps, more than the limit of 1e7 (raise dt)");
 }
 
 }  // namespace ddtune

@@ -26,4 +26,8 @@ void check_trajectory_rows(const SimOptions& s);
 /// tuning runs repeatedly has more than kMaxTuningSteps steps.
 void check_tuning_steps(const SimOptions& s, const std::string& pointer);
 
+/// Throws ConfigError at /simulation/dt if the staircase's step scenarios (up
+/// to kStaircaseLongestStep s at the config's dt) would exceed kMaxTuningSteps.
+void check_staircase_steps(const SimOptions& s);
+
 }  // namespace ddtune

@@ -4,11 +4,13 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numeric>
 
 #include "core/rng.h"
 #include "tuner/batch.h"
+#include "tuner/journal.h"
 
 namespace ddtune {
 
@@ -267,21 +269,33 @@ Robustness robustness(const TuningProblem& problem, const Gains& g, const Sensit
   const auto& u = o.uncertain;
   R.factors = draw_factors(u, o.samples, o.seed);
   R.nominal = evaluate(problem, g).cost;
-  R.evaluations = batch_map(R.factors.size(), [&](std::size_t s) {
+  // Per sample: cost, diverged (0/1), missed an arrival (0/1). Through the
+  // journal when a command has one (a resumed `sensitivity` or `tune --robust`
+  // replays the samples it had), keyed by the perturbed problem and the gains.
+  const std::vector<std::array<double, 3>> samples = batch_map(R.factors.size(), [&](std::size_t s) {
     TuningProblem p = problem;
     for (CostScenario& cs : p.scenarios)
       for (std::size_t j = 0; j < u.size(); ++j) scale_parameter(cs.scenario, u[j].name, R.factors[s][j]);
-    return evaluate(p, g);
-  });
-  long diverged = 0, missed = 0;
-  for (const auto& e : R.evaluations) {
-    R.cost.push_back(e.cost);
-    diverged += e.diverged;
-    for (std::size_t s = 0; s < problem.scenarios.size(); ++s)
-      if (std::holds_alternative<StationaryTarget>(problem.scenarios[s].scenario.target) && !e.metrics[s].arrival_time) {
-        ++missed;
+    const std::uint64_t key = current_journal() ? problem_fingerprint(p) ^ 0x726f627573746e65ULL : 0;  // "robustne"
+    const std::array<double, Gains::kSize> x{g.K1, g.K2, g.K3, g.K4, g.KP_tau, g.KI_tau};
+    std::vector<double> v;
+    if (key && journal_lookup(key, x.data(), Gains::kSize, v) && v.size() == 3) return std::array<double, 3>{v[0], v[1], v[2]};
+    const Evaluation<double> e = evaluate(p, g);
+    double missed = 0;
+    for (std::size_t k = 0; k < p.scenarios.size(); ++k)
+      if (std::holds_alternative<StationaryTarget>(p.scenarios[k].scenario.target) && !e.metrics[k].arrival_time) {
+        missed = 1;
         break;
       }
+    const std::array<double, 3> r{e.cost, e.diverged ? 1.0 : 0.0, missed};
+    if (key) journal_insert(key, x.data(), Gains::kSize, {r[0], r[1], r[2]});
+    return r;
+  });
+  long diverged = 0, missed = 0;
+  for (const auto& r : samples) {
+    R.cost.push_back(r[0]);
+    diverged += r[1] != 0;
+    missed += r[2] != 0;
   }
   const double n = static_cast<double>(R.cost.size());
   R.diverged_fraction = static_cast<double>(diverged) / n;
@@ -322,12 +336,13 @@ GlobalSensitivity global_sensitivity(const TuningProblem& problem, const SearchS
     p.constraints.clear();
   }
   const std::vector<double> lo = space.lower(), hi = space.upper();
+  const std::uint64_t fingerprint = current_journal() ? problem_fingerprint(p) : 0;
   const BatchFunction f = [&](const std::vector<double>& u) {
     std::vector<double> x(u.size());
     for (std::size_t j = 0; j < u.size(); ++j) x[j] = lo[j] + (hi[j] - lo[j]) * u[j];
     // ln J: over the whole box the cost spans orders of magnitude (saturating and
     // diverging corners), and variance-based indices of J itself would be those corners'.
-    return std::log(std::max(evaluate(p, space.gains(x)).cost, 1e-300));
+    return std::log(std::max(journaled_evaluate(p, fingerprint, space.gains(x)).cost, 1e-300));
   };
   G.sobol = sobol_indices(f, space.dim(), o.sobol);
   G.morris = morris_effects(f, space.dim(), o.morris);

@@ -113,7 +113,6 @@ std::vector<Sweep> one_at_a_time(const TuningProblem& problem, const Gains& g, c
 struct Robustness {
   std::vector<std::vector<double>> factors;  ///< samples x parameters
   std::vector<double> cost;                  ///< per sample
-  std::vector<Evaluation<double>> evaluations;
   double mean = 0, stddev = 0, worst = 0, cvar = 0, nominal = 0;
   std::vector<std::pair<double, double>> quantiles;  ///< (p, value) for p = 0.05, 0.25, 0.5, 0.75, 0.95
   double diverged_fraction = 0, missed_arrival_fraction = 0;

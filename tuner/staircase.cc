@@ -246,7 +246,7 @@ std::vector<StepPlan> plan_steps(const Scenario& base) {
     const double A = std::sqrt(std::pow(0.9 * v_max, 2) - x_speed * x_speed) / w;
     const SineTarget sine{x_speed, A, w, 0.0, 0.0, 0.0};
     steps.push_back({6, "sinusoidal path, all gains", {0, 1, 2, 3, 4, 5},
-                     make_criterion(base, sine, 20.0,
+                     make_criterion(base, sine, kStaircaseLongestStep,
                                     {{MetricId::kRmsError, 1.0, 1.0},
                                      {MetricId::kRmsHeadingError, 0.5, 1.0},
                                      {MetricId::kSaturationFraction, 0.1, 1.0}},

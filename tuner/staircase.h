@@ -115,6 +115,10 @@ struct SimcDesign {
 /// SIMC PI design of the straight-line speed loop for the current K3 (> 0).
 SimcDesign simc_speed_loop(const RobotParams& robot, const MotorParams& motor, double K3);
 
+/// The longest step scenario's duration (step 6, the sine), in s: a step runs
+/// at most round(kStaircaseLongestStep / base dt) steps.
+inline constexpr double kStaircaseLongestStep = 20.0;
+
 /// Runs the six steps from `start` on the robot of `base` (its target, duration,
 /// initial state and metrics.from are replaced per step). Never throws for a
 /// valid base scenario and finite gains.

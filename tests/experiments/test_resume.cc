@@ -166,3 +166,36 @@ TEST_CASE("resume: staircase killed with SIGKILL and resumed publishes the files
   CHECK(stripped(a / "staircase.json") == stripped(b / "staircase.json"));
   CHECK(slurp(a / "staircase_steps.dat") == slurp(b / "staircase_steps.dat"));
 }
+
+TEST_CASE("resume: sensitivity killed with SIGKILL and resumed publishes the file of an uninterrupted run") {
+  TempDir tmp("resume_sensitivity");
+  const fs::path cfg = tmp.write("c.json", R"({"base": "paper", "tuning": {
+    "scenarios": [{"name": "line", "simulation": {"duration": 3, "dt": 0.002},
+                   "target": {"type": "line", "start": [0, 1], "speed": 0.5, "heading": 0},
+                   "terms": {"rms_error": 1, "control_effort": 0.01}}]},
+    "sensitivity": {"samples": 64, "sweep": {"points": 3}, "sobol": {"base_samples": 64, "bootstrap": 50},
+                    "morris": {"trajectories": 8}}})");
+  const fs::path a = tmp.path / "a", b = tmp.path / "b";
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto ra = run_ddtune(tmp, "sensitivity " + quoted(cfg) + " --out " + quoted(a));
+  const double full_s = seconds_since(t0);
+  REQUIRE(ra.status == 0);
+  REQUIRE(fs::exists(a / ".ddtune-journal"));
+  run_and_kill({"sensitivity", cfg.string(), "--out", b.string()}, b / ".ddtune-journal", 0.5 * full_s);
+  const auto rb = run_ddtune(tmp, "sensitivity " + quoted(cfg) + " --resume --out " + quoted(b));
+  REQUIRE(rb.status == 0);
+  CHECK(rb.err.find("resuming from") != std::string::npos);
+  CHECK(stripped(a / "sensitivity.json") == stripped(b / "sensitivity.json"));
+
+  // A finished journal: every Monte Carlo, Sobol and Morris sample replayed.
+  const auto rr = run_ddtune(tmp, "sensitivity " + quoted(cfg) + " --resume --out " + quoted(a));
+  REQUIRE(rr.status == 0);
+  CHECK(rr.err.find(", 0 new") != std::string::npos);
+  CHECK(stripped(a / "sensitivity.json") == stripped(b / "sensitivity.json"));
+
+  // Other gains analysed: another header, refused.
+  const fs::path g = tmp.write("g.json", R"({"gains": {"K1": 2, "K2": 1, "K3": 1, "K4": 1, "KP_tau": 1, "KI_tau": 1}})");
+  const auto rg = run_ddtune(tmp, "sensitivity " + quoted(cfg) + " --gains " + quoted(g) + " --resume --out " + quoted(a));
+  CHECK(rg.status == 2);
+  CHECK(rg.err.rfind("error: --resume: ", 0) == 0);
+}

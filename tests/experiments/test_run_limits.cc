@@ -15,6 +15,7 @@
 #include "experiments/config.h"
 #include "experiments/run_limits.h"
 #include "tests/support/process.h"
+#include "tuner/staircase.h"
 
 namespace {
 
@@ -153,4 +154,18 @@ TEST_CASE("limits: a tuning scenario has at most 1e7 steps, named at its duratio
     check_refused(cmd, d, "/tuning/scenarios/1/simulation/duration");
   // simulate checks the tuning section too.
   check_refused("simulate", d, "/tuning/scenarios/1/simulation/duration");
+}
+
+TEST_CASE("limits: the staircase's own step scenarios are bounded at the config's dt") {
+  // Its longest step runs kStaircaseLongestStep s at /simulation/dt, whatever the
+  // tuning scenarios' durations: at dt 1e-6 that is 2e7 steps, refused up front.
+  SimOptions s;
+  s.dt = kStaircaseLongestStep / 1e7;
+  CHECK_NOTHROW(check_staircase_steps(s));
+  s.dt *= 0.999;
+  CHECK_THROWS_AS(check_staircase_steps(s), ConfigError);
+  json d = paper_doc();
+  d["simulation"]["dt"] = 1e-6;
+  d["simulation"]["duration"] = 1.0;
+  check_refused("staircase", d, "/simulation/dt");
 }
