@@ -202,6 +202,61 @@ TEST_CASE("output set: kill -9 at random points of tune leaves the old or the ne
                          << rolled_forward);
 }
 
+TEST_CASE("output set: kill -9 at random points of compare leaves the old or the new complete set") {
+  // compare writes many files (comparison.json, responses/, figures): every
+  // one listed in the manifest must be of one run, and comparison.json's seed
+  // must be the one that run was given.
+  TempDir tmp("oset_kill_compare");
+  json doc = sim_doc(1.0);
+  doc["tuning"] = {{"scenarios",
+                    {{{"name", "short"},
+                      {"simulation", {{"dt", 0.002}, {"duration", 1.0}}},
+                      {"target", {{"type", "stationary"}, {"position", {1.0, 0.5}}}},
+                      {"terms", {{"rms_error", 1}}}}}},
+                   {"free", {"K3", "KP_tau", "KI_tau"}},
+                   {"budget", 30},
+                   {"methods", {"GN_CRS2_LM", "LN_BOBYQA"}}};
+  const fs::path cfg = tmp.write("c.json", doc.dump());
+  const fs::path out = tmp.path / "out";
+  const auto t0 = std::chrono::steady_clock::now();
+  REQUIRE(run_ddtune(tmp, "compare " + quoted(cfg) + " --out " + quoted(out) + " --seed 1").status == 0);
+  const double full = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  long last_seed = 1;
+  auto consistent = [&] { return manifest_matches(out) && fs::exists(out / "comparison.json"); };
+  REQUIRE(consistent());
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> when(0.0, 1.2 * full);
+  int killed = 0, finished = 0;
+  for (int round = 0; round < 12; ++round) {
+    const pid_t pid = ::fork();
+    REQUIRE(pid >= 0);
+    const long seed = round + 2;
+    if (pid == 0) {
+      const std::string s = std::to_string(seed);
+      ::freopen("/dev/null", "w", stderr);
+      ::execl(DDTUNE_EXE, "ddtune", "compare", cfg.c_str(), "--out", out.c_str(), "--seed", s.c_str(), nullptr);
+      ::_exit(127);
+    }
+    std::this_thread::sleep_for(std::chrono::duration<double>(when(rng)));
+    ::kill(pid, SIGKILL);
+    int st = 0;
+    ::waitpid(pid, &st, 0);
+    (WIFSIGNALED(st) ? killed : finished) += 1;
+    CAPTURE(round);
+    if (fs::exists(out / OutputSet::kPublish)) OutputSet next(out, "--out");  // roll forward
+    REQUIRE(consistent());
+    // The published set is the previous one or this round's, never another.
+    const json c = json::parse(slurp(out / "comparison.json"));
+    REQUIRE(c.contains("seed"));
+    const long s = c.at("seed").get<long>();
+    CHECK((s == last_seed || s == seed));
+    last_seed = s;
+    { OutputSet next(out, "--out"); }
+    CHECK(no_leftovers(out));
+  }
+  MESSAGE("compare alone: " << full << " s; killed " << killed << ", finished " << finished);
+}
+
 TEST_CASE("output set: a publish interrupted after its commit point is rolled forward") {
   TempDir tmp("oset_rollforward");
   const fs::path out = tmp.path / "out";
