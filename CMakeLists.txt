@@ -10,7 +10,11 @@ endif()
 # -fno-math-errno lets sqrt inline; it changes no result. No -ffast-math and no
 # -march=native: results must be the same bits on every machine of this kind.
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
-add_compile_options(-Wall -Wextra -fno-math-errno)
+# -ffp-contract=off: no fused multiply-add, so that a C compiler given the same
+# flag reproduces the simulation bit for bit (the generated controller of
+# `ddtune export`, tests/experiments/test_export.cc); x86-64 without -march has
+# no FMA anyway, so this changes no result there.
+add_compile_options(-Wall -Wextra -fno-math-errno -ffp-contract=off)
 # GCC 12 at -O3 reports -Warray-bounds and -Wrestrict inside libstdc++'s
 # std::map and std::string when nlohmann::json initializer lists are inlined
 # (GCC bugs 105651, 107138), and -Wmaybe-uninitialized on std::optional

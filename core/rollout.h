@@ -18,6 +18,7 @@
 #pragma once
 
 #include <cmath>
+#include <type_traits>
 #include <variant>
 
 #include "core/metrics.h"
@@ -103,8 +104,13 @@ struct Held {
   T V_r{0}, V_l{0}, V_cmd_r{0}, V_cmd_l{0}, zdot_r{0}, zdot_l{0};
 };
 
-template <typename T, typename TG, typename Observer>
-RolloutStatus rollout_impl(const Scenario& sc, const TG& target, const GainsT<T>& g, Observer& observe) {
+// The default of rollout_impl's `sample_hook`: nothing replaces the held outputs.
+struct NoSampleHook {};
+
+template <typename T, typename TG, typename Observer, typename SampleHook = NoSampleHook>
+RolloutStatus rollout_impl(const Scenario& sc, const TG& target, const GainsT<T>& g, Observer& observe,
+                           SampleHook* sample_hook = nullptr) {
+  (void)sample_hook;
   using std::cos;
   using std::sin;
   const Plant p(sc.robot, sc.motor, sc.controller);
@@ -138,7 +144,10 @@ RolloutStatus rollout_impl(const Scenario& sc, const TG& target, const GainsT<T>
   auto controller_at = [&](long k, const State<T>& Xk, const TargetSample& tk, const T& c, const T& s) {
     ControlSignals<T> u = control(p, gc, tk, Xk, c, s);
     if (sampled) {
-      if (k % hold == 0) held = {u.V_r, u.V_l, u.V_cmd_r, u.V_cmd_l, u.zdot_r, u.zdot_l};
+      if (k % hold == 0) {
+        held = {u.V_r, u.V_l, u.V_cmd_r, u.V_cmd_l, u.zdot_r, u.zdot_l};
+        if constexpr (!std::is_same_v<SampleHook, NoSampleHook>) (*sample_hook)(k, Xk, tk, held);
+      }
       u.V_r = held.V_r;
       u.V_l = held.V_l;
       u.V_cmd_r = held.V_cmd_r;
@@ -213,6 +222,18 @@ RolloutStatus rollout_impl(const Scenario& sc, const TG& target, const GainsT<T>
 template <typename T, typename Observer>
 RolloutStatus rollout(const Scenario& sc, const GainsT<T>& g, Observer&& observe) {
   return std::visit([&](const auto& target) { return detail::rollout_impl(sc, target, g, observe); }, sc.target);
+}
+
+/// A sampled-mode run whose controller is replaced at every sample t_k = j T_c
+/// by `hook(long k, const State<double>& X, const TargetSample& target,
+/// detail::Held<double>& held)`, which may overwrite the held outputs (V_r, V_l)
+/// that the plant sees until the next sample (the sampled-mode controller's own
+/// outputs are there on entry). For running external controller code, such as
+/// the C code of `ddtune export`, in closed loop against the plant.
+template <typename Hook, typename Observer>
+RolloutStatus rollout_sampled_with(const Scenario& sc, const Gains& g, Hook&& hook, Observer&& observe) {
+  return std::visit([&](const auto& target) { return detail::rollout_impl(sc, target, g, observe, &hook); },
+                    sc.target);
 }
 
 /// The metrics of one run.
