@@ -1,0 +1,328 @@
+// The generated C controller is the controller (issue 11, item 3; docs/DEPLOY.md):
+// the C code of generate_c_controller() for several gain sets, rates and every
+// anti-windup mode and integrator initialisation is compiled with the system C
+// compiler (cc -std=c99 -pedantic -Wall -Wextra -Werror -ffp-contract=off),
+// loaded with dlopen and run in closed loop against ddtune's plant in sampled
+// mode (rollout_sampled_with): its voltages at every sample and the whole
+// trajectory must equal ddtune's own sampled-mode run bit for bit. The same
+// code compiled with -fsanitize=undefined runs the recorded inputs in a small
+// C harness and must give the same voltages, without a UBSan report.
+// Skipped (a doctest message) when no C compiler can be run.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Warray-bounds"
+#endif
+#include <dlfcn.h>
+#include <doctest/doctest.h>
+
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "core/rollout.h"
+#include "experiments/c_export.h"
+#include "tests/support/fixtures.h"
+#include "tests/support/process.h"
+
+namespace {
+
+using namespace ddtune;
+using nlohmann::json;
+using ddtune::test::TempDir;
+using ddtune::test::slurp;
+
+// The generated structs (all doubles, so the layouts are these).
+struct CTarget { double x, y, vx, vy; };
+struct CMeas { double x, y, phi, v, omega; };
+struct CState { double z_r, z_l; };
+struct COut { double V_r, V_l; };
+using InitFn = void (*)(CState*, const CTarget*, const CMeas*);
+using StepFn = COut (*)(CState*, const CTarget*, const CMeas*, double);
+
+constexpr const char* kCFlags = "-std=c99 -pedantic -Wall -Wextra -Werror -ffp-contract=off";
+
+std::string quoted(const std::string& p) { return ddtune::test::quoted(std::filesystem::path(p)); }
+
+bool have_cc() { return std::system("cc --version >/dev/null 2>&1") == 0; }
+
+bool same_bits(double a, double b) { return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b); }
+
+struct Case {
+  std::string name;
+  json controller;  // gains and options
+  json target;
+  double period;
+  bool inductance = false;
+  double phi0 = 0;
+};
+
+// One observed sample: the plant state and the applied voltages.
+struct Row {
+  State<double> X;
+  double V_r, V_l;
+};
+
+Scenario scenario_of(const Case& c) {
+  json ctl = c.controller;
+  ctl["mode"] = "sampled";
+  ctl["period"] = c.period;
+  const Config cfg = ddtune::test::paper_config(
+      {{"controller", ctl},
+       {"motor", {{"inductance", c.inductance}}},
+       {"simulation", {{"dt", 0.001}, {"duration", 4.0}, {"initial_state", {{"phi", c.phi0}}}}},
+       {"target", c.target}});
+  return cfg.scenario;
+}
+
+Gains gains_of(const json& ctl) {
+  Gains g;
+  for (int i = 0; i < Gains::kSize; ++i) g[i] = ctl.at(Gains::kNames[static_cast<std::size_t>(i)]).get<double>();
+  return g;
+}
+
+ControllerExport export_of(const Scenario& sc, const Gains& g, const std::string& prefix) {
+  ControllerExport e;
+  e.prefix = prefix;
+  e.gains = g;
+  e.options = sc.controller;
+  e.V_max = sc.motor.V_max;
+  e.rate_hz = 1.0 / sc.controller.period;
+  e.z_steps = std::lround(sc.controller.period / sc.sim.dt);
+  e.substeps = substeps_per_step(sc);
+  e.version = "test";
+  e.date = "2000-01-01";
+  e.robot = "the paper's robot */ with a comment terminator";
+  e.cost = "none";
+  return e;
+}
+
+// Writes PREFIX.h / PREFIX.c into `dir`; returns the .c path.
+std::string write_code(const TempDir& tmp, const ControllerExport& e) {
+  const GeneratedCode code = generate_c_controller(e);
+  tmp.write(e.prefix + ".h", code.header);
+  return tmp.write(e.prefix + ".c", code.source).string();
+}
+
+// Compiles; returns "" on success, else the compiler's messages.
+std::string compile(const TempDir& tmp, const std::string& args) {
+  const std::string log = (tmp.path / "cc.log").string();
+  const int rc = std::system(("cc " + args + " >" + quoted(log) + " 2>&1").c_str());
+  return rc == 0 ? std::string() : "cc " + args + ":\n" + slurp(log) + "(exit " + std::to_string(rc) + ")";
+}
+
+struct Loaded {
+  void* handle = nullptr;
+  InitFn init = nullptr;
+  StepFn step = nullptr;
+  ~Loaded() {
+    if (handle) dlclose(handle);
+  }
+};
+
+void run_case(const TempDir& tmp, const Case& c, int index, std::vector<std::vector<Row>>& runs) {
+  CAPTURE(c.name);
+  const Scenario sc = scenario_of(c);
+  REQUIRE(!validate(sc));
+  const Gains g = gains_of(c.controller);
+  const std::string prefix = "ctl" + std::to_string(index);
+  const std::string src = write_code(tmp, export_of(sc, g, prefix));
+  const std::string so = (tmp.path / ("lib" + prefix + ".so")).string();
+  const std::string err = compile(tmp, std::string(kCFlags) + " -O2 -fPIC -shared -o " + quoted(so) + " " + quoted(src) + " -lm");
+  REQUIRE_MESSAGE(err.empty(), err);
+  Loaded lib;
+  lib.handle = dlopen(so.c_str(), RTLD_NOW | RTLD_LOCAL);
+  REQUIRE_MESSAGE(lib.handle != nullptr, dlerror());
+  lib.init = reinterpret_cast<InitFn>(dlsym(lib.handle, (prefix + "_init").c_str()));
+  lib.step = reinterpret_cast<StepFn>(dlsym(lib.handle, (prefix + "_step").c_str()));
+  REQUIRE((lib.init != nullptr));
+  REQUIRE((lib.step != nullptr));
+
+  // ddtune's own sampled run, and the inputs the controller saw at each sample.
+  std::vector<Row> own;
+  std::string inputs;
+  const long hold = std::lround(sc.controller.period / sc.sim.dt);
+  long saturated = 0;
+  const RolloutStatus st_own = rollout(sc, g, [&](const Sample<double>& s) {
+    own.push_back({s.X, s.u.V_r, s.u.V_l});
+    if (s.k % hold == 0) {
+      char line[400];
+      std::snprintf(line, sizeof line, "%a %a %a %a %a %a %a %a %a %a\n", s.target.x, s.target.y, s.target.vx,
+                    s.target.vy, s.X[kX], s.X[kY], s.X[kPhi], s.X[kV], s.X[kOmega], sc.controller.period);
+      inputs += line;
+      saturated += std::abs(s.u.V_cmd_r) > sc.motor.V_max || std::abs(s.u.V_cmd_l) > sc.motor.V_max;
+    }
+  });
+  REQUIRE(!st_own.diverged);
+  REQUIRE(own.size() == static_cast<std::size_t>(sc.sim.steps() + 1));
+
+  // The C controller in closed loop with the plant.
+  std::vector<Row> ext;
+  CState state{0, 0};
+  long samples = 0, mismatches = 0;
+  const RolloutStatus st_ext = rollout_sampled_with(
+      sc, g,
+      [&](long k, const State<double>& X, const TargetSample& tg, detail::Held<double>& held) {
+        const CTarget t{tg.x, tg.y, tg.vx, tg.vy};
+        const CMeas m{X[kX], X[kY], X[kPhi], X[kV], X[kOmega]};
+        if (k == 0) lib.init(&state, &t, &m);
+        const COut v = lib.step(&state, &t, &m, sc.controller.period);
+        mismatches += !same_bits(v.V_r, held.V_r) || !same_bits(v.V_l, held.V_l);
+        ++samples;
+        held.V_r = v.V_r;  // the plant sees the C controller's voltages
+        held.V_l = v.V_l;
+      },
+      [&](const Sample<double>& s) { ext.push_back({s.X, s.u.V_r, s.u.V_l}); });
+  CHECK(!st_ext.diverged);
+  CHECK(samples == sc.sim.steps() / hold + 1);
+  CHECK(mismatches == 0);
+  REQUIRE(ext.size() == own.size());
+  long differing = 0;
+  for (std::size_t i = 0; i < own.size(); ++i) {
+    bool same = same_bits(own[i].V_r, ext[i].V_r) && same_bits(own[i].V_l, ext[i].V_l);
+    for (int j = 0; j < kStateSize; ++j) same = same && same_bits(own[i].X[j], ext[i].X[j]);
+    differing += !same;
+  }
+  CHECK(differing == 0);
+  runs.push_back(own);
+  MESSAGE(c.name << ": " << samples << " samples, " << saturated << " saturated, bit-identical rows "
+                 << own.size() - static_cast<std::size_t>(differing) << " of " << own.size());
+
+  // Under UBSan, in a harness that replays the recorded inputs.
+  if (index % 3 == 0) {
+    const std::string harness = tmp.write(prefix + "_main.c",
+                                          "#include <stdio.h>\n#include \"" + prefix + ".h\"\n"
+                                          "int main(void) {\n  " + prefix + "_target t;\n  " + prefix +
+                                          "_measurement m;\n  " + prefix + "_state s;\n  " + prefix +
+                                          "_output o;\n  double dt;\n  int first = 1;\n"
+                                          "  while (scanf(\"%la %la %la %la %la %la %la %la %la %la\", &t.x, &t.y, "
+                                          "&t.vx, &t.vy, &m.x, &m.y, &m.phi, &m.v, &m.omega, &dt) == 10) {\n"
+                                          "    if (first) " + prefix + "_init(&s, &t, &m);\n    first = 0;\n"
+                                          "    o = " + prefix + "_step(&s, &t, &m, dt);\n"
+                                          "    printf(\"%a %a\\n\", o.V_r, o.V_l);\n  }\n  return 0;\n}\n")
+                                    .string();
+    const std::string exe = (tmp.path / (prefix + "_ubsan")).string();
+    const std::string e2 = compile(tmp, std::string(kCFlags) + " -O1 -fsanitize=undefined -fno-sanitize-recover=all -o " +
+                                            quoted(exe) + " " + quoted(src) + " " + quoted(harness) + " -lm");
+    REQUIRE_MESSAGE(e2.empty(), e2);
+    const std::string in = tmp.write(prefix + "_in.txt", inputs).string();
+    const std::string out = (tmp.path / (prefix + "_out.txt")).string(), log = (tmp.path / "ubsan.log").string();
+    const int rc = std::system((quoted(exe) + " <" + quoted(in) + " >" + quoted(out) + " 2>" + quoted(log)).c_str());
+    CHECK_MESSAGE(rc == 0, slurp(log));
+    CHECK(slurp(log).empty());
+    std::istringstream lines(slurp(out));
+    long k = 0, bad = 0, n = 0;
+    std::string a, b;
+    while (lines >> a >> b) {
+      const Row& r = own[static_cast<std::size_t>(k)];
+      bad += !same_bits(std::strtod(a.c_str(), nullptr), r.V_r) || !same_bits(std::strtod(b.c_str(), nullptr), r.V_l);
+      k += hold;
+      ++n;
+    }
+    CHECK(n == samples);
+    CHECK(bad == 0);
+  }
+}
+
+bool differ(const std::vector<Row>& a, const std::vector<Row>& b) {
+  for (std::size_t i = 0; i < std::min(a.size(), b.size()); ++i)
+    for (int j = 0; j < kStateSize; ++j)
+      if (!same_bits(a[i].X[j], b[i].X[j])) return true;
+  return a.size() != b.size();
+}
+
+}  // namespace
+
+TEST_CASE("export: the generated C controller reproduces the sampled run bit for bit") {
+  if (!have_cc()) {
+    MESSAGE("no C compiler (cc) found: the generated-code test is skipped");
+    return;
+  }
+  TempDir tmp("export_bits");
+  const json paper = {{"K1", 0.03}, {"K2", 6}, {"K3", 10}, {"K4", 0.1}, {"KP_tau", 3}, {"KI_tau", 0.7}};
+  const json brisk = {{"K1", 0.8}, {"K2", 1.7}, {"K3", 0.9}, {"K4", 0.23}, {"KP_tau", 7.5}, {"KI_tau", 4.1}};
+  const json near = {{"type", "stationary"}, {"position", {2.5, -1.5}}};
+  const json circle = {{"type", "circle"}, {"position", nullptr}, {"center", {-1.0, 2.0}}, {"radius", 1.5}, {"rate", 0.8}, {"phase", -1.2}};
+  int index = 0;
+  std::vector<std::vector<Row>> runs;
+  // Every anti-windup mode and both initialisations, on two gain sets, targets and rates.
+  for (const char* init : {"zero", "derivative_consistent"}) {
+    for (const char* aw : {"none", "clamp", "back_calculation"}) {
+      json a = paper;
+      a["anti_windup"] = aw;
+      a["integrator_init"] = init;
+      a["K_aw"] = 0.7;
+      run_case(tmp, {std::string("paper gains, stationary, 1 kHz, ") + aw + ", " + init, a, near, 0.001, false, 2.5},
+               index++, runs);
+      json b = brisk;
+      b["anti_windup"] = aw;
+      b["integrator_init"] = init;
+      run_case(tmp, {std::string("brisk gains, circle, 200 Hz, ") + aw + ", " + init, b, circle, 0.005, false, 3.0},
+               index++, runs);
+    }
+  }
+  // The options change the run (so matching each is not matching one):
+  // runs[2 * (3 i + a) + t] for init i, anti-windup a, gain set/target t.
+  for (int t = 0; t < 2; ++t) {
+    for (int i = 0; i < 2; ++i) {
+      CHECK(differ(runs[static_cast<std::size_t>(2 * (3 * i + 0) + t)], runs[static_cast<std::size_t>(2 * (3 * i + 1) + t)]));
+      CHECK(differ(runs[static_cast<std::size_t>(2 * (3 * i + 0) + t)], runs[static_cast<std::size_t>(2 * (3 * i + 2) + t)]));
+      CHECK(differ(runs[static_cast<std::size_t>(2 * (3 * i + 1) + t)], runs[static_cast<std::size_t>(2 * (3 * i + 2) + t)]));
+    }
+    for (int a = 0; a < 3; ++a)
+      CHECK(differ(runs[static_cast<std::size_t>(2 * a + t)], runs[static_cast<std::size_t>(2 * (3 + a) + t)]));
+  }
+  // The inductive motor (12 RK4 sub-steps per dt) at 100 Hz, and back-calculation with KI_tau = 0.
+  json c = brisk;
+  c["anti_windup"] = "clamp";
+  c["integrator_init"] = "derivative_consistent";
+  run_case(tmp, {"brisk gains, inductive motor, 100 Hz, clamp", c, near, 0.01, true, -1.0}, index++, runs);
+  json d = brisk;
+  d["KI_tau"] = 0;
+  d["anti_windup"] = "back_calculation";
+  run_case(tmp, {"KI_tau 0, back_calculation, 500 Hz", d, circle, 0.002, false, 0.5}, index++, runs);
+}
+
+TEST_CASE("export: generated code and parameter files are well formed") {
+  Scenario sc = ddtune::test::paper_config({}).scenario;
+  ControllerExport e;
+  e.gains = {0.5, -2, 1e-7, 6, 3, 0};
+  e.options = sc.controller;
+  e.options.anti_windup = AntiWindup::kBackCalculation;
+  e.robot = "robot */ /* x\n#define";
+  e.version = "0.1.0";
+  e.date = "2026-12-15";
+  const GeneratedCode code = generate_c_controller(e);
+  CHECK(code.header.find("#define DDTUNE_CONTROLLER_K2 (-2.0)") != std::string::npos);
+  CHECK(code.header.find("#define DDTUNE_CONTROLLER_K3 (1e-07)") != std::string::npos);
+  CHECK(code.header.find("#define DDTUNE_CONTROLLER_K_AW (1.0)") != std::string::npos);
+  // The free text cannot end the comment or start a line of its own.
+  CHECK(code.header.find("robot * / / * x #define") != std::string::npos);
+  CHECK(code.source.find("return err; /* KI_tau = 0: no correction */") != std::string::npos);
+  CHECK(code.source.find("malloc") == std::string::npos);
+  CHECK(code.source.find("static double") != std::string::npos);
+  const std::string y = ros2_params_yaml(e, "/robot1/tracker");
+  CHECK(y.find("/robot1/tracker:\n  ros__parameters:\n    rate_hz: 1000.0\n") != std::string::npos);
+  CHECK(y.find("      K2: -2.0\n") != std::string::npos);
+  CHECK(y.find("      KI_tau: 0.0\n") != std::string::npos);
+  CHECK(y.find("    anti_windup: \"back_calculation\"\n") != std::string::npos);
+  CHECK(c_double(0.1) == "0.1");
+  CHECK(c_double(12) == "12.0");
+  CHECK(c_double(-0.0) == "-0.0");
+  CHECK(is_ros_node_name("/**"));
+  CHECK(is_ros_node_name("controller_server"));
+  CHECK(!is_ros_node_name("9node"));
+  CHECK(!is_ros_node_name("a//b"));
+  CHECK(!is_ros_node_name("a b"));
+  CHECK(!is_ros_node_name("a:"));
+  CHECK(is_c_prefix("my_robot_2"));
+  CHECK(!is_c_prefix("My"));
+  CHECK(!is_c_prefix("a-b"));
+  CHECK(!is_c_prefix(""));
+}
+
