@@ -10,6 +10,8 @@ void register_commands(CLI::App& app, Commands& cmds) {
   register_tune(app, cmds);
   register_compare(app, cmds);
   register_sensitivity(app, cmds);
+  register_rate_check(app, cmds);
+  register_export(app, cmds);
   register_reproduce(app, cmds);
 }
 

@@ -24,6 +24,8 @@ void register_reproduce(CLI::App& app, Commands& cmds);
 void register_tune(CLI::App& app, Commands& cmds);
 void register_compare(CLI::App& app, Commands& cmds);
 void register_sensitivity(CLI::App& app, Commands& cmds);
+void register_rate_check(CLI::App& app, Commands& cmds);
+void register_export(CLI::App& app, Commands& cmds);
 
 /// --budget and --seed (and --method when `method` is true) into `o`, the same
 /// for tune, compare and staircase.

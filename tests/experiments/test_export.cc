@@ -326,3 +326,115 @@ TEST_CASE("export: generated code and parameter files are well formed") {
   CHECK(!is_c_prefix(""));
 }
 
+namespace {
+
+using ddtune::test::RunResult;
+using ddtune::test::run_ddtune;
+using ddtune::test::files_in;
+using ddtune::test::count_lines;
+
+// The high-gain set `tune` finds for the paper robot in continuous mode: at
+// 1 kHz and below it chatters between the voltage limits.
+const json kHighGains = {{"K1", 170.67}, {"K2", 50.89}, {"K3", 10}, {"K4", 10.9}, {"KP_tau", 1.0655}, {"KI_tau", 2.5e-5},
+                         {"anti_windup", "clamp"}, {"integrator_init", "derivative_consistent"}};
+
+std::string paper_with(const json& controller) { return json{{"base", "paper"}, {"controller", controller}}.dump(); }
+
+void check_bad(const RunResult& r, const std::string& prefix, const std::filesystem::path& out) {
+  INFO("stderr was: " << r.err);
+  CHECK(r.status == 2);
+  CHECK(count_lines(r.err) == 1);
+  CHECK(r.err.rfind(prefix, 0) == 0);
+  CHECK(files_in(out) == 0);
+}
+
+}  // namespace
+
+TEST_CASE("export: the command writes code, parameter files and the report") {
+  TempDir tmp("export_cli");
+  json ctl = {{"K1", 0.5}, {"K2", 2}, {"K3", 0.8}, {"K4", 0.3}, {"KP_tau", 6}, {"KI_tau", 1.5}, {"anti_windup", "clamp"}};
+  const auto cfg = tmp.write("robot.json", paper_with(ctl));
+  const std::string args = "export " + quoted(cfg.string()) + " --rate 500 --node-name /robot1/tracker --prefix tracker"
+                           " --date 2026-01-02 --no-plots --out ";
+  const RunResult r = run_ddtune(tmp, args + quoted((tmp.path / "a").string()));
+  INFO("stderr was: " << r.err);
+  REQUIRE(r.status == 0);
+  for (const char* f : {"tracker.h", "tracker.c", "tracker.yaml", "tracker.json", "export_report.json",
+                        "rate_check.json", "rate_check.csv"})
+    CHECK(std::filesystem::exists(tmp.path / "a" / f));
+  const std::string yaml = slurp(tmp.path / "a" / "tracker.yaml");
+  CHECK(yaml.find("/robot1/tracker:\n  ros__parameters:\n    rate_hz: 500.0\n    period_s: 0.002\n") != std::string::npos);
+  CHECK(yaml.find("      K1: 0.5\n") != std::string::npos);
+  CHECK(yaml.find("on 2026-01-02") != std::string::npos);
+  const std::string h = slurp(tmp.path / "a" / "tracker.h");
+  CHECK(h.find("#define TRACKER_Z_STEPS (2)") != std::string::npos);
+  CHECK(h.find("#define TRACKER_KP_TAU (6.0)") != std::string::npos);
+  CHECK(h.find("anti_windup clamp") != std::string::npos);
+  const json plain = json::parse(slurp(tmp.path / "a" / "tracker.json"));
+  CHECK(plain.at("gains").at("K4").get<double>() == 0.3);
+  CHECK(plain.at("node_name") == "/robot1/tracker");
+  const json rep = json::parse(slurp(tmp.path / "a" / "export_report.json"));
+  CHECK(rep.at("rate_hz").get<double>() == 500);
+  CHECK(rep.at("peak_command").get<double>() > 0);
+  CHECK(rep.at("saturated_fraction").get<double>() >= 0);
+  CHECK(rep.at("passes_at_rate").is_boolean());
+  CHECK(rep.at("at_rate").at("rate_hz").get<double>() == 500);
+  CHECK(rep.at("rate_check").at("rates").size() == 5);  // 500 is in the default list
+  CHECK(rep.at("rate_check").contains("lowest_passing_rate_hz"));
+  // Deterministic: a second run writes the same files.
+  REQUIRE(run_ddtune(tmp, args + quoted((tmp.path / "b").string())).status == 0);
+  for (const char* f : {"tracker.h", "tracker.c", "tracker.yaml", "tracker.json", "export_report.json"})
+    CHECK(slurp(tmp.path / "a" / f) == slurp(tmp.path / "b" / f));
+  // The written code compiles as plain C99.
+  if (have_cc()) {
+    const std::string err = compile(tmp, std::string(kCFlags) + " -c -o " + quoted((tmp.path / "t.o").string()) + " " +
+                                             quoted((tmp.path / "a" / "tracker.c").string()));
+    CHECK_MESSAGE(err.empty(), err);
+  }
+}
+
+TEST_CASE("export: warns when the gains saturate or fail at the rate; rate-check finds the lowest rate") {
+  TempDir tmp("export_warn");
+  const auto cfg = tmp.write("robot.json", paper_with(kHighGains));
+  const RunResult r = run_ddtune(tmp, "export " + quoted(cfg.string()) + " --rate 100 --rates 1000,100 --no-plots --date 2026-01-02 --out " +
+                                          quoted((tmp.path / "w").string()));
+  INFO("stderr was: " << r.err);
+  CHECK(r.status == 0);
+  CHECK(r.err.find("export: warning: the gains saturate the motors most of the time at 100 Hz") != std::string::npos);
+  CHECK(r.err.find("export: warning: the gains fail requirements at 100 Hz and at every checked rate") != std::string::npos);
+  const json rep = json::parse(slurp(tmp.path / "w" / "export_report.json"));
+  CHECK(rep.at("warnings").size() == 2);
+  CHECK(!rep.at("passes_at_rate").get<bool>());
+  CHECK(rep.at("rate_check").at("configured").at("requirements_pass").get<bool>());
+
+  // With a finer simulation step the same gains pass from 2 kHz up.
+  const auto fine = tmp.write("fine.json", json{{"base", "robot.json"}, {"simulation", {{"dt", 0.0001}}}}.dump());
+  const RunResult rc = run_ddtune(tmp, "rate-check " + quoted(fine.string()) + " --rates 5000,2000,1000 --no-plots --out " +
+                                           quoted((tmp.path / "rc").string()));
+  INFO("stderr was: " << rc.err);
+  CHECK(rc.status == 0);
+  const json j = json::parse(slurp(tmp.path / "rc" / "rate_check.json"));
+  CHECK(j.at("lowest_passing_rate_hz").get<double>() == 2000);
+  CHECK(!j.at("all_rates_pass").get<bool>());
+  REQUIRE(j.at("rates").size() == 3);
+  CHECK(j.at("rates")[0].at("requirements_pass").get<bool>());
+  CHECK(!j.at("rates")[2].at("requirements_pass").get<bool>());
+  CHECK(j.at("rates")[2].at("worst_saturation_fraction").get<double>() > 0.9);
+  CHECK(slurp(tmp.path / "rc" / "rate_check.csv").rfind("rate_hz,period_s,cost,requirements_pass,worst_saturation_fraction\n1000,0.001,", 0) == 0);
+}
+
+TEST_CASE("export and rate-check: bad options exit 2 with one line naming the option") {
+  TempDir tmp("export_bad");
+  const auto cfg = tmp.write("robot.json", paper_with(kHighGains));
+  const std::filesystem::path out = tmp.path / "out";
+  const std::string c = quoted(cfg.string()), o = " --out " + quoted(out.string());
+  check_bad(run_ddtune(tmp, "export " + c + " --rate 333" + o), "error: --rate: rate 333 Hz: period", out);
+  check_bad(run_ddtune(tmp, "export " + c + " --rate -5" + o), "error: --rate: must be in (0, 1e6] Hz", out);
+  check_bad(run_ddtune(tmp, "export " + c + " --rates 1000,abc" + o), "error: --rates: must be a comma-separated", out);
+  check_bad(run_ddtune(tmp, "export " + c + " --rates 1000,1000" + o), "error: --rates: rate 1000 Hz is given twice", out);
+  check_bad(run_ddtune(tmp, "export " + c + " --node-name 'my node'" + o), "error: --node-name: must be a ROS 2 node name", out);
+  check_bad(run_ddtune(tmp, "export " + c + " --prefix Ctl" + o), "error: --prefix: must match", out);
+  check_bad(run_ddtune(tmp, "export " + c + " --date 2026-13-01" + o), "error: --date: must be a date", out);
+  check_bad(run_ddtune(tmp, "rate-check " + c + " --rates 0" + o), "error: --rates: each rate must be in (0, 1e6] Hz", out);
+  check_bad(run_ddtune(tmp, "rate-check " + c + " --rates 300" + o), "error: --rates: rate 300 Hz: period", out);
+}
