@@ -102,7 +102,10 @@ int run_export(const Opts& o) {
   e.version = DDTUNE_VERSION;
   e.date = date;
   const RobotParams& rb = first.robot;
-  e.robot = (cfg.description.empty() ? std::string() : cfg.description.substr(0, 100) + "; ") + "m_body " +
+  // The description's first sentence (at most 120 characters), then the robot's size.
+  std::string desc = cfg.description.substr(0, cfg.description.find(". "));
+  if (desc.size() > 120) desc = desc.substr(0, 117) + "...";
+  e.robot = (desc.empty() ? std::string() : desc + "; ") + "m_body " +
             format_double(rb.m_body) + " kg, wheel radius " + format_double(rb.wheel_radius) + " m, half track " +
             format_double(rb.half_track) + " m, V_max " + format_double(first.motor.V_max) + " V";
   char cost[200];
