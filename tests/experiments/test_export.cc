@@ -385,6 +385,12 @@ TEST_CASE("export: the command writes code, parameter files and the report") {
   REQUIRE(run_ddtune(tmp, args + quoted((tmp.path / "b").string())).status == 0);
   for (const char* f : {"tracker.h", "tracker.c", "tracker.yaml", "tracker.json", "export_report.json"})
     CHECK(slurp(tmp.path / "a" / f) == slurp(tmp.path / "b" / f));
+  // --gains takes the gains of a tuning.json over the config's.
+  const auto tj = tmp.write("tuning.json", json{{"gains", {{"K1", 0.25}, {"K2", 2}, {"K3", 0.8}, {"K4", 0.3},
+                                                           {"KP_tau", 6}, {"KI_tau", 1.5}}}}.dump());
+  REQUIRE(run_ddtune(tmp, args + quoted((tmp.path / "g").string()) + " --gains " + quoted(tj.string())).status == 0);
+  CHECK(slurp(tmp.path / "g" / "tracker.h").find("#define TRACKER_K1 (0.25)") != std::string::npos);
+  CHECK(json::parse(slurp(tmp.path / "g" / "export_report.json")).at("gains").at("K1").get<double>() == 0.25);
   // The written code compiles as plain C99.
   if (have_cc()) {
     const std::string err = compile(tmp, std::string(kCFlags) + " -c -o " + quoted((tmp.path / "t.o").string()) + " " +
