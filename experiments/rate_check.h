@@ -16,9 +16,6 @@
 
 namespace ddtune {
 
-/// The rates of a check when none are given [Hz].
-inline const std::vector<double> kDefaultRates = {1000, 500, 200, 100, 50};
-
 /// One evaluation of the problem: at a rate, or as configured.
 struct RatePoint {
   std::optional<double> rate_hz;  ///< null: the configured controller
