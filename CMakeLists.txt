@@ -10,7 +10,11 @@ endif()
 # -fno-math-errno lets sqrt inline; it changes no result. No -ffast-math and no
 # -march=native: results must be the same bits on every machine of this kind.
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
-add_compile_options(-Wall -Wextra -fno-math-errno)
+# -ffp-contract=off: no fused multiply-add, so that a C compiler given the same
+# flag reproduces the simulation bit for bit (the generated controller of
+# `ddtune export`, tests/experiments/test_export.cc); x86-64 without -march has
+# no FMA anyway, so this changes no result there.
+add_compile_options(-Wall -Wextra -fno-math-errno -ffp-contract=off)
 # GCC 12 at -O3 reports -Warray-bounds and -Wrestrict inside libstdc++'s
 # std::map and std::string when nlohmann::json initializer lists are inlined
 # (GCC bugs 105651, 107138), and -Wmaybe-uninitialized on std::optional
@@ -83,9 +87,10 @@ add_library(ddtune_experiments
   experiments/figures.cc experiments/reproduce.cc experiments/reports.cc experiments/tuning_config.cc
   experiments/cmd_tune.cc experiments/cmd_compare.cc experiments/comparison.cc experiments/calibration.cc
   experiments/sensitivity_report.cc experiments/cmd_sensitivity.cc experiments/safe_text.cc experiments/json_input.cc experiments/run_limits.cc experiments/output_set.cc
-  experiments/journal_run.cc
+  experiments/journal_run.cc experiments/c_export.cc experiments/rate_check.cc experiments/cmd_rate_check.cc
+  experiments/cmd_export.cc
   ${DDTUNE_PROFILES_CC})
-set_source_files_properties(experiments/journal_run.cc PROPERTIES COMPILE_DEFINITIONS DDTUNE_VERSION="${PROJECT_VERSION}")
+set_source_files_properties(experiments/journal_run.cc experiments/cmd_export.cc PROPERTIES COMPILE_DEFINITIONS DDTUNE_VERSION="${PROJECT_VERSION}")
 target_link_libraries(ddtune_experiments PUBLIC ddtune_tuner nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX CLI11::CLI11)
 
 
