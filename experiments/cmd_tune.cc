@@ -1,10 +1,14 @@
 // `ddtune tune CONFIG.json --method M`: tune the gains for the configured robot.
+#include <cmath>
 #include <cstdio>
+#include <optional>
+#include <vector>
 
 #include "experiments/commands.h"
 #include "experiments/journal_run.h"
 #include "experiments/output.h"
 #include "experiments/output_set.h"
+#include "experiments/rate_check.h"
 #include "experiments/reports.h"
 #include "experiments/sensitivity_report.h"
 #include "experiments/simulate.h"
@@ -20,7 +24,12 @@ struct Opts {
   bool robust = false;
   long robust_samples = 8;
   std::string robust_objective = "mean";
+  std::optional<double> rate;  ///< --rate: tune with the controller sampled at this rate [Hz]
 };
+
+/// The controller rates `tune` checks its gains at after tuning (as `ddtune
+/// rate-check` does); rates whose period does not fit a scenario's dt are skipped.
+const std::vector<double> kCheckRates = {1000, 500, 200, 100, 50};
 
 void print_gains(const char* label, const Gains& g) {
   std::fprintf(stderr, "tune: %s K1 %.4g K2 %.4g K3 %.4g K4 %.4g KP_tau %.4g KI_tau %.4g\n", label, g.K1, g.K2, g.K3,
@@ -37,9 +46,15 @@ int run_tune(const Opts& o) {
   const Config cfg = load_tuning_config(o.config);
   TuningSetup setup = parse_tuning(cfg);
   apply_overrides(setup, o.overrides);
+  if (o.rate) {
+    if (!std::isfinite(*o.rate) || *o.rate <= 0 || *o.rate > 1e6)
+      throw ConfigError("--rate", "must be in (0, 1e6] Hz");
+    setup.problem = sampled_problem(setup.problem, *o.rate, "--rate");
+  }
   OutputSet out(o.out, "--out");
   CommandJournal journal(o.out, "tune", cfg, setup, o.overrides.resume,
-                         "robust " + std::to_string(o.robust) + " " + std::to_string(o.robust_samples) + " " + o.robust_objective);
+                         "robust " + std::to_string(o.robust) + " " + std::to_string(o.robust_samples) + " " +
+                             o.robust_objective + (o.rate ? " rate " + format_double(*o.rate) : ""));
   for (const std::string& w : setup.warnings) std::fprintf(stderr, "tune: warning: %s\n", w.c_str());
   std::fprintf(stderr, "tune: %s, budget %ld evaluations, %zu scenarios%s, %d free gains, %zu requirements\n",
                setup.options.method.c_str(), setup.options.budget, setup.problem.scenarios.size(),
@@ -89,6 +104,34 @@ int run_tune(const Opts& o) {
   if (!all_pass(req)) warnings.push_back("the tuned gains fail some requirements (table above); try a larger --budget, "
                                          "wider tuning.bounds or looser requirements");
 
+  // Deployment: the same requirements with the controller sampled at common
+  // firmware rates. A controller tuned continuously can need a much faster
+  // loop than the robot's firmware runs (docs/DEPLOY.md).
+  std::vector<double> rates;
+  for (double r : kCheckRates) {
+    if (o.rate && r == *o.rate) continue;
+    try {
+      (void)sampled_problem(setup.problem, r, "--rate");
+      rates.push_back(r);
+    } catch (const ConfigError&) {
+      // the period is not a whole multiple of some scenario's dt: not checked
+    }
+  }
+  const RateCheck rc = rate_check(setup, s.gains, rates, "--rate");
+  nlohmann::ordered_json rate_json;
+  rate_json["tuned_for"] = o.rate ? nlohmann::ordered_json(*o.rate) : nlohmann::ordered_json("continuous");
+  nlohmann::ordered_json per = nlohmann::ordered_json::array();
+  for (const RatePoint& p : rc.rates)
+    per.push_back({{"rate_hz", *p.rate_hz}, {"cost", p.eval.cost}, {"requirements_pass", p.pass},
+                   {"worst_saturation_fraction", worst_saturation(p)}});
+  rate_json["rates"] = per;
+  rate_json["lowest_passing_rate_hz"] =
+      rc.lowest_passing_rate_hz ? nlohmann::ordered_json(*rc.lowest_passing_rate_hz) : nlohmann::ordered_json(nullptr);
+  if (all_pass(req) && !rates.empty() && !rc.lowest_passing_rate_hz)
+    warnings.push_back("the tuned gains fail the requirements with the controller sampled at " +
+                       format_double(rates.front()) + " Hz and every lower rate checked: tune with --rate HZ at "
+                       "your controller's rate (docs/DEPLOY.md)");
+
   auto j = summary_to_json(s, o.robust ? rp : setup.problem);
   if (o.robust) {
     j["robust"] = robust_report;
@@ -102,9 +145,15 @@ int run_tune(const Opts& o) {
   j["warnings"] = warnings;
   j["seed"] = setup.options.seed;
   j["budget"] = setup.options.budget;
+  j["rate_check"] = rate_json;
   j["problem"] = problem_to_json(setup.problem);
   out.write("tuning.json", j.dump(2) + "\n");
-  out.write("tuned_config.json", tuned_config_json(cfg, setup.problem, s.gains).dump(2) + "\n");
+  nlohmann::ordered_json tc = tuned_config_json(cfg, setup.problem, s.gains);
+  if (o.rate) {  // the gains belong to a sampled controller at that rate
+    tc["controller"]["mode"] = "sampled";
+    tc["controller"]["period"] = 1.0 / *o.rate;
+  }
+  out.write("tuned_config.json", tc.dump(2) + "\n");
   out.commit();
 
   std::fprintf(stderr, "tune: %ld evaluations in %.1f s\n", s.evaluations, s.wall_time_s);
@@ -119,6 +168,16 @@ int run_tune(const Opts& o) {
                start.cost, passed(start), req.size(), tuned.cost, passed(tuned));
   std::fprintf(stderr, "tune: requirements (%s):\n%s", all_pass(req) ? "all pass" : "SOME FAIL",
                requirements_table(req).c_str());
+  if (!rates.empty())
+    std::fprintf(stderr, "tune: with the controller sampled (%s Hz checked): %s\n",
+                 [&] {
+                   std::string t;
+                   for (double r : rates) t += (t.empty() ? "" : ", ") + format_double(r);
+                   return t;
+                 }().c_str(),
+                 rc.lowest_passing_rate_hz
+                     ? ("requirements pass down to " + format_double(*rc.lowest_passing_rate_hz) + " Hz").c_str()
+                     : "requirements fail at every rate checked");
   for (const std::string& w : warnings) std::fprintf(stderr, "tune: warning: %s\n", w.c_str());
   return 0;
 }
@@ -146,6 +205,10 @@ void register_tune(CLI::App& app, Commands& cmds) {
                   "mean, cvar (the mean of the worst (1 - sensitivity.cvar_alpha) fraction of samples) or worst")
       ->capture_default_str()
       ->check(CLI::IsMember({"mean", "cvar", "worst"}));
+  sub->add_option_function<double>(
+      "--rate", [o](const double& v) { o->rate = v; },
+      "tune for a controller sampled at this rate in Hz (zero-order hold, as firmware runs it); its period must be a "
+      "whole multiple of each scenario's dt. Default: the configured controller (continuous unless set)");
   sub->callback([&cmds, o] { cmds.run = [o] { return run_tune(*o); }; });
 }
 

@@ -444,3 +444,38 @@ TEST_CASE("export and rate-check: bad options exit 2 with one line naming the op
   check_bad(run_ddtune(tmp, "rate-check " + c + " --rates 0" + o), "error: --rates: each rate must be in (0, 1e6] Hz", out);
   check_bad(run_ddtune(tmp, "rate-check " + c + " --rates 300" + o), "error: --rates: rate 300 Hz: period", out);
 }
+
+TEST_CASE("tune --rate tunes the sampled controller and says so in tuned_config.json; tune checks the rates") {
+  TempDir tmp("tune_rate");
+  const auto cfg = tmp.write("c.json", R"({"base": "paper", "tuning": {
+    "scenarios": [{"name": "line", "simulation": {"duration": 3, "dt": 0.001},
+                   "target": {"type": "line", "start": [0, 1], "speed": 0.5, "heading": 0},
+                   "terms": {"rms_error": 1, "control_effort": 0.01}}],
+    "method": "LN_BOBYQA", "budget": 30}})");
+  const RunResult r = run_ddtune(tmp, "tune " + quoted(cfg.string()) + " --rate 200 --out " + quoted((tmp.path / "t").string()));
+  INFO("stderr was: " << r.err);
+  REQUIRE(r.status == 0);
+  const json tc = json::parse(slurp(tmp.path / "t" / "tuned_config.json"));
+  CHECK(tc.at("controller").at("mode") == "sampled");
+  CHECK(tc.at("controller").at("period").get<double>() == 1.0 / 200);
+  const json t = json::parse(slurp(tmp.path / "t" / "tuning.json"));
+  CHECK(t.at("rate_check").at("tuned_for").get<double>() == 200);
+  std::vector<double> rates;
+  for (const auto& p : t.at("rate_check").at("rates")) rates.push_back(p.at("rate_hz").get<double>());
+  CHECK(rates == std::vector<double>{1000, 500, 100, 50});
+  CHECK(r.err.find("tune: with the controller sampled (1000, 500, 100, 50 Hz checked)") != std::string::npos);
+  // The tuned cost is that of the sampled problem: rate-check of the same
+  // config and the tuned gains at 200 Hz gives the same bits.
+  const RunResult rc = run_ddtune(tmp, "rate-check " + quoted(cfg.string()) + " --gains " +
+                                           quoted((tmp.path / "t" / "tuning.json").string()) +
+                                           " --rates 200 --no-plots --out " + quoted((tmp.path / "rc").string()));
+  REQUIRE(rc.status == 0);
+  const json j = json::parse(slurp(tmp.path / "rc" / "rate_check.json"));
+  CHECK(j.at("rates")[0].at("cost").get<double>() == t.at("cost").get<double>());
+
+  const std::filesystem::path out = tmp.path / "bad";
+  check_bad(run_ddtune(tmp, "tune " + quoted(cfg.string()) + " --rate 333 --out " + quoted(out.string())),
+            "error: --rate: rate 333 Hz: period", out);
+  check_bad(run_ddtune(tmp, "tune " + quoted(cfg.string()) + " --rate 0 --out " + quoted(out.string())),
+            "error: --rate: must be in (0, 1e6] Hz", out);
+}
