@@ -2,6 +2,7 @@
 #include <cstdio>
 
 #include "experiments/commands.h"
+#include "experiments/html_report.h"
 #include "experiments/journal_run.h"
 #include "experiments/output.h"
 #include "experiments/output_set.h"
@@ -18,7 +19,7 @@ void register_sensitivity(CLI::App& app, Commands& cmds) {
       "sensitivity.json (docs/SENSITIVITY.md)");
   struct Opts {
     std::string config, out = ".", gains;
-    bool plots = false, resume = false;
+    bool plots = false, resume = false, report = false;
   };
   auto o = std::make_shared<Opts>();
   sub->add_option("config", o->config, "configuration file (its tuning and sensitivity sections, or the defaults)")
@@ -29,6 +30,7 @@ void register_sensitivity(CLI::App& app, Commands& cmds) {
   sub->add_flag("--resume", o->resume,
                 "continue a killed run from the journal in --out (.ddtune-journal): the Monte Carlo, Sobol and Morris "
                 "evaluations it had are replayed; same outputs as an uninterrupted run");
+  add_report_flag(sub, o->report);
   sub->callback([&cmds, o] {
     cmds.run = [o] {
       const Config cfg = load_tuning_config(o->config);
@@ -43,6 +45,7 @@ void register_sensitivity(CLI::App& app, Commands& cmds) {
       std::fprintf(stderr, "sensitivity: local, sweeps, %ld Monte Carlo samples, Sobol (%ld base samples), Morris\n",
                    so.samples, so.sobol.base_samples);
       run_sensitivity(setup, so, g, o->out, o->plots);
+      if (o->report) write_report(o->out, "--report");
       out.commit();
       std::fprintf(stderr, "sensitivity: wrote %s/sensitivity.json\n", o->out.c_str());
       return 0;

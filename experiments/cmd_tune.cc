@@ -2,6 +2,7 @@
 #include <cstdio>
 
 #include "experiments/commands.h"
+#include "experiments/html_report.h"
 #include "experiments/journal_run.h"
 #include "experiments/output.h"
 #include "experiments/output_set.h"
@@ -20,6 +21,7 @@ struct Opts {
   bool robust = false;
   long robust_samples = 8;
   std::string robust_objective = "mean";
+  bool report = false;
 };
 
 void print_gains(const char* label, const Gains& g) {
@@ -105,6 +107,7 @@ int run_tune(const Opts& o) {
   j["problem"] = problem_to_json(setup.problem);
   out.write("tuning.json", j.dump(2) + "\n");
   out.write("tuned_config.json", tuned_config_json(cfg, setup.problem, s.gains).dump(2) + "\n");
+  if (o.report) write_report(o.out, "--report");
   out.commit();
 
   std::fprintf(stderr, "tune: %ld evaluations in %.1f s\n", s.evaluations, s.wall_time_s);
@@ -146,6 +149,7 @@ void register_tune(CLI::App& app, Commands& cmds) {
                   "mean, cvar (the mean of the worst (1 - sensitivity.cvar_alpha) fraction of samples) or worst")
       ->capture_default_str()
       ->check(CLI::IsMember({"mean", "cvar", "worst"}));
+  add_report_flag(sub, o->report);
   sub->callback([&cmds, o] { cmds.run = [o] { return run_tune(*o); }; });
 }
 

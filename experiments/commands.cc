@@ -10,6 +10,7 @@ void register_commands(CLI::App& app, Commands& cmds) {
   register_tune(app, cmds);
   register_compare(app, cmds);
   register_sensitivity(app, cmds);
+  register_report(app, cmds);
   register_reproduce(app, cmds);
 }
 

@@ -24,6 +24,10 @@ void register_reproduce(CLI::App& app, Commands& cmds);
 void register_tune(CLI::App& app, Commands& cmds);
 void register_compare(CLI::App& app, Commands& cmds);
 void register_sensitivity(CLI::App& app, Commands& cmds);
+void register_report(CLI::App& app, Commands& cmds);
+
+/// --report: also write report.html into --out before the output set is committed.
+void add_report_flag(CLI::App* sub, bool& report);
 
 /// --budget and --seed (and --method when `method` is true) into `o`, the same
 /// for tune, compare and staircase.

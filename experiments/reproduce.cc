@@ -15,6 +15,7 @@
 #include "experiments/sensitivity_report.h"
 #include "experiments/tuning_config.h"
 #include "experiments/figures.h"
+#include "experiments/html_report.h"
 #include "experiments/output.h"
 #include "experiments/simulate.h"
 #include "tuner/batch.h"
@@ -327,7 +328,12 @@ int run_reproduce(const ReproduceOptions& o) {
   readme += "\n## Sensitivity at the paper's gains (sensitivity.json, docs/SENSITIVITY.md)\n\n" + table_sens;
   readme += "\n![tornado](sensitivity_tornado.png)\n\n![sweeps](sensitivity_sweeps.png)\n\n"
             "![sobol](sensitivity_sobol.png)\n\n![robustness](sensitivity_robustness.png)\n";
+  readme += "\n## All of the above on one page\n\n[report.html](report.html), written by the same code as `ddtune "
+            "report` (docs/REPORT.md); a screenshot: [report.png](report.png) (README, \"ddtune report\").\n";
   write_file_atomic(out / "README.md", readme);
+  progress("report: %s", (out / "report.html").string().c_str());
+  const ReportResult report = write_report(out, "--out", ReportOptions{!o.no_plots, ""});
+  progress("report: %zu sections, %d figures", report.sections.size(), report.figures);
   set.commit();
   progress("done: %s", (out / "README.md").string().c_str());
   return 0;

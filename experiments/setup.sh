@@ -6,6 +6,10 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 packages=(cmake g++ make libeigen3-dev libnlopt-cxx-dev libceres-dev nlohmann-json3-dev doctest-dev libcli11-dev gnuplot-nox)
+# chromium: only for the test that loads `ddtune report`'s page in a headless
+# browser (tests/experiments/test_report.cc; skipped when it is missing). The
+# ddtune program itself never needs a browser.
+packages+=(chromium)
 # DDTUNE_CI_EXTRA=ON in the environment also registers the fuzzers
 # (tests/fuzz/run.sh: clang, its libFuzzer and sanitizer runtimes, and its
 # OpenMP) and the ASan/UBSan test suite (tests/sanitize/run.sh) as the CTest

@@ -1,0 +1,41 @@
+// `ddtune report DIR`: DIR/report.html, one self-contained page of what the
+// study folder holds (experiments/html_report.h, docs/REPORT.md).
+#include <cstdio>
+
+#include "experiments/commands.h"
+#include "experiments/html_report.h"
+
+namespace ddtune {
+
+void register_report(CLI::App& app, Commands& cmds) {
+  auto* sub = app.add_subcommand(
+      "report",
+      "Write DIR/report.html: one self-contained page (inline SVG figures, no scripts, nothing fetched) of what a "
+      "study folder holds: robot and problem, tuned gains, requirements, convergence of every method, responses, "
+      "staircase, sensitivity, Pareto front, provenance (docs/REPORT.md)");
+  struct Opts {
+    std::string dir;
+    bool no_plots = false;
+  };
+  auto o = std::make_shared<Opts>();
+  sub->add_option("dir", o->dir, "folder written by tune, compare, staircase, sensitivity or reproduce")->required();
+  sub->add_flag("--no-plots", o->no_plots, "tables only, no gnuplot figures");
+  sub->callback([&cmds, o] {
+    cmds.run = [o] {
+      ReportOptions ro;
+      ro.figures = !o->no_plots;
+      const ReportResult r = write_report(o->dir, o->dir, ro);
+      std::fprintf(stderr, "report: wrote %s/report.html (%zu sections, %d figures%s)\n", o->dir.c_str(),
+                   r.sections.size(), r.figures,
+                   r.figures_missing ? (", " + std::to_string(r.figures_missing) + " missing").c_str() : "");
+      return 0;
+    };
+  });
+}
+
+void add_report_flag(CLI::App* sub, bool& report) {
+  sub->add_flag("--report", report,
+                "also write report.html into --out (as `ddtune report` would), published with the other outputs");
+}
+
+}  // namespace ddtune

@@ -1,0 +1,51 @@
+// `ddtune report DIR`: one self-contained HTML page (DIR/report.html) showing
+// what a study folder holds (docs/REPORT.md lists the sections and the file
+// each comes from).
+//
+// - Everything on the page comes from the folder's own files, read with
+//   read_json_file (plus the responses/*.csv trajectories that `compare`
+//   writes, the journal's header line and the manifest); a missing file leaves
+//   its section out. A folder holding none of them is a ConfigError.
+// - Every string from a file goes through html_escape(): the files may have
+//   been edited by anyone.
+// - Figures are drawn by gnuplot's svg terminal, from data the report writes
+//   into a private temporary folder, and inlined as <svg>; without gnuplot the
+//   page says the figures are missing. Nothing on the page refers to anything
+//   outside it: no scripts, no external images, fonts or style sheets.
+// - The page is a function of the folder apart from its generation date.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace ddtune {
+
+/// `text` with & < > " ' written as character references, and control
+/// characters other than tab and newline as U+FFFD, safe in element content and
+/// in quoted attribute values.
+std::string html_escape(std::string_view text);
+
+struct ReportOptions {
+  bool figures = true;     ///< draw figures with gnuplot (if installed)
+  std::string date;        ///< generation date on the page; empty: now, UTC
+};
+
+struct ReportResult {
+  std::string html;
+  std::vector<std::string> sections;  ///< ids of the sections on the page, in order
+  int figures = 0;                    ///< figures drawn
+  int figures_missing = 0;            ///< figures that could not be drawn
+};
+
+/// The page for folder `dir` (files of an open OutputSet on `dir` are read from
+/// its staging folder first). Throws ConfigError at `option` if `dir` is not a
+/// folder or holds none of the files a report shows.
+ReportResult build_report(const std::filesystem::path& dir, const std::string& option, const ReportOptions& o = {});
+
+/// build_report, then writes DIR/report.html atomically (into the open output
+/// set if there is one). Returns the result.
+ReportResult write_report(const std::filesystem::path& dir, const std::string& option, const ReportOptions& o = {});
+
+}  // namespace ddtune

@@ -1,0 +1,298 @@
+// `ddtune report` (issue 14): the page of a small study, checked as a reader
+// would: every section there, no reference to anything outside the page, the
+// requirements' verdicts those of tuning.json, hostile text escaped; and, when
+// Debian's chromium is installed, loaded in headless Chromium: the DOM has
+// every section and figure, the console stays silent and the page asks for
+// nothing over the network. Without chromium only the browser part is skipped.
+#include <doctest/doctest.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <regex>
+#include <string>
+#include <vector>
+
+#include "experiments/figures.h"
+#include "experiments/html_report.h"
+#include "tests/support/process.h"
+
+using ddtune::test::count_lines;
+using ddtune::test::quoted;
+using ddtune::test::run_ddtune;
+using ddtune::test::slurp;
+using ddtune::test::TempDir;
+namespace fs = std::filesystem;
+
+namespace {
+
+int count(const std::string& s, const std::string& what) {
+  int n = 0;
+  for (std::size_t p = 0; (p = s.find(what, p)) != std::string::npos; p += what.size()) ++n;
+  return n;
+}
+
+// The verdict classes of a requirements table's rows, in order.
+std::vector<std::string> verdicts(const std::string& html, const std::string& table_id) {
+  const std::size_t start = html.find("<table id=\"" + table_id + "\"");
+  REQUIRE(start != std::string::npos);
+  const std::string table = html.substr(start, html.find("</table>", start) - start);
+  std::vector<std::string> v;
+  const std::regex row("<tr class=\"req (pass|fail|unknown)\">");
+  for (auto it = std::sregex_iterator(table.begin(), table.end(), row); it != std::sregex_iterator(); ++it)
+    v.push_back((*it)[1]);
+  return v;
+}
+
+// References out of the page: src/href/action/srcset attributes, url() and
+// @import in tags and style elements, to anything but a fragment or data:.
+// (Escaped text cannot hold a tag: it has no raw '<'.)
+std::vector<std::string> external_refs(const std::string& html) {
+  std::vector<std::string> out;
+  std::string markup;  // every tag, and the content of style elements
+  const std::regex tag(R"(<style[^>]*>[^<]*</style>|<[^>]*>)", std::regex::icase);
+  for (auto it = std::sregex_iterator(html.begin(), html.end(), tag); it != std::sregex_iterator(); ++it)
+    markup += it->str() + "\n";
+  const std::regex ref(R"re((?:src|href|action|srcset)\s*=\s*["']?\s*([^"'\s>]*)|url\(\s*["']?([^)"']*)|@import)re",
+                       std::regex::icase);
+  for (auto it = std::sregex_iterator(markup.begin(), markup.end(), ref); it != std::sregex_iterator(); ++it) {
+    const std::string target = (*it)[1].matched ? (*it)[1].str() : (*it)[2].matched ? (*it)[2].str() : "@import";
+    if (!target.empty() && target[0] == '#') continue;
+    if (target.rfind("data:", 0) == 0) continue;
+    out.push_back(target);
+  }
+  return out;
+}
+
+std::string chromium_program() {
+  for (const char* p : {"chromium", "chromium-browser"})
+    if (std::system(("command -v " + std::string(p) + " >/dev/null 2>&1").c_str()) == 0) return p;
+  return "";
+}
+
+struct BrowserRun {
+  std::string dom, console;   ///< --dump-dom output; the page's console lines (CSP violations included)
+  std::vector<std::string> page_urls;  ///< URLs in the net log other than the browser's own services
+};
+
+// Headless Chromium on `page`. The browser itself talks to Google's update and
+// account services even with background networking off; those hosts are left
+// out of page_urls (the page can name no host: it has no scripts and a CSP of
+// default-src 'none', so any load it attempted would also be a console line).
+BrowserRun browse(const std::string& chromium, const TempDir& tmp, const fs::path& page) {
+  const fs::path dom = tmp.path / "dom.html", log = tmp.path / "chromium.log", net = tmp.path / "net.json";
+  const std::string cmd = chromium +
+                          " --headless --no-sandbox --disable-gpu --enable-logging=stderr --v=0 "
+                          "--disable-background-networking --disable-component-update --disable-sync --no-first-run "
+                          "--disable-default-apps --disable-extensions --user-data-dir=" +
+                          quoted(tmp.path / "profile") + " --log-net-log=" + quoted(net) + " --dump-dom " +
+                          quoted(fs::path("file://" + fs::absolute(page).string())) + " >" + quoted(dom) + " 2>" + quoted(log);
+  REQUIRE(std::system(cmd.c_str()) == 0);
+  BrowserRun r;
+  r.dom = slurp(dom);
+  for (std::string all = slurp(log), line; !all.empty();) {
+    const std::size_t nl = all.find('\n');
+    line = all.substr(0, nl);
+    all = nl == std::string::npos ? "" : all.substr(nl + 1);
+    if (line.find(":CONSOLE") != std::string::npos) r.console += line + "\n";
+  }
+  const std::string n = slurp(net);
+  const std::regex url("\"url\":\"([^\"]*)\"");
+  for (auto it = std::sregex_iterator(n.begin(), n.end(), url); it != std::sregex_iterator(); ++it) {
+    const std::string u = (*it)[1];
+    if (u.rfind("file://", 0) == 0 || u.rfind("data:", 0) == 0) continue;
+    const std::regex own(R"(^https?://[^/]*(google\.com|googleapis\.com|gvt1\.com|gstatic\.com)(:\d+)?/)");
+    if (std::regex_search(u, own)) continue;
+    r.page_urls.push_back(u);
+  }
+  fs::remove_all(tmp.path / "profile");
+  return r;
+}
+
+const char* const kHostile = "<script>alert(\"x\")</script> & 'q' \"<img src=https://evil.example/x>";
+
+}  // namespace
+
+TEST_CASE("report: the test's own check for external references finds them") {
+  CHECK(external_refs("<p>src=https://x</p>").empty());  // text, not an attribute
+  CHECK(external_refs("<a href=\"#gains\">x</a><img src=\"data:image/png;base64,AA\">").empty());
+  CHECK(external_refs("<img src=\"https://x/y.png\">") == std::vector<std::string>{"https://x/y.png"});
+  CHECK(external_refs("<style>body{background:url(http://x/y)}</style>") == std::vector<std::string>{"http://x/y"});
+  CHECK(external_refs("<svg><use xlink:href='//x/y#a'/></svg>").size() == 1);
+}
+
+TEST_CASE("report: html_escape writes every markup character as a reference") {
+  CHECK(ddtune::html_escape("<script>alert(\"x\")</script>") == "&lt;script&gt;alert(&quot;x&quot;)&lt;/script&gt;");
+  CHECK(ddtune::html_escape("a & b 'c'") == "a &amp; b &#39;c&#39;");
+  CHECK(ddtune::html_escape("&amp;") == "&amp;amp;");
+  CHECK(ddtune::html_escape(std::string("x\x01y\n", 4)) == "x\xEF\xBF\xBDy\n");
+  CHECK(ddtune::html_escape("K\xC3\xA9 \t") == "K\xC3\xA9 \t");  // UTF-8 and tabs kept
+}
+
+TEST_CASE("report: a tune + compare study gives a page with every section, checked statically and in Chromium") {
+  TempDir tmp("report_study");
+  // Two short scenarios, one optimiser, small budgets (the staircase of
+  // `compare` runs its steps at the config's own short simulation); one
+  // requirement that passes and one that cannot (RMS error below 1 mm).
+  const fs::path cfg = tmp.write("c.json", R"({"base": "paper", "simulation": {"duration": 1.5, "dt": 0.005}, "tuning": {
+    "scenarios": [{"name": "line", "simulation": {"duration": 1.5, "dt": 0.005},
+                   "target": {"type": "line", "start": [0, 1], "speed": 0.5, "heading": 0},
+                   "terms": {"rms_error": 1, "control_effort": 0.01}},
+                  {"name": "near", "simulation": {"duration": 1.5, "dt": 0.005},
+                   "target": {"type": "stationary", "position": [1, 1]},
+                   "terms": {"rms_error": 1}}],
+    "methods": ["LN_BOBYQA"],
+    "requirements": [{"metric": "rms_error", "limit": 100}, {"metric": "rms_error", "limit": 0.001, "scenario": "near"}]}})");
+  const fs::path study = tmp.path / "study";
+  const auto rt = run_ddtune(tmp, "tune " + quoted(cfg) + " --method LN_BOBYQA --budget 30 --report --out " + quoted(study));
+  REQUIRE_MESSAGE(rt.status == 0, rt.err);
+  REQUIRE(fs::exists(study / "report.html"));
+  // --report is part of the output set: the manifest lists the page.
+  CHECK(slurp(study / ".ddtune-manifest.json").find("\"report.html\"") != std::string::npos);
+  const auto rc = run_ddtune(tmp, "compare " + quoted(cfg) + " --budget 30 --no-plots --report --out " + quoted(study));
+  REQUIRE_MESSAGE(rc.status == 0, rc.err);
+
+  // The page of `compare --report` (figures off with --no-plots) already shows both runs.
+  const std::string first = slurp(study / "report.html");
+  CHECK(first.find("<section id=\"gains\">") != std::string::npos);
+  CHECK(first.find("<section id=\"comparison\">") != std::string::npos);
+  CHECK(first.find("<svg") == std::string::npos);
+
+  // `ddtune report`: deterministic apart from the date; the same folder, the same page.
+  const auto r1 = run_ddtune(tmp, "SOURCE_DATE_EPOCH=0", "report " + quoted(study));
+  REQUIRE_MESSAGE(r1.status == 0, r1.err);
+  const std::string p1 = slurp(study / "report.html");
+  const auto r2 = run_ddtune(tmp, "SOURCE_DATE_EPOCH=0", "report " + quoted(study));
+  REQUIRE(r2.status == 0);
+  CHECK(slurp(study / "report.html") == p1);
+  CHECK(p1.find("1970-01-01 00:00:00 UTC") != std::string::npos);
+  CHECK(p1.find("every one matches its size and hash") != std::string::npos);
+
+  const std::string& html = p1;
+  const bool gnuplot = ddtune::gnuplot_available();
+  const std::vector<std::string> sections = {"problem", "gains", "requirements", "tuning-convergence", "comparison",
+                                             "responses", "provenance"};
+  for (const std::string& id : sections) {
+    CAPTURE(id);
+    CHECK(count(html, "<section id=\"" + id + "\">") == 1);
+  }
+  CHECK(count(html, "<section id=\"staircase\">") == 0);  // no staircase.json: no section, no error
+  CHECK(count(html, "<section id=\"sensitivity\">") == 0);
+  CHECK(html.find("From <code>comparison.json</code>") != std::string::npos);
+  // Self-contained: no scripts, no style sheets or images from elsewhere, nothing but fragments and data: URIs.
+  CHECK(external_refs(html).empty());
+  CHECK(html.find("<script") == std::string::npos);
+  CHECK(html.find("<link") == std::string::npos);
+  CHECK(html.find("default-src 'none'") != std::string::npos);
+  // The figures: tuning convergence, comparison convergence, race, responses.
+  if (gnuplot) {
+    CHECK(count(html, "<svg") == 4);
+    CHECK(count(html, "<figure id=") == 4);
+    CHECK(html.find("class=\"missing\"") == std::string::npos);
+    CHECK(html.find("<title>LN_BOBYQA: ") != std::string::npos);  // hover values on the convergence points
+  } else {
+    MESSAGE("gnuplot is not installed: figures not checked");
+  }
+
+  // The requirements' verdicts are tuning.json's, row for row.
+  const nlohmann::json tj = nlohmann::json::parse(slurp(study / "tuning.json"));
+  std::vector<std::string> expected;
+  for (const auto& r : tj.at("requirements")) expected.push_back(r.at("pass").get<bool>() ? "pass" : "fail");
+  REQUIRE(expected.size() >= 2);
+  CHECK(std::find(expected.begin(), expected.end(), "fail") != expected.end());
+  CHECK(verdicts(html, "requirements-table") == expected);
+
+  // In a browser: every section and figure in the DOM, a silent console, no network.
+  const std::string chromium = chromium_program();
+  if (chromium.empty()) {
+    MESSAGE("chromium is not installed (experiments/setup.sh installs it): browser checks skipped");
+  } else {
+    // First, that the checks can fail: a page with a console error and an external image.
+    const fs::path bad = tmp.write("bad.html",
+                                   "<!DOCTYPE html><html><body><img src=\"http://127.0.0.1:9/x.png\">"
+                                   "<script>console.error('boom')</script></body></html>");
+    const BrowserRun b = browse(chromium, tmp, bad);
+    CHECK(b.console.find("boom") != std::string::npos);
+    CHECK(std::find(b.page_urls.begin(), b.page_urls.end(), "http://127.0.0.1:9/x.png") != b.page_urls.end());
+
+    const BrowserRun r = browse(chromium, tmp, study / "report.html");
+    for (const std::string& id : sections) {
+      CAPTURE(id);
+      CHECK(count(r.dom, "<section id=\"" + id + "\">") == 1);
+    }
+    CHECK(count(r.dom, "<svg") == count(p1, "<svg"));
+    CHECK(count(r.dom, "<figure") == count(p1, "<figure"));
+    CHECK(count(r.dom, "<tr class=\"req ") == count(p1, "<tr class=\"req "));
+    CHECK(verdicts(r.dom, "requirements-table") == expected);
+    CHECK_MESSAGE(r.console.empty(), r.console);
+    CHECK(r.page_urls.empty());
+    for (const auto& u : r.page_urls) MESSAGE("network request: " << u);
+  }
+
+  // Hostile text in the files (edited by hand): escaped on the page, never markup.
+  nlohmann::json edited = tj;
+  edited["method"] = kHostile;
+  edited["problem"]["scenarios"][0]["name"] = kHostile;
+  edited["requirements"][0]["scenario"] = kHostile;
+  edited["warnings"] = {kHostile};
+  nlohmann::json cj = nlohmann::json::parse(slurp(study / "comparison.json"));
+  cj["methods"][1]["method"] = kHostile;
+  cj["best_method"] = kHostile;
+  for (const auto& [name, j] : {std::pair{"tuning.json", &edited}, std::pair{"comparison.json", &cj}}) {
+    std::FILE* f = std::fopen((study / name).c_str(), "w");
+    REQUIRE(f);
+    std::fputs(j->dump(2).c_str(), f);
+    std::fclose(f);
+  }
+  const auto rh = run_ddtune(tmp, "report --no-plots " + quoted(study));
+  REQUIRE_MESSAGE(rh.status == 0, rh.err);
+  const std::string hp = slurp(study / "report.html");
+  CHECK(hp.find("<script") == std::string::npos);
+  CHECK(hp.find("evil.example/x>") == std::string::npos);
+  CHECK(hp.find("&lt;script&gt;alert(&quot;x&quot;)&lt;/script&gt; &amp; &#39;q&#39;") != std::string::npos);
+  CHECK(external_refs(hp).empty());
+  // The manifest (of the last run, compare) no longer matches the edited file, and the page says so.
+  CHECK(hp.find("1 missing or changed since the run</span>: <code>comparison.json</code>") != std::string::npos);
+}
+
+TEST_CASE("report: without gnuplot the page has its tables and says the figures are missing") {
+  TempDir tmp("report_nognuplot");
+  const fs::path study = tmp.path / "s";
+  fs::create_directories(study);
+  tmp.write("s/staircase.json", R"({"steps": [{"sweep": 1, "step": 1, "title": "K1 <b>", "gains_tuned": ["K1"],
+      "criterion": "rms", "accepted": true, "cost_before": 2, "cost_after": 1, "evaluations": 6}],
+      "start_cost": 2, "final_cost": 1, "evaluations": 6,
+      "requirements": [{"metric": "rms_error", "scenario": "all", "limit": 1, "value": 0.5, "margin": 0.5, "pass": true}],
+      "requirements_pass": true})");
+  // PATH without gnuplot (the shell is found by its absolute path).
+  const auto r = run_ddtune(tmp, "PATH=/nonexistent", "report " + quoted(study));
+  REQUIRE_MESSAGE(r.status == 0, r.err);
+  const std::string html = slurp(study / "report.html");
+  CHECK(html.find("<section id=\"staircase\">") != std::string::npos);
+  CHECK(html.find("id=\"figures-missing\"") != std::string::npos);
+  CHECK(html.find("<svg") == std::string::npos);
+  CHECK(html.find("K1 &lt;b&gt;") != std::string::npos);
+  CHECK(verdicts(html, "staircase-requirements-table") == std::vector<std::string>{"pass"});
+  CHECK(html.find("<section id=\"gains\">") == std::string::npos);
+}
+
+TEST_CASE("report: an empty folder, a file or a missing path is exit 2 with one line naming it") {
+  TempDir tmp("report_bad");
+  fs::create_directories(tmp.path / "empty");
+  const fs::path file = tmp.write("file.txt", "x");
+  for (const fs::path& p : {tmp.path / "empty", file, tmp.path / "missing"}) {
+    CAPTURE(p);
+    const auto r = run_ddtune(tmp, "report " + quoted(p));
+    CHECK(r.status == 2);
+    CHECK(count_lines(r.err) == 1);
+    CHECK(r.err.rfind("error: " + p.string() + ": ", 0) == 0);
+    CHECK_FALSE(fs::exists(p / "report.html"));
+  }
+  // A JSON file that does not parse is the file's error, exit 2.
+  fs::create_directories(tmp.path / "broken");
+  tmp.write("broken/tuning.json", "{\"gains\": ");
+  const auto r = run_ddtune(tmp, "report " + quoted(tmp.path / "broken"));
+  CHECK(r.status == 2);
+  CHECK(count_lines(r.err) == 1);
+  CHECK(r.err.find("tuning.json") != std::string::npos);
+}
