@@ -374,6 +374,21 @@ std::string history_rows(const json* h, const json* evaluations, std::vector<std
   return s;
 }
 
+// True if every second column of the rows of `dat` is > 0 (a log y axis fits).
+bool all_positive(const std::string& dat) {
+  std::istringstream in(dat);
+  std::string line;
+  bool any = false;
+  while (std::getline(in, line)) {
+    if (line.empty()) continue;
+    std::istringstream l(line);
+    double x = 0, y = 0;
+    if (!(l >> x >> y) || !(y > 0)) return false;
+    any = true;
+  }
+  return any;
+}
+
 const char* const kColors = "'#1f77b4 #ff7f0e #2ca02c #d62728 #9467bd #8c564b #e377c2 #7f7f7f #bcbd22 #17becf'";
 
 // ---------------------------------------------------------------- sections
@@ -475,6 +490,7 @@ void tuning_sections(Page& pg, const json& t, const std::string& rel, const std:
     std::string line;
     for (std::size_t i = 0; i < hovers.size() && std::getline(in, line); ++i) hv += line + " " + dat_label_long(hovers[i]) + "\n";
     std::string s = "set logscale x\nset xlabel 'cost evaluations'\nset ylabel 'best merit so far'\nset key off\n";
+    if (all_positive(rows)) s += "set logscale y\n";
     s += "plot 'h.dat' using 1:2 with steps lw 2 lc rgb '#1f77b4', "
          "'hv.dat' using 1:2:3 with labels hypertext point pt 7 ps 0.7 lc rgb '#1f77b4'\n";
     pg.body += pg.figures.draw(prefix + "fig-tuning-convergence", "Best merit against cost evaluations (hover a point for its values)",
@@ -531,7 +547,9 @@ void comparison_sections(Page& pg, const json& c) {
   if (blocks > 0) {
     std::string s = "set logscale x\nset key outside right\nset xlabel 'cost evaluations'\n"
                     "set ylabel 'best merit (combined cost) so far'\n";
-    if (std::isfinite(lo) && std::isfinite(start) && lo > 0 && start > lo)
+    if (all_positive(dat))
+      s += "set logscale y\n";
+    else if (std::isfinite(lo) && std::isfinite(start) && lo > 0 && start > lo)
       s += "set yrange [" + fmt(0.95 * lo) + ":" + fmt(1.5 * start) + "]\n";
     s += "array names[" + std::to_string(blocks) + "] = [" + titles + "]\ncolors = " + kColors + "\n";
     s += "plot for [i=0:" + std::to_string(blocks - 1) +
@@ -593,7 +611,7 @@ void comparison_sections(Page& pg, const json& c) {
     pg.body += "<p>Path of the robot under each method's gains on each scenario; the first method (" +
                esc(names.empty() ? "" : names[0]) + ", dotted) holds the start gains.</p>\n";
     const int cols = std::min(panels, 3), rows = (panels + cols - 1) / cols;
-    std::string s = "set datafile separator ','\nset key bottom right font 'Sans,8'\nset size ratio -1\n"
+    std::string s = "set datafile separator ','\nset key bottom right font 'Sans,8'\n"
                     "set xlabel 'x [m]'\nset ylabel 'y [m]'\ncolors = " + std::string(kColors) + "\n";
     s += "set multiplot layout " + std::to_string(rows) + "," + std::to_string(cols) + "\n" + plots + "unset multiplot\n";
     pg.body += pg.figures.draw("fig-responses", "Tuned responses (dashed: target)", 1200, 420 * rows, s, files);
@@ -832,15 +850,17 @@ void paper_section(Page& pg, const std::optional<json>& pe, const std::optional<
     }
   }
   if (cal && cal->is_object()) {
-    std::vector<std::string> cols;
+    // One row per integrator_init fitted, and the paper's reported values.
     json rows = json::object();
-    for (auto it = cal->begin(); it != cal->end(); ++it) {
-      if (!it.value().is_object()) continue;
-      rows[it.key()] = it.value();
-      for (auto f = it.value().begin(); f != it.value().end(); ++f)
-        if (!f.value().is_structured() && std::find(cols.begin(), cols.end(), f.key()) == cols.end()) cols.push_back(f.key());
-    }
-    if (!rows.empty()) pg.body += "<h3>Calibration of KP_tau, KI_tau against the paper's report</h3>\n" + object_table(rows, "integrator_init", cols);
+    for (auto it = cal->begin(); it != cal->end(); ++it)
+      if (it.value().is_object() && (at(it.value(), "KP_tau") || it.key() == "targets"))
+        rows[it.key() == "targets" ? std::string("paper's report (targets)") : it.key()] = it.value();
+    if (!rows.empty())
+      pg.body += "<h3>Calibration of KP_tau, KI_tau against the paper's report</h3>\n" +
+                 object_table(rows, "integrator_init",
+                              {"KP_tau", "KI_tau", "arrival_time", "final_error", "peak_speed", "peak_yaw_rate",
+                               "peak_torque", "misfit"});
+    if (const json* n = at(*cal, "notes"); n && n->is_string()) pg.body += "<p>" + cell(n) + "</p>\n";
   }
   pg.close();
 }

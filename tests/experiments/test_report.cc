@@ -255,6 +255,58 @@ TEST_CASE("report: a tune + compare study gives a page with every section, check
   CHECK(hp.find("1 missing or changed since the run</span>: <code>comparison.json</code>") != std::string::npos);
 }
 
+TEST_CASE("report: staircase and sensitivity --report give their sections, tables matching their JSON") {
+  TempDir tmp("report_sens");
+  const fs::path cfg = tmp.write("c.json", R"({"base": "paper", "simulation": {"duration": 1.5, "dt": 0.005}, "tuning": {
+    "scenarios": [{"name": "line", "simulation": {"duration": 1.5, "dt": 0.005},
+                   "target": {"type": "line", "start": [0, 1], "speed": 0.5, "heading": 0},
+                   "terms": {"rms_error": 1, "control_effort": 0.01}}]},
+    "sensitivity": {"samples": 16, "sweep": {"points": 3}, "sobol": {"base_samples": 16, "bootstrap": 20},
+                    "morris": {"trajectories": 4}}})");
+  const fs::path study = tmp.path / "s";
+  const auto rs = run_ddtune(tmp, "staircase " + quoted(cfg) + " --budget-per-step 4 --max-sweeps 1 --no-plots --report --out " +
+                                      quoted(study));
+  REQUIRE_MESSAGE(rs.status == 0, rs.err);
+  const auto rv = run_ddtune(tmp, "sensitivity " + quoted(cfg) + " --report --out " + quoted(study));
+  REQUIRE_MESSAGE(rv.status == 0, rv.err);
+  const std::string html = slurp(study / "report.html");
+  for (const char* id : {"problem", "staircase", "sensitivity", "provenance"}) {
+    CAPTURE(id);
+    CHECK(count(html, "<section id=\"" + std::string(id) + "\">") == 1);
+  }
+  CHECK(count(html, "<section id=\"gains\">") == 0);
+  CHECK(external_refs(html).empty());
+  if (ddtune::gnuplot_available()) {
+    for (const char* fig : {"fig-staircase", "fig-elasticity", "fig-sweeps", "fig-sobol"}) {
+      CAPTURE(fig);
+      CHECK(html.find("<figure id=\"" + std::string(fig) + "\"><svg") != std::string::npos);
+    }
+  }
+  // The staircase's final verdicts and the Sobol table are those of the files.
+  const nlohmann::json st = nlohmann::json::parse(slurp(study / "staircase.json"));
+  std::vector<std::string> expected;
+  for (const auto& r : st.at("requirements")) expected.push_back(r.at("pass").get<bool>() ? "pass" : "fail");
+  CHECK(verdicts(html, "staircase-requirements-table") == expected);
+  const nlohmann::json sj = nlohmann::json::parse(slurp(study / "sensitivity.json"));
+  const std::size_t t = html.find("<table id=\"sobol-table\">");
+  REQUIRE(t != std::string::npos);
+  const std::string sobol = html.substr(t, html.find("</table>", t) - t);
+  for (const auto& [gain, v] : sj.at("global").at("sobol").at("indices").items()) {
+    char row[128];
+    std::snprintf(row, sizeof row, "<tr><td>%s</td><td>%.3g</td>", gain.c_str(), v.at("first").get<double>());
+    CAPTURE(row);
+    CHECK(sobol.find(row) != std::string::npos);
+  }
+  const std::string chromium = chromium_program();
+  if (!chromium.empty()) {
+    const BrowserRun r = browse(chromium, tmp, study / "report.html");
+    CHECK(count(r.dom, "<svg") == count(html, "<svg"));
+    CHECK(count(r.dom, "<section id=") == count(html, "<section id="));
+    CHECK_MESSAGE(r.console.empty(), r.console);
+    CHECK(r.page_urls.empty());
+  }
+}
+
 TEST_CASE("report: without gnuplot the page has its tables and says the figures are missing") {
   TempDir tmp("report_nognuplot");
   const fs::path study = tmp.path / "s";
