@@ -771,10 +771,30 @@ void sensitivity_section(Page& pg, const json& sj) {
     for (const char* k : {"nominal_cost", "mean", "stddev", "worst", "cvar_alpha", "cvar", "diverged_fraction",
                           "missed_arrival_fraction", "main_driver"})
       if (const json* v = at(r, k)) pg.body += "<tr><td>" + std::string(k) + "</td><td>" + cell(v) + "</td></tr>";
-    if (const json* q = at(r, "quantiles"); q && q->is_object())
+    if (const json* q = at(r, "quantiles"); q && q->is_object()) {
+      std::vector<std::pair<double, std::string>> keys;  // p5, p25, ... in numeric order
       for (auto it = q->begin(); it != q->end(); ++it)
-        pg.body += "<tr><td>" + esc(it.key()) + "</td><td>" + cell(&it.value()) + "</td></tr>";
+        keys.push_back({std::strtod(it.key().c_str() + (it.key().empty() ? 0 : 1), nullptr), it.key()});
+      std::sort(keys.begin(), keys.end());
+      for (const auto& [n, k] : keys)
+        pg.body += "<tr><td>quantile " + esc(k) + "</td><td>" + cell(at(q, k)) + "</td></tr>";
+    }
     pg.body += "</table>\n";
+    std::vector<double> costs;
+    if (const json* cs = at(r, "cost_samples"); cs && cs->is_array())
+      for (const json& c : *cs)
+        if (const auto x = number(&c)) costs.push_back(*x);
+    if (costs.size() >= 2) {
+      const auto [lo, hi] = std::minmax_element(costs.begin(), costs.end());
+      const double w = *hi > *lo ? (*hi - *lo) / 20 : 1;
+      std::string dat;
+      for (double c : costs) dat += fmt(c, "%.10g") + "\n";
+      std::string s = "set style fill solid 0.6\nset key off\nset xlabel 'combined cost'\nset ylabel 'samples'\n";
+      s += "w = " + fmt(w, "%.10g") + "\nlo = " + fmt(*lo, "%.10g") + "\nbin(x) = lo + w * (floor((x - lo) / w) + 0.5)\n";
+      s += "set boxwidth w * 0.9\nplot 'r.dat' using (bin($1)):(1.0) smooth frequency with boxes lc rgb '#9467bd'\n";
+      pg.body += pg.figures.draw("fig-robustness", "Combined cost over the robot-parameter samples", 800, 360, s,
+                                 {{"r.dat", dat}});
+    }
   }
   pg.close();
 }
@@ -821,7 +841,7 @@ void pareto_section(Page& pg, const json& p) {
 
 void paper_section(Page& pg, const std::optional<json>& pe, const std::optional<json>& cal) {
   std::string sources;
-  if (pe) sources = code("paper_experiments.json");
+  if (pe) sources = code("paper_experiments.json") + " (and " + code("NAME/trajectory.csv") + " for the paths)";
   if (cal) sources += (sources.empty() ? "" : " and ") + code("calibration.json");
   pg.open("paper", "The paper's experiments", sources);
   if (pe) {
@@ -847,6 +867,27 @@ void paper_section(Page& pg, const std::optional<json>& pe, const std::optional<
           pg.body += "<tr><td>" + std::string(k) + "</td><td>" + cell(at(v, "arrived")) + "</td><td>" +
                      cell(at(v, "best_final_error"), "%.3g") + "</td></tr>\n";
       pg.body += "</table>\n";
+    }
+  }
+  // Paths of the three experiments, from NAME/trajectory.csv.
+  if (const json* all = pe ? at(*pe, "paper_experiments") : nullptr; all && all->is_object()) {
+    std::vector<std::pair<std::string, std::string>> files;
+    std::string plots;
+    for (auto it = all->begin(); it != all->end(); ++it) {
+      if (!is_safe_name(it.key())) continue;
+      const auto csv = pg.folder.raw(it.key() + "/trajectory.csv", kMaxCsvBytes);
+      if (!csv) continue;
+      const std::string f = "p" + std::to_string(files.size()) + ".csv";
+      files.push_back({f, *csv});
+      plots += "set title " + gp_label(it.key()) + "\nplot " + gp_string(f) +
+               " using 'x_T':'y_T' with lines dt 2 lw 2 lc rgb '#d62728' title 'target', " + gp_string(f) +
+               " using 'x':'y' with lines lw 2 lc rgb '#1f77b4' title 'robot'\n";
+    }
+    if (!files.empty()) {
+      std::string s = "set datafile separator ','\nset key bottom right\nset xlabel 'x [m]'\nset ylabel 'y [m]'\n"
+                      "set multiplot layout 1," + std::to_string(files.size()) + "\n" + plots + "unset multiplot\n";
+      pg.body += pg.figures.draw("fig-paper-paths", "Paths of the paper's experiments (from NAME/trajectory.csv)",
+                                 1200, 420, s, files);
     }
   }
   if (cal && cal->is_object()) {
