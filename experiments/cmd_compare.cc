@@ -2,7 +2,6 @@
 #include <cstdio>
 
 #include "experiments/commands.h"
-#include "experiments/html_report.h"
 #include "experiments/run_limits.h"
 #include "experiments/comparison.h"
 #include "experiments/journal_run.h"
@@ -56,7 +55,7 @@ void register_compare(CLI::App& app, Commands& cmds) {
       Progress progress("compare", 0);
       setup.options.progress = &progress;
       const auto j = run_comparison(cfg, setup, o->out, o->no_plots, "start");
-      if (o->report) write_report(o->out, "--report", ReportOptions{!o->no_plots, ""});
+      if (o->report) write_run_report(o->out, "compare", !o->no_plots);
       out.commit();
       progress.flush();
       for (const auto& m : j.at("methods"))
@@ -108,7 +107,7 @@ void register_compare(CLI::App& app, Commands& cmds) {
                    opt.literal ? "the paper's one pass (literal)" : "guarded sweeps", opt.budget_per_step,
                    opt.budget > 0 ? (", " + std::to_string(opt.budget) + " in all at most").c_str() : "");
       const auto j = write_staircase(cfg, setup, opt, so->out, so->no_plots);
-      if (so->report) write_report(so->out, "--report", ReportOptions{!so->no_plots, ""});
+      if (so->report) write_run_report(so->out, "staircase", !so->no_plots);
       out.commit();
       for (const auto& s : j.at("steps"))
         std::fprintf(stderr, "staircase: sweep %d step %d %-40s cost %.5g -> %.5g\n", s.at("sweep").get<int>(),

@@ -33,6 +33,20 @@ void register_report(CLI::App& app, Commands& cmds) {
   });
 }
 
+void write_run_report(const std::string& out, const char* command, bool figures) {
+  // The run's outputs matter more than their page: a report that fails (a
+  // broken file of an earlier run in the folder, say) is a warning.
+  try {
+    ReportOptions ro;
+    ro.figures = figures;
+    const ReportResult r = write_report(out, "--report", ro);
+    std::fprintf(stderr, "%s: wrote %s/report.html (%zu sections, %d figures)\n", command, out.c_str(), r.sections.size(),
+                 r.figures);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: warning: report.html not written: %s\n", command, e.what());
+  }
+}
+
 void add_report_flag(CLI::App* sub, bool& report) {
   sub->add_flag("--report", report,
                 "also write report.html into --out (as `ddtune report` would), published with the other outputs");

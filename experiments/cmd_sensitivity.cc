@@ -2,7 +2,6 @@
 #include <cstdio>
 
 #include "experiments/commands.h"
-#include "experiments/html_report.h"
 #include "experiments/journal_run.h"
 #include "experiments/output.h"
 #include "experiments/output_set.h"
@@ -45,7 +44,7 @@ void register_sensitivity(CLI::App& app, Commands& cmds) {
       std::fprintf(stderr, "sensitivity: local, sweeps, %ld Monte Carlo samples, Sobol (%ld base samples), Morris\n",
                    so.samples, so.sobol.base_samples);
       run_sensitivity(setup, so, g, o->out, o->plots);
-      if (o->report) write_report(o->out, "--report");
+      if (o->report) write_run_report(o->out, "sensitivity", true);
       out.commit();
       std::fprintf(stderr, "sensitivity: wrote %s/sensitivity.json\n", o->out.c_str());
       return 0;

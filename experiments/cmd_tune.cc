@@ -2,7 +2,6 @@
 #include <cstdio>
 
 #include "experiments/commands.h"
-#include "experiments/html_report.h"
 #include "experiments/journal_run.h"
 #include "experiments/output.h"
 #include "experiments/output_set.h"
@@ -107,7 +106,7 @@ int run_tune(const Opts& o) {
   j["problem"] = problem_to_json(setup.problem);
   out.write("tuning.json", j.dump(2) + "\n");
   out.write("tuned_config.json", tuned_config_json(cfg, setup.problem, s.gains).dump(2) + "\n");
-  if (o.report) write_report(o.out, "--report");
+  if (o.report) write_run_report(o.out, "tune", true);
   out.commit();
 
   std::fprintf(stderr, "tune: %ld evaluations in %.1f s\n", s.evaluations, s.wall_time_s);

@@ -28,6 +28,8 @@ void register_report(CLI::App& app, Commands& cmds);
 
 /// --report: also write report.html into --out before the output set is committed.
 void add_report_flag(CLI::App* sub, bool& report);
+/// For --report: write_report(out) into the open output set; a failure is a warning on stderr.
+void write_run_report(const std::string& out, const char* command, bool figures);
 
 /// --budget and --seed (and --method when `method` is true) into `o`, the same
 /// for tune, compare and staircase.

@@ -127,8 +127,11 @@ std::string read_prefix(const fs::path& p, std::size_t max) {
   std::ifstream in(p, std::ios::binary);
   std::string s;
   char buf[65536];
-  while (s.size() < max && in.read(buf, static_cast<std::streamsize>(std::min(sizeof buf, max - s.size()))), in.gcount() > 0)
+  while (s.size() < max) {
+    in.read(buf, static_cast<std::streamsize>(std::min(sizeof buf, max - s.size())));
+    if (in.gcount() <= 0) break;
     s.append(buf, static_cast<std::size_t>(in.gcount()));
+  }
   return s;
 }
 
@@ -173,6 +176,16 @@ class Folder {
     if (ec || size > max) return std::nullopt;
     std::string s = read_prefix(path(rel), max);
     read_.push_back({rel, s.size(), fnv1a64_hex(s)});
+    return s;
+  }
+  // The first line of a file (at most 4 KiB), recorded with the file's size and no hash.
+  std::optional<std::string> first_line(const std::string& rel) {
+    if (!has(rel)) return std::nullopt;
+    std::error_code ec;
+    const auto size = fs::file_size(path(rel), ec);
+    std::string s = read_prefix(path(rel), 4096);
+    s = s.substr(0, s.find('\n'));
+    read_.push_back({rel, ec ? 0 : static_cast<std::size_t>(size), "(first line only)"});
     return s;
   }
   struct Read {
@@ -923,10 +936,9 @@ void provenance_section(Page& pg, const std::string& date, bool in_set, const st
         pg.body += "<tr><td>" + esc(text(at(r, "_source"))) + ": " + k + "</td><td>" + cell(v) + "</td></tr>";
   }
   pg.body += "</table>\n";
-  if (const auto j = f.raw(".ddtune-journal", std::size_t{1} << 40)) {
-    const std::string line = j->substr(0, std::min(j->find('\n'), std::size_t{2000}));
+  if (const auto line = f.first_line(".ddtune-journal")) {
     pg.body += "<p>Journal header (ddtune version, command, config hash, method, budget, seed, problem fingerprint):</p>"
-               "<pre>" + esc(line) + "</pre>\n";
+               "<pre>" + esc(*line) + "</pre>\n";
   }
   if (in_set) {
     pg.body += "<p>This page is part of the output set it reports on; " + code(OutputSet::kManifest) +
@@ -963,7 +975,8 @@ void provenance_section(Page& pg, const std::string& date, bool in_set, const st
   }
   pg.body += "<h3>Files this page comes from</h3>\n<table><tr><th>file</th><th>bytes</th><th>FNV-1a 64</th></tr>\n";
   for (const auto& r : f.files_read())
-    pg.body += "<tr><td>" + code(r.rel) + "</td><td>" + std::to_string(r.size) + "</td><td><code>" + r.hash + "</code></td></tr>\n";
+    pg.body += "<tr><td>" + code(r.rel) + "</td><td>" + std::to_string(r.size) + "</td><td><code>" + esc(r.hash) +
+               "</code></td></tr>\n";
   pg.body += "</table>\n";
   pg.close();
 }
@@ -1053,7 +1066,9 @@ ReportResult build_report(const fs::path& dir, const std::string& option, const 
   provenance_section(pg, date, in_set, run_ptrs);
 
   ReportResult res;
-  const std::string name = fs::absolute(dir).lexically_normal().filename().string();
+  fs::path abs = fs::absolute(dir).lexically_normal();
+  if (abs.filename().empty()) abs = abs.parent_path();  // "study/"
+  const std::string name = abs.filename().string();
   std::string h = "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
                   "<meta http-equiv=\"Content-Security-Policy\" content=\"default-src 'none'; style-src 'unsafe-inline'; "
                   "img-src data:\">\n<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"

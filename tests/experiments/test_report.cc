@@ -347,4 +347,15 @@ TEST_CASE("report: an empty folder, a file or a missing path is exit 2 with one 
   CHECK(r.status == 2);
   CHECK(count_lines(r.err) == 1);
   CHECK(r.err.find("tuning.json") != std::string::npos);
+
+  // With --report, such a file of an earlier run costs the page, not the run's outputs.
+  const fs::path cfg = tmp.write("c.json", R"({"base": "paper", "simulation": {"duration": 1, "dt": 0.005}, "tuning": {
+    "scenarios": [{"name": "line", "simulation": {"duration": 1, "dt": 0.005},
+                   "target": {"type": "line", "start": [0, 1], "speed": 0.5, "heading": 0}, "terms": {"rms_error": 1}}]}})");
+  const auto rs = run_ddtune(tmp, "staircase " + quoted(cfg) + " --budget-per-step 4 --max-sweeps 1 --no-plots --report --out " +
+                                      quoted(tmp.path / "broken"));
+  CHECK(rs.status == 0);
+  CHECK(rs.err.find("staircase: warning: report.html not written: ") != std::string::npos);
+  CHECK(fs::exists(tmp.path / "broken" / "staircase.json"));
+  CHECK_FALSE(fs::exists(tmp.path / "broken" / "report.html"));
 }
