@@ -328,6 +328,29 @@ TEST_CASE("report: without gnuplot the page has its tables and says the figures 
   CHECK(html.find("<section id=\"gains\">") == std::string::npos);
 }
 
+TEST_CASE("report: a pareto.json front is a table and a scatter with hover values; another shape is a note") {
+  TempDir tmp("report_pareto");
+  const fs::path study = tmp.path / "p";
+  fs::create_directories(study);
+  tmp.write("p/pareto.json", R"({"front": [{"tracking": 1.5, "effort": 3, "name": "<i>a</i>"},
+                                          {"tracking": 2, "effort": 2, "name": "b"},
+                                          {"tracking": 3, "effort": 1.25, "name": "c"}]})");
+  const auto r = run_ddtune(tmp, "report " + quoted(study));
+  REQUIRE_MESSAGE(r.status == 0, r.err);
+  const std::string html = slurp(study / "report.html");
+  CHECK(html.find("<section id=\"pareto\">") != std::string::npos);
+  CHECK(count(html, "<tr><td>") >= 3);
+  CHECK(html.find("<td>&lt;i&gt;a&lt;/i&gt;</td>") != std::string::npos);
+  if (ddtune::gnuplot_available()) {
+    CHECK(html.find("<figure id=\"fig-pareto\"><svg") != std::string::npos);
+    CHECK(html.find("<title>effort 1.25, name") == std::string::npos);  // only numbers are hovered
+    CHECK(html.find("<title>effort 1.25, tracking 3</title>") != std::string::npos);
+  }
+  tmp.write("p/pareto.json", R"({"points": 3})");
+  REQUIRE(run_ddtune(tmp, "report " + quoted(study)).status == 0);
+  CHECK(slurp(study / "report.html").find("holds no <code>front</code> array") != std::string::npos);
+}
+
 TEST_CASE("report: an empty folder, a file or a missing path is exit 2 with one line naming it") {
   TempDir tmp("report_bad");
   fs::create_directories(tmp.path / "empty");
