@@ -100,7 +100,9 @@ BrowserRun browse(const std::string& chromium, const TempDir& tmp, const fs::pat
   const std::regex url("\"url\":\"([^\"]*)\"");
   for (auto it = std::sregex_iterator(n.begin(), n.end(), url); it != std::sregex_iterator(); ++it) {
     const std::string u = (*it)[1];
-    if (u.rfind("file://", 0) == 0 || u.rfind("data:", 0) == 0) continue;
+    // Network schemes only (file:, data:, chrome: and the like fetch nothing from elsewhere).
+    const std::regex network(R"(^(https?|wss?|ftp):)", std::regex::icase);
+    if (!std::regex_search(u, network)) continue;
     const std::regex own(R"(^https?://[^/]*(google\.com|googleapis\.com|gvt1\.com|gstatic\.com)(:\d+)?/)");
     if (std::regex_search(u, own)) continue;
     r.page_urls.push_back(u);
@@ -134,11 +136,11 @@ TEST_CASE("report: a tune + compare study gives a page with every section, check
   // Two short scenarios, one optimiser, small budgets (the staircase of
   // `compare` runs its steps at the config's own short simulation); one
   // requirement that passes and one that cannot (RMS error below 1 mm).
-  const fs::path cfg = tmp.write("c.json", R"({"base": "paper", "simulation": {"duration": 1.5, "dt": 0.005}, "tuning": {
-    "scenarios": [{"name": "line", "simulation": {"duration": 1.5, "dt": 0.005},
+  const fs::path cfg = tmp.write("c.json", R"({"base": "paper", "simulation": {"duration": 1, "dt": 0.01}, "tuning": {
+    "scenarios": [{"name": "line", "simulation": {"duration": 1, "dt": 0.01},
                    "target": {"type": "line", "start": [0, 1], "speed": 0.5, "heading": 0},
                    "terms": {"rms_error": 1, "control_effort": 0.01}},
-                  {"name": "near", "simulation": {"duration": 1.5, "dt": 0.005},
+                  {"name": "near", "simulation": {"duration": 1, "dt": 0.01},
                    "target": {"type": "stationary", "position": [1, 1]},
                    "terms": {"rms_error": 1}}],
     "methods": ["LN_BOBYQA"],
