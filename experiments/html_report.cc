@@ -356,9 +356,13 @@ std::string requirements_html(const json* reqs, const std::string& table_id) {
   for (const json& r : *reqs) {
     const json* p = at(r, "pass");
     const std::string verdict = p && p->is_boolean() ? (p->get<bool>() ? "pass" : "fail") : "unknown";
+    // margin: (limit - value) / limit, the fraction of the limit to spare; limit - value for a zero limit.
+    std::string margin = "-";
+    if (const auto m = number(at(r, "margin")))
+      margin = number(at(r, "limit")).value_or(0) == 0 ? fmt(*m, "%+.3g") : fmt(100 * *m, "%+.3g") + " %";
     s += "<tr class=\"req " + verdict + "\"><td>" + cell(at(r, "metric")) + "</td><td>" + cell(at(r, "scenario")) +
-         "</td><td>" + cell(at(r, "limit")) + "</td><td>" + cell(at(r, "value")) + "</td><td>" +
-         cell(at(r, "margin"), "%.3g") + "</td><td class=\"verdict\">" + verdict + "</td></tr>\n";
+         "</td><td>" + cell(at(r, "limit")) + "</td><td>" + cell(at(r, "value")) + "</td><td>" + margin +
+         "</td><td class=\"verdict\">" + verdict + "</td></tr>\n";
   }
   return s + "</table>\n";
 }
@@ -488,7 +492,8 @@ void tuning_sections(Page& pg, const json& t, const std::string& rel, const std:
   const json* pass = at(t, "requirements_pass");
   pg.body += "<p>Requirements: <span class=\"" +
              std::string(pass && pass->is_boolean() && pass->get<bool>() ? "pass\">all pass" : "fail\">not all pass") +
-             "</span>; margin is limit minus value, in the metric's unit, negative when the requirement fails.</p>\n";
+             "</span>; the margin is the fraction of the limit to spare, (limit - value) / limit (limit - value for a zero "
+             "limit), negative when the requirement fails.</p>\n";
   pg.body += requirements_html(at(t, "requirements"), prefix + "requirements-table");
   pg.close();
 
