@@ -410,15 +410,16 @@ const char* const kColors = "'#1f77b4 #ff7f0e #2ca02c #d62728 #9467bd #8c564b #e
 
 // ---------------------------------------------------------------- sections
 
-void problem_section(Page& pg, const std::optional<json>& tuned_config, const json* problem, const std::string& source) {
+void problem_section(Page& pg, const json* tuned_config, const std::string& robot_source, const json* problem,
+                     const std::string& source) {
   std::string sources;
-  if (tuned_config) sources = code("tuned_config.json");
+  if (tuned_config) sources = robot_source;
   if (problem) sources += (sources.empty() ? "" : " and ") + code(source) + " (" + code("problem") + ")";
   pg.open("problem", "Robot and problem", sources);
   if (tuned_config) {
-    if (const json* d = at(*tuned_config, "description")) pg.body += "<p>" + cell(d) + "</p>\n";
+    if (const json* d = at(tuned_config, "description")) pg.body += "<p>" + cell(d) + "</p>\n";
     for (const char* part : {"robot", "motor"}) {
-      const json* r = at(*tuned_config, part);
+      const json* r = at(tuned_config, part);
       if (!r || !r->is_object()) continue;
       pg.body += "<h3>" + std::string(part) + "</h3>\n<table class=\"kv\">";
       for (auto it = r->begin(); it != r->end(); ++it)
@@ -1047,7 +1048,15 @@ ReportResult build_report(const fs::path& dir, const std::string& option, const 
       problem = at(**j, "problem");
       problem_source = name;
     }
-  if (tuned_config || problem) problem_section(pg, tuned_config, problem, problem_source);
+  // The robot: tuned_config.json, else (a reproduce folder) the paper experiments' config.
+  const json* robot = tuned_config ? &*tuned_config : nullptr;
+  std::string robot_source = code("tuned_config.json");
+  if (!robot && paper)
+    if (const json* c = at(at(at(*paper, "paper_experiments"), "fixed_target"), "config"); c && c->is_object()) {
+      robot = c;
+      robot_source = code("paper_experiments.json") + " (" + code("paper_experiments.fixed_target.config") + ")";
+    }
+  if (robot || problem) problem_section(pg, robot, robot_source, problem, problem_source);
   if (tuning) tuning_sections(pg, *tuning, "tuning.json", "", "");
   if (comparison) comparison_sections(pg, *comparison);
   if (staircase) staircase_section(pg, *staircase);
