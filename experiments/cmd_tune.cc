@@ -25,6 +25,7 @@ struct Opts {
   long robust_samples = 8;
   std::string robust_objective = "mean";
   std::optional<double> rate;  ///< --rate: tune with the controller sampled at this rate [Hz]
+  bool report = false;
 };
 
 /// The controller rates `tune` checks its gains at after tuning (as `ddtune
@@ -154,6 +155,7 @@ int run_tune(const Opts& o) {
     tc["controller"]["period"] = 1.0 / *o.rate;
   }
   out.write("tuned_config.json", tc.dump(2) + "\n");
+  if (o.report) write_run_report(o.out, "tune", true);
   out.commit();
 
   std::fprintf(stderr, "tune: %ld evaluations in %.1f s\n", s.evaluations, s.wall_time_s);
@@ -209,6 +211,7 @@ void register_tune(CLI::App& app, Commands& cmds) {
       "--rate", [o](const double& v) { o->rate = v; },
       "tune for a controller sampled at this rate in Hz (zero-order hold, as firmware runs it); its period must be a "
       "whole multiple of each scenario's dt. Default: the configured controller (continuous unless set)");
+  add_report_flag(sub, o->report);
   sub->callback([&cmds, o] { cmds.run = [o] { return run_tune(*o); }; });
 }
 

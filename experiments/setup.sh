@@ -2,20 +2,30 @@
 # Installs the Debian packages ddtune needs (only those missing), then configures
 # and builds Release into build/. Run from the repository root, as root (or with
 # sudo available). Used by both README commands and by .ci/run.
+#
+#   bash experiments/setup.sh            the tool: build/ddtune and the test binary
+#   bash experiments/setup.sh --checks   also what the whole test suite needs (the
+#                                        README's test command and CI): clang with
+#                                        its libFuzzer, sanitizer and OpenMP runtimes
+#                                        for the CTest entries `fuzz` (tests/fuzz/run.sh)
+#                                        and `sanitize` (tests/sanitize/run.sh), and
+#                                        chromium for the test that opens `ddtune
+#                                        report`'s page in a headless browser. The
+#                                        ddtune program itself never needs a browser.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
+checks=OFF
+case "${1:-}" in
+  "") ;;
+  --checks) checks=ON ;;
+  *) echo "setup: unknown option '$1' (only --checks)" >&2; exit 2 ;;
+esac
+# DDTUNE_CI_EXTRA=ON in the environment is the same as --checks (older scripts).
+[ "${DDTUNE_CI_EXTRA:-}" = ON ] && checks=ON
+
 packages=(cmake g++ make libeigen3-dev libnlopt-cxx-dev libceres-dev nlohmann-json3-dev doctest-dev libcli11-dev gnuplot-nox)
-# DDTUNE_CI_EXTRA=ON in the environment also registers the fuzzers
-# (tests/fuzz/run.sh: clang, its libFuzzer and sanitizer runtimes, and its
-# OpenMP) and the ASan/UBSan test suite (tests/sanitize/run.sh) as the CTest
-# entries fuzz and sanitize. Off in CI for now: the sanitizer suite has not yet
-# had a complete run within CI's time (README, "Fuzzing and sanitizers").
-ci_extra=OFF
-if [ "${DDTUNE_CI_EXTRA:-}" = ON ]; then
-  ci_extra=ON
-  packages+=(clang libclang-rt-dev libomp-dev)
-fi
+[ "$checks" = ON ] && packages+=(clang libclang-rt-dev libomp-dev chromium)
 missing=()
 for p in "${packages[@]}"; do
   dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
@@ -28,5 +38,5 @@ if ((${#missing[@]})); then
   DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
 
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DDDTUNE_CI_EXTRA="$ci_extra" >/dev/null
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DDDTUNE_CI_EXTRA="$checks" >/dev/null
 cmake --build build -j"$(nproc)"
