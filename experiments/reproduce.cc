@@ -332,7 +332,9 @@ int run_reproduce(const ReproduceOptions& o) {
             "report` (docs/REPORT.md); a screenshot: [report.png](report.png) (README, \"ddtune report\").\n";
   write_file_atomic(out / "README.md", readme);
   progress("report: %s", (out / "report.html").string().c_str());
-  const ReportResult report = write_report(out, "--out", ReportOptions{!o.no_plots, ""});
+  const ReportResult report = write_report(
+      out, "--out",
+      ReportOptions{!o.no_plots, "by ddtune reproduce (no date, so that results/ changes only when its numbers do)"});
   progress("report: %zu sections, %d figures", report.sections.size(), report.figures);
   set.commit();
   progress("done: %s", (out / "README.md").string().c_str());

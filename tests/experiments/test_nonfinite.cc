@@ -68,7 +68,9 @@ TEST_CASE("rollout: non-finite controller outputs end the run as diverged; no ba
     const Metrics m = simulate_metrics(cfg.scenario, cfg.gains);
     CHECK(m.diverged);
     const json j = metrics_to_json(m);
-    for (const auto& [key, v] : j.items()) {
+    for (const auto& item : j.items()) {
+      const std::string key = item.key();
+      const json& v = item.value();
       CAPTURE(key);
       CHECK((v.is_null() || v.is_boolean() || (v.is_number() && std::isfinite(v.get<double>()))));
     }

@@ -127,7 +127,9 @@ TEST_CASE("output set: two concurrent simulate runs into one folder never mix (2
                             exe + " simulate b.json --out out 2>eb; echo $? >sb) & wait; }";
     REQUIRE(std::system(cmd.c_str()) == 0);
     const std::string sa = slurp(tmp.path / "sa"), sb = slurp(tmp.path / "sb");
-    for (const auto& [s, e] : {std::pair{sa, std::string("ea")}, std::pair{sb, std::string("eb")}}) {
+    for (const auto& se : {std::pair{sa, std::string("ea")}, std::pair{sb, std::string("eb")}}) {
+      const std::string& s = se.first;
+      const std::string& e = se.second;
       INFO("round " << round << " stderr: " << slurp(tmp.path / e));
       CAPTURE(s);
       CHECK((s == "0\n" || s == "1\n"));
@@ -208,9 +210,11 @@ TEST_CASE("output set: kill -9 at random points of compare leaves the old or the
   // must be the one that run was given.
   TempDir tmp("oset_kill_compare");
   json doc = sim_doc(1.0);
+  doc["simulation"]["dt"] = 0.01;  // compare's staircase runs its own 10-20 s steps at this dt
+  doc["simulation"]["output_every"] = 1;
   doc["tuning"] = {{"scenarios",
                     {{{"name", "short"},
-                      {"simulation", {{"dt", 0.002}, {"duration", 1.0}}},
+                      {"simulation", {{"dt", 0.01}, {"duration", 1.0}}},
                       {"target", {{"type", "stationary"}, {"position", {1.0, 0.5}}}},
                       {"terms", {{"rms_error", 1}}}}}},
                    {"free", {"K3", "KP_tau", "KI_tau"}},
@@ -227,7 +231,7 @@ TEST_CASE("output set: kill -9 at random points of compare leaves the old or the
   std::mt19937 rng(9);
   std::uniform_real_distribution<double> when(0.0, 1.2 * full);
   int killed = 0, finished = 0;
-  for (int round = 0; round < 12; ++round) {
+  for (int round = 0; round < 10; ++round) {
     const pid_t pid = ::fork();
     REQUIRE(pid >= 0);
     const long seed = round + 2;

@@ -293,7 +293,9 @@ TEST_CASE("report: staircase and sensitivity --report give their sections, table
   const std::size_t t = html.find("<table id=\"sobol-table\">");
   REQUIRE(t != std::string::npos);
   const std::string sobol = html.substr(t, html.find("</table>", t) - t);
-  for (const auto& [gain, v] : sj.at("global").at("sobol").at("indices").items()) {
+  for (const auto& item : sj.at("global").at("sobol").at("indices").items()) {
+    const std::string gain = item.key();
+    const auto& v = item.value();
     char row[128];
     std::snprintf(row, sizeof row, "<tr><td>%s</td><td>%.3g</td>", gain.c_str(), v.at("first").get<double>());
     CAPTURE(row);

@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
-# Builds the test suite with g++, AddressSanitizer and UBSan (DDTUNE_SANITIZE)
+# Builds the test suite with clang++ (DDTUNE_SANITIZE_CXX, e.g. g++), AddressSanitizer and UBSan (DDTUNE_SANITIZE)
 # into build-asan/ and runs its CTest entries there. Release flags as in the
 # normal build, so the tuner tests stay fast enough. Run from anywhere;
 # README, "Fuzzing and sanitizers".
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-cmake -S . -B build-asan -DCMAKE_CXX_COMPILER="${DDTUNE_SANITIZE_CXX:-g++}" -DCMAKE_BUILD_TYPE=Release \
+cmake -S . -B build-asan -DCMAKE_CXX_COMPILER="${DDTUNE_SANITIZE_CXX:-clang++}" -DCMAKE_BUILD_TYPE=Release \
   -DDDTUNE_SANITIZE=ON -DDDTUNE_FUZZ=OFF -DDDTUNE_CI_EXTRA=OFF >/dev/null
 start=$(date +%s)
 cmake --build build-asan -j2
