@@ -113,12 +113,12 @@ GeneratedCode generate_c_controller(const ControllerExport& e) {
   h += "#ifndef " + P + "_H\n#define " + P + "_H\n\n";
   h += "#ifdef __cplusplus\nextern \"C\" {\n#endif\n\n";
   h += "/* Tuned gains (MODEL.md section 6). */\n";
-  h += def("K1", c_double(g.K1), "distance gain [V/m]");
+  h += def("K1", c_double(g.K1), "weight of the distance term [1/m]");
   h += def("K2", c_double(g.K2), "heading weight in the proportional term [m/rad]");
-  h += def("K3", c_double(g.K3), "derivative gain [V s/m]");
+  h += def("K3", c_double(g.K3), "weight of the derivative term [s/m]");
   h += def("K4", c_double(g.K4), "heading weight in the derivative term [m/rad]");
-  h += def("KP_TAU", c_double(g.KP_tau), "PI proportional gain [-]");
-  h += def("KI_TAU", c_double(g.KI_tau), "PI integral gain [1/s]");
+  h += def("KP_TAU", c_double(g.KP_tau), "PI proportional gain, V per unit of Err [V]");
+  h += def("KI_TAU", c_double(g.KI_tau), "PI integral gain [V/s]");
   h += def("K1K2", c_double(g.K1 * g.K2), "K1 K2, as ddtune forms it");
   h += def("K3K4", c_double(g.K3 * g.K4), "K3 K4, as ddtune forms it");
   h += "/* Limits and options. */\n";

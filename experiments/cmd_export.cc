@@ -65,7 +65,19 @@ int run_export(const Opts& o) {
   const Config cfg = load_tuning_config(o.config);
   const TuningSetup setup = parse_tuning(cfg);
   const Gains g = o.gains.empty() ? cfg.gains : gains_from_tuning_json(o.gains, cfg.gains);
-  if (!is_c_prefix(o.prefix)) throw ConfigError("--prefix", "must match [a-z_][a-z0-9_]{0,39}, not \"" + o.prefix + "\"");
+  if (!is_c_prefix(o.prefix) || o.prefix[0] == '_')
+    throw ConfigError("--prefix", "must match [a-z][a-z0-9_]{0,39}, not \"" + o.prefix + "\"");
+  // The export's own files, and the C standard library's headers (a generated
+  // math.h beside the code would shadow <math.h> on the include path).
+  for (const char* taken : {"export_report", "rate_check", "assert", "complex", "ctype", "errno", "fenv", "float",
+                            "inttypes", "iso646", "limits", "locale", "math", "setjmp", "signal", "stdalign",
+                            "stdarg", "stdatomic", "stdbool", "stddef", "stdint", "stdio", "stdlib", "stdnoreturn",
+                            "string", "tgmath", "threads", "time", "uchar", "wchar", "wctype"})
+    if (o.prefix == taken)
+      throw ConfigError("--prefix", "\"" + o.prefix + "\" is taken: " +
+                                        (o.prefix == "export_report" || o.prefix == "rate_check"
+                                             ? "export writes a file of that name"
+                                             : "it is a C standard header's name"));
   if (!is_ros_node_name(o.node_name))
     throw ConfigError("--node-name", "must be a ROS 2 node name ([A-Za-z_][A-Za-z0-9_]*, optionally /namespace/ "
                                      "before it) or /**, not \"" + o.node_name + "\"");
@@ -199,7 +211,7 @@ void register_export(CLI::App& app, Commands& cmds) {
   sub->add_option("--rates", o->rates, "rates of the rate check [Hz], comma-separated (--rate is added)")
       ->capture_default_str();
   sub->add_option("--node-name", o->node_name, "ROS 2 node name, the top key of PREFIX.yaml")->capture_default_str();
-  sub->add_option("--prefix", o->prefix, "file name stem and C identifier prefix, [a-z_][a-z0-9_]{0,39}")
+  sub->add_option("--prefix", o->prefix, "file name stem and C identifier prefix, [a-z][a-z0-9_]{0,39}, not a C standard header's name")
       ->capture_default_str();
   sub->add_option("--date", o->date,
                   "date YYYY-MM-DD written into the files (default: SOURCE_DATE_EPOCH's UTC date, else today's)");

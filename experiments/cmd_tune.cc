@@ -110,7 +110,6 @@ int run_tune(const Opts& o) {
   // loop than the robot's firmware runs (docs/DEPLOY.md).
   std::vector<double> rates;
   for (double r : kCheckRates) {
-    if (o.rate && r == *o.rate) continue;
     try {
       (void)sampled_problem(setup.problem, r, "--rate");
       rates.push_back(r);

@@ -158,9 +158,19 @@ class Folder {
     if (fs::is_regular_file(staged, ec)) return staged;
     return dir_ / rel;
   }
+  // True for a regular file (or a link to one); absent is false; anything else
+  // of that name (a folder, a FIFO, a device, a dangling or looping link) is an
+  // error naming it, not a section silently left out.
   bool has(const std::string& rel) const {
     std::error_code ec;
-    return fs::is_regular_file(path(rel), ec);
+    const fs::path p = path(rel);
+    if (fs::is_regular_file(p, ec)) return true;
+    std::error_code el;
+    const fs::file_status link = fs::symlink_status(p, el);
+    if (el || link.type() == fs::file_type::not_found) return false;
+    throw ConfigError(p.string(), link.type() == fs::file_type::symlink
+                                      ? "a symbolic link that does not lead to a regular file"
+                                      : "not a regular file");
   }
   std::optional<json> read(const std::string& rel) {
     if (!has(rel)) return std::nullopt;

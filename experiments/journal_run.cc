@@ -22,7 +22,7 @@ std::string journal_header(const std::string& command, const Config& cfg, const 
 
 CommandJournal::CommandJournal(const std::filesystem::path& out, const std::string& command, const Config& cfg,
                                const TuningSetup& setup, bool resume, const std::string& extra)
-    : command_(command) {
+    : command_(command), resume_(resume) {
   try {
     journal_ = std::make_unique<Journal>(out / Journal::kFileName, journal_header(command, cfg, setup, extra), resume);
   } catch (const JournalError& e) {
@@ -37,7 +37,7 @@ CommandJournal::CommandJournal(const std::filesystem::path& out, const std::stri
 
 CommandJournal::~CommandJournal() {
   scope_.reset();
-  if (journal_ && journal_->hits() > 0)
+  if (journal_ && resume_)
     std::fprintf(stderr, "%s: journal: %ld evaluations replayed, %ld new\n", command_.c_str(), journal_->hits(),
                  journal_->appended());
 }

@@ -37,6 +37,7 @@ class CommandJournal {
   std::unique_ptr<Journal> journal_;
   std::unique_ptr<JournalScope> scope_;
   std::string command_;
+  bool resume_ = false;  ///< say at the end how much was replayed
 };
 
 /// The header text of a command's journal (see above).

@@ -63,6 +63,8 @@ std::vector<double> parse_rates(const std::string& text, const std::string& opti
 TuningProblem sampled_problem(const TuningProblem& p, double rate_hz, const std::string& option) {
   TuningProblem q = p;
   const double period = 1.0 / rate_hz;
+  if (!std::isfinite(period))
+    throw ConfigError(option, "rate " + fmt(rate_hz) + " Hz is too low: its period 1 / rate is not a finite number");
   for (CostScenario& cs : q.scenarios) {
     cs.scenario.controller.mode = ControllerMode::kSampled;
     cs.scenario.controller.period = period;
@@ -102,8 +104,12 @@ ordered_json rate_point_to_json(const RatePoint& r, const TuningProblem& p) {
   if (r.rate_hz) {
     j["rate_hz"] = *r.rate_hz;
     j["period_s"] = 1.0 / *r.rate_hz;
+  } else if (!p.scenarios.empty() && p.scenarios.front().scenario.controller.mode == ControllerMode::kSampled) {
+    j["mode"] = "sampled";  // as configured
+    j["rate_hz"] = 1.0 / p.scenarios.front().scenario.controller.period;
+    j["period_s"] = p.scenarios.front().scenario.controller.period;
   } else {
-    j["mode"] = "as configured";
+    j["mode"] = "continuous";  // as configured
   }
   j["cost"] = r.eval.cost;
   j["diverged"] = r.eval.diverged;

@@ -440,6 +440,11 @@ TEST_CASE("export and rate-check: bad options exit 2 with one line naming the op
   check_bad(run_ddtune(tmp, "export " + c + " --rates 1000,1000" + o), "error: --rates: rate 1000 Hz is given twice", out);
   check_bad(run_ddtune(tmp, "export " + c + " --node-name 'my node'" + o), "error: --node-name: must be a ROS 2 node name", out);
   check_bad(run_ddtune(tmp, "export " + c + " --prefix Ctl" + o), "error: --prefix: must match", out);
+  check_bad(run_ddtune(tmp, "export " + c + " --prefix _ctl" + o), "error: --prefix: must match", out);
+  check_bad(run_ddtune(tmp, "export " + c + " --prefix math" + o), "error: --prefix: \"math\" is taken: it is a C standard header's name", out);
+  check_bad(run_ddtune(tmp, "export " + c + " --prefix export_report" + o), "error: --prefix: \"export_report\" is taken: export writes", out);
+  check_bad(run_ddtune(tmp, "export " + c + " --prefix rate_check" + o), "error: --prefix: \"rate_check\" is taken", out);
+  check_bad(run_ddtune(tmp, "export " + c + " --rate 1e-320" + o), "error: --rate: rate 1e-320 Hz is too low", out);
   check_bad(run_ddtune(tmp, "export " + c + " --date 2026-13-01" + o), "error: --date: must be a date", out);
   check_bad(run_ddtune(tmp, "rate-check " + c + " --rates 0" + o), "error: --rates: each rate must be in (0, 1e6] Hz", out);
   check_bad(run_ddtune(tmp, "rate-check " + c + " --rates 300" + o), "error: --rates: rate 300 Hz: period", out);
@@ -462,8 +467,12 @@ TEST_CASE("tune --rate tunes the sampled controller and says so in tuned_config.
   CHECK(t.at("rate_check").at("tuned_for").get<double>() == 200);
   std::vector<double> rates;
   for (const auto& p : t.at("rate_check").at("rates")) rates.push_back(p.at("rate_hz").get<double>());
-  CHECK(rates == std::vector<double>{1000, 500, 100, 50});
-  CHECK(r.err.find("tune: with the controller sampled (1000, 500, 100, 50 Hz checked)") != std::string::npos);
+  CHECK(rates == std::vector<double>{1000, 500, 200, 100, 50});
+  CHECK(r.err.find("tune: with the controller sampled (1000, 500, 200, 100, 50 Hz checked)") != std::string::npos);
+  // At the rate it was tuned for, the check is the tuning's own requirements check.
+  CHECK(t.at("rate_check").at("rates")[2].at("requirements_pass") == t.at("requirements_pass"));
+  // A fresh run with a journal says nothing of replaying.
+  CHECK(r.err.find("replayed") == std::string::npos);
   // The tuned cost is that of the sampled problem: rate-check of the same
   // config and the tuned gains at 200 Hz gives the same bits.
   const RunResult rc = run_ddtune(tmp, "rate-check " + quoted(cfg.string()) + " --gains " +

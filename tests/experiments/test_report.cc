@@ -5,6 +5,7 @@
 // every section and figure, the console stays silent and the page asks for
 // nothing over the network. Without chromium only the browser part is skipped.
 #include <doctest/doctest.h>
+#include <sys/stat.h>
 
 #include <cstdio>
 #include <filesystem>
@@ -374,6 +375,21 @@ TEST_CASE("report: an empty folder, a file or a missing path is exit 2 with one 
   CHECK(r.status == 2);
   CHECK(count_lines(r.err) == 1);
   CHECK(r.err.find("tuning.json") != std::string::npos);
+
+  // A known file name that is not a regular file (a looping link, a FIFO, a
+  // folder) is an error naming it, not a section silently left out.
+  fs::create_directories(tmp.path / "loop");
+  fs::create_symlink("tuning.json", tmp.path / "loop" / "tuning.json");
+  fs::create_directories(tmp.path / "fifo");
+  REQUIRE(::mkfifo((tmp.path / "fifo" / "tuning.json").c_str(), 0600) == 0);
+  fs::create_directories(tmp.path / "dir" / "tuning.json");
+  for (const char* d : {"loop", "fifo", "dir"}) {
+    CAPTURE(d);
+    const auto rk = run_ddtune(tmp, "report " + quoted(tmp.path / d));
+    CHECK(rk.status == 2);
+    CHECK(count_lines(rk.err) == 1);
+    CHECK(rk.err.rfind("error: " + (tmp.path / d / "tuning.json").string() + ": ", 0) == 0);
+  }
 
   // With --report, such a file of an earlier run costs the page, not the run's outputs.
   const fs::path cfg = tmp.write("c.json", R"({"base": "paper", "simulation": {"duration": 1, "dt": 0.005}, "tuning": {
