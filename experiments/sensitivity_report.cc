@@ -182,6 +182,18 @@ ordered_json run_sensitivity(const TuningSetup& setup, const SensitivityOptions&
     terms.push_back({{"scenario", t.scenario}, {"metric", t.metric}, {"value", t.value},
                      {"gradient", by_gain(t.gradient)}, {"elasticity", by_gain(t.elasticity)}});
   local["terms"] = terms;
+  const DerivativeCheck D = check_derivatives(p, gains, L);
+  ordered_json dc;
+  dc["rel_step"] = D.rel_step;
+  dc["finite_difference"] = by_gain(D.finite_difference);
+  ordered_json agrees = ordered_json::object();
+  for (int i = 0; i < Gains::kSize; ++i)
+    agrees[Gains::kNames[static_cast<std::size_t>(i)]] = static_cast<bool>(D.agrees[static_cast<std::size_t>(i)]);
+  dc["agrees"] = agrees;
+  dc["all_agree"] = D.all_agree();
+  dc["warnings"] = D.warnings;
+  local["derivative_check"] = dc;
+  for (const std::string& w : D.warnings) std::fprintf(stderr, "sensitivity: warning: %s\n", w.c_str());
   ordered_json gn;
   gn["gains"] = L.fit_gains;
   gn["coordinates"] = "log10 of each gain";

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <numeric>
 
 #include "core/rng.h"
@@ -206,6 +207,46 @@ LocalSensitivity local_sensitivity(const TuningProblem& problem, const SearchSpa
         L.warnings.push_back(L.fit_gains[i] + " and " + L.fit_gains[j] + " trade off: correlation " +
                              std::to_string(L.correlation[i][j]) + " of their log10 estimates");
   return L;
+}
+
+// ---------------------------------------------------------------- derivative check
+
+bool DerivativeCheck::all_agree() const {
+  return std::all_of(agrees.begin(), agrees.end(), [](bool a) { return a; });
+}
+
+DerivativeCheck check_derivatives(const TuningProblem& problem, const Gains& g, const LocalSensitivity& L,
+                                  double rel_step) {
+  DerivativeCheck D;
+  D.rel_step = rel_step;
+  const auto costs = batch_map(static_cast<std::size_t>(2 * Gains::kSize), [&](std::size_t idx) {
+    const int i = static_cast<int>(idx / 2);
+    const double h = g[i] != 0 ? rel_step * std::abs(g[i]) : rel_step;
+    Gains gg = g;
+    gg[i] = g[i] + (idx % 2 == 0 ? h : -h);
+    return journaled_evaluate(problem, gg).cost;
+  });
+  for (int i = 0; i < Gains::kSize; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    const double h = g[i] != 0 ? rel_step * std::abs(g[i]) : rel_step;
+    const double fd = (costs[2 * k] - costs[2 * k + 1]) / (2 * h);
+    const double ad = L.gradient[k];
+    D.finite_difference.push_back(std::isfinite(fd) ? fd : 0.0);
+    const double big = std::max(std::abs(fd), std::abs(ad));
+    const bool close = std::isfinite(fd) && std::isfinite(ad) && std::abs(fd - ad) <= 0.5 * big + 1e-12 * (1 + L.cost);
+    const bool tame = std::abs(L.elasticity[k]) <= 1e6;
+    D.agrees.push_back(close && tame);
+    if (!D.agrees.back()) {
+      char buf[320];
+      std::snprintf(buf, sizeof buf,
+                    "dJ/d%s is not reliable at these gains: forward mode gives %.3g, a central difference (step %.0e "
+                    "relative) %.3g; J is not smooth here (saturated or chattering runs): read the sweeps and the "
+                    "global indices instead",
+                    Gains::kNames[k], ad, rel_step, fd);
+      D.warnings.emplace_back(buf);
+    }
+  }
+  return D;
 }
 
 // ---------------------------------------------------------------- sweeps

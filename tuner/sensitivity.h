@@ -98,6 +98,22 @@ struct LocalSensitivity {
 
 LocalSensitivity local_sensitivity(const TuningProblem& problem, const SearchSpace& space, const Gains& g);
 
+/// A check of the forward-mode gradient of J against central differences,
+/// per gain: step h_i = rel_step |k_i| (rel_step where k_i = 0). Where the runs
+/// saturate and chatter, J is not smooth at the scale of one RK4 step and the
+/// forward-mode tangent can grow without bound (1e120 and more) while J
+/// itself barely moves; a gain whose two estimates disagree (relative
+/// difference > 0.5, or a forward-mode elasticity above 1e6) is flagged.
+struct DerivativeCheck {
+  double rel_step = 1e-4;
+  std::vector<double> finite_difference;  ///< dJ/dk_i by central differences
+  std::vector<bool> agrees;
+  std::vector<std::string> warnings;
+  bool all_agree() const;
+};
+DerivativeCheck check_derivatives(const TuningProblem& problem, const Gains& g, const LocalSensitivity& L,
+                                  double rel_step = 1e-4);
+
 /// Gauss-Newton covariance from a residual Jacobian (m x p, row-major) and the
 /// residuals: s^2 (J^T J)^-1 with s^2 = |r|^2 / (m - p). Exposed for testing.
 std::vector<std::vector<double>> gauss_newton_covariance(const std::vector<double>& jac, const std::vector<double>& r,

@@ -23,6 +23,7 @@
 
 #include "core/rng.h"
 #include "cost/problem.h"
+#include "cost/robot_problem.h"
 #include "experiments/sensitivity_report.h"
 #include "experiments/tuning_config.h"
 #include "tests/support/fixtures.h"
@@ -328,6 +329,41 @@ TEST_CASE("sensitivity: real output validates against the schema") {
     INFO(joined(e));
     CHECK(mentions(e, "/local/extra"));
     CHECK(mentions(e, "/global/morris/effects/K7"));
+  }
+}
+
+TEST_CASE("sensitivity: the derivative check passes where J is smooth and flags where the runs chatter") {
+  // Smooth: the circle with small PI gains never saturates.
+  {
+    const Config cfg = config_with(json::array({circle_scenario()}));
+    const TuningSetup setup = parse_tuning(cfg);
+    const Gains g = smooth_gains(cfg);
+    const LocalSensitivity L = local_sensitivity(setup.problem, setup.space, g);
+    const DerivativeCheck D = check_derivatives(setup.problem, g, L);
+    REQUIRE(D.finite_difference.size() == 6);
+    CHECK(D.all_agree());
+    CHECK(D.warnings.empty());
+    for (int i = 0; i < Gains::kSize; ++i)
+      CHECK(D.finite_difference[static_cast<std::size_t>(i)] ==
+            doctest::Approx(L.gradient[static_cast<std::size_t>(i)]).epsilon(0.05).scale(1e-9));
+  }
+  // Chattering: the paper's gains on the robot-relative far target, 72 m away,
+  // saturated all along. J is not smooth at the scale of a step, and forward
+  // mode and central differences part by orders of magnitude.
+  {
+    const Config cfg = test::paper_config(json::object());
+    TuningProblem p = robot_relative_problem(cfg.scenario);
+    const auto far = std::find_if(p.scenarios.begin(), p.scenarios.end(), [](const CostScenario& c) { return c.name == "far"; });
+    REQUIRE(far != p.scenarios.end());
+    p.scenarios = {*far};
+    p.constraints.clear();
+    SearchSpace space;
+    space.start = cfg.gains;
+    const LocalSensitivity L = local_sensitivity(p, space, cfg.gains);
+    const DerivativeCheck D = check_derivatives(p, cfg.gains, L);
+    CHECK_FALSE(D.all_agree());
+    REQUIRE_FALSE(D.warnings.empty());
+    CHECK(D.warnings.front().find("is not reliable at these gains") != std::string::npos);
   }
 }
 
