@@ -44,17 +44,7 @@ std::string export_date(const std::string& given) {
     if (!is_date(given)) throw ConfigError("--date", "must be a date YYYY-MM-DD, not \"" + given + "\"");
     return given;
   }
-  std::time_t t = std::time(nullptr);
-  if (const char* e = std::getenv("SOURCE_DATE_EPOCH")) {
-    char* end = nullptr;
-    const long long v = std::strtoll(e, &end, 10);
-    if (end != e && *end == '\0' && v >= 0) t = static_cast<std::time_t>(v);
-  }
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char buf[16];
-  std::strftime(buf, sizeof buf, "%Y-%m-%d", &tm);
-  return buf;
+  return utc_now("%Y-%m-%d");
 }
 
 const char* anti_windup_json(AntiWindup a) {

@@ -1008,19 +1008,7 @@ nav a{margin-right:.8em}pre{white-space:pre-wrap;background:#f6f6f6;padding:.4em
 
 // Now, or SOURCE_DATE_EPOCH (seconds since 1970) when set, for a page that is
 // the same bytes on every run (reproducible-builds.org's convention).
-std::string now_utc() {
-  std::time_t t = std::time(nullptr);
-  if (const char* e = std::getenv("SOURCE_DATE_EPOCH")) {
-    char* end = nullptr;
-    const long long v = std::strtoll(e, &end, 10);
-    if (end != e && *end == '\0' && v >= 0) t = static_cast<std::time_t>(v);
-  }
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char buf[64];
-  std::strftime(buf, sizeof buf, "%Y-%m-%d %H:%M:%S UTC", &tm);
-  return buf;
-}
+std::string now_utc() { return utc_now("%Y-%m-%d %H:%M:%S UTC"); }
 
 }  // namespace
 

@@ -3,6 +3,8 @@
 #include "experiments/output_set.h"
 
 #include <fcntl.h>
+#include <cstdlib>
+#include <ctime>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -21,6 +23,20 @@ namespace ddtune {
 
 const char* const kTrajectoryColumns =
     "t,x,y,phi,v,omega,x_T,y_T,e_r,e_phi,V_r,V_l,V_r_cmd,V_l_cmd,tau_r,tau_l,i_r,i_l,z_r,z_l";
+
+std::string utc_now(const char* format) {
+  std::time_t t = std::time(nullptr);
+  if (const char* e = std::getenv("SOURCE_DATE_EPOCH")) {
+    char* end = nullptr;
+    const long long v = std::strtoll(e, &end, 10);
+    if (end != e && *end == '\0' && v >= 0) t = static_cast<std::time_t>(v);
+  }
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[64];
+  std::strftime(buf, sizeof buf, format, &tm);
+  return buf;
+}
 
 std::string format_double(double x) {
   if (!std::isfinite(x)) return "null";  // never inf or nan in a file; gnuplot skips it as not a number

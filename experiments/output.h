@@ -17,6 +17,12 @@ namespace ddtune {
 /// "null" for a number that is not finite.
 std::string format_double(double x);
 
+/// The current time in UTC formatted with strftime's `format`, or the time of
+/// SOURCE_DATE_EPOCH (seconds since 1970) when that is set to a valid value,
+/// so that dated outputs can be the same bytes on every run
+/// (reproducible-builds.org's convention).
+std::string utc_now(const char* format);
+
 /// metrics.json: every key of MODEL.md section 9, null where a metric does not
 /// apply or is not finite.
 nlohmann::json metrics_to_json(const Metrics& m);

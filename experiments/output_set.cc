@@ -73,12 +73,16 @@ void make_parents(const fs::path& dir, const fs::path& rel) {
 }
 
 // Moves the files listed in `from`'s manifest into `dir`, then the manifest.
+// A kill after the manifest has been moved (and before `from` is removed)
+// leaves `from` without one: then the set in `dir` is already complete, and
+// only `from` is removed; the manifest in `dir` is replaced only by a new one.
 void finish_publish(const fs::path& dir, const fs::path& from) {
   std::error_code ec;
-  fs::remove(dir / OutputSet::kManifest, ec);
   const fs::path manifest = from / OutputSet::kManifest;
-  const nlohmann::json m = nlohmann::json::parse(read_all(manifest), nullptr, false);
+  const bool pending = fs::is_regular_file(fs::symlink_status(manifest, ec));
+  const nlohmann::json m = pending ? nlohmann::json::parse(read_all(manifest), nullptr, false) : nlohmann::json();
   if (m.is_object() && m.contains("files") && m["files"].is_array()) {
+    fs::remove(dir / OutputSet::kManifest, ec);
     for (const auto& f : m["files"]) {
       const fs::path rel = f.value("path", "");
       if (rel.empty() || rel.is_absolute() || *rel.begin() == "..") continue;

@@ -150,6 +150,29 @@ TEST_CASE("output set: two concurrent simulate runs into one folder never mix (2
   MESSAGE("rounds where both ran: " << both_ok << ", runs refused as busy: " << refused);
 }
 
+namespace {
+
+/// Runs `ddtune <command> <cfg> --out <out> --seed <seed>` (stderr to
+/// /dev/null) and sends it SIGKILL after `delay_s`; true if the kill landed
+/// before it finished.
+bool start_and_kill(const char* command, const fs::path& cfg, const fs::path& out, long seed, double delay_s) {
+  const pid_t pid = ::fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    const std::string s = std::to_string(seed);
+    if (!::freopen("/dev/null", "w", stderr)) ::_exit(127);
+    ::execl(DDTUNE_EXE, "ddtune", command, cfg.c_str(), "--out", out.c_str(), "--seed", s.c_str(), nullptr);
+    ::_exit(127);
+  }
+  std::this_thread::sleep_for(std::chrono::duration<double>(delay_s));
+  ::kill(pid, SIGKILL);
+  int st = 0;
+  ::waitpid(pid, &st, 0);
+  return WIFSIGNALED(st);
+}
+
+}  // namespace
+
 TEST_CASE("output set: kill -9 at random points of tune leaves the old or the new complete set") {
   TempDir tmp("oset_kill");
   json doc = sim_doc(1.0);
@@ -178,19 +201,7 @@ TEST_CASE("output set: kill -9 at random points of tune leaves the old or the ne
   std::uniform_real_distribution<double> when(0.0, 1.2 * full);
   int killed = 0, finished = 0, rolled_forward = 0;
   for (int round = 0; round < 20; ++round) {
-    const pid_t pid = ::fork();
-    REQUIRE(pid >= 0);
-    if (pid == 0) {
-      const std::string seed = std::to_string(round + 2);
-      ::freopen("/dev/null", "w", stderr);
-      ::execl(DDTUNE_EXE, "ddtune", "tune", cfg.c_str(), "--out", out.c_str(), "--seed", seed.c_str(), nullptr);
-      ::_exit(127);
-    }
-    std::this_thread::sleep_for(std::chrono::duration<double>(when(rng)));
-    ::kill(pid, SIGKILL);
-    int st = 0;
-    ::waitpid(pid, &st, 0);
-    (WIFSIGNALED(st) ? killed : finished) += 1;
+    (start_and_kill("tune", cfg, out, round + 2, when(rng)) ? killed : finished) += 1;
     CAPTURE(round);
     if (fs::exists(out / OutputSet::kPublish)) {  // killed after the commit point: the next set rolls it forward
       ++rolled_forward;
@@ -232,20 +243,8 @@ TEST_CASE("output set: kill -9 at random points of compare leaves the old or the
   std::uniform_real_distribution<double> when(0.0, 1.2 * full);
   int killed = 0, finished = 0;
   for (int round = 0; round < 10; ++round) {
-    const pid_t pid = ::fork();
-    REQUIRE(pid >= 0);
     const long seed = round + 2;
-    if (pid == 0) {
-      const std::string s = std::to_string(seed);
-      ::freopen("/dev/null", "w", stderr);
-      ::execl(DDTUNE_EXE, "ddtune", "compare", cfg.c_str(), "--out", out.c_str(), "--seed", s.c_str(), nullptr);
-      ::_exit(127);
-    }
-    std::this_thread::sleep_for(std::chrono::duration<double>(when(rng)));
-    ::kill(pid, SIGKILL);
-    int st = 0;
-    ::waitpid(pid, &st, 0);
-    (WIFSIGNALED(st) ? killed : finished) += 1;
+    (start_and_kill("compare", cfg, out, seed, when(rng)) ? killed : finished) += 1;
     CAPTURE(round);
     if (fs::exists(out / OutputSet::kPublish)) OutputSet next(out, "--out");  // roll forward
     REQUIRE(consistent());
@@ -283,6 +282,14 @@ TEST_CASE("output set: a publish interrupted after its commit point is rolled fo
   CHECK_FALSE(manifest_matches(out));  // a reader sees the set is incomplete
   { OutputSet next(out, "--out"); }
   CHECK(slurp(out / "y.json") == "new y\n");
+  CHECK(manifest_matches(out));
+  CHECK(no_leftovers(out));
+
+  // A kill after the manifest was moved in, before the publish folder was
+  // removed (found by the kill test under load): the set in the folder is
+  // complete, and rolling forward must keep its manifest.
+  fs::create_directories(pub / "responses");
+  { OutputSet next(out, "--out"); }
   CHECK(manifest_matches(out));
   CHECK(no_leftovers(out));
 }
