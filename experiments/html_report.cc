@@ -508,6 +508,27 @@ void tuning_sections(Page& pg, const json& t, const std::string& rel, const std:
   pg.body += requirements_html(at(t, "requirements"), prefix + "requirements-table");
   pg.close();
 
+  // The tuned gains with the controller sampled at firmware rates (tune's rate_check).
+  if (const json* rc = at(t, "rate_check"); rc && rc->is_object()) {
+    pg.open(prefix + "rate-check", what + "Controller rate check", code(rel) + " (" + code("rate_check") + ")");
+    const json* tuned_for = at(*rc, "tuned_for");
+    const auto lowest = number(at(*rc, "lowest_passing_rate_hz"));
+    pg.body += "<p>Tuned for " + (number(tuned_for) ? "a controller sampled at " + cell(tuned_for) + " Hz" : std::string("the continuous controller")) +
+               ". The same requirements with the controller sampled (zero-order hold) at each rate: " +
+               (lowest ? "<span class=\"pass\">they pass down to " + fmt(*lowest) + " Hz</span>"
+                       : std::string("<span class=\"fail\">they fail at every rate checked</span>")) +
+               " (docs/DEPLOY.md).</p>\n";
+    pg.body += "<table id=\"" + prefix + "rate-check-table\"><tr><th>rate [Hz]</th><th>combined cost</th>"
+               "<th>requirements</th><th>worst saturated fraction</th></tr>\n";
+    if (const json* rates = at(*rc, "rates"); rates && rates->is_array())
+      for (const json& r : *rates)
+        pg.body += "<tr><td>" + cell(at(r, "rate_hz")) + "</td><td>" + cell(at(r, "cost")) + "</td>" +
+                   verdict_cell(at(r, "requirements_pass")) + "<td>" + cell(at(r, "worst_saturation_fraction")) +
+                   "</td></tr>\n";
+    pg.body += "</table>\n";
+    pg.close();
+  }
+
   pg.open(prefix + "tuning-convergence", what + "Convergence of the tuning", code(rel) + " (" + code("history") + ")");
   std::vector<std::string> hovers;
   const std::string rows = history_rows(at(t, "history"), at(t, "evaluations"), &hovers, text(at(t, "method")));

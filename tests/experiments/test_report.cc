@@ -173,8 +173,8 @@ TEST_CASE("report: a tune + compare study gives a page with every section, check
 
   const std::string& html = p1;
   const bool gnuplot = ddtune::gnuplot_available();
-  const std::vector<std::string> sections = {"problem", "gains", "requirements", "tuning-convergence", "comparison",
-                                             "responses", "provenance"};
+  const std::vector<std::string> sections = {"problem", "gains", "requirements", "rate-check", "tuning-convergence",
+                                             "comparison", "responses", "provenance"};
   for (const std::string& id : sections) {
     CAPTURE(id);
     CHECK(count(html, "<section id=\"" + id + "\">") == 1);
@@ -195,6 +195,21 @@ TEST_CASE("report: a tune + compare study gives a page with every section, check
     CHECK(html.find("<title>LN_BOBYQA: ") != std::string::npos);  // hover values on the convergence points
   } else {
     MESSAGE("gnuplot is not installed: figures not checked");
+  }
+
+  // The rate check's rows are tuning.json's rate_check, rate for rate.
+  {
+    const nlohmann::json tjr = nlohmann::json::parse(slurp(study / "tuning.json")).at("rate_check");
+    const std::size_t a = html.find("<table id=\"rate-check-table\">");
+    REQUIRE(a != std::string::npos);
+    const std::string table = html.substr(a, html.find("</table>", a) - a);
+    CHECK(count(table, "<tr><td>") == tjr.at("rates").size());
+    for (const auto& r : tjr.at("rates")) {
+      char row[64];
+      std::snprintf(row, sizeof row, "<tr><td>%.4g</td>", r.at("rate_hz").get<double>());
+      CAPTURE(row);
+      CHECK(table.find(row) != std::string::npos);
+    }
   }
 
   // The requirements' verdicts are tuning.json's, row for row.
