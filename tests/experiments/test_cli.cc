@@ -40,6 +40,7 @@ using ddtune::test::quoted;
 using ddtune::test::RunResult;
 using ddtune::test::run_ddtune;
 using ddtune::test::files_in;
+using ddtune::test::check_bad_input;
 using ddtune::test::count_lines;
 
 /// A good configuration over the bundled paper profile, with `patch` merged in.
@@ -52,17 +53,6 @@ std::string paper_config_text(const json& patch = json::object()) {
 }
 
 /// Checks the bad-input contract: exit 2, one line "error: <prefix>...", no file in `out`.
-void check_bad_input(const RunResult& r, const std::string& expected_prefix, const fs::path& out) {
-  INFO("stderr was: " << r.err);
-  CHECK(r.status == 2);
-  CHECK(count_lines(r.err) == 1);
-  CHECK(!r.err.empty());
-  CHECK(r.err.back() == '\n');
-  CHECK(r.err.rfind("error: ", 0) == 0);
-  CHECK(r.err.rfind(expected_prefix, 0) == 0);
-  CHECK(files_in(out) == 0);
-}
-
 std::vector<std::string> split(const std::string& s, char sep) {
   std::vector<std::string> out;
   std::string cur;

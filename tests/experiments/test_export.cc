@@ -332,6 +332,7 @@ using ddtune::test::RunResult;
 using ddtune::test::run_ddtune;
 using ddtune::test::files_in;
 using ddtune::test::count_lines;
+using ddtune::test::check_bad_input;
 
 // The high-gain set `tune` finds for the paper robot in continuous mode: at
 // 1 kHz and below it chatters between the voltage limits.
@@ -339,14 +340,6 @@ const json kHighGains = {{"K1", 170.67}, {"K2", 50.89}, {"K3", 10}, {"K4", 10.9}
                          {"anti_windup", "clamp"}, {"integrator_init", "derivative_consistent"}};
 
 std::string paper_with(const json& controller) { return json{{"base", "paper"}, {"controller", controller}}.dump(); }
-
-void check_bad(const RunResult& r, const std::string& prefix, const std::filesystem::path& out) {
-  INFO("stderr was: " << r.err);
-  CHECK(r.status == 2);
-  CHECK(count_lines(r.err) == 1);
-  CHECK(r.err.rfind(prefix, 0) == 0);
-  CHECK(files_in(out) == 0);
-}
 
 }  // namespace
 
@@ -434,20 +427,20 @@ TEST_CASE("export and rate-check: bad options exit 2 with one line naming the op
   const auto cfg = tmp.write("robot.json", paper_with(kHighGains));
   const std::filesystem::path out = tmp.path / "out";
   const std::string c = quoted(cfg.string()), o = " --out " + quoted(out.string());
-  check_bad(run_ddtune(tmp, "export " + c + " --rate 333" + o), "error: --rate: rate 333 Hz: period", out);
-  check_bad(run_ddtune(tmp, "export " + c + " --rate -5" + o), "error: --rate: must be in (0, 1e6] Hz", out);
-  check_bad(run_ddtune(tmp, "export " + c + " --rates 1000,abc" + o), "error: --rates: must be a comma-separated", out);
-  check_bad(run_ddtune(tmp, "export " + c + " --rates 1000,1000" + o), "error: --rates: rate 1000 Hz is given twice", out);
-  check_bad(run_ddtune(tmp, "export " + c + " --node-name 'my node'" + o), "error: --node-name: must be a ROS 2 node name", out);
-  check_bad(run_ddtune(tmp, "export " + c + " --prefix Ctl" + o), "error: --prefix: must match", out);
-  check_bad(run_ddtune(tmp, "export " + c + " --prefix _ctl" + o), "error: --prefix: must match", out);
-  check_bad(run_ddtune(tmp, "export " + c + " --prefix math" + o), "error: --prefix: \"math\" is taken: it is a C standard header's name", out);
-  check_bad(run_ddtune(tmp, "export " + c + " --prefix export_report" + o), "error: --prefix: \"export_report\" is taken: export writes", out);
-  check_bad(run_ddtune(tmp, "export " + c + " --prefix rate_check" + o), "error: --prefix: \"rate_check\" is taken", out);
-  check_bad(run_ddtune(tmp, "export " + c + " --rate 1e-320" + o), "error: --rate: rate 1e-320 Hz is too low", out);
-  check_bad(run_ddtune(tmp, "export " + c + " --date 2026-13-01" + o), "error: --date: must be a date", out);
-  check_bad(run_ddtune(tmp, "rate-check " + c + " --rates 0" + o), "error: --rates: each rate must be in (0, 1e6] Hz", out);
-  check_bad(run_ddtune(tmp, "rate-check " + c + " --rates 300" + o), "error: --rates: rate 300 Hz: period", out);
+  check_bad_input(run_ddtune(tmp, "export " + c + " --rate 333" + o), "error: --rate: rate 333 Hz: period", out);
+  check_bad_input(run_ddtune(tmp, "export " + c + " --rate -5" + o), "error: --rate: must be in (0, 1e6] Hz", out);
+  check_bad_input(run_ddtune(tmp, "export " + c + " --rates 1000,abc" + o), "error: --rates: must be a comma-separated", out);
+  check_bad_input(run_ddtune(tmp, "export " + c + " --rates 1000,1000" + o), "error: --rates: rate 1000 Hz is given twice", out);
+  check_bad_input(run_ddtune(tmp, "export " + c + " --node-name 'my node'" + o), "error: --node-name: must be a ROS 2 node name", out);
+  check_bad_input(run_ddtune(tmp, "export " + c + " --prefix Ctl" + o), "error: --prefix: must match", out);
+  check_bad_input(run_ddtune(tmp, "export " + c + " --prefix _ctl" + o), "error: --prefix: must match", out);
+  check_bad_input(run_ddtune(tmp, "export " + c + " --prefix math" + o), "error: --prefix: \"math\" is taken: it is a C standard header's name", out);
+  check_bad_input(run_ddtune(tmp, "export " + c + " --prefix export_report" + o), "error: --prefix: \"export_report\" is taken: export writes", out);
+  check_bad_input(run_ddtune(tmp, "export " + c + " --prefix rate_check" + o), "error: --prefix: \"rate_check\" is taken", out);
+  check_bad_input(run_ddtune(tmp, "export " + c + " --rate 1e-320" + o), "error: --rate: rate 1e-320 Hz is too low", out);
+  check_bad_input(run_ddtune(tmp, "export " + c + " --date 2026-13-01" + o), "error: --date: must be a date", out);
+  check_bad_input(run_ddtune(tmp, "rate-check " + c + " --rates 0" + o), "error: --rates: each rate must be in (0, 1e6] Hz", out);
+  check_bad_input(run_ddtune(tmp, "rate-check " + c + " --rates 300" + o), "error: --rates: rate 300 Hz: period", out);
 }
 
 TEST_CASE("tune --rate tunes the sampled controller and says so in tuned_config.json; tune checks the rates") {
@@ -483,8 +476,8 @@ TEST_CASE("tune --rate tunes the sampled controller and says so in tuned_config.
   CHECK(j.at("rates")[0].at("cost").get<double>() == t.at("cost").get<double>());
 
   const std::filesystem::path out = tmp.path / "bad";
-  check_bad(run_ddtune(tmp, "tune " + quoted(cfg.string()) + " --rate 333 --out " + quoted(out.string())),
+  check_bad_input(run_ddtune(tmp, "tune " + quoted(cfg.string()) + " --rate 333 --out " + quoted(out.string())),
             "error: --rate: rate 333 Hz: period", out);
-  check_bad(run_ddtune(tmp, "tune " + quoted(cfg.string()) + " --rate 0 --out " + quoted(out.string())),
+  check_bad_input(run_ddtune(tmp, "tune " + quoted(cfg.string()) + " --rate 0 --out " + quoted(out.string())),
             "error: --rate: must be in (0, 1e6] Hz", out);
 }

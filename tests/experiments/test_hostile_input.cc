@@ -26,6 +26,7 @@ namespace {
 using namespace ddtune;
 namespace fs = std::filesystem;
 using nlohmann::json;
+using ddtune::test::check_bad_input;
 using ddtune::test::count_lines;
 using ddtune::test::files_in;
 using ddtune::test::quoted;
@@ -56,14 +57,6 @@ bool pwned_below(const fs::path& dir) {
   for (const auto& e : fs::recursive_directory_iterator(dir))
     if (e.path().filename() == "PWNED") return true;
   return false;
-}
-
-void check_bad_input(const RunResult& r, const std::string& prefix, const fs::path& out) {
-  INFO("stderr was: " << r.err);
-  CHECK(r.status == 2);
-  CHECK(count_lines(r.err) == 1);
-  CHECK(r.err.rfind(prefix, 0) == 0);
-  CHECK(files_in(out) == 0);
 }
 
 }  // namespace

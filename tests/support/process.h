@@ -2,6 +2,7 @@
 // file reading, and running the binary with its output captured.
 #pragma once
 
+#include <doctest/doctest.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -81,6 +82,20 @@ inline int count_lines(const std::string& s) {
   int n = 0;
   for (char c : s) n += c == '\n';
   return n;
+}
+
+/// The contract for bad input: exit 2, one line on stderr beginning with
+/// "error: " and `expected_prefix` (the field or option named), and nothing
+/// written below `out`.
+inline void check_bad_input(const RunResult& r, const std::string& expected_prefix, const fs::path& out) {
+  INFO("stderr was: " << r.err);
+  CHECK(r.status == 2);
+  CHECK(count_lines(r.err) == 1);
+  CHECK(!r.err.empty());
+  CHECK(r.err.back() == '\n');
+  CHECK(r.err.rfind("error: ", 0) == 0);
+  CHECK(r.err.rfind(expected_prefix, 0) == 0);
+  CHECK(files_in(out) == 0);
 }
 
 }  // namespace ddtune::test
