@@ -50,6 +50,8 @@ find_package(OpenMP REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(doctest REQUIRED)
 find_package(CLI11 REQUIRED)
+# pagmo2 (Debian libpagmo-dev): the multi-objective search of `ddtune pareto` (tuner/pareto.cc).
+find_package(Pagmo REQUIRED)
 
 # core/: the simulation, Eigen only.
 add_library(ddtune_core
@@ -64,7 +66,8 @@ target_link_libraries(ddtune_cost PUBLIC ddtune_core)
 # tuner/: search spaces, NLopt and Ceres adapters, the staircase, comparisons.
 file(GLOB DDTUNE_TUNER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tuner/*.cc)
 add_library(ddtune_tuner ${DDTUNE_TUNER_SOURCES})
-target_link_libraries(ddtune_tuner PUBLIC ddtune_cost NLopt::nlopt Ceres::ceres OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)
+target_link_libraries(ddtune_tuner PUBLIC ddtune_cost NLopt::nlopt Ceres::ceres OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json
+                      PRIVATE Pagmo::pagmo)
 
 # The bundled robot profiles, compiled into the program so that "base" works
 # from any directory.
@@ -88,7 +91,7 @@ add_library(ddtune_experiments
   experiments/cmd_tune.cc experiments/cmd_compare.cc experiments/comparison.cc experiments/calibration.cc
   experiments/sensitivity_report.cc experiments/cmd_sensitivity.cc experiments/safe_text.cc experiments/json_input.cc experiments/run_limits.cc experiments/output_set.cc
   experiments/journal_run.cc experiments/c_export.cc experiments/rate_check.cc experiments/cmd_rate_check.cc
-  experiments/cmd_export.cc experiments/html_report.cc experiments/cmd_report.cc
+  experiments/cmd_export.cc experiments/html_report.cc experiments/cmd_report.cc experiments/cmd_pareto.cc
   ${DDTUNE_PROFILES_CC})
 set_source_files_properties(experiments/journal_run.cc experiments/cmd_export.cc experiments/html_report.cc PROPERTIES COMPILE_DEFINITIONS DDTUNE_VERSION="${PROJECT_VERSION}")
 target_link_libraries(ddtune_experiments PUBLIC ddtune_tuner nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX CLI11::CLI11)

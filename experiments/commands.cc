@@ -9,6 +9,7 @@ void register_commands(CLI::App& app, Commands& cmds) {
   register_bench(app, cmds);
   register_tune(app, cmds);
   register_compare(app, cmds);
+  register_pareto(app, cmds);
   register_sensitivity(app, cmds);
   register_rate_check(app, cmds);
   register_export(app, cmds);

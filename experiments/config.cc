@@ -328,6 +328,7 @@ Config parse_config(const json& resolved) {
   }
   if (top.has("tuning")) cfg.tuning = resolved.at("tuning");
   if (top.has("sensitivity")) cfg.sensitivity = resolved.at("sensitivity");
+  if (top.has("pareto")) cfg.pareto = resolved.at("pareto");
   top.finish();
 
   if (auto e = validate(cfg.gains)) throw ConfigError(e->where, e->what);

@@ -44,6 +44,7 @@ struct Config {
   std::string description;      ///< free text, optional
   nlohmann::json tuning;        ///< raw `tuning` section (null if absent), read by tuner/
   nlohmann::json sensitivity;   ///< raw `sensitivity` section (null if absent)
+  nlohmann::json pareto;        ///< raw `pareto` section (null if absent), read by `ddtune pareto`
   nlohmann::json resolved;      ///< the whole document after `base` was merged in
   bool target_from_default = false;  ///< load_tuning_config: the file gave no target of its own
 };

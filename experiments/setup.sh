@@ -24,7 +24,7 @@ esac
 # DDTUNE_CI_EXTRA=ON in the environment is the same as --checks (older scripts).
 [ "${DDTUNE_CI_EXTRA:-}" = ON ] && checks=ON
 
-packages=(cmake g++ make libeigen3-dev libnlopt-cxx-dev libceres-dev nlohmann-json3-dev doctest-dev libcli11-dev gnuplot-nox)
+packages=(cmake g++ make libeigen3-dev libnlopt-cxx-dev libceres-dev nlohmann-json3-dev doctest-dev libcli11-dev gnuplot-nox libpagmo-dev)
 [ "$checks" = ON ] && packages+=(clang libclang-rt-dev libomp-dev chromium)
 missing=()
 for p in "${packages[@]}"; do

@@ -70,7 +70,7 @@ TEST_CASE("cli: an --out where no file can be created is refused by every comman
   TempDir tmp("out_unwritable");
   const fs::path cfg = tmp.write("c.json", slow_doc().dump());
   for (const std::string out : {"/proc/self", "/proc/self/sub"}) {
-    for (const std::string cmd : {"simulate", "tune", "compare", "staircase", "sensitivity"}) {
+    for (const std::string cmd : {"simulate", "tune", "compare", "staircase", "sensitivity", "pareto"}) {
       double s = 0;
       const RunResult r = timed(tmp, cmd + " " + quoted(cfg) + " --out " + out, s);
       INFO(cmd << " " << out << ": stderr was: " << r.err);
