@@ -55,7 +55,7 @@ find_package(Pagmo REQUIRED)
 
 # core/: the simulation, Eigen only.
 add_library(ddtune_core
-  core/limits.cc core/params.cc core/rng.cc core/scenario.cc core/target.cc)
+  core/controllers.cc core/limits.cc core/params.cc core/rng.cc core/scenario.cc core/target.cc)
 target_include_directories(ddtune_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ddtune_core PUBLIC Eigen3::Eigen)
 
@@ -92,6 +92,7 @@ add_library(ddtune_experiments
   experiments/sensitivity_report.cc experiments/cmd_sensitivity.cc experiments/safe_text.cc experiments/json_input.cc experiments/run_limits.cc experiments/output_set.cc
   experiments/journal_run.cc experiments/c_export.cc experiments/rate_check.cc experiments/cmd_rate_check.cc
   experiments/cmd_export.cc experiments/html_report.cc experiments/cmd_report.cc experiments/cmd_pareto.cc
+  experiments/controller_compare.cc
   ${DDTUNE_PROFILES_CC})
 set_source_files_properties(experiments/journal_run.cc experiments/cmd_export.cc experiments/html_report.cc PROPERTIES COMPILE_DEFINITIONS DDTUNE_VERSION="${PROJECT_VERSION}")
 target_link_libraries(ddtune_experiments PUBLIC ddtune_tuner nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX CLI11::CLI11)

@@ -85,6 +85,9 @@ std::optional<FieldError> validate(const ControllerOptions& c, const SimOptions&
   auto err = first_error(non_negative("/controller/heading_gate_radius", c.heading_gate_radius),
                          finite("/controller/K_aw", c.K_aw), non_negative("/controller/period", c.period));
   if (err) return err;
+  if (c.law != ControlLaw::kNlpid && c.law != ControlLaw::kInvalid && c.integrator_init == IntegratorInit::kDerivativeConsistent)
+    return FieldError{"/controller/integrator_init",
+                      "derivative_consistent is the NL-PID's (controller.law nlpid); use zero with another law"};
   if (c.mode == ControllerMode::kSampled && c.period > 0) {
     // Bounded first, so that the ratio below is at most the step count (an
     // infinite ratio would pass the whole-multiple test).

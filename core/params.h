@@ -75,6 +75,8 @@ using Gains = GainsT<double>;
 enum class IntegratorInit { kInvalid, kZero, kDerivativeConsistent };
 enum class AntiWindup { kInvalid, kNone, kClamp, kBackCalculation };
 enum class ControllerMode { kInvalid, kContinuous, kSampled };
+/// The tracking law (core/controllers.h, docs/CONTROLLERS.md); the paper's NL-PID by default.
+enum class ControlLaw { kInvalid, kNlpid, kKanayama, kSamson, kFblin };
 
 /// Controller options other than the gains (MODEL.md section 6).
 struct ControllerOptions {
@@ -84,6 +86,7 @@ struct ControllerOptions {
   double K_aw = 1.0;                  ///< back-calculation gain [-]
   ControllerMode mode = ControllerMode::kContinuous;
   double period = 0.0;                ///< sampled mode: T_c, a multiple of dt [s]; 0 = dt
+  ControlLaw law = ControlLaw::kNlpid;  ///< `controller.law`
 };
 
 /// Initial pose and velocity (integrators and currents start as MODEL.md says).

@@ -21,6 +21,7 @@
 #include <type_traits>
 #include <variant>
 
+#include "core/controllers.h"
 #include "core/metrics.h"
 #include "core/model.h"
 #include "core/scenario.h"
@@ -114,7 +115,7 @@ RolloutStatus rollout_impl(const Scenario& sc, const TG& target, const GainsT<T>
   using std::cos;
   using std::sin;
   const Plant p(sc.robot, sc.motor, sc.controller);
-  const ControllerCoefficients<T> gc(g);
+  const LawCoefficients<T> gc(g);  // the law dispatch of core/controllers.h
   const long n = sc.sim.steps();
   const double dt = sc.sim.dt;
   const int m = substeps_per_step(sc);

@@ -9,18 +9,20 @@ namespace ddtune {
 
 TargetSample LineTarget::at(double t) const {
   const double c = std::cos(heading), s = std::sin(heading);
-  return {start[0] + speed * t * c, start[1] + speed * t * s, speed * c, speed * s};
+  return {start[0] + speed * t * c, start[1] + speed * t * s, speed * c, speed * s, 0, 0, t};
 }
 
 TargetSample CircleTarget::at(double t) const {
   const double a = rate * t + phase;
   const double c = std::cos(a), s = std::sin(a);
-  return {center[0] + radius * c, center[1] + radius * s, -radius * rate * s, radius * rate * c};
+  return {center[0] + radius * c, center[1] + radius * s, -radius * rate * s, radius * rate * c,
+          -radius * rate * rate * c, -radius * rate * rate * s, t};
 }
 
 TargetSample SineTarget::at(double t) const {
   const double a = omega * t + phase;
-  return {x0 + x_speed * t, y0 + amplitude * std::sin(a), x_speed, amplitude * omega * std::cos(a)};
+  return {x0 + x_speed * t, y0 + amplitude * std::sin(a), x_speed, amplitude * omega * std::cos(a),
+          0, -amplitude * omega * omega * std::sin(a), t};
 }
 
 PolylineTarget::PolylineTarget(std::vector<Vec2> waypoints, double speed) : speed_(speed) {
@@ -37,11 +39,11 @@ PolylineTarget::PolylineTarget(std::vector<Vec2> waypoints, double speed) : spee
 }
 
 TargetSample PolylineTarget::at(double t) const {
-  if (points_.empty()) return {};
+  if (points_.empty()) return {0, 0, 0, 0, 0, 0, t};
   const double s = speed_ * std::max(t, 0.0);
   if (points_.size() == 1 || s >= cumulative_.back() || speed_ <= 0) {
     const Vec2& p = s >= cumulative_.back() ? points_.back() : points_.front();
-    return {p[0], p[1], 0, 0};
+    return {p[0], p[1], 0, 0, 0, 0, t};
   }
   // Segment i holds arc lengths [cumulative_[i], cumulative_[i+1]).
   const auto it = std::upper_bound(cumulative_.begin(), cumulative_.end(), s);
@@ -51,7 +53,7 @@ TargetSample PolylineTarget::at(double t) const {
   const double len = cumulative_[i + 1] - cumulative_[i];
   const double ux = (b[0] - a[0]) / len, uy = (b[1] - a[1]) / len;
   const double u = s - cumulative_[i];
-  return {a[0] + u * ux, a[1] + u * uy, speed_ * ux, speed_ * uy};
+  return {a[0] + u * ux, a[1] + u * uy, speed_ * ux, speed_ * uy, 0, 0, t};
 }
 
 std::vector<Vec2> zigzag_waypoints(const ZigzagSpec& spec) {

@@ -13,16 +13,18 @@ namespace ddtune {
 
 using Vec2 = std::array<double, 2>;
 
-/// p_T and p_T' at one time.
+/// p_T, p_T' and p_T'' at one time t.
 struct TargetSample {
   double x = 0, y = 0;    ///< position [m]
   double vx = 0, vy = 0;  ///< velocity [m/s]
+  double ax = 0, ay = 0;  ///< acceleration [m/s^2] (0 along a polyline's segments and at its vertices)
+  double t = 0;           ///< the time sampled [s] (for time-varying laws, core/controllers.h)
 };
 
 /// A fixed point.
 struct StationaryTarget {
   Vec2 position{0, 0};
-  TargetSample at(double) const { return {position[0], position[1], 0, 0}; }
+  TargetSample at(double t) const { return {position[0], position[1], 0, 0, 0, 0, t}; }
 };
 
 /// start + speed t (cos heading, sin heading).

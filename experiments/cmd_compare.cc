@@ -4,6 +4,7 @@
 #include "experiments/commands.h"
 #include "experiments/run_limits.h"
 #include "experiments/comparison.h"
+#include "experiments/controller_compare.h"
 #include "experiments/journal_run.h"
 #include "experiments/output.h"
 #include "experiments/output_set.h"
@@ -17,6 +18,7 @@ struct TuneOpts {
   std::string config, out = ".";
   TuneOverrides overrides;
   bool no_plots = false, report = false;
+  std::string controllers;  ///< compare --controllers LIST
 };
 
 void add_common(CLI::App* sub, TuneOpts& o) {
@@ -33,6 +35,32 @@ void print_outcome(const char* label, const nlohmann::ordered_json& j) {
                j.at("requirements_pass").get<bool>() ? "all pass" : "SOME FAIL",
                requirements_table(j.at("requirements")).c_str());
 }
+int run_controllers(const TuneOpts& o) {
+  const std::vector<ControlLaw> laws = parse_controller_list(o.controllers, "--controllers");
+  if (o.overrides.resume) throw ConfigError("--resume", "compare --controllers keeps no journal; run it again instead");
+  const Config cfg = load_tuning_config(o.config);
+  TuningSetup setup = parse_tuning(cfg);
+  apply_overrides(setup, o.overrides);
+  OutputSet out(o.out, "--out");
+  for (const std::string& w : setup.warnings) std::fprintf(stderr, "compare: warning: %s\n", w.c_str());
+  std::fprintf(stderr, "compare: %zu controllers, each tuned with %s, budget %ld, in parallel\n", laws.size(),
+               setup.options.method.c_str(), setup.options.budget);
+  const auto j = run_controller_comparison(cfg, setup, laws, o.out, o.no_plots);
+  if (o.report) write_run_report(o.out, "compare", !o.no_plots);
+  out.commit();
+  for (const auto& c : j.at("controllers")) {
+    std::string rms;
+    for (const auto& s : c.at("per_scenario"))
+      rms += " " + s.at("scenario").get<std::string>() + " " +
+             (s.at("rms_error").is_number() ? format_double(s.at("rms_error").get<double>()) : std::string("-"));
+    std::fprintf(stderr, "compare: %-9s cost %10.5g  requirements %s  peak V %5.2f  saturation %.3f  RMS [m]%s\n",
+                 c.at("law").get<std::string>().c_str(), c.at("cost").get<double>(),
+                 c.at("requirements_pass").get<bool>() ? "pass" : "FAIL", c.at("peak_voltage").get<double>(),
+                 c.at("worst_saturation_fraction").get<double>(), rms.c_str());
+  }
+  return 0;
+}
+
 }  // namespace
 
 void register_compare(CLI::App& app, Commands& cmds) {
@@ -42,8 +70,13 @@ void register_compare(CLI::App& app, Commands& cmds) {
                                  "requirements; write comparison.json and figures");
   auto o = std::make_shared<TuneOpts>();
   add_common(sub, *o);
+  sub->add_option("--controllers", o->controllers,
+                  "compare tracking laws instead of optimisers: a comma-separated list of nlpid, kanayama, samson, "
+                  "fblin, each tuned with tuning.method and the budget on the same problem (docs/CONTROLLERS.md); "
+                  "writes controllers.json, controllers.csv and controllers.png");
   sub->callback([&cmds, o] {
     cmds.run = [o] {
+      if (!o->controllers.empty()) return run_controllers(*o);
       const Config cfg = load_tuning_config(o->config);
       TuningSetup setup = parse_tuning(cfg);
       apply_overrides(setup, o->overrides, &setup.methods);

@@ -53,6 +53,8 @@ const char* anti_windup_json(AntiWindup a) {
 
 int run_export(const Opts& o) {
   const Config cfg = load_tuning_config(o.config);
+  if (cfg.scenario.controller.law != ControlLaw::kNlpid)
+    throw ConfigError("/controller/law", "export generates the paper's NL-PID only (controller.law nlpid)");
   const TuningSetup setup = parse_tuning(cfg);
   const Gains g = o.gains.empty() ? cfg.gains : gains_from_tuning_json(o.gains, cfg.gains);
   if (!is_c_prefix(o.prefix) || o.prefix[0] == '_')

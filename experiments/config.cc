@@ -1,5 +1,7 @@
 #include "experiments/config.h"
 
+#include "core/controllers.h"
+
 #include <algorithm>
 #include <cmath>
 
@@ -299,6 +301,7 @@ Config parse_config(const json& resolved) {
     c.K_aw = o.number("K_aw", c.K_aw);
     c.mode = static_cast<ControllerMode>(1 + o.choice("mode", {"continuous", "sampled"}, 0));
     c.period = o.number("period", 0.0);
+    c.law = static_cast<ControlLaw>(1 + o.choice("law", control_law_names(), 0));
     o.finish();
   }
   {

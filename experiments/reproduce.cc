@@ -9,6 +9,7 @@
 #include "core/rollout.h"
 #include "experiments/calibration.h"
 #include "experiments/comparison.h"
+#include "experiments/controller_compare.h"
 #include "experiments/config.h"
 #include "experiments/output_set.h"
 #include "experiments/reports.h"
@@ -223,6 +224,39 @@ int run_reproduce(const ReproduceOptions& o) {
     strip_wall(m);
   }
   write_file_atomic(out / "comparison.json", cmp.dump(2) + "\n");
+
+  // The tracking laws, each tuned with the same method, budget and seed on the
+  // same problem (docs/CONTROLLERS.md).
+  const std::vector<ControlLaw> laws = {ControlLaw::kNlpid, ControlLaw::kKanayama, ControlLaw::kSamson,
+                                        ControlLaw::kFblin};
+  progress("controllers: nlpid, kanayama, samson, fblin, each tuned with %s, budget %ld, in parallel",
+           setup.options.method.c_str(), setup.options.budget);
+  ordered_json ctl = run_controller_comparison(tcfg, setup, laws, out, o.no_plots);
+  for (auto& c : ctl.at("controllers")) {
+    walls["controller " + c.at("law").get<std::string>()] = {{"wall_time_s", c.at("wall_time_s")}};
+    strip_wall(c);
+  }
+  write_file_atomic(out / "controllers.json", ctl.dump(2) + "\n");
+  std::string table_ctl = "| law | combined cost | requirements | peak voltage [V] | worst saturation fraction |";
+  std::string rule = "|---|---|---|---|---|";
+  for (const CostScenario& cs : setup.problem.scenarios) {
+    table_ctl += " RMS " + cs.name + " [m] |";
+    rule += "---|";
+  }
+  table_ctl += "\n" + rule + "\n";
+  for (const auto& c : ctl.at("controllers")) {
+    char row[256];
+    std::snprintf(row, sizeof row, "| %s | %.4g | %s | %.3g | %.3g |", c.at("law").get<std::string>().c_str(),
+                  c.at("cost").get<double>(), c.at("requirements_pass").get<bool>() ? "all pass" : "some fail",
+                  c.at("peak_voltage").get<double>(), c.at("worst_saturation_fraction").get<double>());
+    table_ctl += row;
+    for (const auto& sc : c.at("per_scenario"))
+      table_ctl += " " + (sc.at("rms_error").is_number() ? fmt(sc.at("rms_error").get<double>(), "%.3g") : "-") +
+                   (sc.at("diverged").get<bool>() ? " (diverged)" : "") + " |";
+    table_ctl += "\n";
+    progress("controllers: %-9s cost %.4g, requirements %s", c.at("law").get<std::string>().c_str(),
+             c.at("cost").get<double>(), c.at("requirements_pass").get<bool>() ? "all pass" : "some fail");
+  }
   write_file_atomic(out / "wall_times.json", walls.dump(2) + "\n");
   std::string table_cmp = "| method | combined cost | requirements | evaluations | evaluations to within 1 % of the best |"
                           " K1 | K2 | K3 | K4 | KP_tau | KI_tau |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
@@ -322,6 +356,9 @@ int run_reproduce(const ReproduceOptions& o) {
   readme += "\n![staircase](staircase.png)\n";
   readme += "\n## Side-by-side comparison on the default tuning problem (comparison.json)\n\n" + table_cmp;
   readme += "\n![convergence](comparison_convergence.png)\n\n![responses](comparison_responses.png)\n";
+  readme += "\n## Tracking laws tuned alike (controllers.json, docs/CONTROLLERS.md)\n\nThe paper's NL-PID and three "
+            "baselines, each tuned with " + setup.options.method + ", budget " + std::to_string(setup.options.budget) +
+            ", on the problem above:\n\n" + table_ctl + "\n![controllers](controllers.png)\n";
   readme += "\n## Tuning a robot that is not the paper's (own_robot/)\n\n`ddtune tune` on "
             "experiments/robots/example_heavy.json (robot and motor only), default method and budget:\n\n" +
             table_own + "\n![own robot](own_robot.png)\n";

@@ -7,6 +7,7 @@
 #include "experiments/run_limits.h"
 #include "experiments/safe_text.h"
 
+#include "core/controllers.h"
 #include "cost/robot_problem.h"
 
 namespace ddtune {
@@ -280,6 +281,8 @@ TuningSetup parse_tuning(const Config& cfg) {
       free.push_back(idx);
     }
   }
+  // Another law than the NL-PID leaves some slots unused (core/controllers.h): not searched.
+  if (free.empty() && cfg.scenario.controller.law != ControlLaw::kNlpid) free = law_free_gains(cfg.scenario.controller.law);
   setup.space = make_search_space(cfg.gains, free);
   GainScale scale_all = GainScale::kLog;
   if (t.has("scale")) {
