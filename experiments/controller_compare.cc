@@ -67,7 +67,7 @@ std::string bars_script(const std::vector<LawRun>& runs, const TuningSetup& setu
   s += "set terminal pngcairo size 1100,620 font 'Sans,11'\nset output 'controllers.png'\nset termoption noenhanced\n";
   s += "set style data histogram\nset style histogram cluster gap 1\nset style fill solid 0.8 border -1\n";
   s += "set boxwidth 0.9\nset grid ytics\nset logscale y\nset key outside right\nset xtics rotate by -20\n";
-  s += "set ylabel 'RMS tracking error [m] (log)'\nset title " + gp_string(title) + "\n";
+  s += "set format y '%g'\nset ylabel 'RMS tracking error [m] (log; bars end at 1e-6)'\nset title " + gp_string(title) + "\n";
   s += "plot 'controllers_rms.dat' using 2:xtic(1) title " + gp_string(control_law_name(runs[0].law));
   for (std::size_t k = 1; k < runs.size(); ++k)
     s += ", '' using " + std::to_string(k + 2) + " title " + gp_string(control_law_name(runs[k].law));
