@@ -14,7 +14,10 @@ set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 # flag reproduces the simulation bit for bit (the generated controller of
 # `ddtune export`, tests/experiments/test_export.cc); x86-64 without -march has
 # no FMA anyway, so this changes no result there.
-add_compile_options(-Wall -Wextra -fno-math-errno -ffp-contract=off)
+# -Wno-psabi: GCC and clang note that a function passing a 32- or 64-byte vector
+# by value would have another ABI under AVX; the lane types of core/simd.h are
+# only used in always-inlined functions (see core/batch_rollout.cc).
+add_compile_options(-Wall -Wextra -Wno-psabi -fno-math-errno -ffp-contract=off)
 # GCC 12 at -O3 reports -Warray-bounds and -Wrestrict inside libstdc++'s
 # std::map and std::string when nlohmann::json initializer lists are inlined
 # (GCC bugs 105651, 107138), and -Wmaybe-uninitialized on std::optional
@@ -55,7 +58,7 @@ find_package(Pagmo REQUIRED)
 
 # core/: the simulation, Eigen only.
 add_library(ddtune_core
-  core/controllers.cc core/limits.cc core/params.cc core/rng.cc core/scenario.cc core/target.cc)
+  core/batch_rollout.cc core/controllers.cc core/limits.cc core/params.cc core/rng.cc core/scenario.cc core/target.cc)
 target_include_directories(ddtune_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(ddtune_core PUBLIC Eigen3::Eigen)
 

@@ -104,7 +104,7 @@ inline ReferencePose reference_pose(const TargetSample& tg) {
   r.v = std::sqrt(tg.vx * tg.vx + tg.vy * tg.vy);
   r.moving = r.v >= kReferenceMinSpeed;
   if (r.moving) {
-    r.theta = std::atan2(tg.vy, tg.vx);
+    r.theta = det::atan2(tg.vy, tg.vx);
     r.omega = (tg.vx * tg.ay - tg.vy * tg.ax) / (r.v * r.v);
   }
   return r;
@@ -119,14 +119,11 @@ struct PoseErrors {
 template <typename T>
 PoseErrors<T> pose_errors(const TargetSample& tg, const ReferencePose& r, const T& x, const T& y, const T& phi,
                           const T& c, const T& s) {
-  using std::atan2;
-  using std::cos;
-  using std::sin;
   const T dx = tg.x - x, dy = tg.y - y;
   PoseErrors<T> e{c * dx + s * dy, -s * dx + c * dy, T(0.0)};
   if (r.moving) {
     const T d = r.theta - phi;
-    e.e3 = atan2(sin(d), cos(d));
+    e.e3 = det::atan2(det::sin(d), det::cos(d));
   }
   return e;
 }
@@ -139,26 +136,22 @@ struct KinematicCommand {
 
 template <typename T>
 KinematicCommand<T> kanayama_command(const GainsT<T>& g, const ReferencePose& r, const PoseErrors<T>& e) {
-  using std::cos;
-  using std::sin;
-  return {r.v * cos(e.e3) + g.K1 * e.e1, r.omega + r.v * (g.K2 * e.e2 + g.K3 * sin(e.e3))};
+  return {r.v * det::cos(e.e3) + g.K1 * e.e1, r.omega + r.v * (g.K2 * e.e2 + g.K3 * det::sin(e.e3))};
 }
 
 /// sin(x)/x, with its Taylor series near 0 (smooth for Jets).
 template <typename T>
 T sinc_of(const T& x) {
-  using std::sin;
   if (std::abs(value_of(x)) < 1e-4) return T(1.0) - x * x * (1.0 / 6.0);
-  return sin(x) / x;
+  return det::sin(x) / x;
 }
 
 template <typename T>
 KinematicCommand<T> samson_command(const GainsT<T>& g, const ReferencePose& r, const PoseErrors<T>& e, double t) {
-  using std::cos;
   using std::sqrt;
   const T k = 2.0 * g.K1 * sqrt(r.omega * r.omega + g.K2 * (r.v * r.v) + g.K4 * g.K4);
-  return {r.v * cos(e.e3) + k * e.e1,
-          r.omega + g.K2 * r.v * sinc_of(e.e3) * e.e2 + k * e.e3 + g.K3 * e.e2 * std::sin(t)};
+  return {r.v * det::cos(e.e3) + k * e.e1,
+          r.omega + g.K2 * r.v * sinc_of(e.e3) * e.e2 + k * e.e3 + g.K3 * e.e2 * det::sin(t)};
 }
 
 /// Law 3's outer loop: the wanted v' and omega at state (x, y, phi, v) (see the file comment).
@@ -229,8 +222,8 @@ struct LawCoefficients {
 /// The one dispatch point: the configured law (p.opt.law) at (t, X), with cos
 /// and sin of phi given; t is the target sample's time.
 template <typename T>
-DDTUNE_INLINE ControlSignals<T> control(const Plant& p, const LawCoefficients<T>& k, const TargetSample& tg,
-                                        const State<T>& X, const T& c, const T& s) {
+DDTUNE_INLINE ControlSignals<T> control_law(const Plant& p, const LawCoefficients<T>& k, const TargetSample& tg,
+                                            const State<T>& X, const T& c, const T& s) {
   if (p.opt.law == ControlLaw::kNlpid) return control(p, k.nlpid, tg, X, c, s);
   ControlSignals<T> u;
   u.err = tracking_errors(p, tg, X, c, s);
@@ -244,6 +237,18 @@ DDTUNE_INLINE ControlSignals<T> control(const Plant& p, const LawCoefficients<T>
       p.opt.law == ControlLaw::kKanayama ? kanayama_command(k.g, r, e) : samson_command(k.g, r, e, tg.t);
   detail::wheel_pi(p, k.g, X, cmd, u);
   return u;
+}
+
+/// Batched lanes (P = Vd<W>) run the NL-PID only (batch_compatible refuses the
+/// other laws, which then run as scalar rollouts).
+template <typename T, typename P>
+DDTUNE_INLINE ControlSignals<T> control(const PlantT<P>& p, const LawCoefficients<T>& k, const TargetSample& tg,
+                                        const State<T>& X, const T& c, const T& s) {
+  if constexpr (is_lanes<T>::value) {
+    return control(p, k.nlpid, tg, X, c, s);
+  } else {
+    return control_law(p, k, tg, X, c, s);
+  }
 }
 
 }  // namespace ddtune

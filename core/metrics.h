@@ -55,7 +55,7 @@ class MetricsAccumulator {
       if (dist_ > 0) {
         ux_ = dx / dist_;
         uy_ = dy / dist_;
-        theta_f_ = std::atan2(dy, dx);
+        theta_f_ = det::atan2(dy, dx);
       }
     } else if (const auto* ln = std::get_if<LineTarget>(&sc.target)) {
       theta_f_ = ln->heading;

@@ -29,6 +29,7 @@
 #include <cmath>
 
 #include "core/params.h"
+#include "core/detmath.h"
 #include "core/scalar.h"
 #include "core/target.h"
 
@@ -39,17 +40,26 @@ enum StateIndex { kX = 0, kY, kPhi, kV, kOmega, kZr, kZl, kIr, kIl, kStateSize }
 template <typename T>
 using State = std::array<T, kStateSize>;
 
-/// Constants of the closed loop derived once from the parameters.
-struct Plant {
-  double R, L, N, d_md;        // wheel radius, half track, gear ratio, m_d d
-  double mass_eff, inertia_eff;  // m + 2 I_w/R^2, I + 2 L^2 I_w/R^2
-  double Kt, Kbg, Ra, La, inv_Ra, inv_La, Vmax, bv;
-  double inv_R, NKt, inv_mass_eff, inv_inertia_eff;  // precomputed so the hot path multiplies
-  bool inductance;
-  double v_max;                // no-load speed, for divergence detection
+// The fields of PlantT, listed once (for gathering lanes, see PlantT::gather).
+#define DDTUNE_PLANT_FIELDS(X)                                                                                    \
+  X(R) X(L) X(N) X(d_md) X(mass_eff) X(inertia_eff) X(Kt) X(Kbg) X(Ra) X(La) X(inv_Ra) X(inv_La) X(Vmax) X(bv) \
+  X(inv_R) X(NKt) X(inv_mass_eff) X(inv_inertia_eff) X(v_max)
+
+/// Constants of the closed loop derived once from the parameters. P is double,
+/// or Vd<W> for a batch whose lanes have their own robot and motor parameters
+/// (the options and the motor model are the same in every lane).
+template <typename P>
+struct PlantT {
+  P R, L, N, d_md;        // wheel radius, half track, gear ratio, m_d d
+  P mass_eff, inertia_eff;  // m + 2 I_w/R^2, I + 2 L^2 I_w/R^2
+  P Kt, Kbg, Ra, La, inv_Ra, inv_La, Vmax, bv;
+  P inv_R, NKt, inv_mass_eff, inv_inertia_eff;  // precomputed so the hot path multiplies
+  P v_max;                // no-load speed, for divergence detection
+  bool inductance = false;
   ControllerOptions opt;
 
-  Plant(const RobotParams& r, const MotorParams& m, const ControllerOptions& c)
+  PlantT() = default;
+  PlantT(const RobotParams& r, const MotorParams& m, const ControllerOptions& c)
       : R(r.wheel_radius),
         L(r.half_track),
         N(r.gear_ratio),
@@ -62,20 +72,37 @@ struct Plant {
         inv_La(m.L_a > 0 ? 1.0 / m.L_a : 0.0),
         Vmax(m.V_max),
         bv(r.viscous_friction),
-        inductance(m.inductance),
         v_max(max_speed(r, m)),
+        inductance(m.inductance),
         opt(c) {
     const double mass = r.m_body + 2 * r.m_wheel;
     const double d = r.cg_offset;
-    const double inertia = r.I_body + r.m_body * d * d + 2 * r.m_wheel * L * L + 2 * r.I_wheel_diam;
-    mass_eff = mass + 2 * r.I_wheel / (R * R);
-    inertia_eff = inertia + 2 * L * L * r.I_wheel / (R * R);
-    inv_R = 1.0 / R;
-    NKt = N * Kt;
+    const double inertia = r.I_body + r.m_body * d * d + 2 * r.m_wheel * r.half_track * r.half_track + 2 * r.I_wheel_diam;
+    const double Rw = r.wheel_radius;
+    mass_eff = mass + 2 * r.I_wheel / (Rw * Rw);
+    inertia_eff = inertia + 2 * r.half_track * r.half_track * r.I_wheel / (Rw * Rw);
+    inv_R = 1.0 / Rw;
+    NKt = r.gear_ratio * m.K_t;
     inv_mass_eff = 1.0 / mass_eff;
     inv_inertia_eff = 1.0 / inertia_eff;
   }
+
+  /// Lane i of the result holds lanes[i]'s constants (P = Vd<W>); the options and
+  /// the motor model are lanes[0]'s.
+  template <typename Lanes>
+  static PlantT gather(const Lanes& lanes) {
+    PlantT out;
+    for (int i = 0; i < P::kLanes; ++i) {
+#define DDTUNE_GATHER(f) out.f.set(i, lanes[i].f);
+      DDTUNE_PLANT_FIELDS(DDTUNE_GATHER)
+#undef DDTUNE_GATHER
+    }
+    out.inductance = lanes[0].inductance;
+    out.opt = lanes[0].opt;
+    return out;
+  }
 };
+using Plant = PlantT<double>;
 
 /// Tracking errors in the robot frame (MODEL.md section 6).
 template <typename T>
@@ -95,10 +122,9 @@ struct ControlSignals {
   T zdot_r, zdot_l;    ///< integrator rates, anti-windup applied
 };
 
-template <typename T>
-DDTUNE_INLINE TrackingErrors<T> tracking_errors(const Plant& p, const TargetSample& tg, const State<T>& X, const T& c,
-                                  const T& s) {
-  using std::atan2;
+template <typename T, typename P>
+DDTUNE_INLINE TrackingErrors<T> tracking_errors(const PlantT<P>& p, const TargetSample& tg, const State<T>& X,
+                                                const T& c, const T& s) {
   TrackingErrors<T> e;
   e.e_x = tg.x - X[kX];
   e.e_y = tg.y - X[kY];
@@ -111,26 +137,21 @@ DDTUNE_INLINE TrackingErrors<T> tracking_errors(const Plant& p, const TargetSamp
   e.e_long_dot = tg.vx * c + tg.vy * s - v + omega * e.e_lat;
   const T e_lat_dot = -tg.vx * s + tg.vy * c - omega * e.e_long;
   // Heading gate: strict <, and always at e_r = 0 where atan2 has no direction.
-  if (value_of(e.e_r) < p.opt.heading_gate_radius || value_of(er2) == 0.0) {
-    e.e_phi = T(0.0);
-    e.e_phi_dot = -omega;
-  } else {
-    e.e_phi = atan2(e.e_lat, e.e_long);
-    e.e_phi_dot = (e.e_long * e_lat_dot - e.e_lat * e.e_long_dot) / er2;
-  }
+  const auto gate = (value_of(e.e_r) < p.opt.heading_gate_radius) | (value_of(er2) == 0.0);
+  e.e_phi = choose(gate, []() DDTUNE_LAMBDA_INLINE { return T(0.0); },
+                   [&]() DDTUNE_LAMBDA_INLINE { return det::atan2(e.e_lat, e.e_long); });
+  e.e_phi_dot = select(gate, T(-omega), T((e.e_long * e_lat_dot - e.e_lat * e.e_long_dot) / er2));
   return e;
 }
 
 /// Integrator rate of one motor loop under the anti-windup option.
-template <typename T>
-DDTUNE_INLINE T integrator_rate(const Plant& p, const T& Err, const T& V_cmd, const T& V, const T& KI) {
+template <typename T, typename P>
+DDTUNE_INLINE T integrator_rate(const PlantT<P>& p, const T& Err, const T& V_cmd, const T& V, const T& KI) {
   switch (p.opt.anti_windup) {
     case AntiWindup::kClamp:
-      if (value_of(abs_of(V_cmd)) > p.Vmax && value_of(Err) * value_of(V_cmd) > 0) return T(0.0);
-      return Err;
+      return select((value_of(abs_of(V_cmd)) > p.Vmax) & (value_of(Err) * value_of(V_cmd) > 0.0), T(0.0), Err);
     case AntiWindup::kBackCalculation:
-      if (value_of(KI) == 0.0) return Err;
-      return Err + p.opt.K_aw * (V - V_cmd) / KI;
+      return select(value_of(KI) == 0.0, Err, T(Err + p.opt.K_aw * (V - V_cmd) / KI));
     default:
       return Err;
   }
@@ -146,8 +167,8 @@ struct ControllerCoefficients {
 };
 
 /// The controller (the paper's Eqs. 32-47) at (t, X) with cos/sin of phi given.
-template <typename T>
-DDTUNE_INLINE ControlSignals<T> control(const Plant& p, const ControllerCoefficients<T>& g, const TargetSample& tg,
+template <typename T, typename P>
+DDTUNE_INLINE ControlSignals<T> control(const PlantT<P>& p, const ControllerCoefficients<T>& g, const TargetSample& tg,
                           const State<T>& X, const T& c, const T& s) {
   ControlSignals<T> u;
   u.err = tracking_errors(p, tg, X, c, s);
@@ -171,8 +192,8 @@ struct MotorOutputs {
   T i_r, i_l, tau_r, tau_l;
 };
 
-template <typename T>
-MotorOutputs<T> motor_outputs(const Plant& p, const State<T>& X, const T& V_r, const T& V_l) {
+template <typename T, typename P>
+DDTUNE_INLINE MotorOutputs<T> motor_outputs(const PlantT<P>& p, const State<T>& X, const T& V_r, const T& V_l) {
   MotorOutputs<T> m;
   if (p.inductance) {
     m.i_r = X[kIr];
@@ -189,8 +210,8 @@ MotorOutputs<T> motor_outputs(const Plant& p, const State<T>& X, const T& V_r, c
 }
 
 /// Time derivative of the state for applied voltages V and integrator rates zdot.
-template <typename T>
-DDTUNE_INLINE State<T> plant_derivative(const Plant& p, const State<T>& X, const T& c, const T& s, const T& V_r, const T& V_l,
+template <typename T, typename P>
+DDTUNE_INLINE State<T> plant_derivative(const PlantT<P>& p, const State<T>& X, const T& c, const T& s, const T& V_r, const T& V_l,
                           const T& zdot_r, const T& zdot_l) {
   const T& v = X[kV];
   const T& omega = X[kOmega];

@@ -87,11 +87,13 @@ struct ControllerOptions {
   ControllerMode mode = ControllerMode::kContinuous;
   double period = 0.0;                ///< sampled mode: T_c, a multiple of dt [s]; 0 = dt
   ControlLaw law = ControlLaw::kNlpid;  ///< `controller.law`
+  bool operator==(const ControllerOptions&) const = default;
 };
 
 /// Initial pose and velocity (integrators and currents start as MODEL.md says).
 struct InitialState {
   double x = 0, y = 0, phi = 0, v = 0, omega = 0;
+  bool operator==(const InitialState&) const = default;
 };
 
 /// Integration and output options (MODEL.md section 8).
@@ -107,6 +109,7 @@ struct SimOptions {
 
   /// n = round(duration / dt)
   long steps() const;
+  bool operator==(const SimOptions&) const = default;
 };
 
 /// Limits that keep every run finishable (docs/CONFIG.md, "Limits on input").

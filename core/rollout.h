@@ -47,35 +47,40 @@ inline int substeps_per_step(const Scenario& sc) {
 
 namespace detail {
 
-template <typename T>
-bool state_is_bad(const State<T>& X, double v_limit) {
-  for (const T& x : X)
-    if (!std::isfinite(value_of(x))) return true;
-  return std::abs(value_of(X[kV])) > v_limit;
+/// Lanes (or the one scalar) whose state is not finite or whose |v| exceeds v_limit.
+template <typename T, typename P>
+DDTUNE_INLINE auto state_is_bad(const State<T>& X, const P& v_limit) {
+  // 0 * x is 0 for a finite x and NaN otherwise: the sum is 0 exactly when all are finite.
+  auto z = 0.0 * value_of(X[0]);
+  for (int i = 1; i < kStateSize; ++i) z += 0.0 * value_of(X[i]);
+  return (z != 0.0) | (fabs_of(value_of(X[kV])) > v_limit);
 }
 
 /// cos and sin of a stage heading phi0 + d from (c0, s0) = (cos phi0, sin phi0):
 /// for |d| <= 0.05 rad by the angle-addition formula with degree-8/9 Taylor
 /// polynomials of cos d and sin d (truncation below 3e-20, so the result is the
-/// libm value to within a few ulps); larger increments call cos and sin of
+/// exact value to within a few ulps); larger increments call sincos of
 /// phi_stage. One RK4 step turns the robot by omega dt / 2 or omega dt, well
-/// inside 0.05 rad below 50 rad/s at dt = 1 ms, so 3 of the 4 libm sincos calls
-/// per step are saved. Valid for Jets too (the polynomials carry derivatives).
+/// inside 0.05 rad below 50 rad/s at dt = 1 ms, so 3 of the 4 sincos calls per
+/// step are saved. Valid for Jets too (the polynomials carry derivatives).
 template <typename T>
-DDTUNE_INLINE void stage_heading(const T& c0, const T& s0, const T& phi0, const T& d, const T& phi_stage, T& c, T& s) {
-  using std::cos;
-  using std::sin;
-  if (std::abs(value_of(d)) > 0.05) {
-    c = cos(phi_stage);
-    s = sin(phi_stage);
+DDTUNE_INLINE void stage_heading(const T& c0, const T& s0, const T& d, const T& phi_stage, T& c, T& s) {
+  const auto big = fabs_of(value_of(d)) > 0.05;
+  if (all(big)) {
+    det::sincos(phi_stage, s, c);
     return;
   }
-  (void)phi0;
   const T d2 = d * d;
   const T cd = 1.0 - d2 * (1.0 / 2 - d2 * (1.0 / 24 - d2 * (1.0 / 720 - d2 * (1.0 / 40320))));
   const T sd = d * (1.0 - d2 * (1.0 / 6 - d2 * (1.0 / 120 - d2 * (1.0 / 5040 - d2 * (1.0 / 362880)))));
   c = c0 * cd - s0 * sd;
   s = s0 * cd + c0 * sd;
+  if (any(big)) {
+    T cb, sb;
+    det::sincos(phi_stage, sb, cb);
+    c = select(big, cb, c);
+    s = select(big, sb, s);
+  }
 }
 
 // The controller's and motors' outputs at a sample: tracking errors, Err,
@@ -84,18 +89,18 @@ DDTUNE_INLINE void stage_heading(const T& c0, const T& s0, const T& phi0, const 
 // stays finite. 0 * x is 0 for a finite x and NaN otherwise, so the sum is NaN
 // exactly when one of them is not finite (no branch per value, no overflow).
 template <typename T>
-bool outputs_are_bad(const ControlSignals<T>& u, const MotorOutputs<T>& mo, const TargetSample& tg) {
+DDTUNE_INLINE auto outputs_are_bad(const ControlSignals<T>& u, const MotorOutputs<T>& mo, const TargetSample& tg) {
   const TrackingErrors<T>& e = u.err;
-  double z = 0.0 * tg.x + 0.0 * tg.y;
-  for (const T* x : {&e.e_x, &e.e_y, &e.e_r, &e.e_long, &e.e_lat, &e.e_phi, &e.e_long_dot, &e.e_phi_dot, &u.Err_r,
-                     &u.Err_l, &u.V_cmd_r, &u.V_cmd_l, &u.V_r, &u.V_l, &u.zdot_r, &u.zdot_l, &mo.i_r, &mo.i_l, &mo.tau_r,
+  auto z = 0.0 * value_of(e.e_x) + (0.0 * tg.x + 0.0 * tg.y);
+  for (const T* x : {&e.e_y, &e.e_r, &e.e_long, &e.e_lat, &e.e_phi, &e.e_long_dot, &e.e_phi_dot, &u.Err_r, &u.Err_l,
+                     &u.V_cmd_r, &u.V_cmd_l, &u.V_r, &u.V_l, &u.zdot_r, &u.zdot_l, &mo.i_r, &mo.i_l, &mo.tau_r,
                      &mo.tau_l})
     z += 0.0 * value_of(*x);
-  return !(z == 0.0);
+  return z != 0.0;
 }
 
 template <typename T>
-void axpy(State<T>& out, const State<T>& X, double h, const State<T>& dX) {
+DDTUNE_INLINE void axpy(State<T>& out, const State<T>& X, double h, const State<T>& dX) {
   for (int i = 0; i < kStateSize; ++i) out[i] = X[i] + h * dX[i];
 }
 
@@ -108,33 +113,61 @@ struct Held {
 // The default of rollout_impl's `sample_hook`: nothing replaces the held outputs.
 struct NoSampleHook {};
 
-template <typename T, typename TG, typename Observer, typename SampleHook = NoSampleHook>
-RolloutStatus rollout_impl(const Scenario& sc, const TG& target, const GainsT<T>& g, Observer& observe,
-                           SampleHook* sample_hook = nullptr) {
+/// Where a batch of lanes stands: the lanes still running, and each lane's status.
+template <typename T>
+struct LaneState {
+  mask_t<T> active;
+  RolloutStatus status[T::kLanes];
+};
+
+/// The one rollout loop, for a scalar run (T double or a Jet, P double) and for a
+/// batch of lanes (T = P = Vd<W>, `lanes` not null: the lanes' own plants and
+/// initial states; a lane that diverges stops being updated and observed while
+/// the others go on). `observe(sample)` for a scalar run, `observe(sample,
+/// active)` for a batch.
+template <typename T, typename P, typename TG, typename Observer, typename SampleHook = NoSampleHook>
+DDTUNE_INLINE RolloutStatus rollout_impl(const Scenario& sc, const PlantT<P>& p, const State<T>& X0, const TG& target,
+                                         const GainsT<T>& g, Observer& observe, SampleHook* sample_hook = nullptr,
+                                         LaneState<T>* lanes = nullptr) {
   (void)sample_hook;
-  using std::cos;
-  using std::sin;
-  const Plant p(sc.robot, sc.motor, sc.controller);
+  (void)lanes;
+  constexpr bool kBatch = is_lanes<T>::value;
   const LawCoefficients<T> gc(g);  // the law dispatch of core/controllers.h
   const long n = sc.sim.steps();
   const double dt = sc.sim.dt;
   const int m = substeps_per_step(sc);
   const double h = dt / m;
-  const double v_limit = 10.0 * p.v_max;
+  const P v_limit = 10.0 * p.v_max;
   const bool sampled = sc.controller.mode == ControllerMode::kSampled;
   const long hold = sampled && sc.controller.period > 0 ? std::lround(sc.controller.period / dt) : 1;
 
-  State<T> X;
-  for (T& x : X) x = T(0.0);
-  const auto& s0 = sc.sim.initial_state;
-  X[kX] = T(s0.x);
-  X[kY] = T(s0.y);
-  X[kPhi] = T(s0.phi);
-  X[kV] = T(s0.v);
-  X[kOmega] = T(s0.omega);
+  // A scalar run stops at the first bad value; a batch retires the bad lanes and
+  // stops when none is left. Returns true when the run is over.
+  auto retire = [&](const auto& bad, long k) DDTUNE_LAMBDA_INLINE {
+    if constexpr (kBatch) {
+      const auto now = bad & lanes->active;
+      for (int i = 0; i < T::kLanes; ++i)
+        if (now[i]) lanes->status[i] = {k, true};
+      lanes->active = lanes->active & !bad;
+      return !any(lanes->active);
+    } else {
+      return static_cast<bool>(bad);
+    }
+  };
+  auto emit = [&](const Sample<T>& smp) DDTUNE_LAMBDA_INLINE {
+    if constexpr (kBatch) {
+      observe(smp, lanes->active);
+    } else {
+      observe(smp);
+    }
+  };
+
+  State<T> X = X0;
   TargetSample tg = target.at(0.0);
   if (sc.controller.integrator_init == IntegratorInit::kDerivativeConsistent) {
-    const TrackingErrors<T> e = tracking_errors(p, tg, X, T(cos(X[kPhi])), T(sin(X[kPhi])));
+    T s0, c0;
+    det::sincos(X[kPhi], s0, c0);
+    const TrackingErrors<T> e = tracking_errors(p, tg, X, c0, s0);
     X[kZr] = g.K3 * (e.e_long + g.K4 * e.e_phi);
     X[kZl] = g.K3 * (e.e_long - g.K4 * e.e_phi);
   }
@@ -142,7 +175,8 @@ RolloutStatus rollout_impl(const Scenario& sc, const TG& target, const GainsT<T>
   Held<T> held;
   // The controller at a step start: in sampled mode its outputs are replaced by
   // the held values, refreshed every `hold` steps.
-  auto controller_at = [&](long k, const State<T>& Xk, const TargetSample& tk, const T& c, const T& s) {
+  auto controller_at = [&](long k, const State<T>& Xk, const TargetSample& tk, const T& c, const T& s)
+                           DDTUNE_LAMBDA_INLINE {
     ControlSignals<T> u = control(p, gc, tk, Xk, c, s);
     if (sampled) {
       if (k % hold == 0) {
@@ -159,7 +193,7 @@ RolloutStatus rollout_impl(const Scenario& sc, const TG& target, const GainsT<T>
     return u;
   };
   // Right-hand side at a stage whose heading has cos c, sin s.
-  auto rhs = [&](const State<T>& Xs, const TargetSample& ts, const T& c, const T& s) {
+  auto rhs = [&](const State<T>& Xs, const TargetSample& ts, const T& c, const T& s) DDTUNE_LAMBDA_INLINE {
     if (sampled) return plant_derivative(p, Xs, c, s, held.V_r, held.V_l, held.zdot_r, held.zdot_l);
     const ControlSignals<T> u = control(p, gc, ts, Xs, c, s);
     return plant_derivative(p, Xs, c, s, u.V_r, u.V_l, u.zdot_r, u.zdot_l);
@@ -169,11 +203,13 @@ RolloutStatus rollout_impl(const Scenario& sc, const TG& target, const GainsT<T>
   for (long k = 0; k < n; ++k) {
     const double t = static_cast<double>(k) * dt;
     const double t_next = static_cast<double>(k + 1) * dt;
-    const T c = cos(X[kPhi]), s = sin(X[kPhi]);
+    T c, s;
+    det::sincos(X[kPhi], s, c);
     const ControlSignals<T> u = controller_at(k, X, tg, c, s);
     const MotorOutputs<T> mo = motor_outputs(p, X, u.V_r, u.V_l);
-    if (outputs_are_bad(u, mo, tg)) return {k, true};
-    observe(Sample<T>{k, t, true, X, tg, u, mo});
+    const auto out_bad = outputs_are_bad(u, mo, tg);
+    if (any(out_bad) && retire(out_bad, k)) return {k, true};
+    emit(Sample<T>{k, t, true, X, tg, u, mo});
 
     TargetSample ts = tg;  // target at the current sub-step start
     T cj = c, sj = s;      // heading cos/sin at the sub-step start
@@ -182,35 +218,58 @@ RolloutStatus rollout_impl(const Scenario& sc, const TG& target, const GainsT<T>
       const double tj = t + j * h;
       const TargetSample tmid = target.at(tj + 0.5 * h);
       const TargetSample tend = j + 1 == m ? target.at(t_next) : target.at(tj + h);
-      if (j > 0) {
-        cj = cos(X[kPhi]);
-        sj = sin(X[kPhi]);
-      }
+      if (j > 0) det::sincos(X[kPhi], sj, cj);
       k1 = j == 0 ? plant_derivative(p, X, c, s, u.V_r, u.V_l, u.zdot_r, u.zdot_l) : rhs(X, ts, cj, sj);
       // The stages' headings differ from the sub-step start by a small increment;
-      // rotate (cj, sj) by it instead of calling cos and sin (see stage_heading).
+      // rotate (cj, sj) by it instead of calling sincos (see stage_heading).
       axpy(tmp, X, 0.5 * h, k1);
-      stage_heading(cj, sj, X[kPhi], T(0.5 * h * k1[kPhi]), tmp[kPhi], cs, ss);
+      stage_heading(cj, sj, T(0.5 * h * k1[kPhi]), tmp[kPhi], cs, ss);
       k2 = rhs(tmp, tmid, cs, ss);
       axpy(tmp, X, 0.5 * h, k2);
-      stage_heading(cj, sj, X[kPhi], T(0.5 * h * k2[kPhi]), tmp[kPhi], cs, ss);
+      stage_heading(cj, sj, T(0.5 * h * k2[kPhi]), tmp[kPhi], cs, ss);
       k3 = rhs(tmp, tmid, cs, ss);
       axpy(tmp, X, h, k3);
-      stage_heading(cj, sj, X[kPhi], T(h * k3[kPhi]), tmp[kPhi], cs, ss);
+      stage_heading(cj, sj, T(h * k3[kPhi]), tmp[kPhi], cs, ss);
       k4 = rhs(tmp, tend, cs, ss);
       for (int i = 0; i < kStateSize; ++i) tmp[i] = X[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
-      if (state_is_bad(tmp, v_limit)) return {k, true};
-      X = tmp;
+      const auto bad = state_is_bad(tmp, v_limit);
+      if (any(bad) && retire(bad, k)) return {k, true};
+      if constexpr (kBatch) {
+        // Retired lanes keep their last good state (they are no longer observed).
+        for (int i = 0; i < kStateSize; ++i) X[i] = select(lanes->active, tmp[i], X[i]);
+      } else {
+        X = tmp;
+      }
       ts = tend;
     }
     tg = ts;
   }
-  const T c = cos(X[kPhi]), s = sin(X[kPhi]);
+  T c, s;
+  det::sincos(X[kPhi], s, c);
   const ControlSignals<T> u = controller_at(n, X, tg, c, s);
   const MotorOutputs<T> mo = motor_outputs(p, X, u.V_r, u.V_l);
-  if (outputs_are_bad(u, mo, tg)) return {n, true};
-  observe(Sample<T>{n, static_cast<double>(n) * dt, false, X, tg, u, mo});
+  const auto out_bad = outputs_are_bad(u, mo, tg);
+  if (any(out_bad) && retire(out_bad, n)) return {n, true};
+  emit(Sample<T>{n, static_cast<double>(n) * dt, false, X, tg, u, mo});
+  if constexpr (kBatch) {
+    for (int i = 0; i < T::kLanes; ++i)
+      if (lanes->active[i]) lanes->status[i] = {n, false};
+  }
   return {n, false};
+}
+
+/// The initial state of a scenario (integrators and currents 0).
+template <typename T>
+State<T> initial_state(const Scenario& sc) {
+  State<T> X;
+  for (T& x : X) x = T(0.0);
+  const auto& s0 = sc.sim.initial_state;
+  X[kX] = T(s0.x);
+  X[kY] = T(s0.y);
+  X[kPhi] = T(s0.phi);
+  X[kV] = T(s0.v);
+  X[kOmega] = T(s0.omega);
+  return X;
 }
 
 }  // namespace detail
@@ -222,7 +281,10 @@ RolloutStatus rollout_impl(const Scenario& sc, const TG& target, const GainsT<T>
 /// The scenario must be valid (see validate()).
 template <typename T, typename Observer>
 RolloutStatus rollout(const Scenario& sc, const GainsT<T>& g, Observer&& observe) {
-  return std::visit([&](const auto& target) { return detail::rollout_impl(sc, target, g, observe); }, sc.target);
+  const Plant p(sc.robot, sc.motor, sc.controller);
+  const State<T> X0 = detail::initial_state<T>(sc);
+  return std::visit([&](const auto& target) { return detail::rollout_impl(sc, p, X0, target, g, observe); },
+                    sc.target);
 }
 
 /// A sampled-mode run whose controller is replaced at every sample t_k = j T_c
@@ -233,7 +295,9 @@ RolloutStatus rollout(const Scenario& sc, const GainsT<T>& g, Observer&& observe
 /// the C code of `ddtune export`, in closed loop against the plant.
 template <typename Hook, typename Observer>
 RolloutStatus rollout_sampled_with(const Scenario& sc, const Gains& g, Hook&& hook, Observer&& observe) {
-  return std::visit([&](const auto& target) { return detail::rollout_impl(sc, target, g, observe, &hook); },
+  const Plant p(sc.robot, sc.motor, sc.controller);
+  const State<double> X0 = detail::initial_state<double>(sc);
+  return std::visit([&](const auto& target) { return detail::rollout_impl(sc, p, X0, target, g, observe, &hook); },
                     sc.target);
 }
 
@@ -244,5 +308,8 @@ MetricsT<T> simulate_metrics(const Scenario& sc, const GainsT<T>& g) {
   const RolloutStatus st = rollout(sc, g, acc);
   return acc.finish(st.diverged);
 }
+
+// Instantiated once, in core/batch_rollout.cc (build time).
+extern template MetricsT<double> simulate_metrics<double>(const Scenario&, const GainsT<double>&);
 
 }  // namespace ddtune

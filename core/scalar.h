@@ -14,8 +14,14 @@
 /// heuristics leave them as calls, which costs about a tenth of a step).
 #if defined(__GNUC__)
 #define DDTUNE_INLINE inline __attribute__((always_inline))
+/// The same for a lambda, written `[&]() DDTUNE_LAMBDA_INLINE { ... }`. Required
+/// for every lambda of the model and the loop: a batched rollout is compiled for
+/// several ISAs (core/batch_rollout.cc), and a vector value returned from a call
+/// that was not inlined would cross between code built for different ABIs.
+#define DDTUNE_LAMBDA_INLINE __attribute__((always_inline))
 #else
 #define DDTUNE_INLINE inline
+#define DDTUNE_LAMBDA_INLINE
 #endif
 
 namespace ddtune {
@@ -30,28 +36,56 @@ constexpr double value_of(const T& x) {
   }
 }
 
+// Switches written once for every scalar. A condition on values is a bool for
+// double and Jets and a lane mask for Vd<W> (core/simd.h); `select` picks per
+// lane, `choose` evaluates only the branch that is needed (both, then a blend,
+// when the lanes of a Vd disagree). Both give every lane the bits that the
+// scalar code gives.
+
+/// m ? a : b.
+template <typename T>
+DDTUNE_INLINE T select(bool m, const T& a, const T& b) {
+  return m ? a : b;
+}
+
+/// m ? fa() : fb(), calling only the function whose value is used.
+template <typename F, typename G>
+DDTUNE_INLINE auto choose(bool m, const F& fa, const G& fb) {
+  return m ? fa() : fb();
+}
+
+/// |x| by clearing the sign bit (exact).
+DDTUNE_INLINE double fabs_of(double x) { return std::fabs(x); }
+/// Whether the sign bit of x is set.
+DDTUNE_INLINE bool signbit_of(double x) { return std::signbit(x); }
+/// Whether bit b of x's IEEE representation is set.
+DDTUNE_INLINE bool bit_set(double x, int b) {
+  static_assert(sizeof(double) == sizeof(long long));
+  long long bits;
+  __builtin_memcpy(&bits, &x, sizeof bits);
+  return ((bits >> b) & 1) != 0;
+}
+
 /// sqrt(x) with a zero (not infinite) derivative at x = 0.
 /// Used for e_r = |p_T - p|, which is exactly 0 when the robot sits on the target.
 template <typename T>
-T safe_sqrt(const T& x) {
+DDTUNE_INLINE T safe_sqrt(const T& x) {
   using std::sqrt;
-  if (value_of(x) <= 0.0) return T(0.0);
-  return sqrt(x);
+  return choose(value_of(x) <= 0.0, []() DDTUNE_LAMBDA_INLINE { return T(0.0); },
+                [&]() DDTUNE_LAMBDA_INLINE { return T(sqrt(x)); });
 }
 
 /// |x|; for Jets the derivative at 0 is taken from the positive side.
 template <typename T>
-T abs_of(const T& x) {
-  return value_of(x) < 0.0 ? T(-x) : x;
+DDTUNE_INLINE T abs_of(const T& x) {
+  return select(value_of(x) < 0.0, T(-x), x);
 }
 
 /// sign(x) * min(|x|, limit): the paper's voltage limiter (Eqs. 36-37).
 /// Non-smooth: its derivative is 0 wherever the limit is active.
-template <typename T>
-T limit_symmetric(const T& x, double limit) {
-  if (value_of(x) > limit) return T(limit);
-  if (value_of(x) < -limit) return T(-limit);
-  return x;
+template <typename T, typename L>
+DDTUNE_INLINE T limit_symmetric(const T& x, const L& limit) {
+  return select(value_of(x) > limit, T(limit), select(value_of(x) < -limit, T(-limit), x));
 }
 
 }  // namespace ddtune

@@ -3,26 +3,29 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/detmath.h"
 #include "core/rng.h"
 
 namespace ddtune {
 
 TargetSample LineTarget::at(double t) const {
-  const double c = std::cos(heading), s = std::sin(heading);
+  const double c = det::cos(heading), s = det::sin(heading);
   return {start[0] + speed * t * c, start[1] + speed * t * s, speed * c, speed * s, 0, 0, t};
 }
 
 TargetSample CircleTarget::at(double t) const {
   const double a = rate * t + phase;
-  const double c = std::cos(a), s = std::sin(a);
+  double c, s;
+  det::sincos(a, s, c);
   return {center[0] + radius * c, center[1] + radius * s, -radius * rate * s, radius * rate * c,
           -radius * rate * rate * c, -radius * rate * rate * s, t};
 }
 
 TargetSample SineTarget::at(double t) const {
   const double a = omega * t + phase;
-  return {x0 + x_speed * t, y0 + amplitude * std::sin(a), x_speed, amplitude * omega * std::cos(a),
-          0, -amplitude * omega * omega * std::sin(a), t};
+  double sa, ca;
+  det::sincos(a, sa, ca);
+  return {x0 + x_speed * t, y0 + amplitude * sa, x_speed, amplitude * omega * ca, 0, -amplitude * omega * omega * sa, t};
 }
 
 PolylineTarget::PolylineTarget(std::vector<Vec2> waypoints, double speed) : speed_(speed) {
@@ -70,7 +73,7 @@ std::vector<Vec2> zigzag_waypoints(const ZigzagSpec& spec) {
     }
     const double len = rng.uniform(spec.segment_length[0], spec.segment_length[1]);
     const Vec2& p = pts.back();
-    pts.push_back({p[0] + len * std::cos(heading), p[1] + len * std::sin(heading)});
+    pts.push_back({p[0] + len * det::cos(heading), p[1] + len * det::sin(heading)});
   }
   return pts;
 }

@@ -25,6 +25,7 @@ struct TargetSample {
 struct StationaryTarget {
   Vec2 position{0, 0};
   TargetSample at(double t) const { return {position[0], position[1], 0, 0, 0, 0, t}; }
+  bool operator==(const StationaryTarget&) const = default;
 };
 
 /// start + speed t (cos heading, sin heading).
@@ -33,6 +34,7 @@ struct LineTarget {
   double speed = 0;    ///< [m/s]
   double heading = 0;  ///< [rad]
   TargetSample at(double t) const;
+  bool operator==(const LineTarget&) const = default;
 };
 
 /// center + radius (cos(rate t + phase), sin(rate t + phase)).
@@ -42,6 +44,7 @@ struct CircleTarget {
   double rate = 0;    ///< Omega [rad/s]
   double phase = 0;   ///< a0 [rad]
   TargetSample at(double t) const;
+  bool operator==(const CircleTarget&) const = default;
 };
 
 /// (x0 + x_speed t, y0 + amplitude sin(omega t + phase)); the paper's Eq. 49 is
@@ -53,6 +56,7 @@ struct SineTarget {
   double phase = 0;      ///< [rad]
   double x0 = 0, y0 = 0; ///< [m]
   TargetSample at(double t) const;
+  bool operator==(const SineTarget&) const = default;
 };
 
 /// Constant speed along the segments of a polyline, stopping at the last
@@ -66,6 +70,7 @@ class PolylineTarget {
   const std::vector<Vec2>& waypoints() const { return points_; }
   double speed() const { return speed_; }
   double length() const { return cumulative_.empty() ? 0.0 : cumulative_.back(); }
+  bool operator==(const PolylineTarget&) const = default;
 
  private:
   std::vector<Vec2> points_;

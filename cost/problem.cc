@@ -60,6 +60,15 @@ std::string describe(const RobustObjective& r) {
   }
 }
 
+Evaluation<double> evaluate(const TuningProblem& p, const Gains& g) {
+  std::vector<RolloutJob> jobs;
+  for (const CostScenario& cs : p.scenarios) jobs.push_back({&cs.scenario, g});
+  std::vector<Metrics> metrics(jobs.size());
+  std::vector<RolloutStatus> status(jobs.size());
+  for (const auto& chunk : plan_batches(jobs)) run_chunk(jobs, chunk, metrics.data(), status.data());
+  return evaluation_from(p, std::move(metrics), std::move(status));
+}
+
 std::size_t constraint_count(const TuningProblem& p) {
   std::size_t n = 0;
   for (const Constraint& c : p.constraints) n += c.scenario >= 0 ? 1 : p.scenarios.size();
@@ -72,5 +81,8 @@ std::size_t residual_count(const TuningProblem& p) {
     n += 2 * static_cast<std::size_t>(detail::residual_samples(p, cs.scenario)) + detail::penalty_terms(cs);
   return n;
 }
+
+template Evaluation<double> evaluate<double>(const TuningProblem&, const GainsT<double>&);
+template void residuals<double>(const TuningProblem&, const GainsT<double>&, std::vector<double>&, double*);
 
 }  // namespace ddtune

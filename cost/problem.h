@@ -24,8 +24,10 @@
 #include <cmath>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
+#include "core/batch_rollout.h"
 #include "core/metrics.h"
 #include "core/rollout.h"
 #include "core/scalar.h"
@@ -177,18 +179,19 @@ T robust_cost(const TuningProblem& p, const std::vector<T>& scenario_cost) {
 }
 }  // namespace detail
 
-/// Simulates every scenario with gains g. Never throws for any finite gains.
+/// The evaluation of gains from the runs of every scenario: metrics[s] and
+/// status[s] of scenario s. evaluate() and evaluate_many() both end here.
 template <typename T>
-Evaluation<T> evaluate(const TuningProblem& p, const GainsT<T>& g) {
+Evaluation<T> evaluation_from(const TuningProblem& p, std::vector<MetricsT<T>> metrics,
+                              std::vector<RolloutStatus> status) {
   Evaluation<T> e;
-  for (const CostScenario& cs : p.scenarios) {
-    MetricsAccumulator<T> acc(cs.scenario);
-    const RolloutStatus st = rollout(cs.scenario, g, acc);
-    e.metrics.push_back(acc.finish(st.diverged));
-    e.status.push_back(st);
-    e.scenario_cost.push_back(detail::scenario_cost(cs, e.metrics.back(), st, p.divergence_penalty));
+  e.metrics = std::move(metrics);
+  e.status = std::move(status);
+  for (std::size_t s = 0; s < p.scenarios.size(); ++s) {
+    const CostScenario& cs = p.scenarios[s];
+    e.scenario_cost.push_back(detail::scenario_cost(cs, e.metrics[s], e.status[s], p.divergence_penalty));
     e.cost += cs.weight * e.scenario_cost.back();
-    e.diverged = e.diverged || st.diverged;
+    e.diverged = e.diverged || e.status[s].diverged;
   }
   if (!p.sample_of.empty() && p.robust.kind != RobustObjective::kMean) e.cost = detail::robust_cost(p, e.scenario_cost);
   for (const Constraint& c : p.constraints) {
@@ -207,6 +210,27 @@ Evaluation<T> evaluate(const TuningProblem& p, const GainsT<T>& g) {
   }
   return e;
 }
+
+/// Simulates every scenario with gains g. Never throws for any finite gains.
+/// For double gains the non-template overload below is chosen, which gives the
+/// same bits faster.
+template <typename T>
+Evaluation<T> evaluate(const TuningProblem& p, const GainsT<T>& g) {
+  std::vector<MetricsT<T>> metrics;
+  std::vector<RolloutStatus> status;
+  for (const CostScenario& cs : p.scenarios) {
+    MetricsAccumulator<T> acc(cs.scenario);
+    status.push_back(rollout(cs.scenario, g, acc));
+    metrics.push_back(acc.finish(status.back().diverged));
+  }
+  return evaluation_from(p, std::move(metrics), std::move(status));
+}
+
+/// evaluate<double>(p, g), with the scenarios that can share a batch (the robot
+/// samples of a robust problem) run as lanes of batched rollouts
+/// (core/batch_rollout.h): the same bits, serially. Many gain sets at once go
+/// through evaluate_many (tuner/batch.h), which also spreads them over threads.
+Evaluation<double> evaluate(const TuningProblem& p, const Gains& g);
 
 /// Number of constraint values evaluate() produces.
 std::size_t constraint_count(const TuningProblem& p);
@@ -227,3 +251,12 @@ void residuals(const TuningProblem& p, const GainsT<T>& g, std::vector<T>& out, 
 }  // namespace ddtune
 
 #include "cost/residuals_impl.h"
+
+namespace ddtune {
+
+// Instantiated once, in cost/problem.cc (build time); the Jet instantiations
+// are in tuner/jet.cc.
+extern template Evaluation<double> evaluate<double>(const TuningProblem&, const GainsT<double>&);
+extern template void residuals<double>(const TuningProblem&, const GainsT<double>&, std::vector<double>&, double*);
+
+}  // namespace ddtune

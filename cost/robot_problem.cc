@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "core/detmath.h"
+
 #include "cost/requirements.h"
 
 namespace ddtune {
@@ -25,7 +27,7 @@ CostScenario stationary(const Scenario& base, const RobotLimits& lim, const char
   const double duration = 1.25 * settle;
   CostScenario cs;
   cs.name = name;
-  cs.scenario = at_rest(base, StationaryTarget{{D * std::cos(bearing), D * std::sin(bearing)}}, duration, 0.0);
+  cs.scenario = at_rest(base, StationaryTarget{{D * det::cos(bearing), D * det::sin(bearing)}}, duration, 0.0);
   cs.terms = {{MetricId::kRmsError, 1.0, D},
               {MetricId::kSettlingTime, 1.0, settle},
               {MetricId::kOvershoot, 1.0, 0.05},

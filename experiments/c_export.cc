@@ -10,6 +10,70 @@ namespace ddtune {
 
 namespace {
 
+// The C99 text of ddtune's deterministic sin/cos and atan2 (core/detmath.h), as
+// static functions of the generated file: the same operations in the same order
+// as the scalar core, so the exported controller gives the simulator's bits
+// whatever the target's libm (which it needs for fabs, fmod and sqrt only, all
+// exact).
+std::string det_math_c(const std::string& p) {
+  std::string c;
+  c += "/* Deterministic sin/cos and atan2 (ddtune core/detmath.h): IEEE +, -, *, / only, so the\n"
+       " * results are the same bits as the simulator's on any C99 compiler without FMA contraction. */\n";
+  c += "static int " + p + "_bit(double x, int b) {\n"
+       "  unsigned long long u;\n  memcpy(&u, &x, sizeof u);\n  return (int)((u >> b) & 1u);\n}\n\n";
+  c += "static void " + p + "_sincos(double x_in, double *s, double *c) {\n"
+       "  const double x = fabs(x_in) > 1647099.3291652855 && isfinite(x_in) ? fmod(x_in, 6.28318530717958623200e+00) : x_in;\n"
+       "  const double kr = x * 6.36619772367581382433e-01 + 6755399441055744.0;\n"
+       "  const double k = kr - 6755399441055744.0;\n"
+       "  double r = x - k * 1.57079632673412561417e+00;\n"
+       "  double t = r;\n"
+       "  double w = k * 6.07710050630396597660e-11;\n"
+       "  r = t - w;\n"
+       "  w = k * 2.02226624879595063154e-21 - ((t - r) - w);\n"
+       "  t = r;\n"
+       "  w = k * 2.02226624871116645580e-21;\n"
+       "  r = t - w;\n"
+       "  w = k * 8.47842766036889956997e-32 - ((t - r) - w);\n"
+       "  {\n"
+       "    const double hi = r - w;\n"
+       "    const double lo = (r - hi) - w;\n"
+       "    const double z = hi * hi;\n"
+       "    const double v = z * hi;\n"
+       "    const double rs = 8.33333333332248946124e-03 + z * (-1.98412698298579493134e-04 + z * (2.75573137070700676789e-06 + z * (-2.50507602534068634195e-08 + z * 1.58969099521155010221e-10)));\n"
+       "    const double ks = hi - ((z * (0.5 * lo - v * rs) - lo) - v * -1.66666666666666324348e-01);\n"
+       "    const double rc = z * (4.16666666666666019037e-02 + z * (-1.38888888888741095749e-03 + z * (2.48015872894767294178e-05 + z * (-2.75573143513906633035e-07 + z * (2.08757232129817482790e-09 + z * -1.13596475577881948265e-11)))));\n"
+       "    const double hz = 0.5 * z;\n"
+       "    const double wc = 1.0 - hz;\n"
+       "    const double kc = wc + (((1.0 - wc) - hz) + (z * rc - hi * lo));\n"
+       "    const int odd = " + p + "_bit(kr, 0), two = " + p + "_bit(kr, 1);\n"
+       "    const double s0 = odd ? kc : ks, c0 = odd ? ks : kc;\n"
+       "    *s = two ? -s0 : s0;\n"
+       "    *c = (two != odd) ? -c0 : c0;\n"
+       "  }\n}\n\n";
+  c += "static double " + p + "_atan2(double y, double x) {\n"
+       "  const double ax = fabs(x), ay = fabs(y);\n"
+       "  const int swap = ay > ax;\n"
+       "  const double scale = (swap ? ay : ax) > 1e300 ? 0.00390625 : 1.0;\n"
+       "  const double num = (swap ? ax : ay) * scale, den = (swap ? ay : ax) * scale;\n"
+       "  const int zero = ax == 0.0 && ay == 0.0;\n"
+       "  const int inf = ax == HUGE_VAL && ay == HUGE_VAL;\n"
+       "  const int high = num >= 0.6875 * den && !zero, mid = num >= 0.4375 * den && !zero;\n"
+       "  const double N = high ? num - den : (mid ? 2.0 * num - den : num);\n"
+       "  const double D = high ? num + den : (mid ? 2.0 * den + num : den);\n"
+       "  const double tt = (zero || inf) ? 0.0 : N / D;\n"
+       "  const double ahi = high ? 7.85398163397448278999e-01 : (mid ? 4.63647609000806093515e-01 : 0.0);\n"
+       "  const double alo = high ? 3.06161699786838301793e-17 : (mid ? 2.26987774529616870924e-17 : 0.0);\n"
+       "  const double z = tt * tt;\n"
+       "  const double w = z * z;\n"
+       "  const double s1 = z * (3.33333333333329318027e-01 + w * (1.42857142725034663711e-01 + w * (9.09088713343650656196e-02 + w * (6.66107313738753120669e-02 + w * (4.97687799461593236017e-02 + w * 1.62858201153657823623e-02)))));\n"
+       "  const double s2 = w * (-1.99999999998764832476e-01 + w * (-1.11111104054623557880e-01 + w * (-7.69187620504482999495e-02 + w * (-5.83357013379057348645e-02 + w * -3.65315727442169155270e-02))));\n"
+       "  double a = ahi - ((tt * (s1 + s2) - alo) - tt);\n"
+       "  if (swap) a = 1.57079632679489655800e+00 - (a - 6.12323399573676603587e-17);\n"
+       "  if (signbit(x) && !(ax == 0.0 && ay != 0.0)) a = 3.1415926535897931160e+00 - (a - 1.2246467991473531772e-16);\n"
+       "  return signbit(y) ? -a : a;\n}\n\n";
+  return c;
+}
+
 std::string upper(std::string s) {
   for (char& c : s) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
   return s;
@@ -147,7 +211,8 @@ GeneratedCode generate_c_controller(const ControllerExport& e) {
 
   std::string c;
   c += "/* " + p + ".c: see " + p + ".h.\n" + prov + " */\n";
-  c += "#include \"" + p + ".h\"\n\n#include <math.h>\n\n";
+  c += "#include \"" + p + ".h\"\n\n#include <math.h>\n#include <string.h>\n\n";
+  c += det_math_c(p);
   c += "/* Tracking errors in the robot frame and their derivatives, with the heading gate. */\n";
   c += "typedef struct {\n  double e_long, e_phi, e_long_dot, e_phi_dot;\n} " + p + "_errors;\n\n";
   c += "static " + p + "_errors " + p + "_tracking_errors(const " + p + "_target *t, const " + p +
@@ -166,7 +231,7 @@ GeneratedCode generate_c_controller(const ControllerExport& e) {
   c += "    e.e_phi = 0.0; /* no direction to the target */\n";
   c += "    e.e_phi_dot = -m->omega;\n";
   c += "  } else {\n";
-  c += "    e.e_phi = atan2(e_lat, e.e_long);\n";
+  c += "    e.e_phi = " + p + "_atan2(e_lat, e.e_long);\n";
   c += "    e.e_phi_dot = (e.e_long * e_lat_dot - e_lat * e.e_long_dot) / er2;\n";
   c += "  }\n";
   c += "  return e;\n}\n\n";
@@ -197,7 +262,9 @@ GeneratedCode generate_c_controller(const ControllerExport& e) {
        "_measurement *meas) {\n";
   if (dc) {
     c += "  /* derivative_consistent: z(0) = K3 (e_long(0) +- K4 e_phi(0)) */\n";
-    c += "  const " + p + "_errors e = " + p + "_tracking_errors(target, meas, cos(meas->phi), sin(meas->phi));\n";
+    c += "  double c0, s0;\n";
+    c += "  " + p + "_sincos(meas->phi, &s0, &c0);\n";
+    c += "  const " + p + "_errors e = " + p + "_tracking_errors(target, meas, c0, s0);\n";
     c += "  state->z_r = " + P + "_K3 * (e.e_long + " + P + "_K4 * e.e_phi);\n";
     c += "  state->z_l = " + P + "_K3 * (e.e_long - " + P + "_K4 * e.e_phi);\n";
   } else {
@@ -207,7 +274,8 @@ GeneratedCode generate_c_controller(const ControllerExport& e) {
   c += "}\n\n";
   c += p + "_output " + p + "_step(" + p + "_state *state, const " + p + "_target *target, const " + p +
        "_measurement *meas, double dt) {\n";
-  c += "  const double c = cos(meas->phi), s = sin(meas->phi);\n";
+  c += "  double c, s;\n";
+  c += "  " + p + "_sincos(meas->phi, &s, &c);\n";
   c += "  const " + p + "_errors e = " + p + "_tracking_errors(target, meas, c, s);\n";
   c += "  /* Err_1 (right, +) and Err_2 (left, -) of the paper's Eq. 46 */\n";
   c += "  const double dist = " + P + "_K1 * e.e_long + " + P + "_K3 * e.e_long_dot;\n";

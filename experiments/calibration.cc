@@ -51,11 +51,14 @@ nlohmann::ordered_json calibrate_to_paper(const Config& cfg) {
                                     std::pair{"derivative_consistent", IntegratorInit::kDerivativeConsistent}}) {
     FitContext ctx{cfg.scenario, cfg.gains};
     ctx.sc.controller.integrator_init = init;
-    const std::vector<double> grid = batch_map(static_cast<std::size_t>(n * n), [&](std::size_t idx) {
-      const double x[2] = {-1.0 + 3.0 * static_cast<double>(idx / n) / (n - 1),
-                           -2.0 + 4.0 * static_cast<double>(idx % n) / (n - 1)};
-      return nm_objective(2, x, nullptr, &ctx);
-    });
+    std::vector<Gains> points;
+    for (std::size_t idx = 0; idx < static_cast<std::size_t>(n * n); ++idx) {
+      points.push_back(ctx.g);
+      points.back().KP_tau = std::pow(10.0, -1.0 + 3.0 * static_cast<double>(idx / n) / (n - 1));
+      points.back().KI_tau = std::pow(10.0, -2.0 + 4.0 * static_cast<double>(idx % n) / (n - 1));
+    }
+    std::vector<double> grid;
+    for (const Metrics& m : simulate_many(ctx.sc, points)) grid.push_back(misfit(m, ctx.sc.sim.duration));
     std::size_t best = 0;
     for (std::size_t i = 1; i < grid.size(); ++i)
       if (grid[i] < grid[best]) best = i;

@@ -1,11 +1,15 @@
 // `ddtune bench`: throughput of the simulation core on the paper's fixed-target
-// run (20 s at dt = 1 ms, 20 000 RK4 steps), one thread and all threads.
+// run (20 s at dt = 1 ms, 20 000 RK4 steps), one thread and all threads, the
+// scalar rollout and the batched one (core/batch_rollout.h), for the
+// quasi-static and the inductive motor.
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <iostream>
 #include <omp.h>
 #include <vector>
 
+#include "core/batch_rollout.h"
 #include "core/rollout.h"
 #include "experiments/commands.h"
 #include "experiments/config.h"
@@ -25,26 +29,85 @@ struct Throughput {
   double rollouts_per_second, steps_per_second, seconds;
   long rollouts;
   int threads;
+  double ns_per_step() const { return 1e9 / steps_per_second; }  // per step per rollout, all threads together
 };
 
-// Runs rollouts in rounds of `threads` until at least `min_seconds` passed.
-Throughput measure(const Scenario& sc, const Gains& g, int threads, double min_seconds) {
+// Runs work units (one scalar rollout, or one batch of `lanes` rollouts) in
+// rounds of `threads` until at least `min_seconds` passed.
+Throughput measure(const Scenario& sc, const Gains& g, int threads, double min_seconds, int lanes) {
   using clock = std::chrono::steady_clock;
   const long steps = sc.sim.steps();
   volatile double sink = 0;
   long done = 0;
   const auto t0 = clock::now();
   double elapsed = 0;
+  // Lanes run slightly different gains, as a sensitivity study's do.
+  std::vector<Gains> gains(static_cast<std::size_t>(std::max(lanes, 1)), g);
+  for (std::size_t i = 0; i < gains.size(); ++i) gains[i].K1 *= 1.0 + 1e-3 * static_cast<double>(i);
+  const std::vector<const Scenario*> scs(gains.size(), &sc);
   std::vector<double> results(static_cast<std::size_t>(threads));
   while (elapsed < min_seconds) {
 #pragma omp parallel for num_threads(threads) schedule(static)
-    for (int i = 0; i < threads; ++i) results[static_cast<std::size_t>(i)] = simulate_metrics(sc, g).rms_error.value_or(0.0);
+    for (int i = 0; i < threads; ++i) {
+      if (lanes == 0) {
+        results[static_cast<std::size_t>(i)] = simulate_metrics(sc, g).rms_error.value_or(0.0);
+      } else {
+        Metrics m[kMaxBatchLanes];
+        RolloutStatus st[kMaxBatchLanes];
+        rollout_batch_metrics(scs.data(), gains.data(), lanes, m, st);
+        results[static_cast<std::size_t>(i)] = m[0].rms_error.value_or(0.0);
+      }
+    }
     for (double r : results) sink = sink + r;
-    done += threads;
+    done += threads * std::max(lanes, 1);
     elapsed = std::chrono::duration<double>(clock::now() - t0).count();
   }
   const double rps = static_cast<double>(done) / elapsed;
   return {rps, rps * static_cast<double>(steps), elapsed, done, threads};
+}
+
+nlohmann::json to_json(const Throughput& t, bool with_threads) {
+  nlohmann::json j = {{"rollouts_per_second", t.rollouts_per_second},
+                      {"steps_per_second", t.steps_per_second},
+                      {"ns_per_step", t.ns_per_step()},
+                      {"rollouts", t.rollouts}};
+  if (with_threads) j["threads"] = t.threads;
+  return j;
+}
+
+/// The four measurements of one scenario: scalar and batched, one thread and all.
+struct BenchRows {
+  Throughput one, all, batch_one, batch_all;
+};
+
+BenchRows bench_rows(const Scenario& sc, const Gains& g, int threads, double seconds) {
+  const int lanes = batch_lanes();
+  return {measure(sc, g, 1, seconds, 0), measure(sc, g, threads, seconds, 0), measure(sc, g, 1, seconds, lanes),
+          measure(sc, g, threads, seconds, lanes)};
+}
+
+nlohmann::json rows_json(const BenchRows& r, long steps) {
+  return {{"steps_per_rollout", steps},
+          {"single_thread", to_json(r.one, false)},
+          {"all_threads", to_json(r.all, true)},
+          {"batch",
+           {{"lanes", batch_lanes()},
+            {"isa", batch_isa_name(batch_isa())},
+            {"single_thread", to_json(r.batch_one, false)},
+            {"all_threads", to_json(r.batch_all, true)}}}};
+}
+
+void print_rows(const char* label, const BenchRows& r) {
+  std::printf("%s\n", label);
+  std::printf("  scalar, 1 thread:   %10.1f rollouts/s  %7.1f ns/step per rollout\n", r.one.rollouts_per_second,
+              r.one.ns_per_step());
+  std::printf("  scalar, %2d threads: %10.1f rollouts/s  %7.1f ns/step per rollout\n", r.all.threads,
+              r.all.rollouts_per_second, r.all.ns_per_step());
+  std::printf("  batch (%d lanes, %s), 1 thread:   %10.1f rollouts/s  %7.1f ns/step per rollout\n", batch_lanes(),
+              batch_isa_name(batch_isa()), r.batch_one.rollouts_per_second, r.batch_one.ns_per_step());
+  std::printf("  batch (%d lanes, %s), %2d threads: %10.1f rollouts/s  %7.1f ns/step per rollout\n", batch_lanes(),
+              batch_isa_name(batch_isa()), r.batch_all.threads, r.batch_all.rollouts_per_second,
+              r.batch_all.ns_per_step());
 }
 
 }  // namespace
@@ -67,28 +130,31 @@ void register_bench(CLI::App& app, Commands& cmds) {
     cmds.run = [o] {
       const Config cfg = bench_config(o->config);
       const int threads = o->threads > 0 ? o->threads : omp_get_max_threads();
-      const Throughput one = measure(cfg.scenario, cfg.gains, 1, o->seconds);
-      const Throughput all = measure(cfg.scenario, cfg.gains, threads, o->seconds);
       const long steps = cfg.scenario.sim.steps();
+      const BenchRows base = bench_rows(cfg.scenario, cfg.gains, threads, o->seconds);
+      // The same run with the inductive (9-state) motor, RK4 sub-stepped.
+      Scenario ind = cfg.scenario;
+      ind.motor.inductance = true;
+      const bool has_inductive = !cfg.scenario.motor.inductance && ind.motor.L_a > 0;
+      const BenchRows inductive = has_inductive ? bench_rows(ind, cfg.gains, threads, o->seconds) : base;
+      const std::string name = o->config.empty() ? "paper fixed target, 20 s, dt 1 ms" : o->config;
       if (o->json) {
-        nlohmann::json j = {
-            {"scenario", o->config.empty() ? "paper fixed target, 20 s, dt 1 ms" : o->config},
-            {"steps_per_rollout", steps},
-            {"single_thread",
-             {{"rollouts_per_second", one.rollouts_per_second}, {"steps_per_second", one.steps_per_second},
-              {"ns_per_step", 1e9 / one.steps_per_second}, {"rollouts", one.rollouts}}},
-            {"all_threads",
-             {{"threads", all.threads}, {"rollouts_per_second", all.rollouts_per_second},
-              {"steps_per_second", all.steps_per_second}, {"ns_per_step", 1e9 / all.steps_per_second},
-              {"rollouts", all.rollouts}}}};
+        nlohmann::json j = rows_json(base, steps);
+        j["scenario"] = name;
+        j["motor"] = cfg.scenario.motor.inductance ? "inductive" : "quasi_static";
+        if (has_inductive) {
+          j["inductive"] = rows_json(inductive, steps);
+          j["inductive"]["substeps"] = substeps_per_step(ind);
+        }
         std::cout << j.dump(2) << "\n";
       } else {
-        std::printf("scenario: %s (%ld steps per rollout)\n",
-                    o->config.empty() ? "paper fixed target, 20 s, dt 1 ms" : o->config.c_str(), steps);
-        std::printf("single thread: %10.1f rollouts/s  %12.0f steps/s  %7.1f ns/step\n", one.rollouts_per_second,
-                    one.steps_per_second, 1e9 / one.steps_per_second);
-        std::printf("%2d threads:    %10.1f rollouts/s  %12.0f steps/s  %7.1f ns/step per thread\n", all.threads,
-                    all.rollouts_per_second, all.steps_per_second, 1e9 * all.threads / all.steps_per_second);
+        std::printf("scenario: %s (%ld steps per rollout)\n", name.c_str(), steps);
+        print_rows(cfg.scenario.motor.inductance ? "inductive motor:" : "quasi-static motor:", base);
+        if (has_inductive) {
+          char label[96];
+          std::snprintf(label, sizeof label, "inductive motor (%d RK4 sub-steps per dt):", substeps_per_step(ind));
+          print_rows(label, inductive);
+        }
       }
       return 0;
     };

@@ -134,12 +134,13 @@ ordered_json integrator_init_check(const StageProgress& progress, std::string& t
                                     std::pair{"derivative_consistent", IntegratorInit::kDerivativeConsistent}}) {
     Scenario sc = base.scenario;
     sc.controller.integrator_init = init;
-    const auto metrics = batch_map(kp.size() * ki.size(), [&](std::size_t idx) {
-      Gains g = base.gains;
-      g.KP_tau = kp[idx / ki.size()];
-      g.KI_tau = ki[idx % ki.size()];
-      return simulate_metrics(sc, g);
-    });
+    std::vector<Gains> grid;
+    for (std::size_t idx = 0; idx < kp.size() * ki.size(); ++idx) {
+      grid.push_back(base.gains);
+      grid.back().KP_tau = kp[idx / ki.size()];
+      grid.back().KI_tau = ki[idx % ki.size()];
+    }
+    const std::vector<Metrics> metrics = simulate_many(sc, grid);
     int arrived = 0;
     double best = INFINITY;
     ordered_json arrival = ordered_json::array(), final_error = ordered_json::array();

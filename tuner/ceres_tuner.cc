@@ -5,12 +5,12 @@
 
 #include <cmath>
 
+#include "tuner/jet.h"
 #include "tuner/journal.h"
 
 namespace ddtune {
 namespace {
 
-using Jet6 = ceres::Jet<double, 6>;
 
 // The whole problem as one residual block over the free search coordinates.
 class TrackingCost final : public ceres::CostFunction {

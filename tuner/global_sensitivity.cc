@@ -117,14 +117,20 @@ SobolResult sobol_indices(const BatchFunction& f, int d, const SobolOptions& o) 
   }
 
   const std::size_t total_points = n * (dd + 2);
-  const std::vector<double> y = batch_map(total_points, [&](std::size_t p) {
+  std::vector<std::vector<double>> points;
+  points.reserve(total_points);
+  for (std::size_t p = 0; p < total_points; ++p) {
     const std::size_t block = p / n, j = p % n;
-    if (block == 0) return f(a[j]);
-    if (block == 1) return f(b[j]);
-    std::vector<double> u = a[j];
-    u[block - 2] = b[j][block - 2];
-    return f(u);
-  });
+    if (block == 0) {
+      points.push_back(a[j]);
+    } else if (block == 1) {
+      points.push_back(b[j]);
+    } else {
+      points.push_back(a[j]);
+      points.back()[block - 2] = b[j][block - 2];
+    }
+  }
+  const std::vector<double> y = f(points);
 
   std::vector<std::size_t> rows(n);
   std::iota(rows.begin(), rows.end(), std::size_t{0});
@@ -156,6 +162,22 @@ SobolResult sobol_indices(const BatchFunction& f, int d, const SobolOptions& o) 
     std::tie(r.indices[i].total_lo, r.indices[i].total_hi) = percentile_interval(total[i], o.confidence);
   }
   return r;
+}
+
+namespace {
+BatchFunction pointwise(const PointFunction& f) {
+  return [f](const std::vector<std::vector<double>>& u) {
+    return batch_map(u.size(), [&](std::size_t k) { return f(u[k]); });
+  };
+}
+}  // namespace
+
+SobolResult sobol_indices(const PointFunction& f, int d, const SobolOptions& o) {
+  return sobol_indices(pointwise(f), d, o);
+}
+
+MorrisResult morris_effects(const PointFunction& f, int d, const MorrisOptions& o) {
+  return morris_effects(pointwise(f), d, o);
 }
 
 MorrisResult morris_effects(const BatchFunction& f, int d, const MorrisOptions& o) {
@@ -193,7 +215,7 @@ MorrisResult morris_effects(const BatchFunction& f, int d, const MorrisOptions& 
     }
   }
 
-  const std::vector<double> y = batch_map(points.size(), [&](std::size_t k) { return f(points[k]); });
+  const std::vector<double> y = f(points);
 
   // ee[i][t]: the elementary effect of factor i in trajectory t.
   std::vector<std::vector<double>> ee(dd, std::vector<double>(r));

@@ -73,7 +73,11 @@ namespace ddtune {
 
 /// f(u) for one point u in [0,1]^d (u.size() == d). Called concurrently from
 /// batch_map, so it must be thread-safe.
-using BatchFunction = std::function<double(const std::vector<double>& u)>;
+using PointFunction = std::function<double(const std::vector<double>& u)>;
+
+/// f over many points at once: y[k] = f(u[k]). The analyses hand every point
+/// to one call, so the function decides lanes and threads (evaluate_many).
+using BatchFunction = std::function<std::vector<double>(const std::vector<std::vector<double>>& u)>;
 
 struct SobolOptions {
   long base_samples = 1024;  ///< N, rows of A and B; >= 2
@@ -98,6 +102,8 @@ struct SobolResult {
 /// First-order and total Sobol' indices of f on [0,1]^d, see the file comment.
 /// Throws std::invalid_argument if d < 1 or validate(o) fails.
 SobolResult sobol_indices(const BatchFunction& f, int d, const SobolOptions& o);
+/// The same with f evaluated point by point (through batch_map).
+SobolResult sobol_indices(const PointFunction& f, int d, const SobolOptions& o);
 
 struct MorrisOptions {
   int trajectories = 20;  ///< r; >= 2 (sigma needs two)
@@ -118,6 +124,7 @@ struct MorrisResult {
 /// Morris elementary effects of f on [0,1]^d, see the file comment.
 /// Throws std::invalid_argument if d < 1 or validate(o) fails.
 MorrisResult morris_effects(const BatchFunction& f, int d, const MorrisOptions& o);
+MorrisResult morris_effects(const PointFunction& f, int d, const MorrisOptions& o);
 
 /// The first bad field (where, what), or nullopt; `where` is the field name,
 /// e.g. "base_samples".

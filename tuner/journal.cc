@@ -311,26 +311,36 @@ Evaluation<double> journaled_evaluate(const TuningProblem& p, const Gains& g) {
   return journaled_evaluate(p, problem_fingerprint(p), g);
 }
 
-Evaluation<double> journaled_evaluate(const TuningProblem& p, std::uint64_t fingerprint, const Gains& g) {
+std::optional<Evaluation<double>> journal_lookup_evaluation(const TuningProblem& p, std::uint64_t fingerprint,
+                                                            const Gains& g) {
   Journal* j = current_journal();
-  if (!j) return evaluate(p, g);
   std::vector<double> v;
   const std::size_t ns = p.scenarios.size();
-  if (j->lookup(fingerprint, g, v) && v.size() >= 2 + ns) {
-    Evaluation<double> e;
-    e.cost = v[0];
-    e.diverged = v[1] != 0;
-    e.scenario_cost.assign(v.begin() + 2, v.begin() + 2 + static_cast<long>(ns));
-    e.constraints.assign(v.begin() + 2 + static_cast<long>(ns), v.end());
-    return e;
-  }
-  Evaluation<double> e = evaluate(p, g);
-  v.clear();
+  if (!j || !j->lookup(fingerprint, g, v) || v.size() < 2 + ns) return std::nullopt;
+  Evaluation<double> e;
+  e.cost = v[0];
+  e.diverged = v[1] != 0;
+  e.scenario_cost.assign(v.begin() + 2, v.begin() + 2 + static_cast<long>(ns));
+  e.constraints.assign(v.begin() + 2 + static_cast<long>(ns), v.end());
+  return e;
+}
+
+void journal_insert_evaluation(std::uint64_t fingerprint, const Gains& g, const Evaluation<double>& e) {
+  Journal* j = current_journal();
+  if (!j) return;
+  std::vector<double> v;
   v.push_back(e.cost);
   v.push_back(e.diverged ? 1.0 : 0.0);
   v.insert(v.end(), e.scenario_cost.begin(), e.scenario_cost.end());
   v.insert(v.end(), e.constraints.begin(), e.constraints.end());
   j->insert(fingerprint, g, v);
+}
+
+Evaluation<double> journaled_evaluate(const TuningProblem& p, std::uint64_t fingerprint, const Gains& g) {
+  if (!current_journal()) return evaluate(p, g);
+  if (auto hit = journal_lookup_evaluation(p, fingerprint, g)) return std::move(*hit);
+  Evaluation<double> e = evaluate(p, g);
+  journal_insert_evaluation(fingerprint, g, e);
   return e;
 }
 

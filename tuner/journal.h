@@ -124,4 +124,11 @@ void journal_insert(std::uint64_t key, const double* x, int n, const std::vector
 /// The same with the problem's fingerprint computed once by the caller.
 Evaluation<double> journaled_evaluate(const TuningProblem& p, std::uint64_t fingerprint, const Gains& g);
 
+/// The journal's record of g (cost, diverged, scenario costs, constraints; no
+/// metrics), if the current journal holds one.
+std::optional<Evaluation<double>> journal_lookup_evaluation(const TuningProblem& p, std::uint64_t fingerprint,
+                                                            const Gains& g);
+/// Records e as g's evaluation in the current journal (nothing without one).
+void journal_insert_evaluation(std::uint64_t fingerprint, const Gains& g, const Evaluation<double>& e);
+
 }  // namespace ddtune

@@ -11,11 +11,11 @@
 
 #include "core/rng.h"
 #include "tuner/batch.h"
+#include "tuner/jet.h"
 #include "tuner/journal.h"
 
 namespace ddtune {
 
-using Jet6 = ceres::Jet<double, 6>;
 
 const std::vector<std::string>& uncertain_parameter_names() {
   static const std::vector<std::string> n = {"m_body",    "m_wheel",      "I_body",     "I_wheel",
@@ -219,13 +219,16 @@ DerivativeCheck check_derivatives(const TuningProblem& problem, const Gains& g, 
                                   double rel_step) {
   DerivativeCheck D;
   D.rel_step = rel_step;
-  const auto costs = batch_map(static_cast<std::size_t>(2 * Gains::kSize), [&](std::size_t idx) {
+  std::vector<Gains> points;
+  for (std::size_t idx = 0; idx < 2 * Gains::kSize; ++idx) {
     const int i = static_cast<int>(idx / 2);
     const double h = g[i] != 0 ? rel_step * std::abs(g[i]) : rel_step;
-    Gains gg = g;
-    gg[i] = g[i] + (idx % 2 == 0 ? h : -h);
-    return journaled_evaluate(problem, gg).cost;
-  });
+    points.push_back(g);
+    points.back()[i] = g[i] + (idx % 2 == 0 ? h : -h);
+  }
+  const std::uint64_t fingerprint = current_journal() ? problem_fingerprint(problem) : 0;
+  std::vector<double> costs;
+  for (const Evaluation<double>& e : journaled_evaluate_many(problem, fingerprint, points)) costs.push_back(e.cost);
   for (int i = 0; i < Gains::kSize; ++i) {
     const auto k = static_cast<std::size_t>(i);
     const double h = g[i] != 0 ? rel_step * std::abs(g[i]) : rel_step;
@@ -255,12 +258,13 @@ std::vector<Sweep> one_at_a_time(const TuningProblem& problem, const Gains& g, c
   const int n = std::max(2, o.sweep_points);
   std::vector<double> t;
   for (int k = 0; k < n; ++k) t.push_back(-o.sweep_decades + 2.0 * o.sweep_decades * k / (n - 1));
-  const auto evals = batch_map(static_cast<std::size_t>(Gains::kSize * n), [&](std::size_t idx) {
-    Gains gg = g;
+  std::vector<Gains> points;
+  for (std::size_t idx = 0; idx < static_cast<std::size_t>(Gains::kSize * n); ++idx) {
     const int i = static_cast<int>(idx) / n;
-    gg[i] = g[i] * std::pow(10.0, t[idx % static_cast<std::size_t>(n)]);
-    return evaluate(problem, gg);
-  });
+    points.push_back(g);
+    points.back()[i] = g[i] * std::pow(10.0, t[idx % static_cast<std::size_t>(n)]);
+  }
+  const std::vector<Evaluation<double>> evals = evaluate_many(problem, points);
   std::vector<Sweep> out;
   for (int i = 0; i < Gains::kSize; ++i) {
     Sweep s;
@@ -313,25 +317,41 @@ Robustness robustness(const TuningProblem& problem, const Gains& g, const Sensit
   // Per sample: cost, diverged (0/1), missed an arrival (0/1). Through the
   // journal when a command has one (a resumed `sensitivity` or `tune --robust`
   // replays the samples it had), keyed by the perturbed problem and the gains.
-  const std::vector<std::array<double, 3>> samples = batch_map(R.factors.size(), [&](std::size_t s) {
-    TuningProblem p = problem;
-    for (CostScenario& cs : p.scenarios)
+  const std::size_t ns = R.factors.size();
+  std::vector<TuningProblem> perturbed(ns, problem);
+  std::vector<std::uint64_t> key(ns, 0);
+  const std::array<double, Gains::kSize> x{g.K1, g.K2, g.K3, g.K4, g.KP_tau, g.KI_tau};
+  std::vector<std::array<double, 3>> samples(ns);
+  std::vector<const TuningProblem*> todo;
+  std::vector<std::size_t> where;
+  for (std::size_t s = 0; s < ns; ++s) {
+    for (CostScenario& cs : perturbed[s].scenarios)
       for (std::size_t j = 0; j < u.size(); ++j) scale_parameter(cs.scenario, u[j].name, R.factors[s][j]);
-    const std::uint64_t key = current_journal() ? problem_fingerprint(p) ^ 0x726f627573746e65ULL : 0;  // "robustne"
-    const std::array<double, Gains::kSize> x{g.K1, g.K2, g.K3, g.K4, g.KP_tau, g.KI_tau};
+    key[s] = current_journal() ? problem_fingerprint(perturbed[s]) ^ 0x726f627573746e65ULL : 0;  // "robustne"
     std::vector<double> v;
-    if (key && journal_lookup(key, x.data(), Gains::kSize, v) && v.size() == 3) return std::array<double, 3>{v[0], v[1], v[2]};
-    const Evaluation<double> e = evaluate(p, g);
+    if (key[s] && journal_lookup(key[s], x.data(), Gains::kSize, v) && v.size() == 3) {
+      samples[s] = {v[0], v[1], v[2]};
+    } else {
+      todo.push_back(&perturbed[s]);
+      where.push_back(s);
+    }
+  }
+  // The samples' scenarios differ only in robot parameters, so they share batches.
+  const std::vector<Evaluation<double>> evals = evaluate_many(todo, std::vector<Gains>(todo.size(), g));
+  for (std::size_t k = 0; k < todo.size(); ++k) {
+    const Evaluation<double>& e = evals[k];
+    const TuningProblem& p = *todo[k];
     double missed = 0;
-    for (std::size_t k = 0; k < p.scenarios.size(); ++k)
-      if (std::holds_alternative<StationaryTarget>(p.scenarios[k].scenario.target) && !e.metrics[k].arrival_time) {
+    for (std::size_t q = 0; q < p.scenarios.size(); ++q)
+      if (std::holds_alternative<StationaryTarget>(p.scenarios[q].scenario.target) && !e.metrics[q].arrival_time) {
         missed = 1;
         break;
       }
     const std::array<double, 3> r{e.cost, e.diverged ? 1.0 : 0.0, missed};
-    if (key) journal_insert(key, x.data(), Gains::kSize, {r[0], r[1], r[2]});
-    return r;
-  });
+    const std::size_t s = where[k];
+    if (key[s]) journal_insert(key[s], x.data(), Gains::kSize, {r[0], r[1], r[2]});
+    samples[s] = r;
+  }
   long diverged = 0, missed = 0;
   for (const auto& r : samples) {
     R.cost.push_back(r[0]);
@@ -378,12 +398,20 @@ GlobalSensitivity global_sensitivity(const TuningProblem& problem, const SearchS
   }
   const std::vector<double> lo = space.lower(), hi = space.upper();
   const std::uint64_t fingerprint = current_journal() ? problem_fingerprint(p) : 0;
-  const BatchFunction f = [&](const std::vector<double>& u) {
-    std::vector<double> x(u.size());
-    for (std::size_t j = 0; j < u.size(); ++j) x[j] = lo[j] + (hi[j] - lo[j]) * u[j];
+  const BatchFunction f = [&](const std::vector<std::vector<double>>& us) {
+    std::vector<Gains> gains;
+    gains.reserve(us.size());
+    for (const std::vector<double>& u : us) {
+      std::vector<double> x(u.size());
+      for (std::size_t j = 0; j < u.size(); ++j) x[j] = lo[j] + (hi[j] - lo[j]) * u[j];
+      gains.push_back(space.gains(x));
+    }
     // ln J: over the whole box the cost spans orders of magnitude (saturating and
     // diverging corners), and variance-based indices of J itself would be those corners'.
-    return std::log(std::max(journaled_evaluate(p, fingerprint, space.gains(x)).cost, 1e-300));
+    const std::vector<Evaluation<double>> e = journaled_evaluate_many(p, fingerprint, gains);
+    std::vector<double> y(e.size());
+    for (std::size_t k = 0; k < e.size(); ++k) y[k] = std::log(std::max(e[k].cost, 1e-300));
+    return y;
   };
   G.sobol = sobol_indices(f, space.dim(), o.sobol);
   G.morris = morris_effects(f, space.dim(), o.morris);

@@ -70,8 +70,7 @@ struct Score {
 };
 bool better(const Score& a, const Score& b) { return better_point(a.merit, a.violation, b.merit, b.violation); }
 
-Score score_of(const TuningProblem& p, const Gains& g) {
-  const Evaluation<double> e = journaled_evaluate(p, g);  // cost and constraints only on a memo hit
+Score score_from(const Evaluation<double>& e) {
   Score s;
   s.own = e.scenario_cost.front();
   s.merit = e.cost;
@@ -81,6 +80,17 @@ Score score_of(const TuningProblem& p, const Gains& g) {
   }
   return s;
 }
+
+/// The scores of candidates, evaluated together (batched, through the journal:
+/// cost and constraints only on a memo hit).
+std::vector<Score> scores_of(const TuningProblem& p, const std::vector<Gains>& cand) {
+  const std::uint64_t fingerprint = current_journal() ? problem_fingerprint(p) : 0;
+  std::vector<Score> out;
+  for (const Evaluation<double>& e : journaled_evaluate_many(p, fingerprint, cand)) out.push_back(score_from(e));
+  return out;
+}
+
+Score score_of(const TuningProblem& p, const Gains& g) { return score_from(journaled_evaluate(p, g)); }
 
 /// Result of a search over one or more gains.
 struct SearchResult {
@@ -111,7 +121,7 @@ SearchResult search_one_gain(const TuningProblem& p, const Gains& start, int ind
     cand.push_back(gains_at(x));
     coord.push_back(x);
   }
-  const std::vector<Score> score = batch_map(cand.size(), [&](std::size_t i) { return score_of(p, cand[i]); });
+  const std::vector<Score> score = scores_of(p, cand);
   long evaluations = static_cast<long>(cand.size());
 
   std::size_t best = 0;
@@ -144,7 +154,7 @@ SearchResult search_one_gain(const TuningProblem& p, const Gains& start, int ind
   };
   long golden = 0;
   if (budget - evaluations >= 2 && c - a > kLogTolerance) {
-    const std::vector<Score> f12 = batch_map(2, [&](std::size_t i) { return score_of(p, gains_at(i == 0 ? x1 : x2)); });
+    const std::vector<Score> f12 = scores_of(p, {gains_at(x1), gains_at(x2)});
     Score f1 = f12[0], f2 = f12[1];
     evaluations += 2;
     golden += 2;
@@ -316,7 +326,7 @@ SearchResult simc_step(const Scenario& base, const TuningProblem& p, const Gains
     r.details = {{"K", d.K},   {"tau_m", d.tau_m},   {"tau_c", d.tau_c},  {"Kc", d.Kc},
                  {"tau_I", d.tau_I}, {"KP_tau", d.KP_tau}, {"KI_tau", d.KI_tau}, {"K3", g.K3}};
   }
-  const std::vector<Score> score = batch_map(cand.size(), [&](std::size_t i) { return score_of(p, cand[i]); });
+  const std::vector<Score> score = scores_of(p, cand);
   r.evaluations = static_cast<long>(cand.size());
   r.before = r.after = score[0];
   method = "SIMC PI design (tau_c = tau_m / 2) on the linearised straight-line speed loop";

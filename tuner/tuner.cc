@@ -10,11 +10,11 @@
 #include "tuner/auto_tuner.h"
 #include "tuner/batch.h"
 #include "tuner/ceres_tuner.h"
+#include "tuner/jet.h"
 #include "tuner/journal.h"
 
 namespace ddtune {
 
-using Jet6 = ceres::Jet<double, 6>;
 
 namespace {
 

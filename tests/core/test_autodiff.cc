@@ -9,10 +9,10 @@
 
 #include "core/rollout.h"
 #include "tests/support/fixtures.h"
+#include "tuner/jet.h"
 
 using namespace ddtune;
 using nlohmann::json;
-using Jet6 = ceres::Jet<double, 6>;
 
 namespace {
 

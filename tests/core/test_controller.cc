@@ -69,7 +69,7 @@ TEST_CASE("the heading gate: e_phi = 0 and e_phi' = -omega strictly inside the g
   SUBCASE("just above the radius") {
     const TrackingErrors<double> e = errors(p, target_at(0.01 * (1 + 1e-9)), X);
     CHECK(e.e_r > 0.01);
-    CHECK(e.e_phi == std::atan2(e.e_lat, e.e_long));
+    CHECK(e.e_phi == det::atan2(e.e_lat, e.e_long));
     CHECK(e.e_phi == doctest::Approx(bearing).epsilon(1e-12));
     CHECK(e.e_phi_dot != -omega);
   }

@@ -23,11 +23,11 @@
 #include "cost/problem.h"
 #include "tests/support/fixtures.h"
 #include "tests/support/problems.h"
+#include "tuner/jet.h"
 #include "tuner/tuner.h"
 
 using namespace ddtune;
 using nlohmann::json;
-using Jet6 = ceres::Jet<double, 6>;
 
 namespace {
 

@@ -184,7 +184,7 @@ TEST_CASE("global_sensitivity: evaluation counts and the sample") {
     std::atomic<long> calls{0};
     std::atomic<bool> outside{false};
     const int d = 5;
-    const BatchFunction f = [&](const std::vector<double>& u) {
+    const PointFunction f = [&](const std::vector<double>& u) {
       ++calls;
       if (static_cast<int>(u.size()) != d) outside = true;
       for (double x : u)
@@ -208,7 +208,7 @@ TEST_CASE("global_sensitivity: evaluation counts and the sample") {
     std::atomic<long> calls{0};
     std::atomic<bool> off_grid{false};
     const int d = 3;
-    const BatchFunction f = [&](const std::vector<double>& u) {
+    const PointFunction f = [&](const std::vector<double>& u) {
       ++calls;
       for (double x : u) {
         const double k = x * 5;  // levels = 6: grid step 1/5

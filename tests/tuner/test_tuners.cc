@@ -281,9 +281,13 @@ TEST_CASE("tuner: every method runs on a tiny problem within its budget") {
       CHECK(s.evaluations >= 1);
       CHECK(s.evaluations <= budget + (1 + dim));
       if (!is_gradient_method(method)) CHECK(s.evaluations <= budget);
-      // Local searches evaluate the warm start first, so they never end worse.
+      // Local searches evaluate the warm start first, so they never end worse;
+      // up to rounding: NLopt's BOBYQA (multistart's local method) rescales the
+      // coordinates, so its "start" can be the warm start moved by an ulp
+      // (seen: 5.6e-17 above at budget 10).
       const bool local = method.rfind("LN_", 0) == 0 || method.rfind("LD_", 0) == 0 || method == "multistart";
-      if (local) CHECK(s.merit <= start_merit);
+      CAPTURE(s.merit - start_merit);
+      if (local) CHECK(s.merit <= start_merit * (1 + 1e-12));
       CHECK(s.cost == doctest::Approx(evaluate(p, s.gains).cost).epsilon(1e-14));
     }
   }
