@@ -1,4 +1,4 @@
-// A portable, seeded random number generator (MODEL.md section 7, zigzag).
+// A portable, seeded random number generator (docs/MODEL.md section 7, zigzag).
 //
 // xoshiro256** seeded through SplitMix64 (Blackman and Vigna). Unlike the
 // std:: distributions, whose outputs differ between standard libraries, every

@@ -1,4 +1,4 @@
-// Target generators (MODEL.md section 7): position p_T(t) and its analytic
+// Target generators (docs/MODEL.md section 7): position p_T(t) and its analytic
 // velocity p_T'(t), in the world frame. Targets do not depend on the gains, so
 // they are evaluated in double whatever scalar the rollout runs with.
 #pragma once

@@ -62,7 +62,7 @@ std::vector<Constraint> requirement_constraints(const std::vector<Requirement>& 
 std::vector<Requirement> default_requirements(const TuningProblem& p, const RobotLimits& lim);
 
 /// The settling limit of a stationary-target scenario: 2 D / v + 2 s, v the
-/// no-load speed of MODEL.md section 5 (friction would make v smaller and the
+/// no-load speed of docs/MODEL.md section 5 (friction would make v smaller and the
 /// limit looser).
 double settle_limit(const Scenario& s, const RobotLimits& lim);
 /// The largest target speed over a scenario's duration (sampled every 10 ms).

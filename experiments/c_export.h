@@ -2,7 +2,7 @@
 //
 // generate_c_controller() writes a dependency-free C99 header and source (plain
 // C99 and <math.h>: no allocation, no globals, the integrator state in a struct
-// the caller owns) implementing the sampled controller of MODEL.md section 6
+// the caller owns) implementing the sampled controller of docs/MODEL.md section 6
 // with the gains, limits and options as named constants. Every floating-point
 // operation is the one core/model.h and core/rollout.h do, in the same order, so
 // that the code compiled with FMA contraction off (-ffp-contract=off) gives

@@ -1,4 +1,4 @@
-// Calibration against the paper (MODEL.md section 11): with the paper's K1..K4,
+// Calibration against the paper (docs/MODEL.md section 11): with the paper's K1..K4,
 // which KP_tau, KI_tau (and which integrator_init) make the fixed-target run
 // look like the paper's report: about 13 s to 0.01 m, 2.5 m/s peak speed,
 // 1.2 rad/s peak yaw rate, 8 N m peak torque at t = 0?

@@ -21,7 +21,7 @@ StaircaseResult staircase_for(const Config& cfg, const TuningSetup& setup, Stair
 nlohmann::ordered_json staircase_to_json(const StaircaseResult& r, const TuningSetup& setup, const Gains& start);
 
 /// A tuned result's requirement check on the setup's problem, as the JSON keys
-/// `requirements` and `requirements_pass` (INTERFACE.md) set on `j`.
+/// `requirements` and `requirements_pass` (docs/INTERFACE.md) set on `j`.
 void add_requirements(nlohmann::ordered_json& j, const TuningSetup& setup, const Evaluation<double>& e);
 
 /// Runs the config's gains (named `start_label`: "start", or "paper" for the

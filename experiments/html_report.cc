@@ -358,7 +358,7 @@ std::string gains_header(const std::string& first) {
   return s + "</tr>\n";
 }
 
-// The requirements (INTERFACE.md: metric, scenario, limit, value, margin, pass).
+// The requirements (docs/INTERFACE.md: metric, scenario, limit, value, margin, pass).
 std::string requirements_html(const json* reqs, const std::string& table_id) {
   if (!reqs || !reqs->is_array() || reqs->empty()) return "<p>No requirements.</p>\n";
   std::string s = "<table id=\"" + table_id + "\" class=\"requirements\"><tr><th>metric</th><th>scenario</th>"

@@ -1,5 +1,5 @@
 // The ddtune command line. Only this file and experiments/ talk to the outside
-// world (files, stdout, stderr, exit codes); see INTERFACE.md.
+// world (files, stdout, stderr, exit codes); see docs/INTERFACE.md.
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdio>

@@ -1,4 +1,4 @@
-// Output files (INTERFACE.md): metrics.json, trajectory.csv, and the atomic
+// Output files (docs/INTERFACE.md): metrics.json, trajectory.csv, and the atomic
 // write that every output goes through (a temporary name in the same folder,
 // renamed when complete, so a reader never sees half a file).
 #pragma once
@@ -23,7 +23,7 @@ std::string format_double(double x);
 /// (reproducible-builds.org's convention).
 std::string utc_now(const char* format);
 
-/// metrics.json: every key of MODEL.md section 9, null where a metric does not
+/// metrics.json: every key of docs/MODEL.md section 9, null where a metric does not
 /// apply or is not finite.
 nlohmann::json metrics_to_json(const Metrics& m);
 
@@ -34,7 +34,7 @@ void write_file_atomic(const std::filesystem::path& path, const std::string& con
 /// renames; on any failure no temporary and no new file is left.
 void write_files_atomic(const std::vector<std::pair<std::filesystem::path, std::string>>& files);
 
-/// Observer that renders trajectory.csv rows (INTERFACE.md column order).
+/// Observer that renders trajectory.csv rows (docs/INTERFACE.md column order).
 class TrajectoryWriter {
  public:
   explicit TrajectoryWriter(long output_every);

@@ -23,7 +23,7 @@ nlohmann::ordered_json problem_to_json(const TuningProblem& p);
 /// The configuration document with `gains` filled in (ready for `simulate`).
 nlohmann::json config_with_gains(const nlohmann::json& resolved, const Gains& g);
 
-/// The requirement results as INTERFACE.md fixes them: {metric, scenario, limit, value, margin, pass}.
+/// The requirement results as docs/INTERFACE.md fixes them: {metric, scenario, limit, value, margin, pass}.
 nlohmann::ordered_json requirements_to_json(const std::vector<RequirementResult>& r);
 /// The same as an aligned text table, one requirement a line, for stderr.
 std::string requirements_table(const std::vector<RequirementResult>& r);

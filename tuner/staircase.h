@@ -1,4 +1,4 @@
-// The paper's six-step tuning procedure (MODEL.md section 10), automated.
+// The paper's six-step tuning procedure (docs/MODEL.md section 10), automated.
 //
 // Each step fixes a scenario scaled from the robot's own limits, v_max =
 // max_speed(robot, motor) and omega_max = max_yaw_rate(robot, motor), and a
@@ -98,7 +98,7 @@ struct StaircaseResult {
   long evaluations = 0;  ///< over all steps
 };
 
-/// A target as configuration JSON (MODEL.md section 7); a zigzag as the polyline it made.
+/// A target as configuration JSON (docs/MODEL.md section 7); a zigzag as the polyline it made.
 nlohmann::json target_to_json(const Target& target);
 
 /// The step-1 design (see the file comment), all in SI units.

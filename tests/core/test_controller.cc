@@ -1,4 +1,4 @@
-// The controller (MODEL.md section 6): heading gate, angle wrap, analytic error
+// The controller (docs/MODEL.md section 6): heading gate, angle wrap, analytic error
 // derivatives, anti-windup modes, sampled mode.
 #include <doctest/doctest.h>
 

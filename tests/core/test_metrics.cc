@@ -1,4 +1,4 @@
-// Metrics (MODEL.md section 9) on hand-made samples whose values are computed by hand.
+// Metrics (docs/MODEL.md section 9) on hand-made samples whose values are computed by hand.
 #include <doctest/doctest.h>
 
 #include <cmath>

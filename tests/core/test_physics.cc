@@ -1,4 +1,4 @@
-// The plant and the integrator (MODEL.md sections 3-5 and 8): RK4 order,
+// The plant and the integrator (docs/MODEL.md sections 3-5 and 8): RK4 order,
 // rest, energy dissipation, closed-form steady wheel speeds, inductive sub-steps.
 #include <doctest/doctest.h>
 

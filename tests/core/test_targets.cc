@@ -1,4 +1,4 @@
-// Target generators (MODEL.md section 7): analytic velocities, polyline
+// Target generators (docs/MODEL.md section 7): analytic velocities, polyline
 // vertices and end, and the seeded zigzag.
 #include <doctest/doctest.h>
 

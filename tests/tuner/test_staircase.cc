@@ -1,4 +1,4 @@
-// The automated six-step procedure (tuner/staircase.h, MODEL.md section 10).
+// The automated six-step procedure (tuner/staircase.h, docs/MODEL.md section 10).
 #include <doctest/doctest.h>
 #include <omp.h>
 
