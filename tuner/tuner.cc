@@ -261,12 +261,15 @@ nlohmann::json run_nlopt(Objective& obj, const AlgorithmInfo& info, const TunerO
   }
   double minf = 0;
   std::string result;
+  nlohmann::json code = nullptr;  // NLopt's numeric code, null when it threw
   try {
-    result = std::to_string(static_cast<int>(opt.optimize(x, minf)));
+    const nlopt::result r = opt.optimize(x, minf);
+    code = static_cast<int>(r);
+    result = nlopt_result_to_string(static_cast<nlopt_result>(r));  // "XTOL_REACHED", ...
   } catch (const std::exception& e) {
     result = std::string("stopped: ") + e.what();  // the best point so far is kept by Objective
   }
-  return {{"nlopt_result", result}, {"algorithm", info.name}};
+  return {{"nlopt_result", result}, {"nlopt_result_code", code}, {"algorithm", info.name}};
 }
 
 // Seeded multistart: start 0 is the warm start, the others uniform in the box
