@@ -89,8 +89,10 @@ add_library(ddtune_experiments
   experiments/sensitivity_report.cc experiments/cmd_sensitivity.cc experiments/safe_text.cc experiments/json_input.cc experiments/run_limits.cc experiments/output_set.cc
   experiments/journal_run.cc experiments/c_export.cc experiments/rate_check.cc experiments/cmd_rate_check.cc
   experiments/cmd_export.cc experiments/html_report.cc experiments/cmd_report.cc
+  experiments/config_schema.cc experiments/cmd_schema.cc experiments/provenance.cc
   ${DDTUNE_PROFILES_CC})
-set_source_files_properties(experiments/journal_run.cc experiments/cmd_export.cc experiments/html_report.cc PROPERTIES COMPILE_DEFINITIONS DDTUNE_VERSION="${PROJECT_VERSION}")
+set_source_files_properties(experiments/journal_run.cc experiments/cmd_export.cc experiments/html_report.cc
+                            experiments/provenance.cc PROPERTIES COMPILE_DEFINITIONS DDTUNE_VERSION="${PROJECT_VERSION}")
 target_link_libraries(ddtune_experiments PUBLIC ddtune_tuner nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX CLI11::CLI11)
 
 

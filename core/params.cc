@@ -4,94 +4,144 @@
 #include <string>
 
 namespace ddtune {
-namespace {
 
-std::optional<FieldError> positive(const char* where, double x) {
-  if (!std::isfinite(x)) return FieldError{where, "must be a finite number"};
-  if (!(x > 0)) return FieldError{where, "must be > 0"};
-  return std::nullopt;
+using namespace fields;
+
+// ---------------------------------------------------------------- the tables
+// Units in brackets in the struct comments are the units here; docs/CONFIG.md
+// and docs/config.schema.json are generated from these lines (`ddtune schema`).
+
+template <>
+const FieldTable<RobotParams>& field_table<RobotParams>() {
+  using R = RobotParams;
+  static const FieldTable<R> t = {{{"robot"},
+      {number<&R::m_body>("m_body", "kg", Range::kPositive, kRequired, "m_d, platform mass", true),
+       number<&R::m_wheel>("m_wheel", "kg", Range::kPositive, kRequired, "m_w, mass of one driven wheel with its motor rotor", true),
+       number<&R::I_body>("I_body", "kg m^2", Range::kNonNegative, kRequired, "I_d, platform yaw inertia about its centre of gravity", true),
+       number<&R::I_wheel>("I_wheel", "kg m^2", Range::kNonNegative, kRequired, "I_w, one wheel's inertia about its axle", true),
+       number<&R::I_wheel_diam>("I_wheel_diam", "kg m^2", Range::kNonNegative, kRequired,
+                                "I_m, one wheel's inertia about a diameter"),
+       number<&R::cg_offset>("cg_offset", "m", Range::kNonNegative, kRequired, "d, distance from the axle midpoint forward to the centre of gravity (the paper's b)", true),
+       number<&R::wheel_radius>("wheel_radius", "m", Range::kPositive, kRequired, "R", true),
+       number<&R::half_track>("half_track", "m", Range::kPositive, kRequired, "L, half the distance between the wheels (the paper's alpha)", true),
+       number<&R::gear_ratio>("gear_ratio", "-", Range::kPositive, kRequired, "N, motor turns per wheel turn"),
+       number<&R::viscous_friction>("viscous_friction", "N m s/rad", Range::kNonNegative, kOptional,
+                                    "b_v per wheel; subtracts b_v w from each wheel torque")}}};
+  return t;
 }
 
-std::optional<FieldError> non_negative(const char* where, double x) {
-  if (!std::isfinite(x)) return FieldError{where, "must be a finite number"};
-  if (!(x >= 0)) return FieldError{where, "must be >= 0"};
-  return std::nullopt;
+template <>
+const FieldTable<MotorParams>& field_table<MotorParams>() {
+  using M = MotorParams;
+  static const FieldTable<M> t = {{{"motor"},
+      {number<&M::R_a>("R_a", "ohm", Range::kPositive, kRequired, "armature resistance", true),
+       number<&M::L_a>("L_a", "H", Range::kNonNegative, kRequired,
+                       "armature inductance (used only with `inductance`; then it must be > 0)", true),
+       number<&M::K_b>("K_b", "V s/rad", Range::kPositive, kRequired, "back-emf constant", true),
+       number<&M::K_t>("K_t", "N m/A", Range::kPositive, kRequired, "torque constant", true),
+       number<&M::V_max>("V_max", "V", Range::kPositive, kRequired, "supply voltage, the limiter's bound", true),
+       boolean<&M::back_emf_through_gear>("back_emf_through_gear",
+                                          "back emf e = K_b N w_wheel (`true`, the physical gearbox) or K_b w_wheel (`false`, the paper's Eq. 19; the paper profile sets it)"),
+       boolean<&M::inductance>("inductance", "`false`: quasi-static current i = (V - e)/R_a, 7 states; `true`: L_a i' = V - R_a i - e, 9 states"),
+       informational<M>("rated_current", "A", "data-sheet value, informational (not used by the model)"),
+       informational<M>("stall_current", "A", "data-sheet value, informational (not used by the model)"),
+       informational<M>("rated_torque", "N m", "data-sheet value, informational (not used by the model)"),
+       informational<M>("no_load_speed_rpm", "rpm", "data-sheet value, informational (not used by the model)")}}};
+  return t;
 }
 
-std::optional<FieldError> finite(const char* where, double x) {
-  if (!std::isfinite(x)) return FieldError{where, "must be a finite number"};
-  return std::nullopt;
+template <>
+const FieldTable<Gains>& field_table<Gains>() {
+  static const FieldTable<Gains> t = {{{"controller"},
+      {number<&Gains::K1>("K1", "1/m", Range::kFinite, kRequired, "weight of the distance term e_long +- K2 e_phi"),
+       number<&Gains::K2>("K2", "m/rad", Range::kFinite, kRequired, "weight of the heading error against the distance error"),
+       number<&Gains::K3>("K3", "s/m", Range::kFinite, kRequired, "weight of the derivative term e_long' +- K4 e_phi'"),
+       number<&Gains::K4>("K4", "m/rad", Range::kFinite, kRequired, "weight of the heading-error rate against the distance-error rate"),
+       number<&Gains::KP_tau>("KP_tau", "V", Range::kFinite, kRequired, "proportional gain of each motor's PI"),
+       number<&Gains::KI_tau>("KI_tau", "V/s", Range::kFinite, kRequired, "integral gain of each motor's PI")}}};
+  return t;
 }
 
-// Runs the checks in order and returns the first failure.
-template <typename... Checks>
-std::optional<FieldError> first_error(Checks&&... checks) {
-  std::optional<FieldError> err;
-  ((err = err ? err : checks), ...);
-  return err;
+template <>
+const FieldTable<ControllerOptions>& field_table<ControllerOptions>() {
+  using C = ControllerOptions;
+  static const FieldTable<C> t = {{{"controller"},
+      {number<&C::heading_gate_radius>("heading_gate_radius", "m", Range::kNonNegative, kOptional,
+                                       "below this distance (strict <) e_phi := 0 and e_phi' := -omega; 0 disables the gate"),
+       choice<&C::integrator_init>("integrator_init", "z(0) = 0 (`zero`), or z_r(0) = K3 (e_long(0) + K4 e_phi(0)) and z_l(0) with - (`derivative_consistent`)"),
+       choice<&C::anti_windup>("anti_windup", "integrator treatment while a motor saturates"),
+       number<&C::K_aw>("K_aw", "-", Range::kFinite, kOptional, "back-calculation gain (used with `back_calculation`)"),
+       choice<&C::mode>("mode", "controller evaluated at every RK4 stage (`continuous`), or sampled every `period` and held (`sampled`)"),
+       number<&C::period>("period", "s", Range::kNonNegative, kOptional,
+                          "sampling period T_c (0 = dt), ignored in `continuous` mode; with `sampled` 0 or a whole multiple of `simulation.dt` (relative tolerance 1e-9), at most `simulation.duration`")}}};
+  return t;
 }
 
-}  // namespace
+template <>
+const FieldTable<InitialState>& field_table<InitialState>() {
+  using I = InitialState;
+  static const FieldTable<I> t = {{{"simulation", "initial_state"},
+      {number<&I::x>("x", "m", Range::kFinite, kOptional, "position of the axle midpoint"),
+       number<&I::y>("y", "m", Range::kFinite, kOptional, "position of the axle midpoint"),
+       number<&I::phi>("phi", "rad", Range::kFinite, kOptional, "heading from the x axis"),
+       number<&I::v>("v", "m/s", Range::kFinite, kOptional, "forward speed"),
+       number<&I::omega>("omega", "rad/s", Range::kFinite, kOptional, "yaw rate")}}};
+  return t;
+}
+
+template <>
+const FieldTable<SimOptions>& field_table<SimOptions>() {
+  using S = SimOptions;
+  static const FieldTable<S> t = {
+      {{"simulation"},
+       {number<&S::dt>("dt", "s", Range::kPositive, kOptional, "the RK4 step; samples, metrics and trajectory rows are on this grid"),
+        number<&S::duration>("duration", "s", Range::kPositive, kRequired, "T; the run is n = round(duration / dt) steps, t_k = k dt, 1 <= n <= 1e9"),
+        number<&S::arrival_radius>("arrival_radius", "m", Range::kPositive, kOptional,
+                                   "the distance of `arrival_time` and `settling_time`"),
+        integer<&S::output_every>("output_every", 1, 1000000000L, "write every n-th step to `trajectory.csv`: rows k = 0, n, 2n, ... up to the last step"),
+        integer<&S::electrical_substeps>("substeps", 0, kMaxSubsteps,
+                                         "RK4 sub-steps per dt; 0 = automatic: 1 for the quasi-static motor, ceil(10 dt R_a / L_a) with the inductive motor (12 for the paper's motor at dt = 1 ms)")}},
+      {{"metrics"},
+       {number<&S::metrics_from>("from", "s", Range::kNonNegative, kOptional,
+                                 "t0: the RMS metrics use only samples with t >= t0; must be < `simulation.duration`")}}};
+  return t;
+}
+
+// ---------------------------------------------------------------- validation
 
 long SimOptions::steps() const { return std::lround(duration / dt); }
 
 double automatic_substeps(const MotorParams& m, double dt) { return std::ceil(dt * m.R_a / m.L_a / 0.1); }
 
-std::optional<FieldError> validate(const RobotParams& r) {
-  return first_error(positive("/robot/m_body", r.m_body), positive("/robot/m_wheel", r.m_wheel),
-                     non_negative("/robot/I_body", r.I_body), non_negative("/robot/I_wheel", r.I_wheel),
-                     non_negative("/robot/I_wheel_diam", r.I_wheel_diam),
-                     non_negative("/robot/cg_offset", r.cg_offset), positive("/robot/wheel_radius", r.wheel_radius),
-                     positive("/robot/half_track", r.half_track), positive("/robot/gear_ratio", r.gear_ratio),
-                     non_negative("/robot/viscous_friction", r.viscous_friction));
-}
+std::optional<FieldError> validate(const RobotParams& r) { return validate_fields(r); }
 
 std::optional<FieldError> validate(const MotorParams& m) {
-  auto err = first_error(positive("/motor/R_a", m.R_a), non_negative("/motor/L_a", m.L_a),
-                         positive("/motor/K_b", m.K_b), positive("/motor/K_t", m.K_t),
-                         positive("/motor/V_max", m.V_max));
-  if (err) return err;
-  if (m.inductance && !(m.L_a > 0)) return FieldError{"/motor/L_a", "must be > 0 when inductance is true"};
+  if (auto err = validate_fields(m)) return err;
+  if (m.inductance && !(m.L_a > 0)) return FieldError{{"motor", "L_a"}, "must be > 0 when inductance is true"};
   return std::nullopt;
 }
 
-std::optional<FieldError> validate(const Gains& g) {
-  return first_error(finite("/controller/K1", g.K1), finite("/controller/K2", g.K2),
-                     finite("/controller/K3", g.K3), finite("/controller/K4", g.K4),
-                     finite("/controller/KP_tau", g.KP_tau), finite("/controller/KI_tau", g.KI_tau));
-}
+std::optional<FieldError> validate(const Gains& g) { return validate_fields(g); }
 
 std::optional<FieldError> validate(const SimOptions& s) {
-  auto err = first_error(positive("/simulation/dt", s.dt), positive("/simulation/duration", s.duration),
-                         finite("/simulation/initial_state/x", s.initial_state.x),
-                         finite("/simulation/initial_state/y", s.initial_state.y),
-                         finite("/simulation/initial_state/phi", s.initial_state.phi),
-                         finite("/simulation/initial_state/v", s.initial_state.v),
-                         finite("/simulation/initial_state/omega", s.initial_state.omega),
-                         positive("/simulation/arrival_radius", s.arrival_radius),
-                         non_negative("/metrics/from", s.metrics_from));
-  if (err) return err;
+  if (auto err = validate_fields(s)) return err;
+  if (auto err = validate_fields(s.initial_state)) return err;
   const double n = std::round(s.duration / s.dt);
-  if (n < 1) return FieldError{"/simulation/duration", "must be at least one step dt"};
-  if (n > kMaxSteps) return FieldError{"/simulation/duration", "round(duration / dt) must be at most 1e9 steps"};
-  if (s.output_every < 1) return FieldError{"/simulation/output_every", "must be >= 1"};
-  if (s.metrics_from >= s.duration) return FieldError{"/metrics/from", "must be < simulation.duration"};
-  if (s.electrical_substeps < 0 || s.electrical_substeps > kMaxSubsteps)
-    return FieldError{"/simulation/substeps", "must be in [0, " + std::to_string(kMaxSubsteps) + "] (0 = automatic)"};
+  if (n < 1) return FieldError{{"simulation", "duration"}, "must be at least one step dt"};
+  if (n > kMaxSteps) return FieldError{{"simulation", "duration"}, "round(duration / dt) must be at most 1e9 steps"};
+  if (s.metrics_from >= s.duration) return FieldError{{"metrics", "from"}, "must be < simulation.duration"};
   return std::nullopt;
 }
 
 std::optional<FieldError> validate(const ControllerOptions& c, const SimOptions& s) {
-  auto err = first_error(non_negative("/controller/heading_gate_radius", c.heading_gate_radius),
-                         finite("/controller/K_aw", c.K_aw), non_negative("/controller/period", c.period));
-  if (err) return err;
+  if (auto err = validate_fields(c)) return err;
   if (c.mode == ControllerMode::kSampled && c.period > 0) {
     // Bounded first, so that the ratio below is at most the step count (an
     // infinite ratio would pass the whole-multiple test).
-    if (c.period > s.duration) return FieldError{"/controller/period", "must be at most simulation.duration"};
+    if (c.period > s.duration) return FieldError{{"controller", "period"}, "must be at most simulation.duration"};
     const double ratio = c.period / s.dt;
     if (std::abs(ratio - std::round(ratio)) > 1e-9 * ratio || std::round(ratio) < 1)
-      return FieldError{"/controller/period", "must be a whole multiple of simulation.dt"};
+      return FieldError{{"controller", "period"}, "must be a whole multiple of simulation.dt"};
   }
   return std::nullopt;
 }

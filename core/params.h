@@ -1,23 +1,23 @@
-// Parameter value types of the simulation core (MODEL.md sections 1, 5, 6, 8, 9).
+// Parameter value types of the simulation core (docs/MODEL.md sections 1, 5, 6, 8, 9).
 //
-// Every struct is a plain value; units are given per field. `validate()` checks
-// the ranges INTERFACE.md fixes and names the offending field by its JSON
-// pointer, so a configuration error reads "/robot/m_body: must be > 0".
+// Every struct is a plain value; units are given per field. Each struct's
+// fields (name, unit, range, default, doc) are listed once, in its table
+// (core/fields.h, defined in params.cc); `validate()` checks the table's ranges
+// and the rules between fields and names the offending field by its field path
+// ({"robot", "m_body"}), which the I/O layer renders as "/robot/m_body".
 #pragma once
 
 #include <array>
 #include <optional>
 #include <string>
+#include <utility>
+
+#include "core/enum_names.h"
+#include "core/fields.h"
 
 namespace ddtune {
 
-/// A field that failed validation: where (JSON pointer) and what is wrong.
-struct FieldError {
-  std::string where;
-  std::string what;
-};
-
-/// The mechanical robot (MODEL.md section 1, the paper's Table 1).
+/// The mechanical robot (docs/MODEL.md section 1, the paper's Table 1).
 struct RobotParams {
   double m_body = 0;        ///< m_d, platform mass [kg]
   double m_wheel = 0;       ///< m_w, one driven wheel with rotor [kg]
@@ -31,7 +31,7 @@ struct RobotParams {
   double viscous_friction = 0;  ///< b_v, per wheel [N m s/rad]
 };
 
-/// One DC motor (both wheels use the same), MODEL.md section 5.
+/// One DC motor (both wheels use the same), docs/MODEL.md section 5.
 struct MotorParams {
   double R_a = 0;    ///< armature resistance [ohm]
   double L_a = 0;    ///< armature inductance [H]
@@ -42,7 +42,7 @@ struct MotorParams {
   bool inductance = false;            ///< 9-state model with armature currents
 };
 
-/// The six tuning parameters (MODEL.md section 6). Templated so that a
+/// The six tuning parameters (docs/MODEL.md section 6). Templated so that a
 /// rollout can be differentiated with respect to them.
 template <typename T>
 struct GainsT {
@@ -76,7 +76,24 @@ enum class IntegratorInit { kInvalid, kZero, kDerivativeConsistent };
 enum class AntiWindup { kInvalid, kNone, kClamp, kBackCalculation };
 enum class ControllerMode { kInvalid, kContinuous, kSampled };
 
-/// Controller options other than the gains (MODEL.md section 6).
+// Names in declaration order (core/enum_names.h).
+template <>
+struct EnumNames<IntegratorInit> {
+  static constexpr std::array<std::pair<IntegratorInit, const char*>, 2> kEntries = {
+      {{IntegratorInit::kZero, "zero"}, {IntegratorInit::kDerivativeConsistent, "derivative_consistent"}}};
+};
+template <>
+struct EnumNames<AntiWindup> {
+  static constexpr std::array<std::pair<AntiWindup, const char*>, 3> kEntries = {
+      {{AntiWindup::kNone, "none"}, {AntiWindup::kClamp, "clamp"}, {AntiWindup::kBackCalculation, "back_calculation"}}};
+};
+template <>
+struct EnumNames<ControllerMode> {
+  static constexpr std::array<std::pair<ControllerMode, const char*>, 2> kEntries = {
+      {{ControllerMode::kContinuous, "continuous"}, {ControllerMode::kSampled, "sampled"}}};
+};
+
+/// Controller options other than the gains (docs/MODEL.md section 6).
 struct ControllerOptions {
   double heading_gate_radius = 0.01;  ///< below this e_r, e_phi := 0 [m]
   IntegratorInit integrator_init = IntegratorInit::kZero;
@@ -86,12 +103,12 @@ struct ControllerOptions {
   double period = 0.0;                ///< sampled mode: T_c, a multiple of dt [s]; 0 = dt
 };
 
-/// Initial pose and velocity (integrators and currents start as MODEL.md says).
+/// Initial pose and velocity (integrators and currents start as docs/MODEL.md says).
 struct InitialState {
   double x = 0, y = 0, phi = 0, v = 0, omega = 0;
 };
 
-/// Integration and output options (MODEL.md section 8).
+/// Integration and output options (docs/MODEL.md section 8).
 struct SimOptions {
   double dt = 1e-3;           ///< RK4 step [s]
   double duration = 0;        ///< T [s]
@@ -105,6 +122,14 @@ struct SimOptions {
   /// n = round(duration / dt)
   long steps() const;
 };
+
+// The field tables (core/fields.h).
+template <> const FieldTable<RobotParams>& field_table<RobotParams>();
+template <> const FieldTable<MotorParams>& field_table<MotorParams>();
+template <> const FieldTable<Gains>& field_table<Gains>();
+template <> const FieldTable<ControllerOptions>& field_table<ControllerOptions>();
+template <> const FieldTable<InitialState>& field_table<InitialState>();
+template <> const FieldTable<SimOptions>& field_table<SimOptions>();
 
 /// Limits that keep every run finishable (docs/CONFIG.md, "Limits on input").
 inline constexpr double kMaxSteps = 1e9;   ///< round(duration / dt)
@@ -120,7 +145,7 @@ std::optional<FieldError> validate(const Gains& g);
 std::optional<FieldError> validate(const ControllerOptions& c, const SimOptions& s);
 std::optional<FieldError> validate(const SimOptions& s);
 
-/// No-load speeds used to scale scenarios and to detect divergence (MODEL.md section 5):
+/// No-load speeds used to scale scenarios and to detect divergence (docs/MODEL.md section 5):
 /// v_max = R V_max / (K_b g), omega_max = v_max / L.
 double max_speed(const RobotParams& r, const MotorParams& m);
 double max_yaw_rate(const RobotParams& r, const MotorParams& m);

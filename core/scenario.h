@@ -17,7 +17,7 @@ struct Scenario {
   Target target;
 };
 
-/// Validates every part of the scenario; the first error found, by JSON pointer.
+/// Validates every part of the scenario; the first error found, by field path.
 std::optional<FieldError> validate(const Scenario& s);
 
 }  // namespace ddtune

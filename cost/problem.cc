@@ -5,46 +5,26 @@
 #include <utility>
 
 namespace ddtune {
-namespace {
-
-constexpr std::array<std::pair<MetricId, const char*>, 17> kMetricNames = {{
-    {MetricId::kRmsError, "rms_error"},
-    {MetricId::kMaxError, "max_error"},
-    {MetricId::kFinalError, "final_error"},
-    {MetricId::kArrivalTime, "arrival_time"},
-    {MetricId::kSettlingTime, "settling_time"},
-    {MetricId::kOvershoot, "overshoot"},
-    {MetricId::kHeadingOvershoot, "heading_overshoot"},
-    {MetricId::kRmsHeadingError, "rms_heading_error"},
-    {MetricId::kSaturationFraction, "saturation_fraction"},
-    {MetricId::kSaturationExcess, "saturation_excess"},
-    {MetricId::kControlEffort, "control_effort"},
-    {MetricId::kEnergy, "energy"},
-    {MetricId::kPeakSpeed, "peak_speed"},
-    {MetricId::kPeakYawRate, "peak_yaw_rate"},
-    {MetricId::kPeakTorque, "peak_torque"},
-    {MetricId::kPeakVoltage, "peak_voltage"},
-    {MetricId::kPeakCurrent, "peak_current"},
-}};
-
-}  // namespace
-
 const char* metric_name(MetricId id) {
   if (id == MetricId::kScenarioCost) return "scenario_cost";
-  for (const auto& [m, name] : kMetricNames)
-    if (m == id) return name;
-  return "invalid";
+  const char* name = "invalid";
+  for_each_metric([&](const auto& row) {
+    if (row.id == id) name = row.name;
+  });
+  return name;
 }
 
 MetricId metric_from_name(const std::string& name) {
-  for (const auto& [m, n] : kMetricNames)
-    if (name == n) return m;
-  return MetricId::kInvalid;
+  MetricId id = MetricId::kInvalid;
+  for_each_metric([&](const auto& row) {
+    if (name == row.name) id = row.id;
+  });
+  return id;
 }
 
 std::vector<std::string> metric_names() {
   std::vector<std::string> out;
-  for (const auto& [m, n] : kMetricNames) out.emplace_back(n);
+  for_each_metric([&](const auto& row) { out.emplace_back(row.name); });
   return out;
 }
 

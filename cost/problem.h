@@ -1,5 +1,5 @@
 // Tuning problems: weighted scenarios, weighted cost terms over the metrics of
-// MODEL.md section 9, inequality constraints, and tracking residuals for least
+// docs/MODEL.md section 9, inequality constraints, and tracking residuals for least
 // squares.
 //
 // The cost of gains k is
@@ -24,25 +24,16 @@
 #include <cmath>
 #include <optional>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "core/metrics.h"
+#include "cost/metric_table.h"
 #include "core/rollout.h"
 #include "core/scalar.h"
 #include "core/scenario.h"
 
 namespace ddtune {
-
-/// A metric by name (MODEL.md section 9 keys).
-enum class MetricId {
-  kInvalid,
-  kRmsError, kMaxError, kFinalError, kArrivalTime, kSettlingTime, kOvershoot, kHeadingOvershoot,
-  kRmsHeadingError, kSaturationFraction, kSaturationExcess, kControlEffort, kEnergy, kPeakSpeed,
-  kPeakYawRate, kPeakTorque, kPeakVoltage, kPeakCurrent,
-  /// Not a metric: a constraint on a scenario's own cost (its weighted terms),
-  /// as the staircase's guards use; not accepted in configuration files.
-  kScenarioCost,
-};
 
 /// The JSON name of a metric, and back (kInvalid for an unknown name).
 const char* metric_name(MetricId id);
@@ -102,34 +93,23 @@ struct TuningProblem {
 /// rather than a plateau; other nulls are absent.
 template <typename T>
 std::optional<T> metric_value(const MetricsT<T>& m, MetricId id, double duration, double radius = 0) {
-  auto time = [&](const std::optional<double>& t) -> std::optional<T> {
-    if (t) return T(*t);
-    if (radius > 0 && m.final_error && value_of(*m.final_error) > radius) {
-      using std::log10;
-      return T(duration) * (T(1.0) + log10(*m.final_error / radius));
+  auto time = [&](const auto& t) -> std::optional<T> {
+    if constexpr (std::is_same_v<std::decay_t<decltype(t)>, std::optional<double>>) {
+      if (t) return T(*t);
+      if (radius > 0 && m.final_error && value_of(*m.final_error) > radius) {
+        using std::log10;
+        return T(duration) * (T(1.0) + log10(*m.final_error / radius));
+      }
+      return T(duration);
+    } else {
+      return metric_as<T>(t);  // not reached: the table's times are optional<double>
     }
-    return T(duration);
   };
-  switch (id) {
-    case MetricId::kRmsError: return m.rms_error;
-    case MetricId::kMaxError: return m.max_error;
-    case MetricId::kFinalError: return m.final_error;
-    case MetricId::kArrivalTime: return time(m.arrival_time);
-    case MetricId::kSettlingTime: return time(m.settling_time);
-    case MetricId::kOvershoot: return m.overshoot;
-    case MetricId::kHeadingOvershoot: return m.heading_overshoot;
-    case MetricId::kRmsHeadingError: return m.rms_heading_error;
-    case MetricId::kSaturationFraction: return T(m.saturation_fraction);
-    case MetricId::kSaturationExcess: return m.saturation_excess;
-    case MetricId::kControlEffort: return m.control_effort;
-    case MetricId::kEnergy: return m.energy;
-    case MetricId::kPeakSpeed: return m.peak_speed;
-    case MetricId::kPeakYawRate: return m.peak_yaw_rate;
-    case MetricId::kPeakTorque: return m.peak_torque;
-    case MetricId::kPeakVoltage: return m.peak_voltage;
-    case MetricId::kPeakCurrent: return m.peak_current;
-    default: return std::nullopt;
-  }
+  std::optional<T> out;
+  for_each_metric([&](const auto& row) {
+    if (row.id == id) out = row.is_time ? time(row.get(m)) : metric_as<T>(row.get(m));
+  });
+  return out;
 }
 
 /// Everything one evaluation of a problem yields.

@@ -29,18 +29,6 @@ std::string comment_text(const std::string& s) {
   return out;
 }
 
-const char* anti_windup_name(AntiWindup a) {
-  switch (a) {
-    case AntiWindup::kClamp: return "clamp";
-    case AntiWindup::kBackCalculation: return "back_calculation";
-    default: return "none";
-  }
-}
-
-const char* init_name(IntegratorInit i) {
-  return i == IntegratorInit::kDerivativeConsistent ? "derivative_consistent" : "zero";
-}
-
 std::string yaml_double(double x) {
   // A YAML float ROS 2 reads as a double (never an integer): c_double's digits.
   return c_double(x);
@@ -96,8 +84,8 @@ GeneratedCode generate_c_controller(const ControllerExport& e) {
           ". Do not edit: regenerate.\n";
   if (!e.robot.empty()) prov += " * Robot: " + comment_text(e.robot) + "\n";
   if (!e.cost.empty()) prov += " * Cost: " + comment_text(e.cost) + "\n";
-  prov += std::string(" * Controller: ddtune's sampled mode (MODEL.md section 6) at ") + c_double(e.rate_hz) +
-          " Hz, anti_windup " + anti_windup_name(aw) + ", integrator_init " + init_name(e.options.integrator_init) +
+  prov += std::string(" * Controller: ddtune's sampled mode (docs/MODEL.md section 6) at ") + c_double(e.rate_hz) +
+          " Hz, anti_windup " + enum_name(aw) + ", integrator_init " + enum_name(e.options.integrator_init) +
           ".\n";
 
   std::string h;
@@ -112,7 +100,7 @@ GeneratedCode generate_c_controller(const ControllerExport& e) {
   h += " */\n";
   h += "#ifndef " + P + "_H\n#define " + P + "_H\n\n";
   h += "#ifdef __cplusplus\nextern \"C\" {\n#endif\n\n";
-  h += "/* Tuned gains (MODEL.md section 6). */\n";
+  h += "/* Tuned gains (docs/MODEL.md section 6). */\n";
   h += def("K1", c_double(g.K1), "weight of the distance term [1/m]");
   h += def("K2", c_double(g.K2), "heading weight in the proportional term [m/rad]");
   h += def("K3", c_double(g.K3), "weight of the derivative term [s/m]");
@@ -137,7 +125,7 @@ GeneratedCode generate_c_controller(const ControllerExport& e) {
   h += "typedef struct {\n  double z_r, z_l;\n} " + p + "_state;\n\n";
   h += "/* Motor voltages after the limiter [V]: right and left. */\n";
   h += "typedef struct {\n  double V_r, V_l;\n} " + p + "_output;\n\n";
-  h += "/* Integrator initialisation (" + std::string(init_name(e.options.integrator_init)) + ") from the first sample. */\n";
+  h += "/* Integrator initialisation (" + std::string(enum_name(e.options.integrator_init)) + ") from the first sample. */\n";
   h += "void " + p + "_init(" + p + "_state *state, const " + p + "_target *target, const " + p +
        "_measurement *meas);\n\n";
   h += "/* One controller period: the voltages for the sample, and the integrators advanced over dt [s]. */\n";
@@ -174,7 +162,7 @@ GeneratedCode generate_c_controller(const ControllerExport& e) {
   c += "  if (x > " + P + "_V_MAX) return " + P + "_V_MAX;\n";
   c += "  if (x < -" + P + "_V_MAX) return -" + P + "_V_MAX;\n";
   c += "  return x;\n}\n\n";
-  c += "/* Integrator rate under the anti-windup option (" + std::string(anti_windup_name(aw)) + "). */\n";
+  c += "/* Integrator rate under the anti-windup option (" + std::string(enum_name(aw)) + "). */\n";
   c += "static double " + p + "_integrator_rate(double err, double v_cmd, double v) {\n";
   switch (aw) {
     case AntiWindup::kClamp:
@@ -251,9 +239,9 @@ std::string ros2_params_yaml(const ControllerExport& e, const std::string& node_
   y += "    limits:\n";
   y += "      V_max: " + yaml_double(e.V_max) + "\n";
   y += "    heading_gate_radius: " + yaml_double(e.options.heading_gate_radius) + "\n";
-  y += std::string("    anti_windup: \"") + anti_windup_name(aw) + "\"\n";
+  y += std::string("    anti_windup: \"") + enum_name(aw) + "\"\n";
   y += "    K_aw: " + yaml_double(e.options.K_aw) + "\n";
-  y += std::string("    integrator_init: \"") + init_name(e.options.integrator_init) + "\"\n";
+  y += std::string("    integrator_init: \"") + enum_name(e.options.integrator_init) + "\"\n";
   return y;
 }
 

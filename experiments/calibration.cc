@@ -47,8 +47,7 @@ nlohmann::ordered_json calibrate_to_paper(const Config& cfg) {
                "evaluations) from the best grid point";
   out["gains_fixed"] = {{"K1", cfg.gains.K1}, {"K2", cfg.gains.K2}, {"K3", cfg.gains.K3}, {"K4", cfg.gains.K4}};
   const int n = 25;
-  for (const auto& [label, init] : {std::pair{"zero", IntegratorInit::kZero},
-                                    std::pair{"derivative_consistent", IntegratorInit::kDerivativeConsistent}}) {
+  for (const auto& [init, label] : EnumNames<IntegratorInit>::kEntries) {
     FitContext ctx{cfg.scenario, cfg.gains};
     ctx.sc.controller.integrator_init = init;
     const std::vector<double> grid = batch_map(static_cast<std::size_t>(n * n), [&](std::size_t idx) {

@@ -9,12 +9,14 @@
 #include "core/rollout.h"
 #include "experiments/commands.h"
 #include "experiments/config.h"
+#include "experiments/provenance.h"
+#include "experiments/tuning_config.h"
 
 namespace ddtune {
 namespace {
 
 Config bench_config(const std::string& path) {
-  if (!path.empty()) return load_config(path);
+  if (!path.empty()) return load_run_config(path);
   const nlohmann::json doc = {{"base", "paper"},
                               {"simulation", {{"dt", 0.001}, {"duration", 20.0}}},
                               {"target", {{"type", "stationary"}, {"position", {5.0, 5.0}}}}};
@@ -80,7 +82,8 @@ void register_bench(CLI::App& app, Commands& cmds) {
             {"all_threads",
              {{"threads", all.threads}, {"rollouts_per_second", all.rollouts_per_second},
               {"steps_per_second", all.steps_per_second}, {"ns_per_step", 1e9 / all.steps_per_second},
-              {"rollouts", all.rollouts}}}};
+              {"rollouts", all.rollouts}}},
+            {"provenance", provenance("bench", &cfg)}};
         std::cout << j.dump(2) << "\n";
       } else {
         std::printf("scenario: %s (%ld steps per rollout)\n",

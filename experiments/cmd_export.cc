@@ -47,10 +47,6 @@ std::string export_date(const std::string& given) {
   return utc_now("%Y-%m-%d");
 }
 
-const char* anti_windup_json(AntiWindup a) {
-  return a == AntiWindup::kClamp ? "clamp" : a == AntiWindup::kBackCalculation ? "back_calculation" : "none";
-}
-
 int run_export(const Opts& o) {
   const Config cfg = load_tuning_config(o.config);
   const TuningSetup setup = parse_tuning(cfg);
@@ -148,10 +144,9 @@ int run_export(const Opts& o) {
   plain["gains"] = gains_to_json(g);
   plain["limits"] = {{"V_max", e.V_max}};
   plain["heading_gate_radius"] = e.options.heading_gate_radius;
-  plain["anti_windup"] = anti_windup_json(e.options.anti_windup);
+  plain["anti_windup"] = enum_name(e.options.anti_windup);
   plain["K_aw"] = e.options.K_aw;
-  plain["integrator_init"] =
-      e.options.integrator_init == IntegratorInit::kDerivativeConsistent ? "derivative_consistent" : "zero";
+  plain["integrator_init"] = enum_name(e.options.integrator_init);
   plain["integrator_steps"] = {{"z_steps", e.z_steps}, {"substeps", e.substeps}};
   out.write(o.prefix + ".json", plain.dump(2) + "\n");
 
@@ -189,7 +184,7 @@ void register_export(CLI::App& app, Commands& cmds) {
   auto* sub = app.add_subcommand(
       "export",
       "From tuned gains to a running robot: write a dependency-free C99 controller (PREFIX.h, PREFIX.c; the sampled "
-      "controller of MODEL.md section 6), a ROS 2 parameter file (PREFIX.yaml), a plain PREFIX.json and "
+      "controller of docs/MODEL.md section 6), a ROS 2 parameter file (PREFIX.yaml), a plain PREFIX.json and "
       "export_report.json with the saturation and rate check (docs/DEPLOY.md)");
   auto o = std::make_shared<Opts>();
   sub->add_option("config", o->config, "configuration file, e.g. the tuned_config.json of `ddtune tune`")->required();

@@ -43,7 +43,7 @@ void register_sensitivity(CLI::App& app, Commands& cmds) {
       CommandJournal journal(o->out, "sensitivity", cfg, setup, o->resume, extra);
       std::fprintf(stderr, "sensitivity: local, sweeps, %ld Monte Carlo samples, Sobol (%ld base samples), Morris\n",
                    so.samples, so.sobol.base_samples);
-      run_sensitivity(setup, so, g, o->out, o->plots);
+      run_sensitivity(setup, so, g, o->out, o->plots, &cfg);
       if (o->report) write_run_report(o->out, "sensitivity", true);
       out.commit();
       std::fprintf(stderr, "sensitivity: wrote %s/sensitivity.json\n", o->out.c_str());

@@ -8,6 +8,7 @@
 #include "experiments/journal_run.h"
 #include "experiments/output.h"
 #include "experiments/output_set.h"
+#include "experiments/provenance.h"
 #include "experiments/rate_check.h"
 #include "experiments/reports.h"
 #include "experiments/sensitivity_report.h"
@@ -147,6 +148,7 @@ int run_tune(const Opts& o) {
   j["budget"] = setup.options.budget;
   j["rate_check"] = rate_json;
   j["problem"] = problem_to_json(setup.problem);
+  j["provenance"] = provenance("tuning", &cfg, setup.options.seed);
   out.write("tuning.json", j.dump(2) + "\n");
   nlohmann::ordered_json tc = tuned_config_json(cfg, setup.problem, s.gains);
   if (o.rate) {  // the gains belong to a sampled controller at that rate

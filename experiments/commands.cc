@@ -13,6 +13,7 @@ void register_commands(CLI::App& app, Commands& cmds) {
   register_rate_check(app, cmds);
   register_export(app, cmds);
   register_report(app, cmds);
+  register_schema(app, cmds);
   register_reproduce(app, cmds);
 }
 

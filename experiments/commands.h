@@ -27,6 +27,7 @@ void register_sensitivity(CLI::App& app, Commands& cmds);
 void register_rate_check(CLI::App& app, Commands& cmds);
 void register_export(CLI::App& app, Commands& cmds);
 void register_report(CLI::App& app, Commands& cmds);
+void register_schema(CLI::App& app, Commands& cmds);
 
 /// --report: also write report.html into --out before the output set is committed.
 void add_report_flag(CLI::App* sub, bool& report);

@@ -7,6 +7,7 @@
 #include "core/rollout.h"
 #include "experiments/figures.h"
 #include "experiments/output.h"
+#include "experiments/provenance.h"
 #include "experiments/reports.h"
 #include "experiments/safe_text.h"
 #include "experiments/simulate.h"
@@ -180,6 +181,7 @@ ordered_json run_comparison(const Config& cfg, const TuningSetup& setup, const s
     history += history_block(e);
   }
   j["methods"] = list;
+  j["provenance"] = provenance("comparison", &cfg, setup.options.seed);
   write_file_atomic(out / "comparison.json", j.dump(2) + "\n");
   write_file_atomic(out / "comparison_history.dat", history);
 
@@ -208,6 +210,7 @@ ordered_json write_staircase(const Config& cfg, const TuningSetup& setup, const 
   const StaircaseResult r = staircase_for(cfg, setup, o);
   ordered_json j = staircase_to_json(r, setup, cfg.gains);
   j["literal"] = o.literal;
+  j["provenance"] = provenance("staircase", &cfg);
   write_file_atomic(out / "staircase.json", j.dump(2) + "\n");
   std::string dat = "index label cost_before cost_after\n";
   for (std::size_t i = 0; i < r.steps.size(); ++i) {

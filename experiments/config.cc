@@ -102,6 +102,45 @@ Target parse_target(const StrictObject& o, std::string& type) {
 
 }  // namespace
 
+// ---------------------------------------------------------------- field tables
+
+std::string json_pointer(const std::vector<std::string>& path) {
+  std::string p;
+  for (const auto& token : path) p += "/" + escape_pointer_token(token);
+  return p;
+}
+
+ConfigError config_error(const FieldError& e) { return ConfigError(json_pointer(e.path), e.what); }
+
+template <typename S>
+void read_fields(const StrictObject& o, S& s) {
+  for (const FieldGroup<S>& g : field_table<S>()) {
+    if (json_pointer(g.path) != o.pointer()) continue;
+    for (const Field<S>& f : g.fields) {
+      const std::string key = f.name;
+      const double current = f.stored() ? f.get(s) : 1.0;
+      double x = current;
+      switch (f.kind) {
+        case FieldKind::kNumber: x = f.required ? o.number(key) : o.number(key, current); break;
+        case FieldKind::kInteger:
+          x = static_cast<double>(o.integer(key, f.required ? f.lo - 1 : static_cast<long>(current), f.lo, f.hi));
+          break;
+        case FieldKind::kBoolean: x = o.boolean(key, current != 0) ? 1 : 0; break;
+        case FieldKind::kChoice: x = 1 + o.choice(key, f.choices(), f.required ? -1 : static_cast<int>(current) - 1); break;
+      }
+      if (f.stored()) f.set(s, x);
+      else if (auto what = field_value_error(f, x)) throw ConfigError(o.pointer(key), *what);
+    }
+  }
+}
+
+template void read_fields(const StrictObject&, RobotParams&);
+template void read_fields(const StrictObject&, MotorParams&);
+template void read_fields(const StrictObject&, Gains&);
+template void read_fields(const StrictObject&, ControllerOptions&);
+template void read_fields(const StrictObject&, InitialState&);
+template void read_fields(const StrictObject&, SimOptions&);
+
 // ---------------------------------------------------------------- StrictObject
 
 StrictObject::StrictObject(const json& j, std::string pointer) : j_(j), ptr_(std::move(pointer)) {
@@ -228,7 +267,7 @@ json resolve_base_depth(json doc, const std::filesystem::path& dir, int depth) {
   std::filesystem::path base_dir = dir;
   if (name.size() > 5 && name.substr(name.size() - 5) == ".json") {
     const std::filesystem::path p = std::filesystem::path(name).is_absolute() ? std::filesystem::path(name) : dir / name;
-    base = read_json_file(p);
+    base = read_config_file(p);
     base_dir = p.parent_path();
   } else {
     const auto& profiles = bundled_profiles();
@@ -258,85 +297,106 @@ Config parse_config(const json& resolved) {
 
   {
     const StrictObject o = top.object("robot");
-    RobotParams& r = cfg.scenario.robot;
-    r.m_body = o.number("m_body");
-    r.m_wheel = o.number("m_wheel");
-    r.I_body = o.number("I_body");
-    r.I_wheel = o.number("I_wheel");
-    r.I_wheel_diam = o.number("I_wheel_diam");
-    r.cg_offset = o.number("cg_offset");
-    r.wheel_radius = o.number("wheel_radius");
-    r.half_track = o.number("half_track");
-    r.gear_ratio = o.number("gear_ratio");
-    r.viscous_friction = o.number("viscous_friction", 0.0);
+    read_fields(o, cfg.scenario.robot);
     o.finish();
   }
   {
     const StrictObject o = top.object("motor");
-    MotorParams& m = cfg.scenario.motor;
-    m.R_a = o.number("R_a");
-    m.L_a = o.number("L_a");
-    m.K_b = o.number("K_b");
-    m.K_t = o.number("K_t");
-    m.V_max = o.number("V_max");
-    m.back_emf_through_gear = o.boolean("back_emf_through_gear", true);
-    m.inductance = o.boolean("inductance", false);
-    // Informational data-sheet values (Table 1); not used by the model.
-    for (const char* info : {"rated_current", "stall_current", "rated_torque", "no_load_speed_rpm"}) {
-      const double x = o.number(info, 1.0);
-      require(x > 0, o.pointer(info), "must be > 0");
-    }
+    read_fields(o, cfg.scenario.motor);
     o.finish();
   }
   {
     const StrictObject o = top.object("controller");
-    Gains& g = cfg.gains;
-    for (int i = 0; i < Gains::kSize; ++i) g[i] = o.number(Gains::kNames[static_cast<std::size_t>(i)]);
-    ControllerOptions& c = cfg.scenario.controller;
-    c.heading_gate_radius = o.number("heading_gate_radius", c.heading_gate_radius);
-    c.integrator_init = static_cast<IntegratorInit>(1 + o.choice("integrator_init", {"zero", "derivative_consistent"}, 0));
-    c.anti_windup = static_cast<AntiWindup>(1 + o.choice("anti_windup", {"none", "clamp", "back_calculation"}, 0));
-    c.K_aw = o.number("K_aw", c.K_aw);
-    c.mode = static_cast<ControllerMode>(1 + o.choice("mode", {"continuous", "sampled"}, 0));
-    c.period = o.number("period", 0.0);
+    read_fields(o, cfg.gains);
+    read_fields(o, cfg.scenario.controller);
     o.finish();
   }
   {
     const StrictObject o = top.object("simulation");
-    SimOptions& s = cfg.scenario.sim;
-    s.dt = o.number("dt", s.dt);
-    s.duration = o.number("duration");
+    read_fields(o, cfg.scenario.sim);
     if (o.has("initial_state")) {
       const StrictObject is = o.object("initial_state");
-      s.initial_state.x = is.number("x", 0.0);
-      s.initial_state.y = is.number("y", 0.0);
-      s.initial_state.phi = is.number("phi", 0.0);
-      s.initial_state.v = is.number("v", 0.0);
-      s.initial_state.omega = is.number("omega", 0.0);
+      read_fields(is, cfg.scenario.sim.initial_state);
       is.finish();
     }
-    s.arrival_radius = o.number("arrival_radius", s.arrival_radius);
-    s.output_every = o.integer("output_every", 1, 1, 1000000000L);
-    s.electrical_substeps = static_cast<int>(o.integer("substeps", 0, 0, 1000));
     o.finish();
   }
   cfg.scenario.target = parse_target(top.object("target"), cfg.target_type);
   if (top.has("metrics")) {
     const StrictObject o = top.object("metrics");
-    cfg.scenario.sim.metrics_from = o.number("from", 0.0);
+    read_fields(o, cfg.scenario.sim);
     o.finish();
   }
   if (top.has("tuning")) cfg.tuning = resolved.at("tuning");
   if (top.has("sensitivity")) cfg.sensitivity = resolved.at("sensitivity");
   top.finish();
 
-  if (auto e = validate(cfg.gains)) throw ConfigError(e->where, e->what);
-  if (auto e = validate(cfg.scenario)) throw ConfigError(e->where, e->what);
+  if (auto e = validate(cfg.gains)) throw config_error(*e);
+  if (auto e = validate(cfg.scenario)) throw config_error(*e);
   return cfg;
 }
 
-Config load_config(const std::filesystem::path& path) {
+namespace {
+
+// What a ddtune output is and what to pass instead, by the kind its provenance
+// names (experiments/provenance.h) or, for outputs written before provenance,
+// by keys only that output has.
+struct OutputKind {
+  const char* kind;
+  std::vector<const char*> keys;
+  const char* advice;
+};
+
+const std::vector<OutputKind>& output_kinds() {
+  static const std::vector<OutputKind> k = {
+      {"tuning", {"requirements", "start_gains", "rate_check"},
+       "this is a tuning result (tuning.json); pass its tuned_config.json, or give it to --gains"},
+      {"comparison", {"best_method", "methods"},
+       "this is a comparison result (comparison.json); pass the configuration it was run on"},
+      {"staircase", {"steps", "sweeps", "final_gains"},
+       "this is a staircase result (staircase.json); pass the configuration it was run on"},
+      {"sensitivity", {"local", "sweeps", "robustness"},
+       "this is a sensitivity result (sensitivity.json); pass the configuration it was run on, and its tuning.json "
+       "to --gains"},
+      {"metrics", {"rms_error", "diverged", "peak_speed"},
+       "this is the metrics.json of a simulation; pass the configuration it was run on"},
+      {"bench", {"steps_per_rollout", "single_thread"}, "this is a bench result; pass a configuration file"},
+      {"rate_check", {"rates", "lowest_passing_rate_hz"},
+       "this is a rate check result (rate_check.json); pass the configuration it was run on"},
+      {"export_report", {"generator", "rate_check"},
+       "this is an export report (export_report.json); pass the configuration it was run on"},
+      {"paper_experiments", {"paper_experiments"},
+       "this is a reproduce result (paper_experiments.json); pass one of the bundled paper/* profiles as base"},
+      {"calibration", {"targets", "fit", "gains_fixed"},
+       "this is a reproduce result (calibration.json); pass a configuration file"},
+  };
+  return k;
+}
+
+}  // namespace
+
+void reject_ddtune_output(const json& doc, const std::string& where) {
+  if (!doc.is_object()) return;
+  std::string kind;
+  if (doc.contains("provenance") && doc["provenance"].is_object() && doc["provenance"].contains("output") &&
+      doc["provenance"]["output"].is_string())
+    kind = doc["provenance"]["output"].get<std::string>();
+  for (const OutputKind& k : output_kinds()) {
+    bool all = true;
+    for (const char* key : k.keys) all = all && doc.contains(key);
+    if (kind == k.kind || (kind.empty() && all && !doc.contains("robot"))) throw ConfigError(where, k.advice);
+  }
+  if (!kind.empty()) throw ConfigError(where, "this is a ddtune " + kind + " output, not a configuration");
+}
+
+json read_config_file(const std::filesystem::path& path) {
   json doc = read_json_file(path);
+  reject_ddtune_output(doc, path.string());
+  return doc;
+}
+
+Config load_config(const std::filesystem::path& path) {
+  json doc = read_config_file(path);
   return parse_config(resolve_base(std::move(doc), path.parent_path()));
 }
 

@@ -1,4 +1,4 @@
-// The configuration file (INTERFACE.md, "Configuration file"): strict JSON to
+// The configuration file (docs/INTERFACE.md, "Configuration file"): strict JSON to
 // a Scenario plus gains.
 //
 // Strict means: unknown keys are errors, required keys must be present, enums
@@ -36,6 +36,12 @@ class ConfigError : public std::runtime_error {
   std::string where_, what_;
 };
 
+/// A field path as a JSON pointer: {"robot", "m_body"} is "/robot/m_body".
+std::string json_pointer(const std::vector<std::string>& path);
+
+/// The ConfigError of a failed validation, at the field's JSON pointer.
+ConfigError config_error(const FieldError& e);
+
 /// A parsed configuration.
 struct Config {
   Scenario scenario;
@@ -58,8 +64,26 @@ void merge_over(nlohmann::json& base, const nlohmann::json& patch);
 /// Resolves `base` chains of a document read from `dir` (for relative bases).
 nlohmann::json resolve_base(nlohmann::json doc, const std::filesystem::path& dir);
 
+class StrictObject;
+
+/// Reads the fields of S's table (core/fields.h) whose group stands at `o`'s
+/// pointer: required keys must be present, absent optional keys keep the
+/// member's value. Ranges are checked by validate(), except for keys that are
+/// not stored (data-sheet values), checked here. Instantiated for the core's
+/// parameter structs.
+template <typename S>
+void read_fields(const StrictObject& o, S& s);
+
 /// Parses and validates a resolved document. Throws ConfigError.
 Config parse_config(const nlohmann::json& resolved);
+
+/// Throws ConfigError at `where` when `doc` is an output of ddtune (its
+/// `provenance` names one, or it has the keys of one), saying what to pass instead.
+void reject_ddtune_output(const nlohmann::json& doc, const std::string& where);
+
+/// read_json_file, then reject_ddtune_output: every configuration file and
+/// file base is read through this.
+nlohmann::json read_config_file(const std::filesystem::path& path);
 
 /// Reads, resolves and parses a file. Throws ConfigError (malformed JSON included).
 Config load_config(const std::filesystem::path& path);

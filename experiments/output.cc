@@ -2,6 +2,8 @@
 
 #include "experiments/output_set.h"
 
+#include "cost/metric_table.h"
+
 #include <fcntl.h>
 #include <cstdlib>
 #include <ctime>
@@ -49,26 +51,11 @@ nlohmann::json metrics_to_json(const Metrics& m) {
   using nlohmann::json;
   // A number that is not finite (a metric of a diverged run, a sum that
   // overflowed) is written as null, like a metric that does not apply.
-  auto num = [](double x) { return std::isfinite(x) ? json(x) : json(nullptr); };
-  auto opt = [&](const auto& o) { return o ? num(*o) : json(nullptr); };
   json j;
-  j["rms_error"] = opt(m.rms_error);
-  j["max_error"] = opt(m.max_error);
-  j["final_error"] = opt(m.final_error);
-  j["arrival_time"] = opt(m.arrival_time);
-  j["settling_time"] = opt(m.settling_time);
-  j["overshoot"] = opt(m.overshoot);
-  j["heading_overshoot"] = opt(m.heading_overshoot);
-  j["rms_heading_error"] = opt(m.rms_heading_error);
-  j["saturation_fraction"] = num(m.saturation_fraction);
-  j["saturation_excess"] = num(m.saturation_excess);
-  j["control_effort"] = num(m.control_effort);
-  j["energy"] = num(m.energy);
-  j["peak_speed"] = num(m.peak_speed);
-  j["peak_yaw_rate"] = num(m.peak_yaw_rate);
-  j["peak_torque"] = num(m.peak_torque);
-  j["peak_voltage"] = num(m.peak_voltage);
-  j["peak_current"] = num(m.peak_current);
+  for_each_metric([&](const auto& row) {
+    const std::optional<double> v = metric_as<double>(row.get(m));
+    j[row.name] = v && std::isfinite(*v) ? json(*v) : json(nullptr);
+  });
   j["diverged"] = m.diverged;
   return j;
 }

@@ -80,7 +80,7 @@ std::string figure_title(const std::string& name, const Config& cfg) {
   const Gains& g = cfg.gains;
   std::snprintf(buf, sizeof buf, "%s: K1 = %g, K2 = %g, K3 = %g, K4 = %g, KP_tau = %g, KI_tau = %g, integrator_init %s",
                 name.c_str(), g.K1, g.K2, g.K3, g.K4, g.KP_tau, g.KI_tau,
-                cfg.scenario.controller.integrator_init == IntegratorInit::kZero ? "zero" : "derivative_consistent");
+                enum_name(cfg.scenario.controller.integrator_init));
   return buf;
 }
 
@@ -93,7 +93,7 @@ ordered_json paper_experiments(const ReproduceOptions& o, const StageProgress& p
   for (const std::string name : {"fixed_target", "sine", "zigzag"}) {
     const Config cfg = bundled_experiment(name);
     const SimulationOutput res = run_simulation(cfg);
-    write_simulation(out / name, res);
+    write_simulation(out / name, res, cfg);
     bool drawn = false;
     if (!o.no_plots) {
       drawn = render_gnuplot(paper_figure_script(name + "/trajectory.csv", name, figure_title(name, cfg)), out, name);
@@ -129,8 +129,7 @@ ordered_json integrator_init_check(const StageProgress& progress, std::string& t
   out["KP_tau"] = kp;
   out["KI_tau"] = ki;
   table += "| integrator_init | pairs that arrive (of 99) | best final error [m] |\n|---|---|---|\n";
-  for (const auto& [label, init] : {std::pair{"zero", IntegratorInit::kZero},
-                                    std::pair{"derivative_consistent", IntegratorInit::kDerivativeConsistent}}) {
+  for (const auto& [init, label] : EnumNames<IntegratorInit>::kEntries) {
     Scenario sc = base.scenario;
     sc.controller.integrator_init = init;
     const auto metrics = batch_map(kp.size() * ki.size(), [&](std::size_t idx) {
@@ -278,7 +277,7 @@ int run_reproduce(const ReproduceOptions& o) {
   so.global_scenario = 0;  // fixed_target
   progress("sensitivity: local, sweeps, %ld Monte Carlo samples, Sobol (%ld base samples on fixed_target), Morris",
            so.samples, so.sobol.base_samples);
-  const ordered_json sens = run_sensitivity(setup, so, tcfg.gains, out, !o.no_plots);
+  const ordered_json sens = run_sensitivity(setup, so, tcfg.gains, out, !o.no_plots, &tcfg);
   std::string table_sens = "| gain | elasticity d ln J / d ln k | Sobol first (ln J, fixed target) | Sobol total | Morris mu* |\n"
                            "|---|---|---|---|---|\n";
   for (int i = 0; i < Gains::kSize; ++i) {

@@ -4,6 +4,7 @@
 
 #include "experiments/figures.h"
 #include "experiments/output.h"
+#include "experiments/provenance.h"
 #include "experiments/reports.h"
 
 namespace ddtune {
@@ -32,7 +33,7 @@ SensitivityOptions parse_sensitivity(const Config& cfg, const TuningProblem& pro
       up.name = it.key();
       up.spread = p.number("spread");
       if (!(up.spread >= 0 && up.spread <= 0.9)) throw ConfigError(p.pointer("spread"), "must be in [0, 0.9]");
-      up.distribution = static_cast<Distribution>(1 + p.choice("distribution", {"normal", "uniform"}, 0));
+      up.distribution = static_cast<Distribution>(1 + p.choice("distribution", enum_names<Distribution>(), 0));
       p.finish();
       o.uncertain.push_back(up);
     }
@@ -166,7 +167,7 @@ void plots(const ordered_json& j, const std::filesystem::path& out) {
 }  // namespace
 
 ordered_json run_sensitivity(const TuningSetup& setup, const SensitivityOptions& o, const Gains& gains,
-                             const std::filesystem::path& out, bool with_plots) {
+                             const std::filesystem::path& out, bool with_plots, const Config* cfg) {
   const TuningProblem& p = setup.problem;
   ordered_json j;
   j["gains"] = gains_to_json(gains);
@@ -240,7 +241,7 @@ ordered_json run_sensitivity(const TuningSetup& setup, const SensitivityOptions&
   ordered_json params = ordered_json::array();
   for (std::size_t k = 0; k < o.uncertain.size(); ++k)
     params.push_back({{"name", o.uncertain[k].name}, {"spread", o.uncertain[k].spread},
-                      {"distribution", o.uncertain[k].distribution == Distribution::kUniform ? "uniform" : "normal"},
+                      {"distribution", enum_name(o.uncertain[k].distribution)},
                       {"spearman_with_cost", R.spearman[k]}});
   rob["parameters"] = params;
   rob["samples"] = o.samples;
@@ -294,6 +295,7 @@ ordered_json run_sensitivity(const TuningSetup& setup, const SensitivityOptions&
   glob["morris"] = mor;
   j["global"] = glob;
 
+  j["provenance"] = provenance("sensitivity", cfg, o.seed);
   write_file_atomic(out / "sensitivity.json", j.dump(2) + "\n");
   if (with_plots) plots(j, out);
   return j;

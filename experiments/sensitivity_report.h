@@ -15,9 +15,10 @@ namespace ddtune {
 SensitivityOptions parse_sensitivity(const Config& cfg, const TuningProblem& problem);
 
 /// Runs every analysis at `gains` and writes DIR/sensitivity.json (+ figures
-/// unless no_plots). Returns the JSON.
+/// unless no_plots). Returns the JSON. `cfg`: the configuration read, for the
+/// provenance's hash (experiments/provenance.h).
 nlohmann::ordered_json run_sensitivity(const TuningSetup& setup, const SensitivityOptions& o, const Gains& gains,
-                                       const std::filesystem::path& out, bool plots);
+                                       const std::filesystem::path& out, bool plots, const Config* cfg = nullptr);
 
 /// Gains from a tuning.json (its "gains" object).
 Gains gains_from_tuning_json(const std::filesystem::path& path, const Gains& fallback);

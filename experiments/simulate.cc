@@ -9,6 +9,7 @@
 #include "core/rollout.h"
 #include "experiments/output.h"
 #include "experiments/output_set.h"
+#include "experiments/provenance.h"
 
 namespace ddtune {
 
@@ -53,10 +54,11 @@ void make_output_dir(const std::filesystem::path& dir, const std::string& option
   ::unlink(probe.c_str());
 }
 
-void write_simulation(const std::filesystem::path& dir, const SimulationOutput& out) {
+void write_simulation(const std::filesystem::path& dir, const SimulationOutput& out, const Config& cfg) {
   make_output_dir(dir, "--out");
-  write_files_atomic({{dir / "trajectory.csv", out.trajectory_csv},
-                      {dir / "metrics.json", metrics_to_json(out.metrics).dump(2) + "\n"}});
+  nlohmann::ordered_json metrics = nlohmann::ordered_json::parse(metrics_to_json(out.metrics).dump());
+  metrics["provenance"] = provenance("metrics", &cfg);
+  write_files_atomic({{dir / "trajectory.csv", out.trajectory_csv}, {dir / "metrics.json", metrics.dump(2) + "\n"}});
 }
 
 }  // namespace ddtune

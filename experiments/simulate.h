@@ -19,7 +19,7 @@ struct SimulationOutput {
 SimulationOutput run_simulation(const Config& cfg);
 
 /// Writes DIR/trajectory.csv and DIR/metrics.json (DIR is created), atomically.
-void write_simulation(const std::filesystem::path& dir, const SimulationOutput& out);
+void write_simulation(const std::filesystem::path& dir, const SimulationOutput& out, const Config& cfg);
 
 /// Creates `dir` (and parents) and checks that a file can be created in it (a
 /// probe file is created with O_EXCL and removed); a failure, a dangling link or

@@ -174,7 +174,14 @@ void apply_overrides(TuningSetup& setup, const TuneOverrides& o, const std::vect
 }
 
 Config load_tuning_config(const std::filesystem::path& path) {
-  return tuning_config_from(read_json_file(path), path.parent_path());
+  return tuning_config_from(read_config_file(path), path.parent_path());
+}
+
+Config load_run_config(const std::filesystem::path& path) {
+  json doc = resolve_base(read_config_file(path), path.parent_path());
+  for (const char* section : {"controller", "simulation", "target"})
+    if (!doc.contains(section)) doc[section] = default_document().at(section);
+  return parse_config(doc);
 }
 
 Config tuning_config_from(json user, const std::filesystem::path& dir) {
@@ -283,7 +290,7 @@ TuningSetup parse_tuning(const Config& cfg) {
   setup.space = make_search_space(cfg.gains, free);
   GainScale scale_all = GainScale::kLog;
   if (t.has("scale")) {
-    scale_all = static_cast<GainScale>(1 + t.choice("scale", {"log", "linear"}, 0));
+    scale_all = static_cast<GainScale>(1 + t.choice("scale", enum_names<GainScale>(), 0));
   }
   for (FreeGain& g : setup.space.free) g.scale = scale_all;
   if (t.has("bounds")) {
@@ -298,7 +305,7 @@ TuningSetup parse_tuning(const Config& cfg) {
     }
     b.finish();
   }
-  if (auto e = validate(setup.space)) throw ConfigError(e->where, e->what);
+  if (auto e = validate(setup.space)) throw config_error(*e);
 
   // Tuner options.
   TunerOptions& opt = setup.options;

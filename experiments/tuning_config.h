@@ -32,6 +32,13 @@ struct TuningSetup {
 /// but what the file leaves out (controller, simulation, target, tuning) comes
 /// from the bundled experiments/tuning/default.json, so robot and motor suffice.
 Config load_tuning_config(const std::filesystem::path& path);
+
+/// A configuration for one run (`simulate`, `bench --config`): the file, with
+/// each of `controller`, `simulation` and `target` that it does not give taken
+/// whole from the tuning defaults (experiments/tuning/default.json), so a
+/// robot-and-motor file runs the start gains on tune's fixed target. A section
+/// the file gives is used as written (no key of the defaults is merged in).
+Config load_run_config(const std::filesystem::path& path);
 /// The same for a document already read (relative bases resolve against `dir`).
 Config tuning_config_from(nlohmann::json user, const std::filesystem::path& dir);
 

@@ -21,7 +21,7 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 void throw_if_invalid(int d, const std::optional<FieldError>& e) {
   if (d < 1) throw std::invalid_argument("d: must be >= 1, got " + std::to_string(d));
-  if (e) throw std::invalid_argument(e->where + ": " + e->what);
+  if (e) throw std::invalid_argument(e->dotted() + ": " + e->what);
 }
 
 /// Uniform integer in [0, n): floor(n * uniform()), which is < n because
@@ -91,15 +91,15 @@ SobolEstimate estimate(const std::vector<double>& y, std::size_t n, int d, const
 }  // namespace
 
 std::optional<FieldError> validate(const SobolOptions& o) {
-  if (o.base_samples < 2) return FieldError{"base_samples", "must be >= 2"};
-  if (o.bootstrap < 0) return FieldError{"bootstrap", "must be >= 0"};
-  if (!(o.confidence > 0 && o.confidence < 1)) return FieldError{"confidence", "must be in (0, 1)"};
+  if (o.base_samples < 2) return FieldError{{"base_samples"}, "must be >= 2"};
+  if (o.bootstrap < 0) return FieldError{{"bootstrap"}, "must be >= 0"};
+  if (!(o.confidence > 0 && o.confidence < 1)) return FieldError{{"confidence"}, "must be in (0, 1)"};
   return std::nullopt;
 }
 
 std::optional<FieldError> validate(const MorrisOptions& o) {
-  if (o.trajectories < 2) return FieldError{"trajectories", "must be >= 2"};
-  if (o.levels < 2 || o.levels % 2 != 0) return FieldError{"levels", "must be even and >= 2"};
+  if (o.trajectories < 2) return FieldError{{"trajectories"}, "must be >= 2"};
+  if (o.levels < 2 || o.levels % 2 != 0) return FieldError{{"levels"}, "must be even and >= 2"};
   return std::nullopt;
 }
 

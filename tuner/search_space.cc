@@ -70,9 +70,9 @@ std::vector<std::string> bound_warnings(const SearchSpace& s, const Gains& g) {
 }
 
 std::optional<FieldError> validate(const SearchSpace& s) {
-  if (s.free.empty()) return FieldError{"/tuning/free", "must name at least one gain"};
+  if (s.free.empty()) return FieldError{{"tuning", "free"}, "must name at least one gain"};
   for (const FreeGain& f : s.free) {
-    const std::string where = std::string("/tuning/bounds/") + Gains::kNames[static_cast<std::size_t>(f.index)];
+    const std::vector<std::string> where = {"tuning", "bounds", Gains::kNames[static_cast<std::size_t>(f.index)]};
     if (!std::isfinite(f.lower) || !std::isfinite(f.upper) || !(f.lower < f.upper))
       return FieldError{where, "must be [lower, upper] with finite lower < upper"};
     if (f.scale == GainScale::kLog && !(f.lower > 0))

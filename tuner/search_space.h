@@ -3,7 +3,9 @@
 // paper's gains span 0.03 to 10).
 #pragma once
 
+#include <array>
 #include <cmath>
+#include <utility>
 #include <optional>
 #include <string>
 #include <vector>
@@ -13,6 +15,11 @@
 namespace ddtune {
 
 enum class GainScale { kInvalid, kLog, kLinear };
+template <>
+struct EnumNames<GainScale> {
+  static constexpr std::array<std::pair<GainScale, const char*>, 2> kEntries = {
+      {{GainScale::kLog, "log"}, {GainScale::kLinear, "linear"}}};
+};
 
 struct FreeGain {
   int index;            ///< into GainsT (K1=0 .. KI_tau=5)

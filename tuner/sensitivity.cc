@@ -17,28 +17,38 @@ namespace ddtune {
 
 using Jet6 = ceres::Jet<double, 6>;
 
+namespace {
+
+// Appends the names of S's fields marked uncertain (core/params.cc).
+template <typename S>
+void add_uncertain(std::vector<std::string>& out) {
+  for (const auto& g : field_table<S>())
+    for (const auto& f : g.fields)
+      if (f.uncertain) out.emplace_back(f.name);
+}
+
+template <typename S>
+bool scale_field(S& s, const std::string& name, double factor) {
+  const Field<S>* f = find_field<S>(name);
+  if (!f || !f->uncertain) return false;
+  f->set(s, f->get(s) * factor);
+  return true;
+}
+
+}  // namespace
+
 const std::vector<std::string>& uncertain_parameter_names() {
-  static const std::vector<std::string> n = {"m_body",    "m_wheel",      "I_body",     "I_wheel",
-                                             "cg_offset", "wheel_radius", "half_track", "R_a",
-                                             "L_a",       "K_t",          "K_b",        "V_max"};
+  static const std::vector<std::string> n = [] {
+    std::vector<std::string> out;
+    add_uncertain<RobotParams>(out);
+    add_uncertain<MotorParams>(out);
+    return out;
+  }();
   return n;
 }
 
 void scale_parameter(Scenario& sc, const std::string& name, double f) {
-  RobotParams& r = sc.robot;
-  MotorParams& m = sc.motor;
-  if (name == "m_body") r.m_body *= f;
-  else if (name == "m_wheel") r.m_wheel *= f;
-  else if (name == "I_body") r.I_body *= f;
-  else if (name == "I_wheel") r.I_wheel *= f;
-  else if (name == "cg_offset") r.cg_offset *= f;
-  else if (name == "wheel_radius") r.wheel_radius *= f;
-  else if (name == "half_track") r.half_track *= f;
-  else if (name == "R_a") m.R_a *= f;
-  else if (name == "L_a") m.L_a *= f;
-  else if (name == "K_t") m.K_t *= f;
-  else if (name == "K_b") m.K_b *= f;
-  else if (name == "V_max") m.V_max *= f;
+  if (!scale_field(sc.robot, name, f)) scale_field(sc.motor, name, f);
 }
 
 std::vector<UncertainParameter> default_uncertainty() {

@@ -21,7 +21,9 @@
 // Every sample goes through batch_map: bit-identical for 1 or 2 threads.
 #pragma once
 
+#include <array>
 #include <cstdint>
+#include <utility>
 #include <string>
 #include <vector>
 
@@ -32,16 +34,22 @@
 namespace ddtune {
 
 enum class Distribution { kInvalid, kNormal, kUniform };
+template <>
+struct EnumNames<Distribution> {
+  static constexpr std::array<std::pair<Distribution, const char*>, 2> kEntries = {
+      {{Distribution::kNormal, "normal"}, {Distribution::kUniform, "uniform"}}};
+};
 
 /// A robot or motor parameter known to a relative spread: factor 1 + spread z,
 /// z standard normal (truncated at |z| <= 3) or uniform in [-1, 1].
 struct UncertainParameter {
-  std::string name;  ///< m_body, m_wheel, I_body, I_wheel, cg_offset, wheel_radius, half_track, R_a, L_a, K_t, K_b, V_max
+  std::string name;  ///< one of uncertain_parameter_names()
   double spread = 0.1;
   Distribution distribution = Distribution::kNormal;
 };
 
-/// The names UncertainParameter accepts.
+/// The names UncertainParameter accepts: the robot and motor fields marked
+/// uncertain in their tables (core/params.cc), in table order.
 const std::vector<std::string>& uncertain_parameter_names();
 
 /// Multiplies the named parameter of `sc` by `factor`.

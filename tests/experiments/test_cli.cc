@@ -1,4 +1,4 @@
-// The command line on bad and good input (INTERFACE.md "Build and run" and
+// The command line on bad and good input (docs/INTERFACE.md "Build and run" and
 // "ddtune simulate"): runs the built program (DDTUNE_EXE) as a user would.
 //
 // Bad input: exit status 2, exactly one line on stderr, "error: <where>: <what>"
@@ -116,7 +116,7 @@ TEST_CASE("cli config: the string \"NaN\" for a number is a bad input at its poi
 
 TEST_CASE("cli config: an overflowing number literal (1e999) is a bad input") {
   // JSON cannot spell NaN or infinity; 1e999 is the one way a file can hold a
-  // non-finite number. INTERFACE.md: numbers must be finite, a bad input exits 2.
+  // non-finite number. docs/INTERFACE.md: numbers must be finite, a bad input exits 2.
   TempDir tmp("cli_config_overflow");
   std::string text = paper_config_text({{"robot", {{"m_body", 12345}}}});
   text.replace(text.find("12345"), 5, "1e999");
@@ -228,7 +228,8 @@ TEST_CASE("cli config: a good run writes trajectory.csv and metrics.json as spec
   CHECK(split(lines[1], ',')[6] == "1");  // x_T
   CHECK(split(lines[1], ',')[7] == "1");  // y_T
 
-  // metrics.json: the 18 keys of MODEL.md section 9, nothing else.
+  // metrics.json: the 18 keys of docs/MODEL.md section 9 and the provenance
+  // object every output carries (docs/INTERFACE.md), nothing else.
   const json m = json::parse(slurp(out / "metrics.json"));
   REQUIRE(m.is_object());
   const std::vector<std::string> keys = {"rms_error",         "max_error",           "final_error",
@@ -238,7 +239,8 @@ TEST_CASE("cli config: a good run writes trajectory.csv and metrics.json as spec
                                          "peak_speed",        "peak_yaw_rate",       "peak_torque",
                                          "peak_voltage",      "peak_current",        "diverged"};
   CHECK(keys.size() == 18);
-  CHECK(m.size() == 18);
+  CHECK(m.size() == 19);
+  CHECK(m.at("provenance").at("output") == "metrics");
   for (const std::string& key : keys) {
     CAPTURE(key);
     CHECK(m.contains(key));

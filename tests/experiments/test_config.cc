@@ -1,4 +1,4 @@
-// The configuration parser (INTERFACE.md "Configuration file", docs/CONFIG.md):
+// The configuration parser (docs/INTERFACE.md "Configuration file", docs/CONFIG.md):
 // every error the parser and the range validators handle is reported as a
 // ConfigError whose where() is the JSON pointer of the offending field; the
 // documented defaults are applied; "base" merges key by key.
@@ -434,12 +434,13 @@ TEST_CASE("config: simulation.substeps is a whole number in [0, 1000]") {
 
 TEST_CASE("config: validate(SimOptions) names the substeps field by its configuration key") {
   // The parser range-checks "substeps" itself, but the core validator must
-  // name the same JSON pointer (the key in the file is "substeps").
+  // name the same field (the key in the file is "substeps"); the I/O layer
+  // renders its path as the JSON pointer.
   Config cfg = parse(paper_doc());
   cfg.scenario.sim.electrical_substeps = -1;
   const auto err = validate(cfg.scenario.sim);
   REQUIRE(err.has_value());
-  CHECK(err->where == "/simulation/substeps");
+  CHECK(json_pointer(err->path) == "/simulation/substeps");
 }
 
 TEST_CASE("config: a sampled period must be a whole multiple of dt") {
@@ -660,7 +661,7 @@ TEST_CASE("config: \"base\": \"paper\" lets a user override only one field") {
   CHECK(cfg.resolved["robot"]["m_body"] == 30.0);
   CHECK_FALSE(cfg.resolved.contains("base"));
 
-  // The paper profile's values (MODEL.md section 1).
+  // The paper profile's values (docs/MODEL.md section 1).
   CHECK(paper.scenario.robot.m_body == 27.0);
   CHECK(paper.scenario.robot.gear_ratio == 53.0);
   CHECK(paper.scenario.motor.R_a == 1.01);
@@ -677,7 +678,7 @@ TEST_CASE("config: \"base\": \"paper\" lets a user override only one field") {
 
 // ------------------------------------------------------------------ defaults
 
-TEST_CASE("config: defaults documented in MODEL.md are applied") {
+TEST_CASE("config: defaults documented in docs/MODEL.md are applied") {
   const Config cfg = parse(full_doc());
   const Scenario& sc = cfg.scenario;
   CHECK(sc.controller.heading_gate_radius == 0.01);

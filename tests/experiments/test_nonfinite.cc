@@ -122,8 +122,11 @@ TEST_CASE("cli: simulate with overflowing gains reports a diverged run and write
     REQUIRE(r.status == 0);
     const std::string csv = slurp(out / "trajectory.csv"), metrics = slurp(out / "metrics.json");
     CHECK_FALSE(has_inf_or_nan(csv));
-    CHECK_FALSE(has_inf_or_nan(metrics));
-    CHECK(json::parse(metrics)["diverged"] == true);
+    // The metrics without the provenance object (whose very name holds "nan").
+    json values = json::parse(metrics);
+    values.erase("provenance");
+    CHECK_FALSE(has_inf_or_nan(values.dump()));
+    CHECK(values["diverged"] == true);
   }
 }
 

@@ -53,6 +53,7 @@ inline std::string quoted(const fs::path& p) {
 struct RunResult {
   int status = -1;  ///< exit status, -1 if the program did not exit normally
   std::string err;  ///< everything it wrote to stderr
+  std::string out;  ///< everything it wrote to stdout
 };
 
 /// Runs `ENV ddtune ARGS` with stdout and stderr captured in files of `tmp`.
@@ -63,6 +64,7 @@ inline RunResult run_ddtune(const TempDir& tmp, const std::string& env, const st
   RunResult r;
   r.status = (rc != -1 && WIFEXITED(rc)) ? WEXITSTATUS(rc) : -1;
   r.err = slurp(err);
+  r.out = slurp(out);
   fs::remove(out);
   fs::remove(err);
   return r;

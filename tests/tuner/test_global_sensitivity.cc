@@ -232,20 +232,20 @@ TEST_CASE("global_sensitivity: bad options are rejected by name") {
   CHECK_FALSE(validate(s).has_value());
   s.base_samples = 1;
   REQUIRE(validate(s).has_value());
-  CHECK(validate(s)->where == "base_samples");
+  CHECK(validate(s)->dotted() == "base_samples");
   CHECK_THROWS_AS(sobol_indices(ishigami, 3, s), std::invalid_argument);
   s = SobolOptions{};
   s.confidence = 1;
-  CHECK(validate(s)->where == "confidence");
+  CHECK(validate(s)->dotted() == "confidence");
   CHECK_THROWS_AS(sobol_indices(ishigami, 0, SobolOptions{}), std::invalid_argument);
 
   MorrisOptions m;
   CHECK_FALSE(validate(m).has_value());
   m.levels = 5;
   REQUIRE(validate(m).has_value());
-  CHECK(validate(m)->where == "levels");
+  CHECK(validate(m)->dotted() == "levels");
   m = MorrisOptions{};
   m.trajectories = 1;
-  CHECK(validate(m)->where == "trajectories");
+  CHECK(validate(m)->dotted() == "trajectories");
   CHECK_THROWS_AS(morris_effects(screening, 4, m), std::invalid_argument);
 }
