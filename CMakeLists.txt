@@ -87,7 +87,7 @@ add_library(ddtune_experiments
   experiments/figures.cc experiments/reproduce.cc experiments/reports.cc experiments/tuning_config.cc
   experiments/cmd_tune.cc experiments/cmd_compare.cc experiments/comparison.cc experiments/calibration.cc
   experiments/sensitivity_report.cc experiments/cmd_sensitivity.cc experiments/safe_text.cc experiments/json_input.cc experiments/run_limits.cc experiments/output_set.cc
-  experiments/journal_run.cc experiments/c_export.cc experiments/rate_check.cc experiments/cmd_rate_check.cc
+  experiments/journal_run.cc experiments/interrupt.cc experiments/c_export.cc experiments/rate_check.cc experiments/cmd_rate_check.cc
   experiments/cmd_export.cc experiments/html_report.cc experiments/cmd_report.cc
   ${DDTUNE_PROFILES_CC})
 set_source_files_properties(experiments/journal_run.cc experiments/cmd_export.cc experiments/html_report.cc PROPERTIES COMPILE_DEFINITIONS DDTUNE_VERSION="${PROJECT_VERSION}")

@@ -2,6 +2,7 @@
 #include <cstdio>
 
 #include "experiments/commands.h"
+#include "experiments/interrupt.h"
 #include "experiments/run_limits.h"
 #include "experiments/comparison.h"
 #include "experiments/journal_run.h"
@@ -16,15 +17,16 @@ namespace {
 struct TuneOpts {
   std::string config, out = ".";
   TuneOverrides overrides;
-  bool no_plots = false, report = false;
+  bool no_plots = false, report = false, quiet = false;
 };
 
 void add_common(CLI::App* sub, TuneOpts& o) {
   sub->add_option("config", o.config, "configuration file; robot and motor suffice")->required();
-  sub->add_option("--out", o.out, "output folder")->capture_default_str();
+  sub->add_option("--out", o.out, "output folder (created if missing)")->required();
   add_tuning_options(sub, o.overrides, false);
   sub->add_flag("--no-plots", o.no_plots, "skip the gnuplot figures");
   add_report_flag(sub, o.report);
+  add_quiet_flag(sub, o.quiet);
 }
 
 
@@ -52,18 +54,19 @@ void register_compare(CLI::App& app, Commands& cmds) {
       for (const std::string& w : setup.warnings) std::fprintf(stderr, "compare: warning: %s\n", w.c_str());
       std::fprintf(stderr, "compare: %zu methods + start gains + staircase, budget %ld each, in parallel\n",
                    setup.methods.size(), setup.options.budget);
-      Progress progress("compare", 0);
-      setup.options.progress = &progress;
+      // Every method's evaluations add up: the budget times the methods, plus the staircase's.
+      CommandMonitor monitor("compare", 0, o->quiet);
+      setup.options.monitor = monitor.monitor();
       const auto j = run_comparison(cfg, setup, o->out, o->no_plots, "start");
+      monitor.end_search();
       if (o->report) write_run_report(o->out, "compare", !o->no_plots);
       out.commit();
-      progress.flush();
       for (const auto& m : j.at("methods"))
         std::fprintf(stderr, "compare: %-12s cost %10.5g  evaluations %5ld  wall %6.2f s  requirements %s\n",
                      m.at("method").get<std::string>().c_str(), m.at("cost").get<double>(),
                      m.at("evaluations").get<long>(), m.at("wall_time_s").get<double>(),
                      m.at("requirements_pass").get<bool>() ? "pass" : "FAIL");
-      return 0;
+      return monitor.finish();
     };
   });
 
@@ -103,10 +106,18 @@ void register_compare(CLI::App& app, Commands& cmds) {
       opt.literal = *literal;
       opt.max_sweeps = *sweeps;
       opt.budget = budget.value_or(0);
+      CommandMonitor monitor("staircase", 0, so->quiet);
+      opt.monitor = monitor.monitor();
+      if (!so->quiet)
+        opt.on_step = [](const StaircaseStep& s) {
+          std::fprintf(stderr, "staircase: sweep %d step %d done: cost %.5g -> %.5g, %ld evaluations\n", s.sweep,
+                       s.number, s.cost_before, s.cost_after, s.evaluations);
+        };
       std::fprintf(stderr, "staircase: %s, %ld evaluations per step%s\n",
                    opt.literal ? "the paper's one pass (literal)" : "guarded sweeps", opt.budget_per_step,
                    opt.budget > 0 ? (", " + std::to_string(opt.budget) + " in all at most").c_str() : "");
       const auto j = write_staircase(cfg, setup, opt, so->out, so->no_plots);
+      monitor.end_search();
       if (so->report) write_run_report(so->out, "staircase", !so->no_plots);
       out.commit();
       for (const auto& s : j.at("steps"))
@@ -116,7 +127,7 @@ void register_compare(CLI::App& app, Commands& cmds) {
       std::fprintf(stderr, "staircase: combined cost %.6g at the start gains, %.6g at the final gains\n",
                    j.at("start_cost").get<double>(), j.at("final_cost").get<double>());
       print_outcome("staircase", j);
-      return 0;
+      return monitor.finish();
     };
   });
 }

@@ -193,7 +193,7 @@ void register_export(CLI::App& app, Commands& cmds) {
       "export_report.json with the saturation and rate check (docs/DEPLOY.md)");
   auto o = std::make_shared<Opts>();
   sub->add_option("config", o->config, "configuration file, e.g. the tuned_config.json of `ddtune tune`")->required();
-  sub->add_option("--out", o->out, "output folder")->capture_default_str();
+  sub->add_option("--out", o->out, "output folder (created if missing)")->required();
   sub->add_option("--gains", o->gains, "export the gains of this tuning.json instead of the config's");
   sub->add_option_function<double>("--rate", [o](const double& v) { o->rate = v; },
                   "controller rate the code runs at [Hz] (default: the config's controller.period in sampled mode, "

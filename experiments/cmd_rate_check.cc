@@ -52,7 +52,7 @@ void register_rate_check(CLI::App& app, Commands& cmds) {
       "(docs/DEPLOY.md)");
   auto o = std::make_shared<Opts>();
   sub->add_option("config", o->config, "configuration file, e.g. the tuned_config.json of `ddtune tune`")->required();
-  sub->add_option("--out", o->out, "output folder")->capture_default_str();
+  sub->add_option("--out", o->out, "output folder (created if missing)")->required();
   sub->add_option("--gains", o->gains, "check the gains of this tuning.json instead of the config's");
   sub->add_option("--rates", o->rates,
                   "controller rates in Hz, comma-separated; each period 1/rate must be a whole multiple of "

@@ -20,7 +20,7 @@ void register_reproduce(CLI::App& app, Commands& cmds) {
                                  "Run the paper's experiments (and the checks around them) and write figures, JSON and "
                                  "a README.md table into --out");
   auto o = std::make_shared<ReproduceOptions>();
-  sub->add_option("--out", o->out, "output folder")->capture_default_str();
+  sub->add_option("--out", o->out, "output folder (created if missing)")->required();
   sub->add_flag("--no-plots", o->no_plots, "skip the gnuplot figures");
   sub->add_flag("--quiet", o->quiet, "no progress lines on stderr");
   sub->callback([&cmds, o] {

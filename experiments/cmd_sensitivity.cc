@@ -2,6 +2,7 @@
 #include <cstdio>
 
 #include "experiments/commands.h"
+#include "experiments/interrupt.h"
 #include "experiments/journal_run.h"
 #include "experiments/output.h"
 #include "experiments/output_set.h"
@@ -18,18 +19,20 @@ void register_sensitivity(CLI::App& app, Commands& cmds) {
       "sensitivity.json (docs/SENSITIVITY.md)");
   struct Opts {
     std::string config, out = ".", gains;
-    bool plots = false, resume = false, report = false;
+    bool plots = false, no_plots = false, resume = false, report = false, quiet = false;
   };
   auto o = std::make_shared<Opts>();
   sub->add_option("config", o->config, "configuration file (its tuning and sensitivity sections, or the defaults)")
       ->required();
-  sub->add_option("--out", o->out, "output folder")->capture_default_str();
+  sub->add_option("--out", o->out, "output folder (created if missing)")->required();
   sub->add_option("--gains", o->gains, "analyse the gains of this tuning.json instead of the config's");
-  sub->add_flag("--plots", o->plots, "draw the figures (tornado, sweeps, Sobol bars, robustness histogram)");
+  sub->add_flag("--no-plots", o->no_plots, "skip the figures (tornado, sweeps, Sobol bars, robustness histogram)");
+  sub->add_flag("--plots", o->plots, "the default, kept for old scripts: draw the figures");
   sub->add_flag("--resume", o->resume,
                 "continue a killed run from the journal in --out (.ddtune-journal): the Monte Carlo, Sobol and Morris "
                 "evaluations it had are replayed; same outputs as an uninterrupted run");
   add_report_flag(sub, o->report);
+  add_quiet_flag(sub, o->quiet);
   sub->callback([&cmds, o] {
     cmds.run = [o] {
       const Config cfg = load_tuning_config(o->config);
@@ -43,8 +46,9 @@ void register_sensitivity(CLI::App& app, Commands& cmds) {
       CommandJournal journal(o->out, "sensitivity", cfg, setup, o->resume, extra);
       std::fprintf(stderr, "sensitivity: local, sweeps, %ld Monte Carlo samples, Sobol (%ld base samples), Morris\n",
                    so.samples, so.sobol.base_samples);
-      run_sensitivity(setup, so, g, o->out, o->plots);
-      if (o->report) write_run_report(o->out, "sensitivity", true);
+      const StageLog stage("sensitivity", o->quiet);
+      run_sensitivity(setup, so, g, o->out, !o->no_plots, [&stage](const std::string& t) { stage(t); });
+      if (o->report) write_run_report(o->out, "sensitivity", !o->no_plots);
       out.commit();
       std::fprintf(stderr, "sensitivity: wrote %s/sensitivity.json\n", o->out.c_str());
       return 0;

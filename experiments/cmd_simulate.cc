@@ -1,4 +1,5 @@
 #include "experiments/commands.h"
+#include "experiments/figures.h"
 #include "experiments/output_set.h"
 #include "experiments/run_limits.h"
 #include "experiments/sensitivity_report.h"
@@ -8,13 +9,17 @@
 namespace ddtune {
 
 void register_simulate(CLI::App& app, Commands& cmds) {
-  auto* sub = app.add_subcommand("simulate", "Simulate one configured run; write trajectory.csv and metrics.json");
+  auto* sub = app.add_subcommand(
+      "simulate", "Simulate one configured run; write trajectory.csv, metrics.json and the paper-style figure "
+                  "trajectory.png (path, v, omega, phi, torques, voltages)");
   auto config = std::make_shared<std::string>();
   auto out = std::make_shared<std::string>();
+  auto no_plots = std::make_shared<bool>(false);
   sub->add_option("config", *config, "configuration file (JSON, see docs/CONFIG.md)")->required();
   sub->add_option("--out", *out, "output folder (created if missing)")->required();
-  sub->callback([&cmds, config, out] {
-    cmds.run = [config, out] {
+  sub->add_flag("--no-plots", *no_plots, "skip the figure");
+  sub->callback([&cmds, config, out, no_plots] {
+    cmds.run = [config, out, no_plots] {
       const Config cfg = load_config(*config);
       check_trajectory_rows(cfg.scenario.sim);
       // simulate does not use the tuning and sensitivity sections, but a typo in
@@ -25,6 +30,11 @@ void register_simulate(CLI::App& app, Commands& cmds) {
       }
       OutputSet set(*out, "--out");  // before computing: an unwritable or busy folder is found at once
       write_simulation(*out, run_simulation(cfg));
+      if (!*no_plots)
+        draw_figure(paper_figure_script("trajectory.csv", "trajectory",
+                                        run_figure_title(std::filesystem::path(*config).filename().string(), cfg),
+                                        cfg.scenario.motor.V_max),
+                    *out, "trajectory", "simulate");
       set.commit();
       return 0;
     };

@@ -5,6 +5,8 @@
 #include <vector>
 
 #include "experiments/commands.h"
+#include "experiments/comparison.h"
+#include "experiments/interrupt.h"
 #include "experiments/journal_run.h"
 #include "experiments/output.h"
 #include "experiments/output_set.h"
@@ -25,7 +27,7 @@ struct Opts {
   long robust_samples = 8;
   std::string robust_objective = "mean";
   std::optional<double> rate;  ///< --rate: tune with the controller sampled at this rate [Hz]
-  bool report = false;
+  bool report = false, quiet = false, no_plots = false;
 };
 
 /// The controller rates `tune` checks its gains at after tuning (as `ddtune
@@ -60,8 +62,8 @@ int run_tune(const Opts& o) {
   std::fprintf(stderr, "tune: %s, budget %ld evaluations, %zu scenarios%s, %d free gains, %zu requirements\n",
                setup.options.method.c_str(), setup.options.budget, setup.problem.scenarios.size(),
                setup.from_default ? " (robot-relative defaults)" : "", setup.space.dim(), setup.requirements.size());
-  Progress progress("tune", setup.options.budget * (o.robust ? 2 : 1));
-  setup.options.progress = &progress;
+  CommandMonitor monitor("tune", setup.options.budget * (o.robust ? 2 : 1), o.quiet);
+  setup.options.monitor = monitor.monitor();
 
   TuneSummary s;
   nlohmann::ordered_json robust_report;
@@ -94,7 +96,8 @@ int run_tune(const Opts& o) {
   } else {
     s = tune(setup.problem, setup.space, setup.options);
   }
-  progress.flush();
+  s.interrupted = s.interrupted || monitor.interrupted();
+  monitor.end_search();
 
   // The outcome on the nominal robot: start against tuned, and the requirements.
   const Evaluation<double> start = evaluate(setup.problem, setup.space.start);
@@ -154,6 +157,7 @@ int run_tune(const Opts& o) {
     tc["controller"]["period"] = 1.0 / *o.rate;
   }
   out.write("tuned_config.json", tc.dump(2) + "\n");
+  if (!o.no_plots) write_tune_figure(cfg, setup.problem, setup.space.start, s.gains, o.out);
   if (o.report) write_run_report(o.out, "tune", true);
   out.commit();
 
@@ -180,7 +184,7 @@ int run_tune(const Opts& o) {
                      ? ("requirements pass down to " + format_double(*rc.lowest_passing_rate_hz) + " Hz").c_str()
                      : "requirements fail at every rate checked");
   for (const std::string& w : warnings) std::fprintf(stderr, "tune: warning: %s\n", w.c_str());
-  return 0;
+  return monitor.finish();
 }
 
 }  // namespace
@@ -193,7 +197,7 @@ void register_tune(CLI::App& app, Commands& cmds) {
       "for `simulate`)");
   auto o = std::make_shared<Opts>();
   sub->add_option("config", o->config, "configuration file; robot and motor suffice")->required();
-  sub->add_option("--out", o->out, "output folder")->capture_default_str();
+  sub->add_option("--out", o->out, "output folder (created if missing)")->required();
   add_tuning_options(sub, o->overrides, true);
   sub->add_flag("--robust", o->robust,
                 "minimise a robust cost over seeded samples of the uncertain robot parameters (the config's "
@@ -211,6 +215,8 @@ void register_tune(CLI::App& app, Commands& cmds) {
       "tune for a controller sampled at this rate in Hz (zero-order hold, as firmware runs it); its period must be a "
       "whole multiple of each scenario's dt. Default: the configured controller (continuous unless set)");
   add_report_flag(sub, o->report);
+  add_quiet_flag(sub, o->quiet);
+  sub->add_flag("--no-plots", o->no_plots, "skip the figure tuning_responses.png (start against tuned gains)");
   sub->callback([&cmds, o] { cmds.run = [o] { return run_tune(*o); }; });
 }
 

@@ -16,6 +16,10 @@ void register_commands(CLI::App& app, Commands& cmds) {
   register_reproduce(app, cmds);
 }
 
+void add_quiet_flag(CLI::App* sub, bool& quiet) {
+  sub->add_flag("--quiet", quiet, "no progress lines on stderr (the summary at the end is still printed)");
+}
+
 void add_tuning_options(CLI::App* sub, TuneOverrides& o, bool method) {
   if (method) {
     std::string methods;

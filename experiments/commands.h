@@ -28,6 +28,8 @@ void register_rate_check(CLI::App& app, Commands& cmds);
 void register_export(CLI::App& app, Commands& cmds);
 void register_report(CLI::App& app, Commands& cmds);
 
+/// --quiet: no progress lines on stderr (the long commands; experiments/interrupt.h).
+void add_quiet_flag(CLI::App* sub, bool& quiet);
 /// --report: also write report.html into --out before the output set is committed.
 void add_report_flag(CLI::App* sub, bool& report);
 /// For --report: write_report(out) into the open output set; a failure is a warning on stderr.

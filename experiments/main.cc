@@ -9,6 +9,7 @@
 #include "core/rollout.h"
 #include "experiments/commands.h"
 #include "experiments/config.h"
+#include "experiments/interrupt.h"
 #include "experiments/output.h"
 
 namespace {
@@ -45,6 +46,9 @@ int main(int argc, char** argv) {
   } catch (const ConfigError& e) {
     std::fprintf(stderr, "error: %s: %s\n", e.where().c_str(), e.message().c_str());
     return kExitBadInput;
+  } catch (const Interrupted& e) {
+    std::fprintf(stderr, "%s\n", e.what());
+    return kExitInterrupted;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return kExitFailure;

@@ -169,7 +169,7 @@ void write_rate_check(const std::filesystem::path& dir, const RateCheck& r, cons
   s += "     " + d + " using 'rate_hz':($4 > 0 ? 1/0 : $3) with points pt 2 ps 2 lw 2 lc rgb '#d62728' "
        "title 'requirements fail', \\\n";
   s += "     " + fmt(r.configured.eval.cost) + " with lines dt 2 lc rgb 'black' title 'as configured'\n";
-  render_gnuplot(s, dir, "rate_check");
+  draw_figure(s, dir, "rate_check", "rate-check");
 }
 
 }  // namespace ddtune

@@ -36,6 +36,7 @@ ordered_json summary_to_json(const TuneSummary& s, const TuningProblem& p) {
   j["evaluations_to_best"] = s.evaluations_to_best;
   j["wall_time_s"] = s.wall_time_s;
   j["wall_to_best_s"] = s.wall_to_best_s;
+  j["interrupted"] = s.interrupted;
   ordered_json h = ordered_json::array();
   for (const HistoryPoint& pt : s.history) h.push_back({{"evaluations", pt.evaluations}, {"best_merit", pt.best_merit},
                                                         {"wall_s", pt.wall_s}});

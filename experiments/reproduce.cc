@@ -16,6 +16,7 @@
 #include "experiments/tuning_config.h"
 #include "experiments/figures.h"
 #include "experiments/html_report.h"
+#include "experiments/interrupt.h"
 #include "experiments/output.h"
 #include "experiments/simulate.h"
 #include "tuner/batch.h"
@@ -46,7 +47,9 @@ using nlohmann::ordered_json;
 class StageProgress {
  public:
   explicit StageProgress(bool quiet) : quiet_(quiet), t0_(std::chrono::steady_clock::now()) {}
+  // Each line is a stage boundary: after a SIGINT it throws Interrupted (nothing is published).
   void operator()(const char* fmt, ...) const {
+    if (interrupt_requested()) throw Interrupted("reproduce: interrupted: nothing written");
     if (quiet_) return;
     const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
     std::fprintf(stderr, "reproduce [%6.1f s] ", t);
@@ -60,6 +63,7 @@ class StageProgress {
  private:
   bool quiet_;
   std::chrono::steady_clock::time_point t0_;
+  InterruptScope scope_;
 };
 
 Config bundled_experiment(const std::string& name) {
@@ -75,15 +79,6 @@ std::string fmt(const std::optional<double>& x, const char* f = "%.3g") {
   return buf;
 }
 
-std::string figure_title(const std::string& name, const Config& cfg) {
-  char buf[256];
-  const Gains& g = cfg.gains;
-  std::snprintf(buf, sizeof buf, "%s: K1 = %g, K2 = %g, K3 = %g, K4 = %g, KP_tau = %g, KI_tau = %g, integrator_init %s",
-                name.c_str(), g.K1, g.K2, g.K3, g.K4, g.KP_tau, g.KI_tau,
-                cfg.scenario.controller.integrator_init == IntegratorInit::kZero ? "zero" : "derivative_consistent");
-  return buf;
-}
-
 // The paper's three experiments: simulate, write, draw.
 ordered_json paper_experiments(const ReproduceOptions& o, const StageProgress& progress, std::string& table) {
   const std::filesystem::path out = o.out;
@@ -96,7 +91,9 @@ ordered_json paper_experiments(const ReproduceOptions& o, const StageProgress& p
     write_simulation(out / name, res);
     bool drawn = false;
     if (!o.no_plots) {
-      drawn = render_gnuplot(paper_figure_script(name + "/trajectory.csv", name, figure_title(name, cfg)), out, name);
+      drawn = draw_figure(paper_figure_script(name + "/trajectory.csv", name, run_figure_title(name, cfg),
+                                              cfg.scenario.motor.V_max),
+                          out, name, "reproduce");
     }
     progress("paper experiment %-12s arrival %s, final error %.3g m%s", name.c_str(),
              fmt(res.metrics.arrival_time, "%.2f s").c_str(), res.metrics.final_error.value_or(NAN), drawn ? ", figure drawn" : "");
@@ -263,9 +260,10 @@ int run_reproduce(const ReproduceOptions& o) {
     run.scenario.sim.output_every = 10;
     write_file_atomic(out / "own_robot" / "trajectory.csv", run_simulation(run).trajectory_csv);
     if (!o.no_plots)
-      render_gnuplot(paper_figure_script("own_robot/trajectory.csv", "own_robot",
-                                         "example_heavy robot (60 kg, 24 V), gains tuned by ddtune tune (auto)"),
-                     out, "own_robot");
+      draw_figure(paper_figure_script("own_robot/trajectory.csv", "own_robot",
+                                      "example_heavy robot (60 kg, 24 V), gains tuned by ddtune tune (auto)",
+                                      run.scenario.motor.V_max),
+                  out, "own_robot", "reproduce");
     table_own = "Start gains: cost " + fmt(evaluate(os.problem, os.space.start).cost, "%.4g") + "; tuned (" +
                 std::to_string(t.evaluations) + " evaluations): cost " + fmt(t.cost, "%.4g") + ", requirements " +
                 (all_pass(req) ? "all pass" : "some fail") + ".\n\n```\n" + requirements_table(req) + "```\n";

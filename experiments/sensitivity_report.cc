@@ -1,5 +1,8 @@
 #include "experiments/sensitivity_report.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include <cstdio>
 
 #include "experiments/figures.h"
@@ -102,17 +105,22 @@ ordered_json by_gain(const std::vector<double>& v) {
 
 void plots(const ordered_json& j, const std::filesystem::path& out) {
   // Tornado of elasticities.
+  // Sorted by magnitude, the largest at the top.
+  std::vector<std::pair<std::string, double>> el;
+  for (auto it = j.at("local").at("elasticity").begin(); it != j.at("local").at("elasticity").end(); ++it)
+    el.emplace_back(it.key(), it.value().get<double>());
+  std::stable_sort(el.begin(), el.end(),
+                   [](const auto& a, const auto& b) { return std::abs(a.second) < std::abs(b.second); });
   std::string dat;
   int row = 0;
-  for (auto it = j.at("local").at("elasticity").begin(); it != j.at("local").at("elasticity").end(); ++it, ++row)
-    dat += std::to_string(row) + " " + it.key() + " " + format_double(it.value().get<double>()) + "\n";
+  for (const auto& e : el) dat += std::to_string(row++) + " " + e.first + " " + format_double(e.second) + "\n";
   write_file_atomic(out / "sensitivity_elasticity.dat", dat);
   std::string s = "set terminal pngcairo size 800,500 font 'Sans,11'\nset output 'sensitivity_tornado.png'\n"
                   "set termoption noenhanced\nset grid x\nset style fill solid 0.7\nunset key\n"
-                  "set title 'Local elasticities d ln J / d ln k at the analysed gains'\n"
+                  "set title 'Local elasticities d ln J / d ln k at the analysed gains (by magnitude)'\n"
                   "set xlabel 'elasticity'\nset ytics nomirror\nset yrange [-0.7:5.7]\n"
                   "plot 'sensitivity_elasticity.dat' using (0.5*$3):1:(0.5*abs($3)):(0.35):ytic(2) with boxxyerror lc rgb '#1f77b4'\n";
-  render_gnuplot(s, out, "sensitivity_tornado");
+  draw_figure(s, out, "sensitivity_tornado", "sensitivity");
   // Sweeps.
   std::string sw;
   for (const auto& g : j.at("sweeps")) {
@@ -126,10 +134,11 @@ void plots(const ordered_json& j, const std::filesystem::path& out) {
       "set grid\nset logscale xy\nset key outside right\nset xlabel 'gain / analysed value'\nset ylabel 'cost J'\n"
       "set title 'One-at-a-time sweeps (the others fixed)'\nnames = 'K1 K2 K3 K4 KP_tau KI_tau'\n"
       "plot for [i=0:5] 'sensitivity_sweeps.dat' index i using 1:2 with linespoints pt 7 ps 0.5 lw 2 title word(names, i+1)\n";
-  render_gnuplot(s, out, "sensitivity_sweeps");
+  draw_figure(s, out, "sensitivity_sweeps", "sensitivity");
   // Sobol bars with intervals.
   std::string sb;
   row = 0;
+  double ylo = -0.1, yhi = 1.1;  // the y range holds every interval (bootstrap ends can pass 0 and 1)
   for (auto it = j.at("global").at("sobol").at("indices").begin(); it != j.at("global").at("sobol").at("indices").end();
        ++it, ++row) {
     const auto& v = it.value();
@@ -138,17 +147,25 @@ void plots(const ordered_json& j, const std::filesystem::path& out) {
           format_double(v.at("first_interval")[1].get<double>()) + " " + format_double(v.at("total").get<double>()) +
           " " + format_double(v.at("total_interval")[0].get<double>()) + " " +
           format_double(v.at("total_interval")[1].get<double>()) + "\n";
+    for (const char* k : {"first_interval", "total_interval"})
+      for (const auto& e : v.at(k))
+        if (e.is_number()) {
+          ylo = std::min(ylo, e.get<double>() - 0.05);
+          yhi = std::max(yhi, e.get<double>() + 0.05);
+        }
   }
   write_file_atomic(out / "sensitivity_sobol.dat", sb);
   s = "set terminal pngcairo size 900,500 font 'Sans,11'\nset output 'sensitivity_sobol.png'\nset termoption noenhanced\n"
-      "set grid y\nset style fill solid 0.6\nset boxwidth 0.35\nset key top right\nset yrange [-0.1:1.1]\n"
+      "set grid y\nset style fill solid 0.6\nset boxwidth 0.35\nset key outside top center horizontal\n"
+      "set yrange [" + format_double(ylo) + ":" + format_double(yhi) + "]\n"
+      "set ylabel 'Sobol index of ln J (share of its variance)'\nset xlabel 'gain'\n"
       "set title 'Sobol indices of ln J over the gain bounds (bars: bootstrap intervals)'\n"
       "set xrange [-0.6:5.6]\n"
       "plot 'sensitivity_sobol.dat' using ($1-0.18):3:xtic(2) with boxes title 'first order', \\\n"
       "     '' using ($1-0.18):3:4:5 with yerrorbars lc rgb 'black' pt 0 notitle, \\\n"
       "     '' using ($1+0.18):6 with boxes title 'total', \\\n"
       "     '' using ($1+0.18):6:7:8 with yerrorbars lc rgb 'black' pt 0 notitle\n";
-  render_gnuplot(s, out, "sensitivity_sobol");
+  draw_figure(s, out, "sensitivity_sobol", "sensitivity");
   // Histogram of the robustness cost.
   std::string hc;
   for (const auto& c : j.at("robustness").at("cost_samples")) hc += format_double(c.get<double>()) + "\n";
@@ -160,13 +177,17 @@ void plots(const ordered_json& j, const std::filesystem::path& out) {
       "set title sprintf('Cost over %d robot-parameter samples (nominal %.4g)', STATS_records, " +
       format_double(j.at("robustness").at("nominal_cost").get<double>()) +
       ")\nplot 'sensitivity_robustness.dat' using (bin($1)):(1.0) smooth frequency with boxes\n";
-  render_gnuplot(s, out, "sensitivity_robustness");
+  draw_figure(s, out, "sensitivity_robustness", "sensitivity");
 }
 
 }  // namespace
 
 ordered_json run_sensitivity(const TuningSetup& setup, const SensitivityOptions& o, const Gains& gains,
-                             const std::filesystem::path& out, bool with_plots) {
+                             const std::filesystem::path& out, bool with_plots,
+                             const std::function<void(const std::string&)>& stage) {
+  const auto done = [&stage](const std::string& what) {
+    if (stage) stage(what);
+  };
   const TuningProblem& p = setup.problem;
   ordered_json j;
   j["gains"] = gains_to_json(gains);
@@ -207,6 +228,7 @@ ordered_json run_sensitivity(const TuningSetup& setup, const SensitivityOptions&
   gn["warnings"] = L.warnings;
   local["gauss_newton"] = gn;
   j["local"] = local;
+  done("local derivatives, derivative check and Gauss-Newton done");
 
   ordered_json sweeps = ordered_json::array();
   for (const Sweep& s : one_at_a_time(p, gains, o)) {
@@ -234,6 +256,7 @@ ordered_json run_sensitivity(const TuningSetup& setup, const SensitivityOptions&
     sweeps.push_back(w);
   }
   j["sweeps"] = sweeps;
+  done("one-at-a-time sweeps done");
 
   const Robustness R = robustness(p, gains, o);
   ordered_json rob;
@@ -262,6 +285,7 @@ ordered_json run_sensitivity(const TuningSetup& setup, const SensitivityOptions&
   rob["main_driver"] = R.spearman.empty() ? ordered_json(nullptr) : ordered_json(o.uncertain[driver].name);
   rob["cost_samples"] = R.cost;
   j["robustness"] = rob;
+  done("Monte Carlo robustness done (" + std::to_string(o.samples) + " samples)");
 
   const GlobalSensitivity G = global_sensitivity(p, setup.space, o);
   ordered_json glob;
@@ -293,6 +317,7 @@ ordered_json run_sensitivity(const TuningSetup& setup, const SensitivityOptions&
   mor["effects"] = eff;
   glob["morris"] = mor;
   j["global"] = glob;
+  done("Sobol and Morris indices done");
 
   write_file_atomic(out / "sensitivity.json", j.dump(2) + "\n");
   if (with_plots) plots(j, out);

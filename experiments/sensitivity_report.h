@@ -9,15 +9,20 @@
 #include "experiments/tuning_config.h"
 #include "tuner/sensitivity.h"
 
+#include <functional>
+#include <string>
+
 namespace ddtune {
 
 /// Parses cfg.sensitivity (null: all defaults). The problem is for scenario names.
 SensitivityOptions parse_sensitivity(const Config& cfg, const TuningProblem& problem);
 
 /// Runs every analysis at `gains` and writes DIR/sensitivity.json (+ figures
-/// unless no_plots). Returns the JSON.
+/// if `plots`). Returns the JSON. `stage`, if set, is called after each
+/// analysis with a few words (progress lines; it may throw to stop).
 nlohmann::ordered_json run_sensitivity(const TuningSetup& setup, const SensitivityOptions& o, const Gains& gains,
-                                       const std::filesystem::path& out, bool plots);
+                                       const std::filesystem::path& out, bool plots,
+                                       const std::function<void(const std::string&)>& stage = {});
 
 /// Gains from a tuning.json (its "gains" object).
 Gains gains_from_tuning_json(const std::filesystem::path& path, const Gains& fallback);

@@ -146,8 +146,7 @@ std::vector<std::string> feasibility_warnings(const TuningProblem& p, const Robo
 void apply_overrides(TuningSetup& setup, const TuneOverrides& o, const std::vector<std::string>* methods) {
   TunerOptions& opt = setup.options;
   if (o.method) {
-    const auto& m = tuner_methods();
-    if (std::find(m.begin(), m.end(), *o.method) == m.end())
+    if (!find_tuner_method(*o.method))
       throw ConfigError("--method", "unknown method \"" + *o.method + "\" (see ddtune tune --help)");
     opt.method = *o.method;
   }
@@ -313,7 +312,7 @@ TuningSetup parse_tuning(const Config& cfg) {
     if (!m.is_array()) throw ConfigError("/tuning/methods", "must be an array of method names");
     for (std::size_t i = 0; i < m.size(); ++i) {
       const std::string where = "/tuning/methods/" + std::to_string(i);
-      if (!m[i].is_string() || std::find(methods.begin(), methods.end(), m[i].get<std::string>()) == methods.end())
+      if (!m[i].is_string() || !find_tuner_method(m[i].get<std::string>()))
         throw ConfigError(where, "must be a method name (see ddtune tune --help)");
       setup.methods.push_back(m[i].get<std::string>());
     }

@@ -102,7 +102,8 @@ TuneSummary run_auto(const TuningProblem& p, const SearchSpace& given, const Tun
   l.xtol_rel = 1e-8;
   TuneSummary best = global;
   TuneSummary polish;
-  if (l.budget >= minimum_budget("LN_BOBYQA", space.dim())) {
+  const bool stopped = o.monitor && o.monitor->stopped();
+  if (!stopped && l.budget >= minimum_budget("LN_BOBYQA", space.dim())) {
     SearchSpace from = space;
     from.start = global.gains;
     polish = tune(p, from, l);
@@ -127,6 +128,11 @@ TuneSummary run_auto(const TuningProblem& p, const SearchSpace& given, const Tun
   details["global"] = history_json(global);
   if (!polish.method.empty()) details["polish"] = history_json(polish);
 
+  best.interrupted = o.monitor && o.monitor->stopped();
+  if (best.interrupted) {  // the best point so far, without the analysis of step 6
+    best.details = details;
+    return best;
+  }
   // 6. Standard errors and identifiability of the tuned gains.
   const LocalSensitivity ls = local_sensitivity(p, space, best.gains);
   details["identifiability"] = {{"gains", ls.fit_gains},

@@ -25,7 +25,7 @@ class TrackingCost final : public ceres::CostFunction {
     const int n = obj_.space().dim();
     // Past the budget the evaluation fails; Ceres treats that as a failed step and stops soon.
     const long charge = jacobians && jacobians[0] ? 1 + n : 1;
-    if (obj_.evaluations() + charge > budget_) return false;
+    if (obj_.evaluations() + charge > budget_ || obj_.stopped()) return false;
     const std::size_t m = static_cast<std::size_t>(num_residuals());
     double cost = 0;
     const bool with_jacobian = jacobians && jacobians[0];
@@ -70,10 +70,22 @@ class TrackingCost final : public ceres::CostFunction {
   long budget_;
 };
 
+// Ends the solve at the next iteration once a callback asked to stop.
+class StopCallback final : public ceres::IterationCallback {
+ public:
+  explicit StopCallback(const Objective& obj) : obj_(obj) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary&) override {
+    return obj_.stopped() ? ceres::SOLVER_ABORT : ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  const Objective& obj_;
+};
+
 }  // namespace
 
 TuneSummary run_ceres(const TuningProblem& problem, const SearchSpace& space, const TunerOptions& options) {
-  Objective obj(problem, space, options.progress);
+  Objective obj(problem, space, options.monitor);
   std::vector<double> x = space.coordinates(space.start);
   ceres::Problem cp;
   cp.AddResidualBlock(new TrackingCost(obj, options.budget), nullptr, x.data());
@@ -91,6 +103,8 @@ TuneSummary run_ceres(const TuningProblem& problem, const SearchSpace& space, co
   so.minimizer_progress_to_stdout = false;
   so.function_tolerance = 1e-10;
   so.parameter_tolerance = options.xtol_rel;
+  StopCallback stop(obj);
+  so.callbacks.push_back(&stop);
   ceres::Solver::Summary cs;
   FLAGS_minloglevel = google::GLOG_FATAL;  // a budget stop logs an ERROR; it is reported in details instead
   ceres::Solve(so, &cp, &cs);

@@ -339,6 +339,18 @@ SearchResult all_gains_step(const TuningProblem& p, const Gains& g, const Stairc
   to.method = "LN_BOBYQA";
   to.budget = (o.literal ? 2 : 6) * o.budget_per_step;
   to.seed = o.seed;
+  // A monitor of its own that stops when the staircase's does: its merits are
+  // of this step's criterion, which the caller's progress lines must not mix in.
+  struct ForwardStop final : IterationCallback {
+    const SearchMonitor* parent;
+    explicit ForwardStop(const SearchMonitor* m) : parent(m) {}
+    CallbackReturn operator()(const IterationSummary&) override {
+      return parent && parent->stopped() ? CallbackReturn::kStop : CallbackReturn::kContinue;
+    }
+  } forward(o.monitor);
+  SearchMonitor step_monitor;
+  step_monitor.add(&forward);
+  to.monitor = &step_monitor;
   const TuneSummary t = tune(p, make_search_space(g), to);
   r.evaluations = 1 + t.evaluations;
   r.details = t.details;
@@ -392,6 +404,7 @@ StaircaseResult run_staircase(const Scenario& base, const Gains& start, const St
     bool improved = false;
     for (std::size_t k = 0; k < plan.size(); ++k) {
       if (o.budget > 0 && out.evaluations >= o.budget) break;
+      if (o.monitor && o.monitor->stopped()) break;
       const TuningProblem p = guarded(plan, k, ref, o);
       StaircaseStep s = make_step(plan[k], sweep, g);
       SearchResult r;
@@ -421,8 +434,11 @@ StaircaseResult run_staircase(const Scenario& base, const Gains& start, const St
       g = s.after;
       out.evaluations += s.evaluations;
       out.steps.push_back(s);
+      if (o.on_step) o.on_step(out.steps.back());
     }
     out.sweeps = sweep;
+    out.interrupted = o.monitor && o.monitor->stopped();
+    if (out.interrupted) break;
     if (!improved || (o.budget > 0 && out.evaluations >= o.budget)) break;
   }
   out.final_gains = g;

@@ -51,6 +51,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -59,8 +60,11 @@
 #include "core/params.h"
 #include "core/scenario.h"
 #include "cost/problem.h"
+#include "tuner/progress.h"
 
 namespace ddtune {
+
+struct StaircaseStep;
 
 struct StaircaseOptions {
   long budget_per_step = 40;  ///< evaluations per 1-D step; step 6 gets twice this
@@ -74,6 +78,11 @@ struct StaircaseOptions {
   /// The large-error check every step must not fail: its scenarios and
   /// constraints (the requirements of the tuning problem), or none.
   const TuningProblem* check = nullptr;
+  /// Stop requests (checked before each step; step 6's search reports to it);
+  /// not owned, none if null.
+  SearchMonitor* monitor = nullptr;
+  /// Called after each step (progress lines); none if empty.
+  std::function<void(const StaircaseStep&)> on_step;
 };
 
 struct StaircaseStep {
@@ -96,6 +105,7 @@ struct StaircaseResult {
   int sweeps = 0;
   Gains final_gains;
   long evaluations = 0;  ///< over all steps
+  bool interrupted = false;  ///< stopped by the monitor before the sweeps were done
 };
 
 /// A target as configuration JSON (MODEL.md section 7); a zigzag as the polyline it made.

@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdarg>
+#include <cstdio>
 #include <nlopt.hpp>
 
 #include "core/rng.h"
@@ -23,16 +25,26 @@ struct AlgorithmInfo {
   nlopt::algorithm algorithm;
   bool constraints;  // handles inequality constraints natively
   bool gradient;
+  TunerMethod::Kind kind;
+  const char* description;
 };
 
+using K = TunerMethod::Kind;
+
+// The NLopt part of the registry (tuner_registry() adds multistart, ceres and auto).
 const std::vector<AlgorithmInfo>& nlopt_algorithms() {
   static const std::vector<AlgorithmInfo> a = {
-      {"GN_CRS2_LM", nlopt::GN_CRS2_LM, false, false},  {"GN_DIRECT_L", nlopt::GN_DIRECT_L, false, false},
-      {"GN_ISRES", nlopt::GN_ISRES, true, false},       {"GN_MLSL_LDS", nlopt::GN_MLSL_LDS, false, false},
-      {"LN_BOBYQA", nlopt::LN_BOBYQA, false, false},    {"LN_SBPLX", nlopt::LN_SBPLX, false, false},
-      {"LN_COBYLA", nlopt::LN_COBYLA, true, false},     {"LN_NELDERMEAD", nlopt::LN_NELDERMEAD, false, false},
-      {"LD_LBFGS", nlopt::LD_LBFGS, false, true},       {"LD_SLSQP", nlopt::LD_SLSQP, true, true},
-      {"LD_MMA", nlopt::LD_MMA, true, true},
+      {"GN_CRS2_LM", nlopt::GN_CRS2_LM, false, false, K::kGlobal, "controlled random search"},
+      {"GN_DIRECT_L", nlopt::GN_DIRECT_L, false, false, K::kGlobal, "DIRECT-L, deterministic box division"},
+      {"GN_ISRES", nlopt::GN_ISRES, true, false, K::kGlobal, "evolution strategy with constraints"},
+      {"GN_MLSL_LDS", nlopt::GN_MLSL_LDS, false, false, K::kGlobal, "multi-level single linkage, BOBYQA locally"},
+      {"LN_BOBYQA", nlopt::LN_BOBYQA, false, false, K::kLocal, "quadratic trust-region model"},
+      {"LN_SBPLX", nlopt::LN_SBPLX, false, false, K::kLocal, "subplex (Nelder-Mead on subspaces)"},
+      {"LN_COBYLA", nlopt::LN_COBYLA, true, false, K::kLocal, "linear models with constraints"},
+      {"LN_NELDERMEAD", nlopt::LN_NELDERMEAD, false, false, K::kLocal, "Nelder-Mead simplex"},
+      {"LD_LBFGS", nlopt::LD_LBFGS, false, true, K::kLocal, "L-BFGS on the Jet gradient"},
+      {"LD_SLSQP", nlopt::LD_SLSQP, true, true, K::kLocal, "sequential quadratic programming with constraints"},
+      {"LD_MMA", nlopt::LD_MMA, true, true, K::kLocal, "method of moving asymptotes with constraints"},
   };
   return a;
 }
@@ -42,6 +54,12 @@ const AlgorithmInfo* find_nlopt(const std::string& name) {
     if (name == a.name) return &a;
   return nullptr;
 }
+
+long local_minimum(int dim) { return 2L * dim + 2; }
+long gradient_minimum(int dim) { return 2L * (1 + dim); }
+
+TuneSummary run_nlopt_method(const TuningProblem& problem, const SearchSpace& space, const TunerOptions& options);
+TuneSummary run_multistart(const TuningProblem& p, const SearchSpace& s, const TunerOptions& o);
 
 double violation_sq(const std::vector<double>& g) {
   double s = 0;
@@ -56,26 +74,81 @@ double max_violation(const std::vector<double>& g) {
 
 }  // namespace
 
+const char* to_string(TunerMethod::Kind kind) {
+  switch (kind) {
+    case K::kLocal: return "local";
+    case K::kGlobal: return "global";
+    case K::kMultistart: return "multistart";
+    case K::kLeastSquares: return "least squares";
+    case K::kAuto: return "auto";
+  }
+  return "?";
+}
+
+const std::vector<TunerMethod>& tuner_registry() {
+  static const std::vector<TunerMethod> r = [] {
+    std::vector<TunerMethod> v;
+    for (const AlgorithmInfo& a : nlopt_algorithms())
+      v.push_back({a.name, a.kind, a.constraints, a.gradient, 300, a.gradient ? gradient_minimum : local_minimum,
+                   a.description, run_nlopt_method});
+    v.push_back({"multistart", K::kMultistart, false, false, 300, [](int dim) { return 2 * local_minimum(dim); },
+                 "seeded LN_BOBYQA runs from the start and uniform points", run_multistart});
+    v.push_back({"ceres", K::kLeastSquares, false, true, 300, gradient_minimum,
+                 "Levenberg-Marquardt on the residuals (Ceres)", run_ceres});
+    v.push_back({"auto", K::kAuto, true, false, 1500, [](int dim) { return 8 * local_minimum(dim); },
+                 "robot-scaled bounds, multistart, then a BOBYQA polish", run_auto});
+    return v;
+  }();
+  return r;
+}
+
+const TunerMethod* find_tuner_method(const std::string& name) {
+  for (const TunerMethod& m : tuner_registry())
+    if (m.name == name) return &m;
+  return nullptr;
+}
+
 const std::vector<std::string>& tuner_methods() {
   static const std::vector<std::string> m = [] {
     std::vector<std::string> v;
-    for (const auto& a : nlopt_algorithms()) v.emplace_back(a.name);
-    v.emplace_back("multistart");
-    v.emplace_back("ceres");
-    v.emplace_back("auto");
+    for (const TunerMethod& t : tuner_registry()) v.push_back(t.name);
     return v;
   }();
   return m;
 }
 
-long default_budget(const std::string& method) { return method == "auto" ? 1500 : 300; }
+long default_budget(const std::string& method) {
+  const TunerMethod* m = find_tuner_method(method);
+  return m ? m->default_budget : 300;
+}
 
 long minimum_budget(const std::string& method, int dim) {
-  const long local = 2L * dim + 2;
-  if (method == "multistart") return 2 * local;
-  if (method == "auto") return 8 * local;
-  if (method == "ceres" || is_gradient_method(method)) return 2L * (1 + dim);
-  return local;
+  const TunerMethod* m = find_tuner_method(method);
+  return m ? m->minimum_budget(dim) : local_minimum(dim);
+}
+
+bool is_gradient_method(const std::string& method) {
+  const TunerMethod* m = find_tuner_method(method);
+  return m && m->needs_gradients;
+}
+
+bool TunerOptions::IsValid(std::string* error) const {
+  std::string e;
+  if (!find_tuner_method(method)) {
+    e = "unknown method \"" + method + "\" (one of";
+    for (const std::string& m : tuner_methods()) e += " " + m;
+    e += ")";
+  } else if (budget < 1) {
+    e = "budget must be >= 1 (got " + std::to_string(budget) + ")";
+  } else if (!(xtol_rel > 0) || !std::isfinite(xtol_rel)) {
+    e = "xtol_rel must be finite and > 0";
+  } else if (!(initial_step >= 0) || !std::isfinite(initial_step)) {
+    e = "initial_step must be finite and >= 0";
+  } else if (starts < 0) {
+    e = "starts must be >= 0 (0: budget / 60)";
+  }
+  if (!e.empty() && error) *error = e;
+  return e.empty();
 }
 
 bool better_point(double merit, double violation, double other_merit, double other_violation) {
@@ -84,15 +157,10 @@ bool better_point(double merit, double violation, double other_merit, double oth
   return merit < other_merit;
 }
 
-bool is_gradient_method(const std::string& method) {
-  const AlgorithmInfo* a = find_nlopt(method);
-  return (a && a->gradient) || method == "ceres";
-}
-
 // ---------------------------------------------------------------- Objective
 
-Objective::Objective(const TuningProblem& p, const SearchSpace& s, Progress* progress)
-    : problem_(p), space_(s), t0_(std::chrono::steady_clock::now()), progress_(progress) {}
+Objective::Objective(const TuningProblem& p, const SearchSpace& s, SearchMonitor* monitor)
+    : problem_(p), space_(s), t0_(std::chrono::steady_clock::now()), monitor_(monitor) {}
 
 double Objective::elapsed() const {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
@@ -105,7 +173,7 @@ double Objective::merit_of(const Evaluation<double>& e) const {
 void Objective::record(const double* x, double cost, double vsq, double vmax, long charge) {
   evaluations_ += charge;
   const double m = cost + kPenaltyWeight * vsq;
-  if (progress_) progress_->add(charge, m, vmax <= 0);
+  if (monitor_) monitor_->record(charge, m, vmax <= 0);
   if (best_x_.empty() || better_point(m, vmax, best_merit_, best_violation_)) {
     best_merit_ = m;
     best_cost_ = cost;
@@ -185,6 +253,7 @@ TuneSummary Objective::summary(const std::string& method) const {
   s.wall_time_s = elapsed();
   s.wall_to_best_s = best_wall_;
   s.history = history_;
+  s.interrupted = stopped();
   return s;
 }
 
@@ -201,6 +270,7 @@ struct NloptContext {
 double nlopt_objective(unsigned n, const double* x, double* grad, void* data) {
   auto* ctx = static_cast<NloptContext*>(data);
   (void)n;
+  if (ctx->obj->stopped()) throw nlopt::forced_stop();  // nothing more is evaluated
   if (grad) return ctx->obj->merit_and_gradient(x, grad);
   return ctx->obj->merit(x);
 }
@@ -208,6 +278,7 @@ double nlopt_objective(unsigned n, const double* x, double* grad, void* data) {
 // Native constraints g_i(x) <= 0; gradients by Jets when asked.
 void nlopt_constraints(unsigned m, double* result, unsigned n, const double* x, double* grad, void* data) {
   auto* ctx = static_cast<NloptContext*>(data);
+  if (ctx->obj->stopped()) throw nlopt::forced_stop();
   if (!grad) {
     const Evaluation<double>& e = ctx->obj->evaluation_at(x);
     for (unsigned i = 0; i < m; ++i) result[i] = e.constraints[i];
@@ -263,6 +334,8 @@ nlohmann::json run_nlopt(Objective& obj, const AlgorithmInfo& info, const TunerO
   std::string result;
   try {
     result = std::to_string(static_cast<int>(opt.optimize(x, minf)));
+  } catch (const nlopt::forced_stop&) {
+    result = "interrupted";  // a callback asked to stop; the best point so far is kept by Objective
   } catch (const std::exception& e) {
     result = std::string("stopped: ") + e.what();  // the best point so far is kept by Objective
   }
@@ -285,7 +358,7 @@ TuneSummary run_multistart(const TuningProblem& p, const SearchSpace& s, const T
     for (int j = 0; j < s.dim(); ++j) x0[static_cast<std::size_t>(k)].push_back(rng.uniform(lo[j], hi[j]));
   const AlgorithmInfo& local = *find_nlopt("LN_BOBYQA");
   auto run_one = [&](std::size_t k) {
-    Objective obj(p, s, o.progress);
+    Objective obj(p, s, o.monitor);
     TunerOptions lo_opt = o;
     lo_opt.seed = o.seed + k;
     run_nlopt(obj, local, lo_opt, share, x0[k]);
@@ -326,19 +399,13 @@ TuneSummary run_multistart(const TuningProblem& p, const SearchSpace& s, const T
   best.details = {{"starts", starts}, {"local", "LN_BOBYQA"}, {"evaluations_per_start", share},
                   {"best_start", best_k}};
   best.method = "multistart";
+  best.interrupted = o.monitor && o.monitor->stopped();
   return best;
 }
 
-}  // namespace
-
-namespace {
-TuneSummary tune_method(const TuningProblem& problem, const SearchSpace& space, const TunerOptions& options) {
-  if (options.method == "multistart") return run_multistart(problem, space, options);
-  if (options.method == "ceres") return run_ceres(problem, space, options);
-  if (options.method == "auto") return run_auto(problem, space, options);
+TuneSummary run_nlopt_method(const TuningProblem& problem, const SearchSpace& space, const TunerOptions& options) {
   const AlgorithmInfo* info = find_nlopt(options.method);
-  if (!info) throw std::invalid_argument("unknown tuning method " + options.method);
-  Objective obj(problem, space, options.progress);
+  Objective obj(problem, space, options.monitor);
   const nlohmann::json details = run_nlopt(obj, *info, options, options.budget, space.coordinates(space.start));
   TuneSummary s = obj.summary(options.method);
   s.details = details;
@@ -347,7 +414,10 @@ TuneSummary tune_method(const TuningProblem& problem, const SearchSpace& space, 
 }  // namespace
 
 TuneSummary tune(const TuningProblem& problem, const SearchSpace& space, const TunerOptions& options) {
-  TuneSummary s = tune_method(problem, space, options);
+  std::string error;
+  if (!options.IsValid(&error)) throw std::invalid_argument("tune: " + error);
+  TuneSummary s = find_tuner_method(options.method)->run(problem, space, options);
+  s.interrupted = s.interrupted || (options.monitor && options.monitor->stopped());
   if (s.space.free.empty()) s.space = space;
   const long min = minimum_budget(options.method, space.dim());
   if (options.budget < min)
@@ -356,6 +426,43 @@ TuneSummary tune(const TuningProblem& problem, const SearchSpace& space, const T
                          " free gains: the result may be the start gains");
   for (const std::string& w : bound_warnings(s.space, s.gains)) s.warnings.push_back(w);
   return s;
+}
+
+namespace {
+std::string printf_string(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
+std::string printf_string(const char* fmt, ...) {
+  char buf[512];
+  va_list ap;
+  va_start(ap, fmt);
+  std::vsnprintf(buf, sizeof buf, fmt, ap);
+  va_end(ap);
+  return buf;
+}
+}  // namespace
+
+std::string TuneSummary::BriefReport() const {
+  return printf_string("%s: cost %.6g, merit %.6g, %s, %ld evaluations in %.2f s%s", method.c_str(), cost, merit,
+                       max_violation <= 0 ? "constraints met" : "constraints violated", evaluations, wall_time_s,
+                       interrupted ? ", INTERRUPTED (best point so far)" : "");
+}
+
+std::string TuneSummary::FullReport() const {
+  std::string r = BriefReport() + "\n";
+  const TunerMethod* m = find_tuner_method(method);
+  if (m)
+    r += printf_string("  method: %s (%s; %s constraints; %s gradients)\n", m->description, to_string(m->kind),
+                       m->handles_constraints ? "handles" : "penalises", m->needs_gradients ? "uses" : "no");
+  r += "  gains:";
+  for (int i = 0; i < Gains::kSize; ++i) r += printf_string(" %s %.6g", Gains::kNames[static_cast<std::size_t>(i)], gains[i]);
+  r += "\n";
+  r += printf_string("  best found after %ld of %ld evaluations (%.2f s); max constraint violation %.3g\n",
+                     evaluations_to_best, evaluations, wall_to_best_s, max_violation);
+  for (std::size_t i = 0; i < evaluation.scenario_cost.size(); ++i)
+    r += printf_string("  scenario %zu: cost %.6g%s\n", i, evaluation.scenario_cost[i],
+                       i < evaluation.status.size() && evaluation.status[i].diverged ? " (diverged)" : "");
+  if (!details.is_null()) r += "  details: " + details.dump() + "\n";
+  for (const std::string& w : warnings) r += "  warning: " + w + "\n";
+  return r;
 }
 
 TuneSummary evaluate_fixed(const TuningProblem& problem, const Gains& gains, const std::string& label) {

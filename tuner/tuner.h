@@ -21,9 +21,9 @@
 namespace ddtune {
 
 struct TunerOptions {
-  /// "auto", "ceres", "multistart", or an NLopt algorithm name (GN_CRS2_LM, GN_DIRECT_L,
-  /// GN_ISRES, GN_MLSL_LDS, LN_BOBYQA, LN_SBPLX, LN_COBYLA, LN_NELDERMEAD,
-  /// LD_LBFGS, LD_SLSQP, LD_MMA).
+  /// A name in tuner_registry(): "auto", "ceres", "multistart", or an NLopt
+  /// algorithm name (GN_CRS2_LM, GN_DIRECT_L, GN_ISRES, GN_MLSL_LDS, LN_BOBYQA,
+  /// LN_SBPLX, LN_COBYLA, LN_NELDERMEAD, LD_LBFGS, LD_SLSQP, LD_MMA).
   std::string method = "LN_BOBYQA";
   /// Maximum cost evaluations. A value-and-gradient evaluation (Jets through the
   /// rollout, about as costly as 1 + dim plain rollouts) is charged 1 + dim.
@@ -33,21 +33,48 @@ struct TunerOptions {
   double initial_step = 0;  ///< NLopt's first step in search coordinates (0: NLopt's choice)
   bool parallel = true;     ///< multistart: run its local searches through batch_map
   long starts = 0;          ///< multistart: local searches (0: budget / 60, within [2, 16])
-  Progress* progress = nullptr;  ///< progress lines (not owned); none if null
+  /// Iteration callbacks and stop requests (not owned; may be shared by runs in
+  /// several threads); none if null. See tuner/progress.h.
+  SearchMonitor* monitor = nullptr;
+
+  /// True if tune() can run with these options; else false and, if `error` is
+  /// not null, one line saying which option is wrong (as Ceres' Solver::Options).
+  bool IsValid(std::string* error) const;
 };
 
-/// The budget a method gets when none is given: 1500 for auto, 300 otherwise.
+struct TuneSummary;
+
+/// What a tuning method is, for choosing one and for checking options: the one
+/// place that knows the methods (tune() dispatches through it).
+struct TunerMethod {
+  enum class Kind { kLocal, kGlobal, kMultistart, kLeastSquares, kAuto };
+  std::string name;
+  Kind kind;
+  bool handles_constraints;  ///< inequality constraints natively (else by the merit's penalty)
+  bool needs_gradients;      ///< evaluates the cost's gradient (Jets), charged 1 + dim each
+  long default_budget;       ///< the budget when none is given
+  /// The smallest budget with which the method can do anything for `dim` free
+  /// gains; below it tune() would return the start.
+  long (*minimum_budget)(int dim);
+  const char* description;   ///< a few words for --help
+  TuneSummary (*run)(const TuningProblem&, const SearchSpace&, const TunerOptions&);
+};
+const char* to_string(TunerMethod::Kind kind);
+
+/// Every method tune() accepts, in the order --help lists them.
+const std::vector<TunerMethod>& tuner_registry();
+/// The method of that name, or null.
+const TunerMethod* find_tuner_method(const std::string& name);
+
+/// Shorthands for the registry's fields (an unknown name: 300, 2 dim + 2, false).
 long default_budget(const std::string& method);
-/// The smallest budget with which a method can do anything for `dim` free gains
-/// (a local method needs 2 dim + 2 evaluations to build its first model, a
-/// multistart two such runs, auto eight); below it tune() would return the start.
 long minimum_budget(const std::string& method, int dim);
 
 /// A point is better when it is feasible (max violation <= 0) and the other is
 /// not, or both are alike and its merit is lower: the search prefers feasible points.
 bool better_point(double merit, double violation, double other_merit, double other_violation);
 
-/// The methods tune() accepts.
+/// The names in tuner_registry(), in its order.
 const std::vector<std::string>& tuner_methods();
 bool is_gradient_method(const std::string& method);
 
@@ -72,6 +99,15 @@ struct TuneSummary {
   nlohmann::json details;         ///< method-specific (NLopt result, Ceres report, ...)
   std::vector<std::string> warnings;  ///< gains at a search bound, ... (one line each)
   SearchSpace space;              ///< the space searched (auto changes the given one)
+  /// The search was stopped by a callback (SIGINT in the tool) before it was
+  /// done: the gains are the best point evaluated until then.
+  bool interrupted = false;
+
+  /// One line: method, cost, feasibility, evaluations, wall time, interrupted.
+  std::string BriefReport() const;
+  /// Several lines: BriefReport(), the gains, evaluations to the best, the
+  /// per-scenario costs, the method's details and the warnings.
+  std::string FullReport() const;
 };
 
 /// Counts evaluations and tracks the best point; one per tuner run, single-threaded
@@ -80,7 +116,7 @@ class Objective {
  public:
   static constexpr double kPenaltyWeight = 1e3;
 
-  Objective(const TuningProblem& p, const SearchSpace& s, Progress* progress = nullptr);
+  Objective(const TuningProblem& p, const SearchSpace& s, SearchMonitor* monitor = nullptr);
 
   /// Merit at search coordinates x; records it.
   double merit(const double* x);
@@ -98,6 +134,8 @@ class Objective {
   const SearchSpace& space() const { return space_; }
   TuneSummary summary(const std::string& method) const;
   double elapsed() const;
+  /// A callback asked to stop: the method should return what it has.
+  bool stopped() const { return monitor_ && monitor_->stopped(); }
 
  private:
   const TuningProblem& problem_;
@@ -111,11 +149,12 @@ class Objective {
   std::vector<HistoryPoint> history_;
   std::vector<double> cache_x_;
   Evaluation<double> cache_;
-  Progress* progress_;
+  SearchMonitor* monitor_;
 };
 
-/// Runs one method from space.start. Never throws for a valid problem and space
-/// (a budget below minimum_budget() is the caller's to refuse).
+/// Runs one method from space.start. Never throws for a valid problem, space and
+/// options (options.IsValid(); a budget below minimum_budget() is the caller's
+/// to refuse); throws std::invalid_argument for invalid options.
 TuneSummary tune(const TuningProblem& problem, const SearchSpace& space, const TunerOptions& options);
 
 /// Summary of evaluating fixed gains (the "paper" entry of a comparison).

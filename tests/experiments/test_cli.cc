@@ -192,12 +192,17 @@ TEST_CASE("cli config: a good run writes trajectory.csv and metrics.json as spec
   REQUIRE(r.status == 0);
   CHECK(r.err.empty());
 
-  // Exactly the two outputs and the output set's manifest (docs/CONFIG.md,
-  // "Output folders"), no temporary file or staging folder left behind.
+  // Exactly the two outputs, the figure (and its script) when gnuplot can draw
+  // it, and the output set's manifest (docs/CONFIG.md, "Output folders"), no
+  // temporary file or staging folder left behind.
   std::vector<std::string> names;
   for (const auto& e : fs::directory_iterator(out)) names.push_back(e.path().filename().string());
   std::sort(names.begin(), names.end());
-  CHECK(names == std::vector<std::string>{".ddtune-manifest.json", "metrics.json", "trajectory.csv"});
+  if (std::system("gnuplot --version >/dev/null 2>&1") == 0)
+    CHECK(names == std::vector<std::string>{".ddtune-manifest.json", "metrics.json", "trajectory.csv", "trajectory.gp",
+                                            "trajectory.png"});
+  else
+    CHECK(names == std::vector<std::string>{".ddtune-manifest.json", "metrics.json", "trajectory.csv"});
 
   // trajectory.csv
   const std::string csv = slurp(out / "trajectory.csv");
