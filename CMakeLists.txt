@@ -48,14 +48,27 @@ find_package(NLopt REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(OpenMP REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
-find_package(doctest REQUIRED)
 find_package(CLI11 REQUIRED)
+# BUILD_TESTING=OFF builds the libraries and the tool without doctest.
+option(BUILD_TESTING "Build the test suite (needs doctest)" ON)
+if(BUILD_TESTING)
+  find_package(doctest REQUIRED)
+endif()
+include(GNUInstallDirs)
 
 # core/: the simulation, Eigen only.
 add_library(ddtune_core
   core/limits.cc core/params.cc core/rng.cc core/scenario.cc core/target.cc)
-target_include_directories(ddtune_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# Installed, the headers are under include/ddtune/ (core/, cost/, tuner/,
+# experiments/): `#include <ddtune/tuner/tuner.h>`, and their own includes
+# ("core/params.h") resolve through include/ddtune.
+target_include_directories(ddtune_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+                                              $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/ddtune>
+                                              $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(ddtune_core PUBLIC Eigen3::Eigen)
+target_compile_features(ddtune_core PUBLIC cxx_std_20)
+# JSON_DIAGNOSTICS changes nlohmann's ABI: every user of the libraries needs it too.
+target_compile_definitions(ddtune_core PUBLIC JSON_DIAGNOSTICS=1)
 
 # cost/: metrics to costs, constraints and residuals.
 add_library(ddtune_cost cost/problem.cc cost/requirements.cc cost/robot_problem.cc)
@@ -99,6 +112,38 @@ target_link_libraries(ddtune PRIVATE ddtune_experiments)
 target_compile_definitions(ddtune PRIVATE DDTUNE_VERSION="${PROJECT_VERSION}")
 target_link_libraries(ddtune PRIVATE CLI11::CLI11)
 
+# ddtune::ddtune: everything (core, cost, tuner and the configuration and output
+# layer of experiments/, with the bundled profiles compiled in).
+add_library(ddtune_all INTERFACE)
+set_target_properties(ddtune_all PROPERTIES EXPORT_NAME ddtune)
+target_link_libraries(ddtune_all INTERFACE ddtune_experiments)
+add_library(ddtune::ddtune ALIAS ddtune_all)
+foreach(lib core cost tuner experiments)
+  set_target_properties(ddtune_${lib} PROPERTIES EXPORT_NAME ${lib})
+endforeach()
+
+# `cmake --install build --prefix P`: P/include/ddtune/, P/lib/, P/bin/ddtune,
+# P/share/ddtune/ (the bundled profiles), P/lib/cmake/ddtune/ (find_package(ddtune)).
+install(TARGETS ddtune_core ddtune_cost ddtune_tuner ddtune_experiments ddtune_all EXPORT ddtuneTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(TARGETS ddtune RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+foreach(dir core cost tuner experiments)
+  install(DIRECTORY ${dir}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/ddtune/${dir} FILES_MATCHING PATTERN "*.h")
+endforeach()
+foreach(dir robots paper tuning)
+  install(DIRECTORY experiments/${dir}/ DESTINATION ${CMAKE_INSTALL_DATADIR}/ddtune/${dir} FILES_MATCHING PATTERN "*.json")
+endforeach()
+set(DDTUNE_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/ddtune)
+install(EXPORT ddtuneTargets NAMESPACE ddtune:: DESTINATION ${DDTUNE_CMAKE_DIR})
+include(CMakePackageConfigHelpers)
+configure_package_config_file(cmake/ddtuneConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/ddtuneConfig.cmake
+                              INSTALL_DESTINATION ${DDTUNE_CMAKE_DIR} PATH_VARS CMAKE_INSTALL_DATADIR)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/ddtuneConfigVersion.cmake
+                                 COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/ddtuneConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/ddtuneConfigVersion.cmake
+        DESTINATION ${DDTUNE_CMAKE_DIR})
+
+if(BUILD_TESTING)
 enable_testing()
 file(GLOB_RECURSE DDTUNE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/*.cc)
 # tests/fuzz holds the libFuzzer harnesses (each has its own entry point).
@@ -114,6 +159,16 @@ add_dependencies(ddtune_tests ddtune)
 foreach(dir core cost tuner experiments)
   add_test(NAME ${dir} COMMAND ddtune_tests --source-file=*tests/${dir}/* --no-version=true)
 endforeach()
+# The installed package: install into a temporary prefix, then configure, build
+# and run examples/tune_robot against it with find_package(ddtune). Not in
+# sanitizer or fuzzing builds (their libraries need the instrumented runtime).
+if(NOT DDTUNE_SANITIZE AND NOT DDTUNE_FUZZ)
+  add_test(NAME install COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${CMAKE_CURRENT_BINARY_DIR}
+           -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR} -DCXX=${CMAKE_CXX_COMPILER}
+           -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/install/run.cmake)
+  set_tests_properties(install PROPERTIES TIMEOUT 900)
+endif()
+endif()
 
 # libFuzzer harnesses (tests/fuzz/run.sh builds and runs them).
 if(DDTUNE_FUZZ)
