@@ -4,96 +4,125 @@ set output 'comparison_responses.png'
 set termoption noenhanced
 set datafile separator ','
 set grid
-set key bottom right font 'Sans,8'
-set multiplot layout 1,6 title 'Tuned responses: path of the robot under each method''s gains (dashed: target)'
+unset key
+colors = '#1f77b4 #ff7f0e #2ca02c #d62728 #9467bd #8c564b #e377c2 #7f7f7f #bcbd22 #17becf'
+set multiplot title 'Tuned responses: path of the robot under each method''s gains (dashed black: target)'
+set size 0.16666666666666666,0.78
+set origin 0,0.17
 set title 'fixed_target'
 set xlabel 'x [m]'
 set ylabel 'y [m]'
-set size ratio -1
-plot 'responses/paper_fixed_target.csv' using 'x_T':'y_T' with lines dt 2 lw 2 lc rgb 'black' title 'target', \
-  'responses/paper_fixed_target.csv' using 'x':'y' with lines lw 1.5 title 'paper', \
-  'responses/staircase_fixed_target.csv' using 'x':'y' with lines lw 1.5 title 'staircase', \
-  'responses/auto_fixed_target.csv' using 'x':'y' with lines lw 1.5 title 'auto', \
-  'responses/GN_CRS2_LM_fixed_target.csv' using 'x':'y' with lines lw 1.5 title 'GN_CRS2_LM', \
-  'responses/GN_ISRES_fixed_target.csv' using 'x':'y' with lines lw 1.5 title 'GN_ISRES', \
-  'responses/multistart_fixed_target.csv' using 'x':'y' with lines lw 1.5 title 'multistart', \
-  'responses/LN_BOBYQA_fixed_target.csv' using 'x':'y' with lines lw 1.5 title 'LN_BOBYQA', \
-  'responses/LN_SBPLX_fixed_target.csv' using 'x':'y' with lines lw 1.5 title 'LN_SBPLX', \
-  'responses/LD_LBFGS_fixed_target.csv' using 'x':'y' with lines lw 1.5 title 'LD_LBFGS', \
-  'responses/ceres_fixed_target.csv' using 'x':'y' with lines lw 1.5 title 'ceres'
+plot 'responses/paper_fixed_target.csv' using 'x_T':'y_T' with lines dt 2 lw 2 lc rgb 'black' notitle, \
+  'responses/paper_fixed_target.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 1) dt 1 notitle, \
+  'responses/staircase_fixed_target.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 2) dt 1 notitle, \
+  'responses/auto_fixed_target.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 3) dt 1 notitle, \
+  'responses/GN_CRS2_LM_fixed_target.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 4) dt 1 notitle, \
+  'responses/GN_ISRES_fixed_target.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 5) dt 1 notitle, \
+  'responses/multistart_fixed_target.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 6) dt 1 notitle, \
+  'responses/LN_BOBYQA_fixed_target.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 7) dt 1 notitle, \
+  'responses/LN_SBPLX_fixed_target.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 8) dt 1 notitle, \
+  'responses/LD_LBFGS_fixed_target.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 9) dt 1 notitle, \
+  'responses/ceres_fixed_target.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 10) dt 1 notitle
+set size 0.16666666666666666,0.78
+set origin 0.16666666666666666,0.17
 set title 'near'
 set xlabel 'x [m]'
 set ylabel 'y [m]'
-set size ratio -1
-plot 'responses/paper_near.csv' using 'x_T':'y_T' with lines dt 2 lw 2 lc rgb 'black' title 'target', \
-  'responses/paper_near.csv' using 'x':'y' with lines lw 1.5 title 'paper', \
-  'responses/staircase_near.csv' using 'x':'y' with lines lw 1.5 title 'staircase', \
-  'responses/auto_near.csv' using 'x':'y' with lines lw 1.5 title 'auto', \
-  'responses/GN_CRS2_LM_near.csv' using 'x':'y' with lines lw 1.5 title 'GN_CRS2_LM', \
-  'responses/GN_ISRES_near.csv' using 'x':'y' with lines lw 1.5 title 'GN_ISRES', \
-  'responses/multistart_near.csv' using 'x':'y' with lines lw 1.5 title 'multistart', \
-  'responses/LN_BOBYQA_near.csv' using 'x':'y' with lines lw 1.5 title 'LN_BOBYQA', \
-  'responses/LN_SBPLX_near.csv' using 'x':'y' with lines lw 1.5 title 'LN_SBPLX', \
-  'responses/LD_LBFGS_near.csv' using 'x':'y' with lines lw 1.5 title 'LD_LBFGS', \
-  'responses/ceres_near.csv' using 'x':'y' with lines lw 1.5 title 'ceres'
+plot 'responses/paper_near.csv' using 'x_T':'y_T' with lines dt 2 lw 2 lc rgb 'black' notitle, \
+  'responses/paper_near.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 1) dt 1 notitle, \
+  'responses/staircase_near.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 2) dt 1 notitle, \
+  'responses/auto_near.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 3) dt 1 notitle, \
+  'responses/GN_CRS2_LM_near.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 4) dt 1 notitle, \
+  'responses/GN_ISRES_near.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 5) dt 1 notitle, \
+  'responses/multistart_near.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 6) dt 1 notitle, \
+  'responses/LN_BOBYQA_near.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 7) dt 1 notitle, \
+  'responses/LN_SBPLX_near.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 8) dt 1 notitle, \
+  'responses/LD_LBFGS_near.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 9) dt 1 notitle, \
+  'responses/ceres_near.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 10) dt 1 notitle
+set size 0.16666666666666666,0.78
+set origin 0.3333333333333333,0.17
 set title 'mid'
 set xlabel 'x [m]'
 set ylabel 'y [m]'
-set size ratio -1
-plot 'responses/paper_mid.csv' using 'x_T':'y_T' with lines dt 2 lw 2 lc rgb 'black' title 'target', \
-  'responses/paper_mid.csv' using 'x':'y' with lines lw 1.5 title 'paper', \
-  'responses/staircase_mid.csv' using 'x':'y' with lines lw 1.5 title 'staircase', \
-  'responses/auto_mid.csv' using 'x':'y' with lines lw 1.5 title 'auto', \
-  'responses/GN_CRS2_LM_mid.csv' using 'x':'y' with lines lw 1.5 title 'GN_CRS2_LM', \
-  'responses/GN_ISRES_mid.csv' using 'x':'y' with lines lw 1.5 title 'GN_ISRES', \
-  'responses/multistart_mid.csv' using 'x':'y' with lines lw 1.5 title 'multistart', \
-  'responses/LN_BOBYQA_mid.csv' using 'x':'y' with lines lw 1.5 title 'LN_BOBYQA', \
-  'responses/LN_SBPLX_mid.csv' using 'x':'y' with lines lw 1.5 title 'LN_SBPLX', \
-  'responses/LD_LBFGS_mid.csv' using 'x':'y' with lines lw 1.5 title 'LD_LBFGS', \
-  'responses/ceres_mid.csv' using 'x':'y' with lines lw 1.5 title 'ceres'
+plot 'responses/paper_mid.csv' using 'x_T':'y_T' with lines dt 2 lw 2 lc rgb 'black' notitle, \
+  'responses/paper_mid.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 1) dt 1 notitle, \
+  'responses/staircase_mid.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 2) dt 1 notitle, \
+  'responses/auto_mid.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 3) dt 1 notitle, \
+  'responses/GN_CRS2_LM_mid.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 4) dt 1 notitle, \
+  'responses/GN_ISRES_mid.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 5) dt 1 notitle, \
+  'responses/multistart_mid.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 6) dt 1 notitle, \
+  'responses/LN_BOBYQA_mid.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 7) dt 1 notitle, \
+  'responses/LN_SBPLX_mid.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 8) dt 1 notitle, \
+  'responses/LD_LBFGS_mid.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 9) dt 1 notitle, \
+  'responses/ceres_mid.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 10) dt 1 notitle
+set size 0.16666666666666666,0.78
+set origin 0.5,0.17
 set title 'far'
 set xlabel 'x [m]'
 set ylabel 'y [m]'
-set size ratio -1
-plot 'responses/paper_far.csv' using 'x_T':'y_T' with lines dt 2 lw 2 lc rgb 'black' title 'target', \
-  'responses/paper_far.csv' using 'x':'y' with lines lw 1.5 title 'paper', \
-  'responses/staircase_far.csv' using 'x':'y' with lines lw 1.5 title 'staircase', \
-  'responses/auto_far.csv' using 'x':'y' with lines lw 1.5 title 'auto', \
-  'responses/GN_CRS2_LM_far.csv' using 'x':'y' with lines lw 1.5 title 'GN_CRS2_LM', \
-  'responses/GN_ISRES_far.csv' using 'x':'y' with lines lw 1.5 title 'GN_ISRES', \
-  'responses/multistart_far.csv' using 'x':'y' with lines lw 1.5 title 'multistart', \
-  'responses/LN_BOBYQA_far.csv' using 'x':'y' with lines lw 1.5 title 'LN_BOBYQA', \
-  'responses/LN_SBPLX_far.csv' using 'x':'y' with lines lw 1.5 title 'LN_SBPLX', \
-  'responses/LD_LBFGS_far.csv' using 'x':'y' with lines lw 1.5 title 'LD_LBFGS', \
-  'responses/ceres_far.csv' using 'x':'y' with lines lw 1.5 title 'ceres'
+plot 'responses/paper_far.csv' using 'x_T':'y_T' with lines dt 2 lw 2 lc rgb 'black' notitle, \
+  'responses/paper_far.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 1) dt 1 notitle, \
+  'responses/staircase_far.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 2) dt 1 notitle, \
+  'responses/auto_far.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 3) dt 1 notitle, \
+  'responses/GN_CRS2_LM_far.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 4) dt 1 notitle, \
+  'responses/GN_ISRES_far.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 5) dt 1 notitle, \
+  'responses/multistart_far.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 6) dt 1 notitle, \
+  'responses/LN_BOBYQA_far.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 7) dt 1 notitle, \
+  'responses/LN_SBPLX_far.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 8) dt 1 notitle, \
+  'responses/LD_LBFGS_far.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 9) dt 1 notitle, \
+  'responses/ceres_far.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 10) dt 1 notitle
+set size 0.16666666666666666,0.78
+set origin 0.6666666666666666,0.17
 set title 'line'
 set xlabel 'x [m]'
 set ylabel 'y [m]'
-set size ratio -1
-plot 'responses/paper_line.csv' using 'x_T':'y_T' with lines dt 2 lw 2 lc rgb 'black' title 'target', \
-  'responses/paper_line.csv' using 'x':'y' with lines lw 1.5 title 'paper', \
-  'responses/staircase_line.csv' using 'x':'y' with lines lw 1.5 title 'staircase', \
-  'responses/auto_line.csv' using 'x':'y' with lines lw 1.5 title 'auto', \
-  'responses/GN_CRS2_LM_line.csv' using 'x':'y' with lines lw 1.5 title 'GN_CRS2_LM', \
-  'responses/GN_ISRES_line.csv' using 'x':'y' with lines lw 1.5 title 'GN_ISRES', \
-  'responses/multistart_line.csv' using 'x':'y' with lines lw 1.5 title 'multistart', \
-  'responses/LN_BOBYQA_line.csv' using 'x':'y' with lines lw 1.5 title 'LN_BOBYQA', \
-  'responses/LN_SBPLX_line.csv' using 'x':'y' with lines lw 1.5 title 'LN_SBPLX', \
-  'responses/LD_LBFGS_line.csv' using 'x':'y' with lines lw 1.5 title 'LD_LBFGS', \
-  'responses/ceres_line.csv' using 'x':'y' with lines lw 1.5 title 'ceres'
+plot 'responses/paper_line.csv' using 'x_T':'y_T' with lines dt 2 lw 2 lc rgb 'black' notitle, \
+  'responses/paper_line.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 1) dt 1 notitle, \
+  'responses/staircase_line.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 2) dt 1 notitle, \
+  'responses/auto_line.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 3) dt 1 notitle, \
+  'responses/GN_CRS2_LM_line.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 4) dt 1 notitle, \
+  'responses/GN_ISRES_line.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 5) dt 1 notitle, \
+  'responses/multistart_line.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 6) dt 1 notitle, \
+  'responses/LN_BOBYQA_line.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 7) dt 1 notitle, \
+  'responses/LN_SBPLX_line.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 8) dt 1 notitle, \
+  'responses/LD_LBFGS_line.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 9) dt 1 notitle, \
+  'responses/ceres_line.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 10) dt 1 notitle
+set size 0.16666666666666666,0.78
+set origin 0.8333333333333334,0.17
 set title 'sine'
 set xlabel 'x [m]'
 set ylabel 'y [m]'
-set size ratio -1
-plot 'responses/paper_sine.csv' using 'x_T':'y_T' with lines dt 2 lw 2 lc rgb 'black' title 'target', \
-  'responses/paper_sine.csv' using 'x':'y' with lines lw 1.5 title 'paper', \
-  'responses/staircase_sine.csv' using 'x':'y' with lines lw 1.5 title 'staircase', \
-  'responses/auto_sine.csv' using 'x':'y' with lines lw 1.5 title 'auto', \
-  'responses/GN_CRS2_LM_sine.csv' using 'x':'y' with lines lw 1.5 title 'GN_CRS2_LM', \
-  'responses/GN_ISRES_sine.csv' using 'x':'y' with lines lw 1.5 title 'GN_ISRES', \
-  'responses/multistart_sine.csv' using 'x':'y' with lines lw 1.5 title 'multistart', \
-  'responses/LN_BOBYQA_sine.csv' using 'x':'y' with lines lw 1.5 title 'LN_BOBYQA', \
-  'responses/LN_SBPLX_sine.csv' using 'x':'y' with lines lw 1.5 title 'LN_SBPLX', \
-  'responses/LD_LBFGS_sine.csv' using 'x':'y' with lines lw 1.5 title 'LD_LBFGS', \
-  'responses/ceres_sine.csv' using 'x':'y' with lines lw 1.5 title 'ceres'
+plot 'responses/paper_sine.csv' using 'x_T':'y_T' with lines dt 2 lw 2 lc rgb 'black' notitle, \
+  'responses/paper_sine.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 1) dt 1 notitle, \
+  'responses/staircase_sine.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 2) dt 1 notitle, \
+  'responses/auto_sine.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 3) dt 1 notitle, \
+  'responses/GN_CRS2_LM_sine.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 4) dt 1 notitle, \
+  'responses/GN_ISRES_sine.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 5) dt 1 notitle, \
+  'responses/multistart_sine.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 6) dt 1 notitle, \
+  'responses/LN_BOBYQA_sine.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 7) dt 1 notitle, \
+  'responses/LN_SBPLX_sine.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 8) dt 1 notitle, \
+  'responses/LD_LBFGS_sine.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 9) dt 1 notitle, \
+  'responses/ceres_sine.csv' using 'x':'y' with lines lw 1.5 lc rgb word(colors, 10) dt 1 notitle
+set size 1,0.17
+set origin 0,0
+unset title
+unset xlabel
+unset ylabel
+unset tics
+unset border
+unset grid
+set key center center horizontal maxrows 2 width 3 font 'Sans,10'
+set xrange [0:1]
+set yrange [0:1]
+plot 2 with lines lw 2 dt 2 lc rgb 'black' title 'target', \
+  2 with lines lw 2 lc rgb word(colors, 1) dt 1 title 'paper', \
+  2 with lines lw 2 lc rgb word(colors, 2) dt 1 title 'staircase', \
+  2 with lines lw 2 lc rgb word(colors, 3) dt 1 title 'auto', \
+  2 with lines lw 2 lc rgb word(colors, 4) dt 1 title 'GN_CRS2_LM', \
+  2 with lines lw 2 lc rgb word(colors, 5) dt 1 title 'GN_ISRES', \
+  2 with lines lw 2 lc rgb word(colors, 6) dt 1 title 'multistart', \
+  2 with lines lw 2 lc rgb word(colors, 7) dt 1 title 'LN_BOBYQA', \
+  2 with lines lw 2 lc rgb word(colors, 8) dt 1 title 'LN_SBPLX', \
+  2 with lines lw 2 lc rgb word(colors, 9) dt 1 title 'LD_LBFGS', \
+  2 with lines lw 2 lc rgb word(colors, 10) dt 1 title 'ceres'
 unset multiplot

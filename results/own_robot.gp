@@ -6,10 +6,16 @@ set datafile separator ','
 set key top right
 set grid
 set multiplot layout 2,3 title 'example_heavy robot (60 kg, 24 V), gains tuned by ddtune tune (auto)' font 'Sans,12'
-set title 'path'
+stats 'own_robot/trajectory.csv' using 'x_T' name 'PX' nooutput
+stats 'own_robot/trajectory.csv' using 'y_T' name 'PY' nooutput
+stats 'own_robot/trajectory.csv' using 'x' name 'RX' nooutput
+stats 'own_robot/trajectory.csv' using 'y' name 'RY' nooutput
+xspan = (PX_max > RX_max ? PX_max : RX_max) - (PX_min < RX_min ? PX_min : RX_min)
+yspan = (PY_max > RY_max ? PY_max : RY_max) - (PY_min < RY_min ? PY_min : RY_min)
+wide = xspan > 2.5 * yspan + 1e-9
+if (wide) { set size noratio; set title 'path (axes not to scale)' } else { set size ratio -1; set title 'path' }
 set xlabel 'x [m]'
 set ylabel 'y [m]'
-set size ratio -1
 plot 'own_robot/trajectory.csv' using 'x_T':'y_T' with linespoints lw 2 dt 2 pt 7 ps 1.2 pi 100 lc rgb '#d62728' title 'target', \
      'own_robot/trajectory.csv' using 'x':'y' with lines lw 2 lc rgb '#1f77b4' title 'robot'
 set size noratio
@@ -23,11 +29,28 @@ plot 'own_robot/trajectory.csv' using 't':'omega' with lines lw 2 lc rgb '#1f77b
 set title 'heading'
 set ylabel 'phi [rad]'
 plot 'own_robot/trajectory.csv' using 't':'phi' with lines lw 2 lc rgb '#1f77b4' notitle
-set title 'wheel torques (motor side, N K_t i)'
+stats 'own_robot/trajectory.csv' using 't' name 'TT' nooutput
+tclip = TT_max > 1.0 ? 0.5 : -1
+set autoscale y
+stats 'own_robot/trajectory.csv' using (column('t') >= tclip ? column('tau_r') : NaN) name 'TA' nooutput
+stats 'own_robot/trajectory.csv' using (column('t') >= tclip ? column('tau_l') : NaN) name 'TB' nooutput
+Tlo = TA_min < TB_min ? TA_min : TB_min
+Thi = TA_max > TB_max ? TA_max : TB_max
+Tm = 0.1 * (Thi - Tlo) + 1e-6
+set yrange [Tlo - Tm:Thi + Tm]
+clipnote = tclip > 0 ? '; scaled to t >= 0.5 s' : ''
+set title 'wheel torques (motor side, N K_t i'.clipnote.')'
 set ylabel 'tau [N m]'
 plot 'own_robot/trajectory.csv' using 't':'tau_r' with lines lw 2 lc rgb '#2ca02c' title 'right', \
      'own_robot/trajectory.csv' using 't':'tau_l' with lines lw 2 lc rgb '#ff7f0e' title 'left'
-set title 'motor voltages (after the 12 V limiter)'
+set autoscale y
+stats 'own_robot/trajectory.csv' using (column('t') >= tclip ? column('V_r') : NaN) name 'UA' nooutput
+stats 'own_robot/trajectory.csv' using (column('t') >= tclip ? column('V_l') : NaN) name 'UB' nooutput
+Ulo = UA_min < UB_min ? UA_min : UB_min
+Uhi = UA_max > UB_max ? UA_max : UB_max
+Um = 0.1 * (Uhi - Ulo) + 1e-6
+set yrange [Ulo - Um:Uhi + Um]
+set title 'motor voltages (after the 24 V limiter'.clipnote.')'
 set ylabel 'V [V]'
 plot 'own_robot/trajectory.csv' using 't':'V_r' with lines lw 2 lc rgb '#2ca02c' title 'right', \
      'own_robot/trajectory.csv' using 't':'V_l' with lines lw 2 lc rgb '#ff7f0e' title 'left'

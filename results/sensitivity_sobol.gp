@@ -4,8 +4,10 @@ set termoption noenhanced
 set grid y
 set style fill solid 0.6
 set boxwidth 0.35
-set key top right
-set yrange [-0.1:1.1]
+set key outside top center horizontal
+set yrange [-0.2476294123208776:1.1]
+set ylabel 'Sobol index of ln J (share of its variance)'
+set xlabel 'gain'
 set title 'Sobol indices of ln J over the gain bounds (bars: bootstrap intervals)'
 set xrange [-0.6:5.6]
 plot 'sensitivity_sobol.dat' using ($1-0.18):3:xtic(2) with boxes title 'first order', \

@@ -4,7 +4,7 @@ set termoption noenhanced
 set grid x
 set style fill solid 0.7
 unset key
-set title 'Local elasticities d ln J / d ln k at the analysed gains'
+set title 'Local elasticities d ln J / d ln k at the analysed gains (by magnitude)'
 set xlabel 'elasticity'
 set ytics nomirror
 set yrange [-0.7:5.7]

@@ -6,10 +6,16 @@ set datafile separator ','
 set key top right
 set grid
 set multiplot layout 2,3 title 'zigzag: K1 = 0.03, K2 = 6, K3 = 10, K4 = 0.1, KP_tau = 3, KI_tau = 0.7, integrator_init derivative_consistent' font 'Sans,12'
-set title 'path'
+stats 'zigzag/trajectory.csv' using 'x_T' name 'PX' nooutput
+stats 'zigzag/trajectory.csv' using 'y_T' name 'PY' nooutput
+stats 'zigzag/trajectory.csv' using 'x' name 'RX' nooutput
+stats 'zigzag/trajectory.csv' using 'y' name 'RY' nooutput
+xspan = (PX_max > RX_max ? PX_max : RX_max) - (PX_min < RX_min ? PX_min : RX_min)
+yspan = (PY_max > RY_max ? PY_max : RY_max) - (PY_min < RY_min ? PY_min : RY_min)
+wide = xspan > 2.5 * yspan + 1e-9
+if (wide) { set size noratio; set title 'path (axes not to scale)' } else { set size ratio -1; set title 'path' }
 set xlabel 'x [m]'
 set ylabel 'y [m]'
-set size ratio -1
 plot 'zigzag/trajectory.csv' using 'x_T':'y_T' with linespoints lw 2 dt 2 pt 7 ps 1.2 pi 100 lc rgb '#d62728' title 'target', \
      'zigzag/trajectory.csv' using 'x':'y' with lines lw 2 lc rgb '#1f77b4' title 'robot'
 set size noratio
@@ -23,11 +29,28 @@ plot 'zigzag/trajectory.csv' using 't':'omega' with lines lw 2 lc rgb '#1f77b4' 
 set title 'heading'
 set ylabel 'phi [rad]'
 plot 'zigzag/trajectory.csv' using 't':'phi' with lines lw 2 lc rgb '#1f77b4' notitle
-set title 'wheel torques (motor side, N K_t i)'
+stats 'zigzag/trajectory.csv' using 't' name 'TT' nooutput
+tclip = TT_max > 1.0 ? 0.5 : -1
+set autoscale y
+stats 'zigzag/trajectory.csv' using (column('t') >= tclip ? column('tau_r') : NaN) name 'TA' nooutput
+stats 'zigzag/trajectory.csv' using (column('t') >= tclip ? column('tau_l') : NaN) name 'TB' nooutput
+Tlo = TA_min < TB_min ? TA_min : TB_min
+Thi = TA_max > TB_max ? TA_max : TB_max
+Tm = 0.1 * (Thi - Tlo) + 1e-6
+set yrange [Tlo - Tm:Thi + Tm]
+clipnote = tclip > 0 ? '; scaled to t >= 0.5 s' : ''
+set title 'wheel torques (motor side, N K_t i'.clipnote.')'
 set ylabel 'tau [N m]'
 plot 'zigzag/trajectory.csv' using 't':'tau_r' with lines lw 2 lc rgb '#2ca02c' title 'right', \
      'zigzag/trajectory.csv' using 't':'tau_l' with lines lw 2 lc rgb '#ff7f0e' title 'left'
-set title 'motor voltages (after the 12 V limiter)'
+set autoscale y
+stats 'zigzag/trajectory.csv' using (column('t') >= tclip ? column('V_r') : NaN) name 'UA' nooutput
+stats 'zigzag/trajectory.csv' using (column('t') >= tclip ? column('V_l') : NaN) name 'UB' nooutput
+Ulo = UA_min < UB_min ? UA_min : UB_min
+Uhi = UA_max > UB_max ? UA_max : UB_max
+Um = 0.1 * (Uhi - Ulo) + 1e-6
+set yrange [Ulo - Um:Uhi + Um]
+set title 'motor voltages (after the 12 V limiter'.clipnote.')'
 set ylabel 'V [V]'
 plot 'zigzag/trajectory.csv' using 't':'V_r' with lines lw 2 lc rgb '#2ca02c' title 'right', \
      'zigzag/trajectory.csv' using 't':'V_l' with lines lw 2 lc rgb '#ff7f0e' title 'left'
