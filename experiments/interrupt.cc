@@ -17,8 +17,7 @@ volatile std::sig_atomic_t g_interrupted = 0;
 extern "C" void on_sigint(int) {
   g_interrupted = 1;
   std::signal(SIGINT, SIG_DFL);  // a second Ctrl-C kills at once
-  static const char msg[] = "\ninterrupt: stopping the search; the outputs will hold the best point so far "
-                            "(Ctrl-C again to abort)\n";
+  static const char msg[] = "\ninterrupt: stopping at the next safe point (Ctrl-C again to abort)\n";
   (void)!::write(STDERR_FILENO, msg, sizeof msg - 1);
 }
 

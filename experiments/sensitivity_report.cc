@@ -285,7 +285,7 @@ ordered_json run_sensitivity(const TuningSetup& setup, const SensitivityOptions&
   rob["main_driver"] = R.spearman.empty() ? ordered_json(nullptr) : ordered_json(o.uncertain[driver].name);
   rob["cost_samples"] = R.cost;
   j["robustness"] = rob;
-  done("Monte Carlo robustness done (" + std::to_string(o.samples) + " samples)");
+  done("Monte Carlo robustness done (" + std::to_string(o.samples) + " samples); Sobol and Morris indices next");
 
   const GlobalSensitivity G = global_sensitivity(p, setup.space, o);
   ordered_json glob;
@@ -317,7 +317,6 @@ ordered_json run_sensitivity(const TuningSetup& setup, const SensitivityOptions&
   mor["effects"] = eff;
   glob["morris"] = mor;
   j["global"] = glob;
-  done("Sobol and Morris indices done");
 
   write_file_atomic(out / "sensitivity.json", j.dump(2) + "\n");
   if (with_plots) plots(j, out);

@@ -18,8 +18,9 @@ namespace ddtune {
 SensitivityOptions parse_sensitivity(const Config& cfg, const TuningProblem& problem);
 
 /// Runs every analysis at `gains` and writes DIR/sensitivity.json (+ figures
-/// if `plots`). Returns the JSON. `stage`, if set, is called after each
-/// analysis with a few words (progress lines; it may throw to stop).
+/// if `plots`). Returns the JSON. `stage`, if set, is called between the
+/// analyses with a few words (progress lines; it may throw to stop: once the
+/// last analysis is done, the result is written whatever happens).
 nlohmann::ordered_json run_sensitivity(const TuningSetup& setup, const SensitivityOptions& o, const Gains& gains,
                                        const std::filesystem::path& out, bool plots,
                                        const std::function<void(const std::string&)>& stage = {});
