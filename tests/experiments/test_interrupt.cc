@@ -30,19 +30,7 @@ namespace {
 /// holds `records` evaluations, and returns the wait status.
 int run_and_interrupt(const std::vector<std::string>& args, const fs::path& journal, const fs::path& err,
                       long records) {
-  const pid_t pid = ::fork();
-  REQUIRE(pid >= 0);
-  if (pid == 0) {
-    std::vector<char*> argv;
-    std::string exe = DDTUNE_EXE;
-    argv.push_back(exe.data());
-    std::vector<std::string> copy = args;
-    for (std::string& a : copy) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    if (!std::freopen("/dev/null", "w", stdout) || !std::freopen(err.c_str(), "w", stderr)) ::_exit(127);
-    ::execv(exe.c_str(), argv.data());
-    ::_exit(127);
-  }
+  const pid_t pid = ddtune::test::spawn_ddtune(args, err.string());
   int status = 0;
   bool sent = false;
   while (::waitpid(pid, &status, WNOHANG) == 0) {
@@ -60,10 +48,7 @@ int run_and_interrupt(const std::vector<std::string>& args, const fs::path& jour
 
 TEST_CASE("interrupt: SIGINT to tune writes the best point so far, says so and exits with 130") {
   TempDir tmp("interrupt_tune");
-  const fs::path cfg = tmp.write("c.json", R"({"base": "paper", "tuning": {
-    "scenarios": [{"name": "line", "simulation": {"duration": 8, "dt": 0.002},
-                   "target": {"type": "line", "start": [0, 1], "speed": 0.5, "heading": 0},
-                   "terms": {"rms_error": 1, "control_effort": 0.01}}]}})");
+  const fs::path cfg = tmp.write("c.json", ddtune::test::kLineTuningConfig);
   const fs::path a = tmp.path / "a", err = tmp.path / "err.txt";
   // A global method and a budget it cannot finish before the signal (ISRES stops
   // only at its budget): interrupted after 20 evaluations.

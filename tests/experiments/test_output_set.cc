@@ -168,6 +168,7 @@ bool start_and_kill(const char* command, const fs::path& cfg, const fs::path& ou
   ::kill(pid, SIGKILL);
   int st = 0;
   ::waitpid(pid, &st, 0);
+  ddtune::test::wait_until_unlocked(out);
   return WIFSIGNALED(st);
 }
 

@@ -52,19 +52,7 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 /// SIGKILL once its journal has records and a further random delay has passed
 /// (or lets it finish); true if it was killed.
 bool run_and_kill(const std::vector<std::string>& args, const fs::path& journal, double max_delay_s) {
-  const pid_t pid = ::fork();
-  REQUIRE(pid >= 0);
-  if (pid == 0) {
-    std::vector<char*> argv;
-    std::string exe = DDTUNE_EXE;
-    argv.push_back(exe.data());
-    std::vector<std::string> copy = args;
-    for (std::string& a : copy) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    if (!std::freopen("/dev/null", "w", stdout) || !std::freopen("/dev/null", "w", stderr)) ::_exit(127);
-    ::execv(exe.c_str(), argv.data());
-    ::_exit(127);
-  }
+  const pid_t pid = ddtune::test::spawn_ddtune(args);
   std::mt19937_64 rng(std::random_device{}());
   const double delay = std::uniform_real_distribution<double>(0.0, max_delay_s)(rng);
   const auto t0 = std::chrono::steady_clock::now();
@@ -83,6 +71,7 @@ bool run_and_kill(const std::vector<std::string>& args, const fs::path& journal,
       ::kill(pid, SIGKILL);
       ::waitpid(pid, &status, 0);
       killed = WIFSIGNALED(status);
+      ddtune::test::wait_until_unlocked(journal.parent_path());
       break;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
@@ -95,10 +84,7 @@ bool run_and_kill(const std::vector<std::string>& args, const fs::path& journal,
 
 TEST_CASE("resume: tune killed with SIGKILL and resumed publishes the files of an uninterrupted run") {
   TempDir tmp("resume_tune");
-  const fs::path cfg = tmp.write("c.json", R"({"base": "paper", "tuning": {
-    "scenarios": [{"name": "line", "simulation": {"duration": 8, "dt": 0.002},
-                   "target": {"type": "line", "start": [0, 1], "speed": 0.5, "heading": 0},
-                   "terms": {"rms_error": 1, "control_effort": 0.01}}]}})");
+  const fs::path cfg = tmp.write("c.json", ddtune::test::kLineTuningConfig);
   const fs::path a = tmp.path / "a", b = tmp.path / "b";
   for (const std::string method : {"multistart", "LN_BOBYQA"}) {
     CAPTURE(method);

@@ -20,4 +20,10 @@ inline Config paper_config(nlohmann::json patch) {
 /// A file of the source tree (tests run from any directory).
 inline std::string source_path(const std::string& relative) { return std::string(DDTUNE_SOURCE_DIR) + "/" + relative; }
 
+/// The paper robot tuned on one 8 s line (the kill, resume and interrupt tests).
+inline constexpr const char* kLineTuningConfig = R"({"base": "paper", "tuning": {
+    "scenarios": [{"name": "line", "simulation": {"duration": 8, "dt": 0.002},
+                   "target": {"type": "line", "start": [0, 1], "speed": 0.5, "heading": 0},
+                   "terms": {"rms_error": 1, "control_effort": 0.01}}]}})";
+
 }  // namespace ddtune::test

@@ -3,14 +3,18 @@
 #pragma once
 
 #include <doctest/doctest.h>
+#include <fcntl.h>
+#include <sys/file.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 namespace ddtune::test {
 
@@ -68,6 +72,40 @@ inline RunResult run_ddtune(const TempDir& tmp, const std::string& env, const st
   return r;
 }
 inline RunResult run_ddtune(const TempDir& tmp, const std::string& args) { return run_ddtune(tmp, "", args); }
+
+/// Starts `ddtune args...` in a child process with stdout to /dev/null and
+/// stderr to `err`; returns its pid (for the kill and interrupt tests).
+inline pid_t spawn_ddtune(const std::vector<std::string>& args, const std::string& err = "/dev/null") {
+  const pid_t pid = ::fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    std::vector<char*> argv;
+    std::string exe = DDTUNE_EXE;
+    argv.push_back(exe.data());
+    std::vector<std::string> copy = args;
+    for (std::string& a : copy) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    if (!std::freopen("/dev/null", "w", stdout) || !std::freopen(err.c_str(), "w", stderr)) ::_exit(127);
+    ::execv(exe.c_str(), argv.data());
+    ::_exit(127);
+  }
+  return pid;
+}
+
+/// After killing a ddtune run: a run killed while it was starting gnuplot
+/// (tune, compare and simulate draw figures) can leave a child that holds the
+/// output folder's lock until it execs (the lock's descriptor is close-on-exec).
+/// Waits until the lock of `dir` is free, at most 2 s.
+inline void wait_until_unlocked(const fs::path& dir) {
+  for (int i = 0; i < 200; ++i) {
+    const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    if (fd < 0) return;  // no folder yet
+    const bool free = ::flock(fd, LOCK_EX | LOCK_NB) == 0;
+    ::close(fd);
+    if (free) return;
+    ::usleep(10000);
+  }
+}
 
 /// Number of files below `dir` (0 if it does not exist).
 inline int files_in(const fs::path& dir) {
