@@ -13,12 +13,14 @@
 #include "core/rollout.h"
 #include "experiments/commands.h"
 #include "experiments/config.h"
+#include "experiments/provenance.h"
+#include "experiments/tuning_config.h"
 
 namespace ddtune {
 namespace {
 
 Config bench_config(const std::string& path) {
-  if (!path.empty()) return load_config(path);
+  if (!path.empty()) return load_run_config(path);
   const nlohmann::json doc = {{"base", "paper"},
                               {"simulation", {{"dt", 0.001}, {"duration", 20.0}}},
                               {"target", {{"type", "stationary"}, {"position", {5.0, 5.0}}}}};
@@ -146,6 +148,7 @@ void register_bench(CLI::App& app, Commands& cmds) {
           j["inductive"] = rows_json(inductive, steps);
           j["inductive"]["substeps"] = substeps_per_step(ind);
         }
+        j["provenance"] = provenance("bench", &cfg);
         std::cout << j.dump(2) << "\n";
       } else {
         std::printf("scenario: %s (%ld steps per rollout)\n", name.c_str(), steps);

@@ -14,7 +14,12 @@ void register_commands(CLI::App& app, Commands& cmds) {
   register_rate_check(app, cmds);
   register_export(app, cmds);
   register_report(app, cmds);
+  register_schema(app, cmds);
   register_reproduce(app, cmds);
+}
+
+void add_quiet_flag(CLI::App* sub, bool& quiet) {
+  sub->add_flag("--quiet", quiet, "no progress lines on stderr (the summary at the end is still printed)");
 }
 
 void add_tuning_options(CLI::App* sub, TuneOverrides& o, bool method) {

@@ -21,7 +21,7 @@ StaircaseResult staircase_for(const Config& cfg, const TuningSetup& setup, Stair
 nlohmann::ordered_json staircase_to_json(const StaircaseResult& r, const TuningSetup& setup, const Gains& start);
 
 /// A tuned result's requirement check on the setup's problem, as the JSON keys
-/// `requirements` and `requirements_pass` (INTERFACE.md) set on `j`.
+/// `requirements` and `requirements_pass` (docs/INTERFACE.md) set on `j`.
 void add_requirements(nlohmann::ordered_json& j, const TuningSetup& setup, const Evaluation<double>& e);
 
 /// Runs the config's gains (named `start_label`: "start", or "paper" for the
@@ -30,6 +30,11 @@ void add_requirements(nlohmann::ordered_json& j, const TuningSetup& setup, const
 /// into `out`. Returns the comparison JSON.
 nlohmann::ordered_json run_comparison(const Config& cfg, const TuningSetup& setup, const std::filesystem::path& out,
                                       bool no_plots, const std::string& start_label);
+
+/// `tune`'s figure: responses/{start,tuned}_SCENARIO.csv and tuning_responses.png,
+/// the path under the start and the tuned gains on each scenario of `p`.
+void write_tune_figure(const Config& cfg, const TuningProblem& p, const Gains& start, const Gains& tuned,
+                       const std::filesystem::path& out);
 
 /// Writes staircase.json (and staircase.png unless no_plots) into `out`.
 nlohmann::ordered_json write_staircase(const Config& cfg, const TuningSetup& setup, const StaircaseOptions& o,

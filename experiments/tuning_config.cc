@@ -147,8 +147,7 @@ std::vector<std::string> feasibility_warnings(const TuningProblem& p, const Robo
 void apply_overrides(TuningSetup& setup, const TuneOverrides& o, const std::vector<std::string>* methods) {
   TunerOptions& opt = setup.options;
   if (o.method) {
-    const auto& m = tuner_methods();
-    if (std::find(m.begin(), m.end(), *o.method) == m.end())
+    if (!find_tuner_method(*o.method))
       throw ConfigError("--method", "unknown method \"" + *o.method + "\" (see ddtune tune --help)");
     opt.method = *o.method;
   }
@@ -175,7 +174,14 @@ void apply_overrides(TuningSetup& setup, const TuneOverrides& o, const std::vect
 }
 
 Config load_tuning_config(const std::filesystem::path& path) {
-  return tuning_config_from(read_json_file(path), path.parent_path());
+  return tuning_config_from(read_config_file(path), path.parent_path());
+}
+
+Config load_run_config(const std::filesystem::path& path) {
+  json doc = resolve_base(read_config_file(path), path.parent_path());
+  for (const char* section : {"controller", "simulation", "target"})
+    if (!doc.contains(section)) doc[section] = default_document().at(section);
+  return parse_config(doc);
 }
 
 Config tuning_config_from(json user, const std::filesystem::path& dir) {
@@ -286,7 +292,7 @@ TuningSetup parse_tuning(const Config& cfg) {
   setup.space = make_search_space(cfg.gains, free);
   GainScale scale_all = GainScale::kLog;
   if (t.has("scale")) {
-    scale_all = static_cast<GainScale>(1 + t.choice("scale", {"log", "linear"}, 0));
+    scale_all = static_cast<GainScale>(1 + t.choice("scale", enum_names<GainScale>(), 0));
   }
   for (FreeGain& g : setup.space.free) g.scale = scale_all;
   if (t.has("bounds")) {
@@ -301,7 +307,7 @@ TuningSetup parse_tuning(const Config& cfg) {
     }
     b.finish();
   }
-  if (auto e = validate(setup.space)) throw ConfigError(e->where, e->what);
+  if (auto e = validate(setup.space)) throw config_error(*e);
 
   // Tuner options.
   TunerOptions& opt = setup.options;
@@ -316,7 +322,7 @@ TuningSetup parse_tuning(const Config& cfg) {
     if (!m.is_array()) throw ConfigError("/tuning/methods", "must be an array of method names");
     for (std::size_t i = 0; i < m.size(); ++i) {
       const std::string where = "/tuning/methods/" + std::to_string(i);
-      if (!m[i].is_string() || std::find(methods.begin(), methods.end(), m[i].get<std::string>()) == methods.end())
+      if (!m[i].is_string() || !find_tuner_method(m[i].get<std::string>()))
         throw ConfigError(where, "must be a method name (see ddtune tune --help)");
       setup.methods.push_back(m[i].get<std::string>());
     }
