@@ -95,7 +95,7 @@ ordered_json run_controller_comparison(const Config& cfg, const TuningSetup& set
     r.space = r.law == own ? setup.space : make_search_space(law_default_gains(r.law), law_free_gains(r.law));
   }
   TunerOptions opt = setup.options;
-  opt.progress = nullptr;
+  opt.monitor = nullptr;
   const auto tuned = batch_map(runs.size(), [&](std::size_t k) { return tune(runs[k].problem, runs[k].space, opt); });
   for (std::size_t k = 0; k < runs.size(); ++k) {
     runs[k].tuned = tuned[k];

@@ -141,6 +141,7 @@ struct Context {
   PointObjectives f;
   std::vector<double> lower, upper;
   std::size_t nobj;
+  BatchObjectives fb;  ///< the whole population at once, when set
 };
 
 // The pagmo user-defined problem: fitness one by one, batch_fitness through batch_map.
@@ -152,10 +153,11 @@ struct Udp {
   pagmo::vector_double batch_fitness(const pagmo::vector_double& dvs) const {
     const std::size_t dim = ctx->lower.size();
     const std::size_t n = dvs.size() / dim;
-    const auto results = batch_map(n, [&](std::size_t i) {
-      return ctx->f(std::vector<double>(dvs.begin() + static_cast<long>(i * dim),
-                                        dvs.begin() + static_cast<long>((i + 1) * dim)));
-    });
+    std::vector<std::vector<double>> xs(n);
+    for (std::size_t i = 0; i < n; ++i)
+      xs[i].assign(dvs.begin() + static_cast<long>(i * dim), dvs.begin() + static_cast<long>((i + 1) * dim));
+    const std::vector<std::vector<double>> results =
+        ctx->fb ? ctx->fb(xs) : batch_map(n, [&](std::size_t i) { return ctx->f(xs[i]); });
     pagmo::vector_double out;
     out.reserve(n * ctx->nobj);
     for (const auto& r : results) out.insert(out.end(), r.begin(), r.end());
@@ -169,7 +171,8 @@ unsigned pagmo_seed(std::uint64_t s) { return static_cast<unsigned>(s ^ (s >> 32
 }  // namespace
 
 ParetoResult pareto_search(const PointObjectives& f, const std::vector<double>& lower,
-                           const std::vector<double>& upper, std::size_t nobj, const ParetoOptions& o) {
+                           const std::vector<double>& upper, std::size_t nobj, const ParetoOptions& o,
+                           const BatchObjectives& fb) {
   if (nobj < 2) throw std::invalid_argument("a Pareto search needs at least two objectives");
   if (std::find(pareto_algorithms().begin(), pareto_algorithms().end(), o.algorithm) == pareto_algorithms().end())
     throw std::invalid_argument("unknown algorithm " + o.algorithm);
@@ -180,7 +183,7 @@ ParetoResult pareto_search(const PointObjectives& f, const std::vector<double>& 
   if (!o.reference.empty() && o.reference.size() != nobj)
     throw std::invalid_argument("one reference value per objective");
 
-  auto ctx = std::make_shared<Context>(Context{f, lower, upper, nobj});
+  auto ctx = std::make_shared<Context>(Context{f, lower, upper, nobj, fb});
   pagmo::problem prob{Udp{ctx}};
   const pagmo::bfe bfe{pagmo::member_bfe{}};
   const unsigned seed = pagmo_seed(o.seed);
@@ -251,7 +254,16 @@ ParetoResult pareto_search(const TuningProblem& p, const SearchSpace& space, con
   const PointObjectives f = [&p, &space, &o](const std::vector<double>& x) {
     return pareto_objectives(p, o, evaluate(p, space.gains(x)));
   };
-  return pareto_search(f, space.lower(), space.upper(), o.objectives.size(), o);
+  // A population at once: its rollouts share SIMD lanes (evaluate_many), the
+  // same bits as f point by point.
+  const BatchObjectives fb = [&p, &space, &o](const std::vector<std::vector<double>>& xs) {
+    std::vector<Gains> gains;
+    for (const auto& x : xs) gains.push_back(space.gains(x));
+    std::vector<std::vector<double>> out;
+    for (const Evaluation<double>& e : evaluate_many(p, gains)) out.push_back(pareto_objectives(p, o, e));
+    return out;
+  };
+  return pareto_search(f, space.lower(), space.upper(), o.objectives.size(), o, fb);
 }
 
 }  // namespace ddtune

@@ -103,12 +103,17 @@ std::vector<double> pareto_objectives(const TuningProblem& p, const ParetoOption
 /// Objectives at search coordinates x; must be safe to call concurrently.
 using PointObjectives = std::function<std::vector<double>(const std::vector<double>& x)>;
 
+/// Objectives of many points at once (one population); for the tuning problem
+/// this is evaluate_many, which batches the rollouts into SIMD lanes.
+using BatchObjectives = std::function<std::vector<std::vector<double>>(const std::vector<std::vector<double>>& xs)>;
+
 /// The generic search over the box [lower, upper] with `nobj` objectives; each
-/// population is evaluated with batch_map. Throws std::invalid_argument for
-/// options pagmo refuses (checked first: a population that is not a multiple
-/// of 4, fewer than two objectives).
+/// population is evaluated with `fb` if given, else with f through batch_map.
+/// Throws std::invalid_argument for options pagmo refuses (checked first: a
+/// population that is not a multiple of 4, fewer than two objectives).
 ParetoResult pareto_search(const PointObjectives& f, const std::vector<double>& lower,
-                           const std::vector<double>& upper, std::size_t nobj, const ParetoOptions& o);
+                           const std::vector<double>& upper, std::size_t nobj, const ParetoOptions& o,
+                           const BatchObjectives& fb = {});
 
 /// The tuning problem's search: gains from `space`, objectives from `o`.
 ParetoResult pareto_search(const TuningProblem& p, const SearchSpace& space, const ParetoOptions& o);
