@@ -10,5 +10,5 @@ bin(x) = bw * floor(x / bw) + bw / 2
 set boxwidth bw
 set xlabel 'cost J'
 set ylabel 'samples'
-set title sprintf('Cost over %d robot-parameter samples (nominal %.4g)', STATS_records, 39.51286476973941)
+set title sprintf('Cost over %d robot-parameter samples (nominal %.4g)', STATS_records, 39.5160174923179)
 plot 'sensitivity_robustness.dat' using (bin($1)):(1.0) smooth frequency with boxes
