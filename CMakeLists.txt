@@ -78,7 +78,7 @@ target_compile_definitions(ddtune_core PUBLIC JSON_DIAGNOSTICS=1)
 
 # cost/: metrics to costs, constraints and residuals.
 add_library(ddtune_cost cost/problem.cc cost/requirements.cc cost/robot_problem.cc)
-target_link_libraries(ddtune_cost PUBLIC ddtune_core)
+target_link_libraries(ddtune_cost PUBLIC ddtune_core OpenMP::OpenMP_CXX)
 
 # tuner/: search spaces, NLopt and Ceres adapters, the staircase, comparisons.
 file(GLOB DDTUNE_TUNER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tuner/*.cc)

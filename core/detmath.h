@@ -135,15 +135,15 @@ DDTUNE_INLINE T atan2_value(const T& y, const T& x) {
   // den + num and 2 den + num below stay finite.
   const T scale = select(select(swap, ay, ax) > T(1e300), T(0.00390625), T(1.0));
   const T num = select(swap, ax, ay) * scale, den = select(swap, ay, ax) * scale;
-  const auto zero = (ax == T(0.0)) & (ay == T(0.0));
-  const auto inf = (ax == T(kInf)) & (ay == T(kInf));
+  const auto zero = mask_and(ax == T(0.0), ay == T(0.0));
+  const auto inf = mask_and(ax == T(kInf), ay == T(kInf));
   // atan(num / den) = a_j + atan(tt) around a_j = 0 (q = num/den < 7/16), atan(1/2)
   // (q < 11/16) or pi/4, with tt = (num - c den) / (den + c num) formed from num
   // and den directly, so one division serves.
-  const auto high = (num >= 0.6875 * den) & !zero, mid = (num >= 0.4375 * den) & !zero;
+  const auto high = mask_and(num >= 0.6875 * den, !zero), mid = mask_and(num >= 0.4375 * den, !zero);
   const T N = select(high, num - den, select(mid, 2.0 * num - den, num));
   const T D = select(high, num + den, select(mid, 2.0 * den + num, den));
-  const T tt = select(zero | inf, T(0.0), N / D);
+  const T tt = select(mask_or(zero, inf), T(0.0), N / D);
   const T ahi = select(high, T(kAtanHi1), select(mid, T(kAtanHi0), T(0.0)));
   const T alo = select(high, T(kAtanLo1), select(mid, T(kAtanLo0), T(0.0)));
   const T z = tt * tt;
@@ -153,7 +153,7 @@ DDTUNE_INLINE T atan2_value(const T& y, const T& x) {
   T a = ahi - ((tt * (s1 + s2) - alo) - tt);
   a = select(swap, kPio2Hi - (a - kPio2Lo), a);
   // x < 0 (or -0): pi - a; but on the y axis (x = -0, y != 0) the angle is +-pi/2 as for +0.
-  const auto left = signbit_of(x) & !((ax == T(0.0)) & (ay != T(0.0)));
+  const auto left = mask_and(signbit_of(x), !mask_and(ax == T(0.0), ay != T(0.0)));
   a = select(left, kPiHi - (a - kPiLo), a);
   return select(signbit_of(y), -a, a);
 }

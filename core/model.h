@@ -137,7 +137,7 @@ DDTUNE_INLINE TrackingErrors<T> tracking_errors(const PlantT<P>& p, const Target
   e.e_long_dot = tg.vx * c + tg.vy * s - v + omega * e.e_lat;
   const T e_lat_dot = -tg.vx * s + tg.vy * c - omega * e.e_long;
   // Heading gate: strict <, and always at e_r = 0 where atan2 has no direction.
-  const auto gate = (value_of(e.e_r) < p.opt.heading_gate_radius) | (value_of(er2) == 0.0);
+  const auto gate = mask_or(value_of(e.e_r) < p.opt.heading_gate_radius, value_of(er2) == 0.0);
   e.e_phi = choose(gate, []() DDTUNE_LAMBDA_INLINE { return T(0.0); },
                    [&]() DDTUNE_LAMBDA_INLINE { return det::atan2(e.e_lat, e.e_long); });
   e.e_phi_dot = select(gate, T(-omega), T((e.e_long * e_lat_dot - e.e_lat * e.e_long_dot) / er2));
@@ -149,7 +149,7 @@ template <typename T, typename P>
 DDTUNE_INLINE T integrator_rate(const PlantT<P>& p, const T& Err, const T& V_cmd, const T& V, const T& KI) {
   switch (p.opt.anti_windup) {
     case AntiWindup::kClamp:
-      return select((value_of(abs_of(V_cmd)) > p.Vmax) & (value_of(Err) * value_of(V_cmd) > 0.0), T(0.0), Err);
+      return select(mask_and(value_of(abs_of(V_cmd)) > p.Vmax, value_of(Err) * value_of(V_cmd) > 0.0), T(0.0), Err);
     case AntiWindup::kBackCalculation:
       return select(value_of(KI) == 0.0, Err, T(Err + p.opt.K_aw * (V - V_cmd) / KI));
     default:

@@ -53,7 +53,7 @@ DDTUNE_INLINE auto state_is_bad(const State<T>& X, const P& v_limit) {
   // 0 * x is 0 for a finite x and NaN otherwise: the sum is 0 exactly when all are finite.
   auto z = 0.0 * value_of(X[0]);
   for (int i = 1; i < kStateSize; ++i) z += 0.0 * value_of(X[i]);
-  return (z != 0.0) | (fabs_of(value_of(X[kV])) > v_limit);
+  return mask_or(z != 0.0, fabs_of(value_of(X[kV])) > v_limit);
 }
 
 /// cos and sin of a stage heading phi0 + d from (c0, s0) = (cos phi0, sin phi0):

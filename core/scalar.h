@@ -42,6 +42,10 @@ constexpr double value_of(const T& x) {
 // when the lanes of a Vd disagree). Both give every lane the bits that the
 // scalar code gives.
 
+/// a and b, a or b: bools for double and Jets, lane masks for Vd (core/simd.h).
+DDTUNE_INLINE bool mask_and(bool a, bool b) { return a && b; }
+DDTUNE_INLINE bool mask_or(bool a, bool b) { return a || b; }
+
 /// m ? a : b.
 template <typename T>
 DDTUNE_INLINE T select(bool m, const T& a, const T& b) {

@@ -80,6 +80,14 @@ DDTUNE_INLINE bool all(const M<W>& a) {
   return r != 0;
 }
 DDTUNE_INLINE bool any(bool a) { return a; }
+template <int W>
+DDTUNE_INLINE M<W> mask_and(const M<W>& a, const M<W>& b) {
+  return a & b;
+}
+template <int W>
+DDTUNE_INLINE M<W> mask_or(const M<W>& a, const M<W>& b) {
+  return a | b;
+}
 DDTUNE_INLINE bool all(bool a) { return a; }
 
 template <int W>

@@ -208,8 +208,9 @@ Evaluation<T> evaluate(const TuningProblem& p, const GainsT<T>& g) {
 
 /// evaluate<double>(p, g), with the scenarios that can share a batch (the robot
 /// samples of a robust problem) run as lanes of batched rollouts
-/// (core/batch_rollout.h): the same bits, serially. Many gain sets at once go
-/// through evaluate_many (tuner/batch.h), which also spreads them over threads.
+/// (core/batch_rollout.h) and the batches on OpenMP threads unless the caller
+/// is parallel already: the same bits. Many gain sets at once go through
+/// evaluate_many (tuner/batch.h).
 Evaluation<double> evaluate(const TuningProblem& p, const Gains& g);
 
 /// Number of constraint values evaluate() produces.

@@ -132,7 +132,9 @@ void check_lanes_equal_scalar(const Config& cfg) {
 }  // namespace
 
 TEST_CASE("every batch lane is the scalar rollout of its scenario and gains, bit for bit") {
-  for (const auto& [tname, target] : targets()) {
+  for (const auto& entry : targets()) {
+    const std::string& tname = entry.first;  // not a structured binding: clang 14 cannot capture those in CAPTURE
+    const json& target = entry.second;
     for (const bool inductive : {false, true}) {
       for (const char* mode : {"continuous", "sampled"}) {
         for (const char* aw : {"none", "clamp", "back_calculation"}) {
@@ -173,7 +175,9 @@ TEST_CASE("lane 6 diverges while the others finish; fewer jobs than lanes") {
 }
 
 TEST_CASE("every compiled ISA version gives the scalar metrics") {
-  for (const auto& [tname, target] : targets()) {
+  for (const auto& entry : targets()) {
+    const std::string& tname = entry.first;
+    const json& target = entry.second;
     CAPTURE(tname);
     const Config cfg = test::paper_config({{"target", target}, {"simulation", {{"duration", 2.0}}}});
     const LaneSet L = lanes_for(cfg);
