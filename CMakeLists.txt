@@ -71,7 +71,7 @@ add_library(ddtune_core
 target_include_directories(ddtune_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
                                               $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/ddtune>
                                               $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(ddtune_core PUBLIC Eigen3::Eigen)
+target_link_libraries(ddtune_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX)
 target_compile_features(ddtune_core PUBLIC cxx_std_20)
 # JSON_DIAGNOSTICS changes nlohmann's ABI: every user of the libraries needs it too.
 target_compile_definitions(ddtune_core PUBLIC JSON_DIAGNOSTICS=1)
@@ -118,6 +118,18 @@ target_link_libraries(ddtune_experiments PUBLIC ddtune_tuner nlohmann_json::nloh
 
 add_executable(ddtune experiments/main.cc)
 target_link_libraries(ddtune PRIVATE ddtune_experiments)
+
+# The distributed backend (tuner/mpi/): `mpirun -np N ddtune ...` spreads the
+# evaluation seam's chunks over ranks. Off by default; only the program links
+# MPI, the libraries and their installed package do not.
+option(DDTUNE_MPI "Build the MPI backend into the ddtune program (needs an MPI, e.g. Debian's libopenmpi-dev)" OFF)
+if(DDTUNE_MPI)
+  find_package(MPI REQUIRED COMPONENTS CXX)
+  add_library(ddtune_mpi STATIC tuner/mpi/mpi_runner.cc)
+  target_link_libraries(ddtune_mpi PUBLIC ddtune_tuner MPI::MPI_CXX OpenMP::OpenMP_CXX)
+  target_link_libraries(ddtune PRIVATE ddtune_mpi)
+  target_compile_definitions(ddtune PRIVATE DDTUNE_MPI=1)
+endif()
 target_compile_definitions(ddtune PRIVATE DDTUNE_VERSION="${PROJECT_VERSION}")
 target_link_libraries(ddtune PRIVATE CLI11::CLI11)
 
@@ -176,6 +188,11 @@ if(NOT DDTUNE_SANITIZE AND NOT DDTUNE_FUZZ)
            -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR} -DCXX=${CMAKE_CXX_COMPILER}
            -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/install/run.cmake)
   set_tests_properties(install PROPERTIES TIMEOUT 900)
+endif()
+# The MPI backend against one process, and a rank killed mid-run (tests/mpi/run.sh).
+if(DDTUNE_MPI)
+  add_test(NAME mpi COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/mpi/run.sh $<TARGET_FILE:ddtune>)
+  set_tests_properties(mpi PROPERTIES TIMEOUT 1200)
 endif()
 endif()
 

@@ -3,7 +3,10 @@
 #include <algorithm>
 #include <cstdlib>
 #include <cstring>
+#include <numeric>
 #include <optional>
+
+#include <omp.h>
 
 namespace ddtune {
 
@@ -172,6 +175,27 @@ void run_chunk(const std::vector<RolloutJob>& jobs, const std::vector<std::size_
     metrics[chunk[static_cast<std::size_t>(i)]] = m[i];
     status[chunk[static_cast<std::size_t>(i)]] = st[i];
   }
+}
+
+namespace {
+ChunkRunner* g_runner = nullptr;
+}  // namespace
+
+void set_chunk_runner(ChunkRunner* runner) { g_runner = runner; }
+ChunkRunner* chunk_runner() { return g_runner; }
+
+void run_chunk_range(const std::vector<RolloutJob>& jobs, const BatchPlan& plan, const std::size_t* chunk_ids,
+                     std::size_t count, Metrics* metrics, RolloutStatus* status) {
+  const long n = static_cast<long>(count);
+#pragma omp parallel for schedule(dynamic, 1) if (n > 1 && !omp_in_parallel())
+  for (long c = 0; c < n; ++c) run_chunk(jobs, plan[chunk_ids[c]], metrics, status);
+}
+
+void run_chunks(const std::vector<RolloutJob>& jobs, const BatchPlan& plan, Metrics* metrics, RolloutStatus* status) {
+  if (g_runner && !omp_in_parallel() && g_runner->run(jobs, plan, metrics, status)) return;
+  std::vector<std::size_t> ids(plan.size());
+  std::iota(ids.begin(), ids.end(), std::size_t{0});
+  run_chunk_range(jobs, plan, ids.data(), ids.size(), metrics, status);
 }
 
 }  // namespace ddtune

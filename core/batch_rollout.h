@@ -149,4 +149,50 @@ std::vector<std::vector<std::size_t>> plan_batches(const std::vector<RolloutJob>
 void run_chunk(const std::vector<RolloutJob>& jobs, const std::vector<std::size_t>& chunk, Metrics* metrics,
                RolloutStatus* status);
 
+/// A plan: chunks of job indices, as plan_batches makes them.
+using BatchPlan = std::vector<std::vector<std::size_t>>;
+
+/// Runs every chunk of `plan` (run_chunk), storing results by job index. The
+/// chunks write disjoint entries, so where they run does not change a bit: on
+/// the installed ChunkRunner if there is one and it takes the plan (the MPI
+/// backend of tuner/mpi/, which spreads chunks over ranks), else on OpenMP
+/// threads when the caller is not in a parallel region already (a tuner's one
+/// evaluation at a time; under batch_map, as in compare or multistart, the
+/// runs stay on their thread). Every evaluation seam ends here.
+void run_chunks(const std::vector<RolloutJob>& jobs, const BatchPlan& plan, Metrics* metrics, RolloutStatus* status);
+
+/// What a ChunkRunner has done (for `ddtune bench --mpi`).
+struct ChunkRunnerStats {
+  long plans = 0;               ///< plans it ran
+  long chunks_here = 0;         ///< chunks this process ran of them
+  long chunks_total = 0;        ///< chunks of those plans
+  double compute_seconds = 0;   ///< this process's time running its chunks
+  double exchange_seconds = 0;  ///< time spent sending plans and gathering results
+};
+
+/// A backend for run_chunks, such as tuner/mpi/'s: it runs plans elsewhere.
+class ChunkRunner {
+ public:
+  virtual ~ChunkRunner() = default;
+  /// Runs the whole plan and returns true, or returns false to decline (the
+  /// plan then runs here). Called only from outside OpenMP parallel regions.
+  virtual bool run(const std::vector<RolloutJob>& jobs, const BatchPlan& plan, Metrics* metrics,
+                   RolloutStatus* status) = 0;
+  /// Processes that share the work (this one included).
+  virtual int processes() const = 0;
+  /// Off: every plan is declined (bench compares against one process).
+  virtual void set_enabled(bool on) = 0;
+  virtual ChunkRunnerStats stats() const = 0;
+};
+/// Installs `runner` (nullptr: none); not owned. Not thread-safe: set it
+/// before any run.
+void set_chunk_runner(ChunkRunner* runner);
+/// The installed runner, or nullptr.
+ChunkRunner* chunk_runner();
+
+/// The chunks of `plan` with index c, c + stride, ... from `first`: what
+/// run_chunks does locally, exposed for backends that run a share of a plan.
+void run_chunk_range(const std::vector<RolloutJob>& jobs, const BatchPlan& plan, const std::size_t* chunk_ids,
+                     std::size_t count, Metrics* metrics, RolloutStatus* status);
+
 }  // namespace ddtune

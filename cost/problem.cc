@@ -2,7 +2,6 @@
 
 #include <array>
 #include <cstdio>
-#include <omp.h>
 #include <utility>
 
 namespace ddtune {
@@ -46,13 +45,8 @@ Evaluation<double> evaluate(const TuningProblem& p, const Gains& g) {
   for (const CostScenario& cs : p.scenarios) jobs.push_back({&cs.scenario, g});
   std::vector<Metrics> metrics(jobs.size());
   std::vector<RolloutStatus> status(jobs.size());
-  const auto chunks = plan_batches(jobs);
-  const long nc = static_cast<long>(chunks.size());
-  // Chunks write disjoint entries, so they may run on threads: here when the
-  // caller is not parallel already (a tuner's one evaluation at a time; under
-  // batch_map, as in compare or multistart, the runs stay on their thread).
-#pragma omp parallel for schedule(dynamic, 1) if (nc > 1 && !omp_in_parallel())
-  for (long c = 0; c < nc; ++c) run_chunk(jobs, chunks[static_cast<std::size_t>(c)], metrics.data(), status.data());
+  // On threads or ranks where the caller is not parallel already (run_chunks).
+  run_chunks(jobs, plan_batches(jobs), metrics.data(), status.data());
   return evaluation_from(p, std::move(metrics), std::move(status));
 }
 

@@ -112,6 +112,89 @@ void print_rows(const char* label, const BenchRows& r) {
               r.batch_all.ns_per_step());
 }
 
+/// `bench --mpi`: one plan of chunks (the batch lanes of perturbed gains)
+/// through run_chunks, first on this process alone, then over every rank of
+/// the installed ChunkRunner (tuner/mpi/), each repeated for `min_seconds`.
+struct MpiBench {
+  int ranks = 1, threads = 1;
+  long chunks = 0, rollouts = 0;
+  double local_seconds = 0, distributed_seconds = 0;  ///< per plan
+  double exchange_seconds = 0, compute_seconds = 0;   ///< rank 0's, per plan
+  double efficiency() const { return local_seconds / (ranks * distributed_seconds); }
+};
+
+MpiBench bench_mpi(const Scenario& sc, const Gains& g, double min_seconds) {
+  using clock = std::chrono::steady_clock;
+  ChunkRunner* runner = chunk_runner();
+  MpiBench b;
+  b.ranks = runner ? runner->processes() : 1;
+  b.threads = omp_get_max_threads();
+  const long lanes = batch_lanes();
+  b.chunks = 8L * b.ranks * b.threads;
+  std::vector<RolloutJob> jobs;
+  for (long k = 0; k < b.chunks * lanes; ++k) {
+    Gains gk = g;
+    gk.K1 *= 1.0 + 1e-3 * static_cast<double>(k % 97);
+    gk.KP_tau *= 1.0 + 1e-3 * static_cast<double>(k % 89);
+    jobs.push_back({&sc, gk});
+  }
+  b.rollouts = static_cast<long>(jobs.size());
+  const BatchPlan plan = plan_batches(jobs);
+  std::vector<Metrics> m(jobs.size());
+  std::vector<RolloutStatus> st(jobs.size());
+  auto time_plans = [&](bool distributed) {
+    if (runner) runner->set_enabled(distributed);
+    const ChunkRunnerStats before = runner ? runner->stats() : ChunkRunnerStats{};
+    long plans = 0;
+    const auto t0 = clock::now();
+    double elapsed = 0;
+    while (plans == 0 || elapsed < min_seconds) {
+      run_chunks(jobs, plan, m.data(), st.data());
+      ++plans;
+      elapsed = std::chrono::duration<double>(clock::now() - t0).count();
+    }
+    if (distributed && runner) {
+      const ChunkRunnerStats after = runner->stats();
+      b.exchange_seconds = (after.exchange_seconds - before.exchange_seconds) / static_cast<double>(plans);
+      b.compute_seconds = (after.compute_seconds - before.compute_seconds) / static_cast<double>(plans);
+    }
+    return elapsed / static_cast<double>(plans);
+  };
+  b.local_seconds = time_plans(false);
+  b.distributed_seconds = runner ? time_plans(true) : b.local_seconds;
+  if (runner) runner->set_enabled(true);
+  return b;
+}
+
+nlohmann::json to_json(const MpiBench& b) {
+  const double rps = static_cast<double>(b.rollouts) / b.distributed_seconds;
+  return {{"ranks", b.ranks},
+          {"threads_per_rank", b.threads},
+          {"chunks", b.chunks},
+          {"rollouts", b.rollouts},
+          {"one_rank_seconds", b.local_seconds},
+          {"seconds", b.distributed_seconds},
+          {"rollouts_per_second", rps},
+          {"rollouts_per_second_per_rank", rps / b.ranks},
+          {"parallel_efficiency", b.efficiency()},
+          {"rank0_compute_seconds", b.compute_seconds},
+          {"rank0_exchange_seconds", b.exchange_seconds}};
+}
+
+void print_mpi(const MpiBench& b) {
+  const double rps = static_cast<double>(b.rollouts) / b.distributed_seconds;
+  std::printf("mpi: %d rank(s) x %d thread(s), one plan of %ld chunks (%ld rollouts)\n", b.ranks, b.threads, b.chunks,
+              b.rollouts);
+  std::printf("  one rank:  %8.4f s per plan\n", b.local_seconds);
+  std::printf("  %2d ranks: %8.4f s per plan, %10.1f rollouts/s, %8.1f per rank, parallel efficiency %.3f\n",
+              b.ranks, b.distributed_seconds, rps, rps / b.ranks, b.efficiency());
+  if (b.ranks > 1)
+    std::printf("  rank 0: %.4f s computing its chunks, %.6f s sending the plan and gathering results\n",
+                b.compute_seconds, b.exchange_seconds);
+  else
+    std::printf("  (one process: run it as `mpirun -np N ddtune bench --mpi` with an MPI build)\n");
+}
+
 }  // namespace
 
 void register_bench(CLI::App& app, Commands& cmds) {
@@ -121,6 +204,7 @@ void register_bench(CLI::App& app, Commands& cmds) {
     double seconds = 2.0;
     std::string config;
     int threads = 0;
+    bool mpi = false;
   };
   auto o = std::make_shared<Opts>();
   sub->add_flag("--json", o->json, "print JSON instead of text");
@@ -128,9 +212,24 @@ void register_bench(CLI::App& app, Commands& cmds) {
   sub->add_option("--config", o->config, "benchmark this configuration instead of the paper's fixed-target run");
   sub->add_option("--threads", o->threads, "threads for the all-threads phase (default: OpenMP's maximum)")
       ->check(CLI::Range(0, 1024));
+  sub->add_flag("--mpi", o->mpi,
+                "measure the MPI backend instead: one plan of batches on rank 0 alone, then over every rank "
+                "(run as `mpirun -np N ddtune bench --mpi`)");
   sub->callback([&cmds, o] {
     cmds.run = [o] {
       const Config cfg = bench_config(o->config);
+      if (o->mpi) {
+        const MpiBench b = bench_mpi(cfg.scenario, cfg.gains, o->seconds);
+        if (o->json) {
+          nlohmann::json j = {{"scenario", o->config.empty() ? "paper fixed target, 20 s, dt 1 ms" : o->config},
+                              {"mpi", to_json(b)}};
+          j["provenance"] = provenance("bench", &cfg);
+          std::cout << j.dump(2) << "\n";
+        } else {
+          print_mpi(b);
+        }
+        return 0;
+      }
       const int threads = o->threads > 0 ? o->threads : omp_get_max_threads();
       const long steps = cfg.scenario.sim.steps();
       const BenchRows base = bench_rows(cfg.scenario, cfg.gains, threads, o->seconds);

@@ -161,7 +161,8 @@ ordered_json run_comparison(const Config& cfg, const TuningSetup& setup, const s
   std::vector<MethodSpec> specs;
   specs.push_back({start_label, [&cfg, &start_label](const TuningProblem& p, const SearchSpace&, const TunerOptions&) {
                      return evaluate_fixed(p, cfg.gains, start_label);
-                   }});
+                   },
+                   ""});
   specs.push_back({"staircase", [&cfg, &setup](const TuningProblem& p, const SearchSpace& s, const TunerOptions& o) {
                      // The same staircase as `ddtune staircase` (its default budget per step,
                      // about 190 evaluations on its own criteria); scored on the combined cost.
@@ -182,7 +183,8 @@ ordered_json run_comparison(const Config& cfg, const TuningSetup& setup, const s
                      }
                      (void)s;
                      return t;
-                   }});
+                   },
+                   ""});
   for (const std::string& m : setup.methods) specs.push_back(optimiser_method(m));
 
   const std::vector<CompareEntry> entries = compare_methods(setup.problem, setup.space, setup.options, specs);

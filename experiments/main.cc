@@ -11,6 +11,9 @@
 #include "experiments/config.h"
 #include "experiments/interrupt.h"
 #include "experiments/output.h"
+#ifdef DDTUNE_MPI
+#include "tuner/mpi/mpi_runner.h"
+#endif
 
 namespace {
 
@@ -21,6 +24,12 @@ constexpr int kExitFailure = 1;
 
 int main(int argc, char** argv) {
   using namespace ddtune;
+#ifdef DDTUNE_MPI
+  // Under mpirun: rank 0 runs the command, the other ranks serve its batches
+  // (tuner/mpi/mpi_runner.h). Without a launcher this does nothing.
+  mpi::Session mpi_session(argc, argv);
+  if (mpi_session.active() && mpi_session.rank() != 0) return mpi_session.serve();
+#endif
   CLI::App app{"ddtune: simulate a differential-drive robot under the Zangina et al. nonlinear PID controller,\n"
                "tune its six gains and report how the cost depends on them."};
   app.set_version_flag("--version", std::string("ddtune ") + DDTUNE_VERSION);

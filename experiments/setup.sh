@@ -12,6 +12,10 @@
 #                                        chromium for the test that opens `ddtune
 #                                        report`'s page in a headless browser. The
 #                                        ddtune program itself never needs a browser.
+#                                        Also Open MPI: the program is built with its
+#                                        MPI backend (-DDDTUNE_MPI=ON) for the CTest
+#                                        entry `mpi` (tests/mpi/run.sh); outside
+#                                        mpirun it behaves as the default build.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -25,7 +29,7 @@ esac
 [ "${DDTUNE_CI_EXTRA:-}" = ON ] && checks=ON
 
 packages=(cmake g++ make libeigen3-dev libnlopt-cxx-dev libceres-dev nlohmann-json3-dev doctest-dev libcli11-dev gnuplot-nox libpagmo-dev)
-[ "$checks" = ON ] && packages+=(clang libclang-rt-dev libomp-dev chromium)
+[ "$checks" = ON ] && packages+=(clang libclang-rt-dev libomp-dev chromium libopenmpi-dev openmpi-bin)
 missing=()
 for p in "${packages[@]}"; do
   dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
@@ -38,5 +42,5 @@ if ((${#missing[@]})); then
   DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
 
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DDDTUNE_CI_EXTRA="$checks" >/dev/null
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DDDTUNE_CI_EXTRA="$checks" -DDDTUNE_MPI="$checks" >/dev/null
 cmake --build build -j"$(nproc)"

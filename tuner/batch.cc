@@ -1,11 +1,17 @@
 #include "tuner/batch.h"
 
+#include <algorithm>
 #include <utility>
 
 #include "core/batch_rollout.h"
 #include "tuner/journal.h"
 
 namespace ddtune {
+
+namespace {
+/// Gain sets per journaled block (journaled_evaluate_many).
+constexpr std::size_t kJournalBlock = 512;
+}  // namespace
 
 std::vector<Evaluation<double>> evaluate_many(const std::vector<const TuningProblem*>& problems,
                                               const std::vector<Gains>& gains) {
@@ -15,14 +21,9 @@ std::vector<Evaluation<double>> evaluate_many(const std::vector<const TuningProb
     for (const CostScenario& cs : problems[i]->scenarios) jobs.push_back({&cs.scenario, gains[i]});
     first[i + 1] = jobs.size();
   }
-  const auto chunks = plan_batches(jobs);
   std::vector<Metrics> metrics(jobs.size());
   std::vector<RolloutStatus> status(jobs.size());
-  // Chunks write disjoint entries, so they run in any order on any thread.
-  batch_map(chunks.size(), [&](std::size_t c) {
-    run_chunk(jobs, chunks[c], metrics.data(), status.data());
-    return 0;
-  });
+  run_chunks(jobs, plan_batches(jobs), metrics.data(), status.data());
   std::vector<Evaluation<double>> out;
   out.reserve(gains.size());
   for (std::size_t i = 0; i < gains.size(); ++i) {
@@ -36,13 +37,9 @@ std::vector<Evaluation<double>> evaluate_many(const std::vector<const TuningProb
 std::vector<Metrics> simulate_many(const Scenario& sc, const std::vector<Gains>& gains) {
   std::vector<RolloutJob> jobs;
   for (const Gains& g : gains) jobs.push_back({&sc, g});
-  const auto chunks = plan_batches(jobs);
   std::vector<Metrics> metrics(jobs.size());
   std::vector<RolloutStatus> status(jobs.size());
-  batch_map(chunks.size(), [&](std::size_t c) {
-    run_chunk(jobs, chunks[c], metrics.data(), status.data());
-    return 0;
-  });
+  run_chunks(jobs, plan_batches(jobs), metrics.data(), status.data());
   return metrics;
 }
 
@@ -64,10 +61,17 @@ std::vector<Evaluation<double>> journaled_evaluate_many(const TuningProblem& p, 
       where.push_back(i);
     }
   }
-  std::vector<Evaluation<double>> fresh = evaluate_many(p, todo);
-  for (std::size_t k = 0; k < todo.size(); ++k) {
-    journal_insert_evaluation(fingerprint, todo[k], fresh[k]);
-    out[where[k]] = std::move(fresh[k]);
+  // In blocks, each recorded as soon as it is done, so that a run killed in a
+  // long batch (a Sobol stage, say) resumes from its last completed block. A
+  // gain set's evaluation does not depend on its neighbours: the same bits.
+  for (std::size_t a = 0; a < todo.size(); a += kJournalBlock) {
+    const std::size_t b = std::min(todo.size(), a + kJournalBlock);
+    std::vector<Evaluation<double>> fresh =
+        evaluate_many(p, std::vector<Gains>(todo.begin() + static_cast<long>(a), todo.begin() + static_cast<long>(b)));
+    for (std::size_t k = a; k < b; ++k) {
+      journal_insert_evaluation(fingerprint, todo[k], fresh[k - a]);
+      out[where[k]] = std::move(fresh[k - a]);
+    }
   }
   return out;
 }

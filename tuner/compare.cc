@@ -1,28 +1,44 @@
 #include "tuner/compare.h"
 
 #include <cmath>
+#include <omp.h>
 
 #include "tuner/batch.h"
 
 namespace ddtune {
 
+namespace {
+MethodRunner* g_method_runner = nullptr;
+}  // namespace
+
+void set_method_runner(MethodRunner* runner) { g_method_runner = runner; }
+
 MethodSpec optimiser_method(const std::string& name) {
-  return {name, [name](const TuningProblem& p, const SearchSpace& s, const TunerOptions& o) {
+  return {name,
+          [name](const TuningProblem& p, const SearchSpace& s, const TunerOptions& o) {
             TunerOptions mine = o;
             mine.method = name;
             mine.parallel = false;  // one thread per method; the methods run side by side
             return tune(p, s, mine);
-          }};
+          },
+          name};
 }
 
 std::vector<CompareEntry> compare_methods(const TuningProblem& problem, const SearchSpace& space,
                                           const TunerOptions& options, const std::vector<MethodSpec>& methods) {
-  std::vector<CompareEntry> out = batch_map(methods.size(), [&](std::size_t i) {
-    CompareEntry e;
-    e.summary = methods[i].job(problem, space, options);
-    e.summary.method = methods[i].name;
-    return e;
-  });
+  std::vector<CompareEntry> out(methods.size());
+  std::vector<TuneSummary> elsewhere;
+  if (g_method_runner && !omp_in_parallel() &&
+      g_method_runner->run(problem, space, options, methods, elsewhere)) {
+    for (std::size_t i = 0; i < methods.size(); ++i) out[i].summary = std::move(elsewhere[i]);
+  } else {
+    out = batch_map(methods.size(), [&](std::size_t i) {
+      CompareEntry e;
+      e.summary = methods[i].job(problem, space, options);
+      return e;
+    });
+  }
+  for (std::size_t i = 0; i < methods.size(); ++i) out[i].summary.method = methods[i].name;
   double best = INFINITY;
   for (const CompareEntry& e : out) best = std::min(best, e.summary.merit);
   const double threshold = best + 0.01 * std::abs(best);

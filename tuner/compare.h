@@ -28,7 +28,23 @@ using MethodJob = std::function<TuneSummary(const TuningProblem&, const SearchSp
 struct MethodSpec {
   std::string name;
   MethodJob job;
+  /// For optimiser_method(name): the tuner method it runs. A job that is just
+  /// tune() with that method can run in another process (MethodRunner).
+  std::string optimiser;
 };
+
+/// A backend that runs a comparison's methods elsewhere, such as tuner/mpi/'s,
+/// which hands the optimiser methods to MPI ranks. run() fills out[i] with
+/// what methods[i].job would return (wall times aside) and returns true, or
+/// returns false to decline (the methods then run here, on threads).
+class MethodRunner {
+ public:
+  virtual ~MethodRunner() = default;
+  virtual bool run(const TuningProblem& problem, const SearchSpace& space, const TunerOptions& options,
+                   const std::vector<MethodSpec>& methods, std::vector<TuneSummary>& out) = 0;
+};
+/// Installs `runner` (nullptr: none); not owned. Set it before any run.
+void set_method_runner(MethodRunner* runner);
 
 /// Runs every method, then scores the race.
 std::vector<CompareEntry> compare_methods(const TuningProblem& problem, const SearchSpace& space,

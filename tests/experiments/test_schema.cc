@@ -155,6 +155,15 @@ TEST_CASE("schema: simulate, tune, compare, staircase and bench outputs validate
   const json b = json::parse(bench.out);
   check_valid("bench.schema.json", b);
   check_provenance(b, "bench", false);
+
+  // Without mpirun: one rank, the plan run twice on this process.
+  const RunResult bm = run_ddtune(tmp, "bench --mpi --json --seconds 0.05 --config " + c);
+  REQUIRE(bm.status == 0);
+  const json m = json::parse(bm.out);
+  check_valid("bench_mpi.schema.json", m);
+  check_provenance(m, "bench", false);
+  CHECK(m.at("mpi").at("ranks") == 1);
+  CHECK(m.at("mpi").at("rollouts") == m.at("mpi").at("chunks").get<long>() * batch_lanes());
 }
 
 TEST_CASE("schema: a ddtune output given as a configuration says what to pass instead") {

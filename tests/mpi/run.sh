@@ -1,0 +1,125 @@
+#!/usr/bin/env bash
+# CTest entry `mpi` (registered only in a -DDDTUNE_MPI=ON build; README,
+# "Past one machine: MPI"). Checks the distributed backend of tuner/mpi/:
+#  1. `mpirun -np 1` and `-np 2` (1 and 2 OpenMP threads per rank) write
+#     byte-identical JSON to the one-process run for sensitivity (Sobol, Morris,
+#     Monte Carlo), robust tuning, compare and pareto (the last three without
+#     their measured wall times);
+#  2. a worker rank killed in the middle of a run makes the job fail and leaves
+#     no output published; `--resume` then finishes it with the same bytes as an
+#     uninterrupted run.
+# Usage: run.sh DDTUNE_EXE
+set -euo pipefail
+exe=$1
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+
+# Open MPI as root needs both variables; in containers without ptrace the
+# shared-memory transport must not use cross-memory attach.
+export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+export OMPI_MCA_btl_vader_single_copy_mechanism=none
+export OMPI_MCA_rmaps_base_oversubscribe=1
+mpi() {  # mpi NP THREADS ddtune-args...
+  local np=$1 threads=$2
+  shift 2
+  OMP_NUM_THREADS=$threads mpirun -np "$np" --oversubscribe --bind-to none -x OMP_NUM_THREADS "$exe" "$@"
+}
+fail() { echo "mpi test: FAIL: $*" >&2; exit 1; }
+same() {  # same REF OTHER: byte-identical files
+  cmp -s "$1" "$2" || { diff <(head -c 4000 "$1") <(head -c 4000 "$2") | head -20 >&2; fail "$2 differs from $1"; }
+}
+# Without the keys whose names contain "wall" (measured wall times, which no
+# two runs share; docs/INTERFACE.md), byte for byte.
+unwalled() {
+  python3 -c 'import json, sys
+def strip(v):
+    if isinstance(v, dict): return {k: strip(x) for k, x in v.items() if "wall" not in k}
+    if isinstance(v, list): return [strip(x) for x in v]
+    return v
+print(json.dumps(strip(json.load(open(sys.argv[1]))), indent=1))' "$1" >"$1.unwalled"
+}
+same_unwalled() {
+  unwalled "$1"
+  unwalled "$2"
+  same "$1.unwalled" "$2.unwalled"
+}
+
+cat >"$work/sens.json" <<'JSON'
+{"base": "paper",
+ "sensitivity": {"samples": 24, "sweep": {"points": 5},
+                 "sobol": {"base_samples": 64, "bootstrap": 20, "scenario": "fixed_target"},
+                 "morris": {"trajectories": 4}}}
+JSON
+cat >"$work/robot.json" <<'JSON'
+{"base": "paper", "sensitivity": {"samples": 16},
+ "tuning": {"methods": ["LN_BOBYQA", "LN_SBPLX", "GN_CRS2_LM", "GN_ISRES", "ceres"]}}
+JSON
+
+run_all() {  # run_all NAME ddtune-args... (the output folder is appended)
+  local name=$1
+  shift
+  OMP_NUM_THREADS=2 "$exe" "$@" --quiet --no-plots --out "$work/$name.ref" >"$work/$name.ref.log" 2>&1 ||
+    { cat "$work/$name.ref.log" >&2; fail "$name: the one-process run failed"; }
+  for cfg in "1 1" "2 1" "2 2"; do
+    read -r np threads <<<"$cfg"
+    mpi "$np" "$threads" "$@" --quiet --no-plots --out "$work/$name.np$np.t$threads" >"$work/$name.log" 2>&1 ||
+      { cat "$work/$name.log" >&2; fail "$name: mpirun -np $np ($threads threads) failed"; }
+  done
+}
+
+echo "mpi test: sensitivity"
+run_all sens sensitivity "$work/sens.json"
+for v in np1.t1 np2.t1 np2.t2; do same "$work/sens.ref/sensitivity.json" "$work/sens.$v/sensitivity.json"; done
+
+echo "mpi test: tune --robust"
+run_all robust tune "$work/robot.json" --robust --robust-samples 16 --method LN_BOBYQA --budget 30 --seed 3
+for v in np1.t1 np2.t1 np2.t2; do
+  same_unwalled "$work/robust.ref/tuning.json" "$work/robust.$v/tuning.json"
+  same "$work/robust.ref/tuned_config.json" "$work/robust.$v/tuned_config.json"
+done
+
+echo "mpi test: compare"
+run_all cmp compare "$work/robot.json" --budget 30 --seed 2
+for v in np1.t1 np2.t1 np2.t2; do same_unwalled "$work/cmp.ref/comparison.json" "$work/cmp.$v/comparison.json"; done
+
+echo "mpi test: pareto"
+OMP_NUM_THREADS=2 "$exe" pareto "$work/robot.json" --population 16 --generations 3 --seed 4 --no-single --no-plots \
+  --out "$work/par.ref" >"$work/par.log" 2>&1 || { cat "$work/par.log" >&2; fail "pareto: the one-process run failed"; }
+mpi 2 1 pareto "$work/robot.json" --population 16 --generations 3 --seed 4 --no-single --no-plots \
+  --out "$work/par.np2" >"$work/par.log" 2>&1 || { cat "$work/par.log" >&2; fail "pareto: mpirun -np 2 failed"; }
+same_unwalled "$work/par.ref/pareto.json" "$work/par.np2/pareto.json"
+
+echo "mpi test: a worker killed mid-run"
+cat >"$work/big.json" <<'JSON'
+{"base": "paper",
+ "sensitivity": {"samples": 24, "sweep": {"points": 5},
+                 "sobol": {"base_samples": 2048, "bootstrap": 0, "scenario": "fixed_target"},
+                 "morris": {"trajectories": 4}}}
+JSON
+mkdir -p "$work/killed"
+set +e
+mpi 2 1 sensitivity "$work/big.json" --quiet --no-plots --out "$work/killed" >"$work/killed.log" 2>&1 &
+launcher=$!
+victim=""
+for _ in $(seq 1 300); do  # the rank-1 ddtune process, once it exists
+  for p in $(pgrep -x ddtune); do
+    if tr '\0' '\n' <"/proc/$p/environ" 2>/dev/null | grep -qx 'OMPI_COMM_WORLD_RANK=1'; then victim=$p; fi
+  done
+  [ -n "$victim" ] && break
+  sleep 0.1
+done
+[ -n "$victim" ] || fail "no rank-1 process appeared"
+sleep 4  # into the Sobol stage (about 35 s on one core)
+kill -9 "$victim" || fail "rank 1 had already ended: $(cat "$work/killed.log")"
+wait "$launcher"
+status=$?
+set -e
+[ "$status" -ne 0 ] || fail "the job whose rank 1 was killed exited 0"
+[ ! -e "$work/killed/sensitivity.json" ] || fail "a killed job published sensitivity.json"
+[ -s "$work/killed/.ddtune-journal" ] || fail "the killed job left no journal to resume"
+echo "mpi test: killed job exited $status, nothing published, $(wc -l <"$work/killed/.ddtune-journal") journal lines; resuming"
+mpi 2 1 sensitivity "$work/big.json" --quiet --no-plots --resume --out "$work/killed" >"$work/resumed.log" 2>&1 ||
+  { cat "$work/resumed.log" >&2; fail "the resumed run failed"; }
+OMP_NUM_THREADS=2 "$exe" sensitivity "$work/big.json" --quiet --no-plots --out "$work/big.ref" >/dev/null 2>&1
+same "$work/big.ref/sensitivity.json" "$work/killed/sensitivity.json"
+echo "mpi test: passed"
