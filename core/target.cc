@@ -1,5 +1,7 @@
 #include "core/target.h"
 
+#include "core/target_fields.h"
+
 #include <algorithm>
 #include <cmath>
 
@@ -76,6 +78,80 @@ std::vector<Vec2> zigzag_waypoints(const ZigzagSpec& spec) {
     pts.push_back({p[0] + len * det::cos(heading), p[1] + len * det::sin(heading)});
   }
   return pts;
+}
+
+// ---------------------------------------------------------------- the tables
+// docs/CONFIG.md's target table and the target part of docs/config.schema.json
+// are generated from these lines (`ddtune schema --write docs`).
+
+using namespace fields;
+
+template <>
+const FieldTable<StationaryTarget>& field_table<StationaryTarget>() {
+  using T = StationaryTarget;
+  static const FieldTable<T> t = {{{"target"}, {point<&T::position>("position", "m", kRequired, "the fixed target point")}}};
+  return t;
+}
+
+template <>
+const FieldTable<LineTarget>& field_table<LineTarget>() {
+  using T = LineTarget;
+  static const FieldTable<T> t = {{{"target"},
+      {point<&T::start>("start", "m", kOptional, "position at t = 0"),
+       number<&T::speed>("speed", "m/s", Range::kNonNegative, kRequired, "s"),
+       number<&T::heading>("heading", "rad", Range::kFinite, kOptional, "direction theta of travel")}}};
+  return t;
+}
+
+template <>
+const FieldTable<CircleTarget>& field_table<CircleTarget>() {
+  using T = CircleTarget;
+  static const FieldTable<T> t = {{{"target"},
+      {point<&T::center>("center", "m", kRequired, "the circle's centre"),
+       number<&T::radius>("radius", "m", Range::kPositive, kRequired, "rho"),
+       number<&T::rate>("rate", "rad/s", Range::kFinite, kRequired, "Omega; negative = clockwise"),
+       number<&T::phase>("phase", "rad", Range::kFinite, kOptional, "a0, angle at t = 0")}}};
+  return t;
+}
+
+template <>
+const FieldTable<SineTarget>& field_table<SineTarget>() {
+  using T = SineTarget;
+  static const FieldTable<T> t = {{{"target"},
+      {number<&T::x_speed>("x_speed", "m/s", Range::kFinite, kOptional, "s_x: x_T = x0 + s_x t"),
+       number<&T::amplitude>("amplitude", "m", Range::kFinite, kRequired, "A: y_T = y0 + A sin(w t + psi)"),
+       number<&T::omega>("omega", "rad/s", Range::kFinite, kRequired, "w"),
+       number<&T::phase>("phase", "rad", Range::kFinite, kOptional, "psi"),
+       number<&T::x0>("x0", "m", Range::kFinite, kOptional, "x_T at t = 0"),
+       number<&T::y0>("y0", "m", Range::kFinite, kOptional, "the sine's centre line")}}};
+  return t;
+}
+
+template <>
+const FieldTable<PolylineSpec>& field_table<PolylineSpec>() {
+  using T = PolylineSpec;
+  static const FieldTable<T> t = {{{"target"},
+      {points<&T::waypoints>("waypoints", "m", kRequired,
+                             "the path; the target starts at the first point and stops at the last"),
+       number<&T::speed>("speed", "m/s", Range::kNonNegative, kRequired, "constant speed along the segments")}}};
+  return t;
+}
+
+template <>
+const FieldTable<ZigzagSpec>& field_table<ZigzagSpec>() {
+  using T = ZigzagSpec;
+  static const FieldTable<T> t = {{{"target"},
+      {seed<&T::seed>("seed", kRequired, "the generator's seed; a seed gives the same path on every platform"),
+       integer<&T::segments>("segments", 1, 100000, "number of line sections", kRequired),
+       interval<&T::segment_length>("segment_length", "m", Range::kPositive, kRequired,
+                                    "section lengths, drawn uniformly"),
+       interval<&T::turn>("turn", "rad", Range::kNonNegative, kRequired,
+                          "magnitude of the heading change at each vertex, drawn uniformly, alternating sign", M_PI,
+                          "pi"),
+       number<&T::speed>("speed", "m/s", Range::kNonNegative, kRequired, "constant speed along the path"),
+       point<&T::start>("start", "m", kOptional, "first waypoint"),
+       number<&T::heading>("heading", "rad", Range::kFinite, kOptional, "direction of the first section")}}};
+  return t;
 }
 
 }  // namespace ddtune

@@ -1,9 +1,11 @@
 #include "experiments/config.h"
 
 #include "core/controllers.h"
+#include "core/target_fields.h"
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 namespace ddtune {
 
@@ -21,85 +23,50 @@ std::string type_name(const json& v) {
 }
 
 
-Vec2 vec2(const StrictObject& o, const std::string& key) {
-  const std::vector<double> v = o.numbers(key, 2, 2);
-  return {v[0], v[1]};
+// The flat numbers (x0, y0, x1, y1, ...) of a list field at o[key]: a pair of
+// numbers, or (kPoints) an array of such pairs.
+std::vector<double> read_list(const StrictObject& o, const std::string& key, FieldKind kind) {
+  if (kind != FieldKind::kPoints) return o.numbers(key, 2, 2);
+  const json& wp = o.raw(key);
+  if (!wp.is_array() || wp.empty()) throw ConfigError(o.pointer(key), "must be a non-empty array of [x, y] points");
+  std::vector<double> out;
+  for (std::size_t i = 0; i < wp.size(); ++i) {
+    const std::string where = o.pointer(key) + "/" + std::to_string(i);
+    if (!(wp[i].is_array() && wp[i].size() == 2 && wp[i][0].is_number() && wp[i][1].is_number()))
+      throw ConfigError(where, "must be an [x, y] pair of numbers");
+    const double x = wp[i][0].get<double>(), y = wp[i][1].get<double>();
+    if (!(std::isfinite(x) && std::isfinite(y))) throw ConfigError(where, "must be finite");
+    out.insert(out.end(), {x, y});
+  }
+  return out;
 }
 
-Vec2 vec2(const StrictObject& o, const std::string& key, Vec2 fallback) {
-  return o.has(key) ? vec2(o, key) : fallback;
+std::uint64_t read_seed(const StrictObject& o, const std::string& key) {
+  const json& seed = o.raw(key);
+  if (!(seed.is_number_unsigned() || (seed.is_number_integer() && seed.get<long long>() >= 0)))
+    throw ConfigError(o.pointer(key), "must be a non-negative integer");
+  return seed.get<std::uint64_t>();
 }
 
-void require(bool ok, const std::string& where, const std::string& what) {
-  if (!ok) throw ConfigError(where, what);
+// The target of type `type`'s parameters at `o`, validated by its table.
+template <typename S>
+Target read_target(const StrictObject& o) {
+  S spec;
+  read_fields(o, spec);
+  if (auto e = validate_fields(spec)) throw config_error(*e);
+  return make_target(spec);
 }
 
 Target parse_target(const StrictObject& o, std::string& type) {
-  static const std::vector<std::string> kTypes = {"stationary", "line", "circle", "sine", "polyline", "zigzag"};
-  type = kTypes[static_cast<std::size_t>(o.choice("type", kTypes, -1))];
-  Target target;
-  if (type == "stationary") {
-    target = StationaryTarget{vec2(o, "position")};
-  } else if (type == "line") {
-    LineTarget t;
-    t.start = vec2(o, "start", {0, 0});
-    t.speed = o.number("speed");
-    t.heading = o.number("heading", 0.0);
-    target = t;
-  } else if (type == "circle") {
-    CircleTarget t;
-    t.center = vec2(o, "center");
-    t.radius = o.number("radius");
-    require(t.radius > 0, o.pointer("radius"), "must be > 0");
-    t.rate = o.number("rate");
-    t.phase = o.number("phase", 0.0);
-    target = t;
-  } else if (type == "sine") {
-    SineTarget t;
-    t.x_speed = o.number("x_speed", 1.0);
-    t.amplitude = o.number("amplitude");
-    t.omega = o.number("omega");
-    t.phase = o.number("phase", 0.0);
-    t.x0 = o.number("x0", 0.0);
-    t.y0 = o.number("y0", 0.0);
-    target = t;
-  } else if (type == "polyline") {
-    const json& wp = o.raw("waypoints");
-    require(wp.is_array() && !wp.empty(), o.pointer("waypoints"), "must be a non-empty array of [x, y] points");
-    std::vector<Vec2> pts;
-    for (std::size_t i = 0; i < wp.size(); ++i) {
-      const std::string where = o.pointer("waypoints") + "/" + std::to_string(i);
-      require(wp[i].is_array() && wp[i].size() == 2 && wp[i][0].is_number() && wp[i][1].is_number(), where,
-              "must be an [x, y] pair of numbers");
-      const double x = wp[i][0].get<double>(), y = wp[i][1].get<double>();
-      require(std::isfinite(x) && std::isfinite(y), where, "must be finite");
-      pts.push_back({x, y});
-    }
-    const double speed = o.number("speed");
-    require(speed >= 0, o.pointer("speed"), "must be >= 0");
-    target = PolylineTarget(std::move(pts), speed);
-  } else {  // zigzag
-    ZigzagSpec z;
-    const json& seed = o.raw("seed");
-    require(seed.is_number_unsigned() || (seed.is_number_integer() && seed.get<long long>() >= 0), o.pointer("seed"),
-            "must be a non-negative integer");
-    z.seed = seed.get<std::uint64_t>();
-    z.segments = static_cast<int>(o.integer("segments", -1, 1, 100000));
-    z.segment_length = vec2(o, "segment_length");
-    require(z.segment_length[0] > 0 && z.segment_length[0] <= z.segment_length[1], o.pointer("segment_length"),
-            "must be [min, max] with 0 < min <= max");
-    z.turn = vec2(o, "turn");
-    require(z.turn[0] >= 0 && z.turn[0] <= z.turn[1] && z.turn[1] <= M_PI, o.pointer("turn"),
-            "must be [min, max] with 0 <= min <= max <= pi");
-    z.speed = o.number("speed");
-    require(z.speed >= 0, o.pointer("speed"), "must be >= 0");
-    z.start = vec2(o, "start", {0, 0});
-    z.heading = o.number("heading", 0.0);
-    target = PolylineTarget(zigzag_waypoints(z), z.speed);
-  }
-  if (type == "line") require(std::get<LineTarget>(target).speed >= 0, o.pointer("speed"), "must be >= 0");
+  const std::vector<std::string> types = target_type_names();
+  type = types[static_cast<std::size_t>(o.choice("type", types, -1))];
+  std::optional<Target> target;
+  for_each_target_type([&](const auto& t) {
+    using S = typename std::decay_t<decltype(t)>::Spec;
+    if (type == t.name) target = read_target<S>(o);
+  });
   o.finish();
-  return target;
+  return *target;
 }
 
 }  // namespace
@@ -120,6 +87,14 @@ void read_fields(const StrictObject& o, S& s) {
     if (json_pointer(g.path) != o.pointer()) continue;
     for (const Field<S>& f : g.fields) {
       const std::string key = f.name;
+      if (f.is_list()) {
+        if (f.required || o.has(key)) f.set_list(s, read_list(o, key, f.kind));
+        continue;
+      }
+      if (f.kind == FieldKind::kSeed) {
+        if (f.required || o.has(key)) f.set_seed(s, read_seed(o, key));
+        continue;
+      }
       const double current = f.stored() ? f.get(s) : 1.0;
       double x = current;
       switch (f.kind) {
@@ -129,6 +104,7 @@ void read_fields(const StrictObject& o, S& s) {
           break;
         case FieldKind::kBoolean: x = o.boolean(key, current != 0) ? 1 : 0; break;
         case FieldKind::kChoice: x = 1 + o.choice(key, f.choices(), f.required ? -1 : static_cast<int>(current) - 1); break;
+        default: break;  // list and seed kinds: above
       }
       if (f.stored()) f.set(s, x);
       else if (auto what = field_value_error(f, x)) throw ConfigError(o.pointer(key), *what);
@@ -142,6 +118,12 @@ template void read_fields(const StrictObject&, Gains&);
 template void read_fields(const StrictObject&, ControllerOptions&);
 template void read_fields(const StrictObject&, InitialState&);
 template void read_fields(const StrictObject&, SimOptions&);
+template void read_fields(const StrictObject&, StationaryTarget&);
+template void read_fields(const StrictObject&, LineTarget&);
+template void read_fields(const StrictObject&, CircleTarget&);
+template void read_fields(const StrictObject&, SineTarget&);
+template void read_fields(const StrictObject&, PolylineSpec&);
+template void read_fields(const StrictObject&, ZigzagSpec&);
 
 // ---------------------------------------------------------------- StrictObject
 

@@ -3,6 +3,7 @@
 #include <stdexcept>
 
 #include "core/params.h"
+#include "core/target_fields.h"
 #include "cost/metric_table.h"
 #include "experiments/output.h"
 
@@ -15,6 +16,16 @@ namespace {
 std::string with_unit(const std::string& doc, const char* unit) {
   const std::string u = unit;
   return u.empty() || u == "-" ? doc : doc + " [" + u + "]";
+}
+
+ordered_json point() {
+  return {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 2}, {"maxItems", 2}};
+}
+
+ordered_json flat_to_json(const std::vector<double>& v) {
+  ordered_json a = ordered_json::array();
+  for (double x : v) a.push_back(x);
+  return a;
 }
 
 template <typename S>
@@ -45,6 +56,18 @@ ordered_json field_schema(const Field<S>& f) {
       j["default"] = names.at(static_cast<std::size_t>(f.default_value()) - 1);
       break;
     }
+    case FieldKind::kPoint:
+    case FieldKind::kInterval:
+      j = point();
+      if (f.kind == FieldKind::kInterval) doc += " Must be " + interval_rule(f) + ".";
+      if (!f.required) j["default"] = flat_to_json(f.default_list());
+      break;
+    case FieldKind::kPoints:
+      j = {{"type", "array"}, {"minItems", 1}, {"items", point()}};
+      break;
+    case FieldKind::kSeed:
+      j = {{"type", "integer"}, {"minimum", 0}};
+      break;
   }
   j["description"] = doc;
   return j;
@@ -63,57 +86,25 @@ ordered_json object_schema(const std::string& description) {
           {"properties", ordered_json::object()}};
 }
 
-ordered_json point() {
-  return {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 2}, {"maxItems", 2}};
-}
-
-// The target section: one object per type (its parameters are not yet in a
-// field table; experiments/config.cc parse_target is the reference).
+// The target section: one object per type, from the target tables (core/target_fields.h).
 ordered_json target_schema() {
-  auto num = [](const char* doc) { return ordered_json{{"type", "number"}, {"description", doc}}; };
-  auto pt = [](const char* doc) {
-    ordered_json p = point();
-    p["description"] = doc;
-    return p;
-  };
-  auto variant = [](const char* type, ordered_json props, std::vector<std::string> required) {
-    props["type"] = {{"const", type}};
-    required.insert(required.begin(), "type");
-    return ordered_json{{"type", "object"}, {"additionalProperties", false}, {"properties", props}, {"required", required}};
-  };
-  ordered_json polyline_points = {{"type", "array"}, {"minItems", 1}, {"items", point()},
-                                  {"description", "the path [m]; the target starts at the first point, stops at the last"}};
-  ordered_json one_of = ordered_json::array({
-      variant("stationary", {{"position", pt("the fixed target point [m]")}}, {"position"}),
-      variant("line", {{"start", pt("position at t = 0 [m], default [0, 0]")},
-                       {"speed", {{"type", "number"}, {"minimum", 0}, {"description", "s [m/s]"}}},
-                       {"heading", num("direction of travel [rad], default 0")}},
-              {"speed"}),
-      variant("circle", {{"center", pt("[m]")},
-                         {"radius", {{"type", "number"}, {"exclusiveMinimum", 0}, {"description", "rho [m]"}}},
-                         {"rate", num("Omega [rad/s], negative = clockwise")},
-                         {"phase", num("angle at t = 0 [rad], default 0")}},
-              {"center", "radius", "rate"}),
-      variant("sine", {{"x_speed", num("s_x [m/s], default 1")}, {"amplitude", num("A [m]")},
-                       {"omega", num("w [rad/s]")}, {"phase", num("psi [rad], default 0")},
-                       {"x0", num("[m], default 0")}, {"y0", num("[m], default 0")}},
-              {"amplitude", "omega"}),
-      variant("polyline", {{"waypoints", polyline_points},
-                           {"speed", {{"type", "number"}, {"minimum", 0}, {"description", "[m/s]"}}}},
-              {"waypoints", "speed"}),
-      variant("zigzag",
-              {{"seed", {{"type", "integer"}, {"minimum", 0}, {"description", "the generator's seed"}}},
-               {"segments", {{"type", "integer"}, {"minimum", 1}, {"maximum", 100000}}},
-               {"segment_length", pt("[min, max], 0 < min <= max [m]")},
-               {"turn", pt("[min, max], 0 <= min <= max <= pi [rad]")},
-               {"speed", {{"type", "number"}, {"minimum", 0}, {"description", "[m/s]"}}},
-               {"start", pt("first waypoint [m], default [0, 0]")},
-               {"heading", num("direction of the first section [rad], default 0")}},
-              {"seed", "segments", "segment_length", "turn", "speed"}),
+  ordered_json one_of = ordered_json::array();
+  for_each_target_type([&](const auto& t) {
+    using S = typename std::decay_t<decltype(t)>::Spec;
+    ordered_json v = {{"type", "object"}, {"description", std::string(t.name) + ": " + t.doc},
+                      {"additionalProperties", false}, {"properties", {{"type", {{"const", t.name}}}}}};
+    std::vector<std::string> required = {"type"};
+    for (const FieldGroup<S>& g : field_table<S>())
+      for (const Field<S>& f : g.fields) {
+        v["properties"][f.name] = field_schema(f);
+        if (f.required) required.emplace_back(f.name);
+      }
+    v["required"] = required;
+    one_of.push_back(v);
   });
   return {{"type", "object"},
           {"description", "what the robot follows (docs/CONFIG.md, target); `type` selects the parameters"},
-          {"properties", {{"type", {{"enum", {"stationary", "line", "circle", "sine", "polyline", "zigzag"}}}}}},
+          {"properties", {{"type", {{"enum", target_type_names()}}}}},
           {"required", {"type"}},
           {"oneOf", one_of}};
 }
@@ -129,12 +120,18 @@ ordered_json document_schema(const char* title, const char* description) {
 
 std::string cell_default(double x) { return "`" + format_double(x) + "`"; }
 
+// The rows of the fields of S standing at `path`; `prefix` opens each row
+// (the target table's type column), `first_prefix` the first one.
 template <typename S>
-std::string md_rows(const std::vector<std::string>& path) {
+std::string md_rows(const std::vector<std::string>& path, const std::string& first_prefix = "",
+                    const std::string& other_prefix = "") {
   std::string out;
+  bool first = true;
   for (const FieldGroup<S>& g : field_table<S>()) {
     if (g.path != path) continue;
     for (const Field<S>& f : g.fields) {
+      const std::string prefix = first ? first_prefix : other_prefix;
+      first = false;
       std::string unit = f.unit, def, range;
       switch (f.kind) {
         case FieldKind::kNumber:
@@ -157,14 +154,38 @@ std::string md_rows(const std::vector<std::string>& path) {
           for (const auto& n : names) range += (range.empty() ? "`\"" : ", `\"") + n + "\"`";
           break;
         }
+        case FieldKind::kPoint:
+        case FieldKind::kInterval: {
+          const std::vector<double> d = f.default_list();
+          def = f.required ? "required" : "`[" + format_double(d.at(0)) + ", " + format_double(d.at(1)) + "]`";
+          range = f.kind == FieldKind::kPoint ? "[x, y]" : interval_rule(f);
+          break;
+        }
+        case FieldKind::kPoints:
+          def = "required";
+          range = "a non-empty array of [x, y]";
+          break;
+        case FieldKind::kSeed:
+          def = f.required ? "required" : "`" + std::to_string(f.get_seed(S{})) + "`";
+          range = "integer in [0, 2^64 - 1]";
+          break;
       }
-      out += "| `" + std::string(f.name) + "` | " + unit + " | " + def + " | " + range + " | " + f.doc + " |\n";
+      out += prefix + "| `" + std::string(f.name) + "` | " + unit + " | " + def + " | " + range + " | " + f.doc + " |\n";
     }
   }
   return out;
 }
 
 const char* const kMdHeader = "| key | unit | default | range | meaning |\n|---|---|---|---|---|\n";
+
+std::string target_md() {
+  std::string out = "| `type` | key | unit | default | range | meaning |\n|---|---|---|---|---|---|\n";
+  for_each_target_type([&](const auto& t) {
+    using S = typename std::decay_t<decltype(t)>::Spec;
+    out += md_rows<S>({"target"}, "| `\"" + std::string(t.name) + "\"` ", "| ");
+  });
+  return out;
+}
 
 }  // namespace
 
@@ -245,6 +266,7 @@ std::vector<std::pair<std::string, std::string>> config_md_blocks() {
       {"simulation", kMdHeader + md_rows<SimOptions>({"simulation"}) +
                          "| `initial_state` | object | all 0 | see below | the robot's pose and velocity at t = 0 |\n"},
       {"initial_state", kMdHeader + md_rows<InitialState>({"simulation", "initial_state"})},
+      {"target", target_md()},
       {"metrics", kMdHeader + md_rows<SimOptions>({"metrics"})},
   };
 }

@@ -1,4 +1,4 @@
-// Documents derived from the field tables (core/fields.h) and the metric table
+// Documents derived from the field tables (core/fields.h, core/target_fields.h) and the metric table
 // (cost/metric_table.h): docs/config.schema.json, docs/metrics.schema.json and
 // the field tables of docs/CONFIG.md. `ddtune schema --write docs` rewrites
 // them; tests/experiments/test_schema.cc fails when the committed files differ
@@ -27,7 +27,7 @@ nlohmann::ordered_json provenance_schema();
 nlohmann::ordered_json metrics_schema();
 
 /// The generated Markdown tables of docs/CONFIG.md, by block name ("robot",
-/// "motor", "controller", "simulation", "initial_state", "metrics").
+/// "motor", "controller", "simulation", "initial_state", "target", "metrics").
 std::vector<std::pair<std::string, std::string>> config_md_blocks();
 
 /// `text` (docs/CONFIG.md) with each block between "<!-- generated: NAME -->"
