@@ -5,6 +5,7 @@
 
 #include "core/rollout.h"
 #include "experiments/output.h"
+#include "experiments/provenance.h"
 #include "tuner/batch.h"
 
 namespace ddtune {
@@ -99,6 +100,7 @@ nlohmann::ordered_json calibrate_to_paper(const Config& cfg) {
            format_double(stall_torque) +
            " N m with Table 1's values, ten times the paper's 8 N m. 8 N m would need about 1.2 V at t = 0, or a "
            "torque without the gear ratio (K_t i = 1.5 N m at stall): the printed torque cannot be matched by gains."}};
+  out["provenance"] = provenance("calibration", &cfg);  // a grid and Nelder-Mead: no random numbers
   return out;
 }
 

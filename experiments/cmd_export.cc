@@ -13,6 +13,7 @@
 #include "experiments/commands.h"
 #include "experiments/output.h"
 #include "experiments/output_set.h"
+#include "experiments/provenance.h"
 #include "experiments/rate_check.h"
 #include "experiments/reports.h"
 #include "experiments/sensitivity_report.h"
@@ -167,8 +168,9 @@ int run_export(const Opts& o) {
   report["at_rate"] = rate_point_to_json(*at, setup.problem);
   report["rate_check"] = rate_check_to_json(rc, setup.problem, g);
   report["warnings"] = warnings;
+  report["provenance"] = provenance("export_report", &cfg);
   out.write("export_report.json", report.dump(2) + "\n");
-  write_rate_check(o.out, rc, setup.problem, g, o.no_plots);
+  write_rate_check(o.out, rc, setup.problem, g, cfg, o.no_plots);
   out.commit();
 
   std::fprintf(stderr, "export: at %g Hz: cost %.6g, requirements %s, peak command %.4g V, saturated %.1f %%\n", rate,

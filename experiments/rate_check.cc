@@ -7,6 +7,7 @@
 #include "core/rollout.h"
 #include "experiments/figures.h"
 #include "experiments/output.h"
+#include "experiments/provenance.h"
 #include "experiments/reports.h"
 
 namespace ddtune {
@@ -145,8 +146,10 @@ ordered_json rate_check_to_json(const RateCheck& r, const TuningProblem& p, cons
 }
 
 void write_rate_check(const std::filesystem::path& dir, const RateCheck& r, const TuningProblem& p, const Gains& g,
-                      bool no_plots) {
-  write_file_atomic(dir / "rate_check.json", rate_check_to_json(r, p, g).dump(2) + "\n");
+                      const Config& cfg, bool no_plots) {
+  ordered_json j = rate_check_to_json(r, p, g);
+  j["provenance"] = provenance("rate_check", &cfg);
+  write_file_atomic(dir / "rate_check.json", j.dump(2) + "\n");
   // Rates in increasing order, for the figure.
   std::vector<const RatePoint*> asc;
   for (const RatePoint& x : r.rates) asc.push_back(&x);

@@ -46,10 +46,11 @@ RateCheck rate_check(const TuningSetup& setup, const Gains& g, const std::vector
 nlohmann::ordered_json rate_point_to_json(const RatePoint& r, const TuningProblem& p);
 /// rate_check.json (docs/DEPLOY.md).
 nlohmann::ordered_json rate_check_to_json(const RateCheck& r, const TuningProblem& p, const Gains& g);
-/// Writes rate_check.json, rate_check.csv and (unless no_plots, and when
-/// gnuplot runs) rate_check.png / .gp into `dir`.
+/// Writes rate_check.json (with the provenance of `cfg`, the configuration
+/// checked), rate_check.csv and (unless no_plots, and when gnuplot runs)
+/// rate_check.png / .gp into `dir`.
 void write_rate_check(const std::filesystem::path& dir, const RateCheck& r, const TuningProblem& p, const Gains& g,
-                      bool no_plots);
+                      const Config& cfg, bool no_plots);
 /// The largest saturation fraction over the point's scenarios.
 double worst_saturation(const RatePoint& r);
 

@@ -12,6 +12,7 @@
 #include "experiments/controller_compare.h"
 #include "experiments/config.h"
 #include "experiments/output_set.h"
+#include "experiments/provenance.h"
 #include "experiments/reports.h"
 #include "experiments/sensitivity_report.h"
 #include "experiments/tuning_config.h"
@@ -156,7 +157,23 @@ ordered_json integrator_init_check(const StageProgress& progress, std::string& t
   return out;
 }
 
+// paper_experiments.json and the three experiments' folders.
+void write_paper_experiments(const ReproduceOptions& o, const StageProgress& progress, std::string& table_paper,
+                             std::string& table_init) {
+  ordered_json summary;
+  summary["paper_experiments"] = paper_experiments(o, progress, table_paper);
+  summary["integrator_init_check"] = integrator_init_check(progress, table_init);
+  // Three configurations (each written whole under its experiment), no random numbers.
+  summary["provenance"] = provenance("paper_experiments", nullptr);
+  write_file_atomic(std::filesystem::path(o.out) / "paper_experiments.json", summary.dump(2) + "\n");
+}
+
 }  // namespace
+
+void write_paper_experiments(const ReproduceOptions& o) {
+  std::string table_paper, table_init;
+  write_paper_experiments(o, StageProgress(o.quiet), table_paper, table_init);
+}
 
 int run_reproduce(const ReproduceOptions& o) {
   const StageProgress progress(o.quiet);
@@ -165,10 +182,7 @@ int run_reproduce(const ReproduceOptions& o) {
   if (!o.no_plots && !gnuplot_available()) progress("gnuplot not found: figures are skipped");
 
   std::string table_paper, table_init;
-  ordered_json summary;
-  summary["paper_experiments"] = paper_experiments(o, progress, table_paper);
-  summary["integrator_init_check"] = integrator_init_check(progress, table_init);
-  write_file_atomic(out / "paper_experiments.json", summary.dump(2) + "\n");
+  write_paper_experiments(o, progress, table_paper, table_init);
 
   // Calibration of KP_tau, KI_tau against the paper's reported fixed-target run.
   progress("calibration: fitting KP_tau, KI_tau to the paper's fixed-target report (2 x 625 runs + Nelder-Mead)");
