@@ -5,14 +5,18 @@
 // output validates against its schema in docs/ and carries its provenance.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
 
 #include "core/params.h"
+#include "core/target_fields.h"
 #include "cost/problem.h"
 #include "experiments/config.h"
+#include "experiments/calibration.h"
 #include "experiments/config_schema.h"
+#include "experiments/reproduce.h"
 #include "experiments/tuning_config.h"
 #include "tests/support/fixtures.h"
 #include "tests/support/process.h"
@@ -27,23 +31,25 @@ namespace {
 
 fs::path docs() { return fs::path(DDTUNE_SOURCE_DIR) / "docs"; }
 
-std::vector<std::string> schema_errors(const std::string& schema_file, const json& doc) {
-  const SchemaValidator v(json::parse(slurp(docs() / schema_file)));
+std::vector<std::string> schema_errors(const std::string& schema_file, const json& doc, bool listed_keys_only = false) {
+  const SchemaValidator v(json::parse(slurp(docs() / schema_file)), listed_keys_only);
   return v.validate(doc);
 }
 
+// Valid, and (outputs) every key the writer emits is listed in the schema.
 void check_valid(const std::string& schema_file, const json& doc) {
-  const auto errors = schema_errors(schema_file, doc);
+  const auto errors = schema_errors(schema_file, doc, schema_file != "config.schema.json");
   INFO(schema_file << ":\n" << joined_errors(errors));
   CHECK(errors.empty());
 }
 
-void check_provenance(const json& doc, const std::string& output, bool with_seed) {
+void check_provenance(const json& doc, const std::string& output, bool with_seed, bool with_config = true) {
   REQUIRE(doc.contains("provenance"));
   const json& p = doc.at("provenance");
   CHECK(p.at("output") == output);
   CHECK(p.at("ddtune_version").get<std::string>().size() > 0);
-  CHECK(p.at("config_hash").get<std::string>().rfind("fnv1a64:", 0) == 0);
+  if (with_config) CHECK(p.at("config_hash").get<std::string>().rfind("fnv1a64:", 0) == 0);
+  else CHECK(p.at("config_hash").is_null());
   CHECK(p.at("seed").is_null() == !with_seed);
 }
 
@@ -78,7 +84,8 @@ TEST_CASE("schema: the generated docs are the committed ones (regenerate: ddtune
 
 TEST_CASE("schema: every output schema holds the same provenance object") {
   const json expected = json::parse(provenance_schema().dump());
-  for (const char* f : {"tuning", "comparison", "staircase", "bench"}) {
+  for (const char* f : {"tuning", "comparison", "staircase", "bench", "rate_check", "export_report",
+                        "paper_experiments", "calibration"}) {
     CAPTURE(f);
     const json s = json::parse(slurp(docs() / (std::string(f) + ".schema.json")));
     CHECK(s.at("$defs").at("provenance") == expected);
@@ -100,6 +107,43 @@ TEST_CASE("schema: every field of the tables is in the schema, and defaults are 
   CHECK(ctl.at("anti_windup").at("enum") == json({"none", "clamp", "back_calculation"}));
   CHECK(ctl.at("integrator_init").at("default") == "zero");
   for (const auto& name : metric_names()) CHECK(json::parse(metrics_schema().dump()).at("properties").contains(name));
+}
+
+TEST_CASE("schema: the target section comes from the target tables") {
+  const json s = json::parse(config_schema().dump());
+  const json& target = s.at("properties").at("target");
+  CHECK(target.at("properties").at("type").at("enum") == json(target_type_names()));
+  std::size_t n = 0;
+  for_each_target_type([&](const auto& t) {
+    using S = typename std::decay_t<decltype(t)>::Spec;
+    const json& v = target.at("oneOf").at(n++);
+    CHECK(v.at("properties").at("type").at("const") == t.name);
+    CHECK(v.at("properties").size() == field_table<S>()[0].fields.size() + 1);
+    for (const Field<S>& f : field_table<S>()[0].fields) {
+      const json& req = v.at("required");
+      CHECK((std::find(req.begin(), req.end(), f.name) != req.end()) == f.required);
+    }
+  });
+  CHECK(n == 6);
+  const json& line = target.at("oneOf").at(1).at("properties");
+  CHECK(line.at("start").at("default") == json({0.0, 0.0}));
+  CHECK(line.at("speed").at("minimum") == 0);
+  CHECK(target.at("oneOf").at(3).at("properties").at("x_speed").at("default") == SineTarget{}.x_speed);
+  // The schema refuses what the parser refuses, and takes what it takes.
+  const json circle = {{"type", "circle"}, {"center", {0, 0}}, {"radius", 1}, {"rate", -0.5}};
+  CHECK(schema_errors("config.schema.json", {{"target", circle}}).empty());
+  json bad = circle;
+  bad["radius"] = 0;
+  CHECK_FALSE(schema_errors("config.schema.json", {{"target", bad}}).empty());
+  bad = circle;
+  bad.erase("rate");
+  CHECK_FALSE(schema_errors("config.schema.json", {{"target", bad}}).empty());
+  // The interval rule, written once, in the parser's message and the schema's description.
+  const Field<ZigzagSpec>* turn = find_field<ZigzagSpec>("turn");
+  REQUIRE(turn != nullptr);
+  CHECK(interval_rule(*turn) == "[min, max] with 0 <= min <= max <= pi");
+  CHECK(target.at("oneOf").at(5).at("properties").at("turn").at("description").get<std::string>().find(
+            interval_rule(*turn)) != std::string::npos);
 }
 
 TEST_CASE("schema: the bundled profiles and test robots validate against docs/config.schema.json") {
@@ -155,6 +199,55 @@ TEST_CASE("schema: simulate, tune, compare, staircase and bench outputs validate
   const json b = json::parse(bench.out);
   check_valid("bench.schema.json", b);
   check_provenance(b, "bench", false);
+}
+
+TEST_CASE("schema: rate-check and export outputs validate and carry provenance") {
+  TempDir tmp("schema_rate_export");
+  const fs::path cfg = tmp.write("c.json", quick_doc().dump());
+  const std::string c = quoted(cfg);
+  const RunResult rc = run_ddtune(tmp, "rate-check " + c + " --rates 100,50 --no-plots --out " + quoted(tmp.path / "rc"));
+  INFO(rc.err);
+  REQUIRE(rc.status == 0);
+  const json rate_check = json::parse(slurp(tmp.path / "rc" / "rate_check.json"));
+  check_valid("rate_check.schema.json", rate_check);
+  check_provenance(rate_check, "rate_check", false);
+
+  const RunResult ex = run_ddtune(tmp, "export " + c + " --rate 50 --rates 100,50 --no-plots --date 2026-01-02 --out " +
+                                           quoted(tmp.path / "ex"));
+  INFO(ex.err);
+  REQUIRE(ex.status == 0);
+  const json report = json::parse(slurp(tmp.path / "ex" / "export_report.json"));
+  check_valid("export_report.schema.json", report);
+  check_provenance(report, "export_report", false);
+  const json ex_rate_check = json::parse(slurp(tmp.path / "ex" / "rate_check.json"));
+  check_valid("rate_check.schema.json", ex_rate_check);
+  // The same configuration, the same hash.
+  CHECK(report.at("provenance").at("config_hash") == rate_check.at("provenance").at("config_hash"));
+  // A key the writer adds without listing it in the schema fails the test.
+  json extra = report;
+  extra["at_rate"]["unlisted"] = 1;
+  CHECK_FALSE(schema_errors("export_report.schema.json", extra).empty());
+}
+
+TEST_CASE("schema: reproduce's paper_experiments.json and calibration.json validate and carry provenance") {
+  TempDir tmp("schema_reproduce");
+  ReproduceOptions o;
+  o.out = tmp.path.string();
+  o.no_plots = true;
+  o.quiet = true;
+  write_paper_experiments(o);
+  const json paper = json::parse(slurp(tmp.path / "paper_experiments.json"));
+  check_valid("paper_experiments.schema.json", paper);
+  check_provenance(paper, "paper_experiments", false, false);  // three configurations, each written whole
+  CHECK(paper.at("paper_experiments").size() == 3);
+
+  const Config fixed = parse_config(resolve_base(json{{"base", "paper/fixed_target"}}, "."));
+  const json cal = json::parse(calibrate_to_paper(fixed).dump());
+  check_valid("calibration.schema.json", cal);
+  check_provenance(cal, "calibration", false);
+  json extra = cal;
+  extra["zero"]["unlisted"] = 1;
+  CHECK_FALSE(schema_errors("calibration.schema.json", extra).empty());
 }
 
 TEST_CASE("schema: a ddtune output given as a configuration says what to pass instead") {

@@ -26,7 +26,12 @@ using nlohmann::json;
 /// Appends one message per violation, prefixed with the JSON pointer.
 class SchemaValidator {
  public:
-  explicit SchemaValidator(json root) : root_(std::move(root)) {}
+  /// `listed_keys_only`: an object schema with `properties` and neither
+  /// `additionalProperties` nor `patternProperties` takes no other key (as if
+  /// additionalProperties were false), so an output key missing from a
+  /// hand-maintained schema is an error.
+  explicit SchemaValidator(json root, bool listed_keys_only = false)
+      : root_(std::move(root)), listed_keys_only_(listed_keys_only) {}
 
   std::vector<std::string> validate(const json& v) const {
     std::vector<std::string> errors;
@@ -115,6 +120,8 @@ class SchemaValidator {
               check(p.value(), it.value(), child, err);
             }
         if (!matched && s.contains("additionalProperties")) check(s["additionalProperties"], it.value(), child, err);
+        else if (!matched && listed_keys_only_ && s.contains("properties") && !s.contains("patternProperties"))
+          err.push_back(child + ": key not listed in the schema");
       }
     }
     if (v.is_array()) {
@@ -128,6 +135,7 @@ class SchemaValidator {
   }
 
   json root_;
+  bool listed_keys_only_ = false;
 };
 
 /// The first errors, one a line, for a test's message.

@@ -178,7 +178,7 @@ TEST_CASE("sensitivity: real output validates against the schema") {
 
   const json schema = json::parse(read_text(fs::path(DDTUNE_SOURCE_DIR) / "docs" / "sensitivity.schema.json"));
   CHECK(schema.at("$schema") == "https://json-schema.org/draft/2020-12/schema");
-  const SchemaValidator validator(schema);
+  const SchemaValidator validator(schema, /*listed_keys_only=*/true);  // every key written is in the schema
   const auto errors = validator.validate(out);
   INFO(joined(errors));
   CHECK(errors.empty());
