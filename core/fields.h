@@ -84,8 +84,9 @@ struct FieldGroup {
 template <typename S>
 using FieldTable = std::vector<FieldGroup<S>>;
 
-/// The table of S; specialised (defined in core/params.cc) for RobotParams,
-/// MotorParams, Gains, ControllerOptions, InitialState and SimOptions.
+/// The table of S; specialised for RobotParams, MotorParams, Gains,
+/// ControllerOptions, InitialState and SimOptions (core/params.cc) and for the
+/// target types' parameter structs (core/target_fields.h, core/target.cc).
 template <typename S>
 const FieldTable<S>& field_table();
 
