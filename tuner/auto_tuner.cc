@@ -4,6 +4,8 @@
 #include <cmath>
 
 #include "core/limits.h"
+#include "tuner/batch.h"
+#include "tuner/journal.h"
 #include "tuner/sensitivity.h"
 #include "tuner/staircase.h"
 
@@ -33,6 +35,72 @@ void place(FreeGain* f, double scale, double lo, double hi) {
 nlohmann::json history_json(const TuneSummary& s) {
   return {{"method", s.method}, {"evaluations", s.evaluations}, {"merit", s.merit}, {"cost", s.cost},
           {"max_constraint_violation", s.max_violation}, {"details", s.details}};
+}
+
+double max_violation_of(const std::vector<double>& g) {
+  double s = 0;
+  for (double v : g) s = std::max(s, v);
+  return s;
+}
+
+// Steps 4 and 5 on problem p: the global multistart with 70 % of o.budget, then
+// the polish from its best point with the rest. details gets "global" and
+// "polish"; local_optima holds the polished point, then the multistart's.
+TuneSummary global_and_polish(const TuningProblem& p, const SearchSpace& space, const TunerOptions& o,
+                              nlohmann::json& details) {
+  // 4. Global: many short local searches (a 6 x 6 scan of KP_tau and K1 as
+  // starts was tried and found feasible gains less often than uniform starts).
+  TunerOptions g = o;
+  g.method = "multistart";
+  g.budget = std::max(1L, o.budget * 7 / 10);
+  g.starts = std::clamp(g.budget / kEvaluationsPerStart, 2L, 64L);
+  const TuneSummary global = tune(p, space, g);
+
+  // 5. Polish from the best point with what is left.
+  TunerOptions l = o;
+  l.method = "LN_BOBYQA";
+  l.budget = std::max(0L, o.budget - global.evaluations);
+  l.initial_step = 0.02;  // decades
+  l.xtol_rel = 1e-8;
+  TuneSummary best = global;
+  TuneSummary polish;
+  const bool stopped = o.monitor && o.monitor->stopped();
+  if (!stopped && l.budget >= minimum_budget("LN_BOBYQA", space.dim())) {
+    SearchSpace from = space;
+    from.start = global.gains;
+    polish = tune(p, from, l);
+    for (const HistoryPoint& h : polish.history)
+      if (h.best_merit < best.history.back().best_merit || !(best.max_violation <= 0))
+        best.history.push_back({global.evaluations + h.evaluations, h.best_merit, h.wall_s + global.wall_time_s});
+    if (better_point(polish.merit, polish.max_violation, global.merit, global.max_violation)) {
+      best.gains = polish.gains;
+      best.evaluation = polish.evaluation;
+      best.cost = polish.cost;
+      best.merit = polish.merit;
+      best.max_violation = polish.max_violation;
+      best.evaluations_to_best = global.evaluations + polish.evaluations_to_best;
+      best.wall_to_best_s = global.wall_time_s + polish.wall_to_best_s;
+    }
+    best.evaluations = global.evaluations + polish.evaluations;
+  }
+  best.local_optima.clear();
+  best.local_optima.push_back(best.gains);
+  for (const Gains& x : global.local_optima)
+    if (!(x == best.gains)) best.local_optima.push_back(x);
+  details["global"] = history_json(global);
+  if (!polish.method.empty()) details["polish"] = history_json(polish);
+  return best;
+}
+
+// Step 6: standard errors and identifiability of the tuned gains.
+void add_identifiability(const TuningProblem& p, const SearchSpace& space, const Gains& g, nlohmann::json& details) {
+  const LocalSensitivity ls = local_sensitivity(p, space, g);
+  details["identifiability"] = {{"gains", ls.fit_gains},
+                                {"standard_error_log10", ls.standard_error_log10},
+                                {"relative_standard_error", ls.relative_standard_error},
+                                {"eigenvalues", ls.eigenvalues},
+                                {"condition_number", ls.condition_number},
+                                {"warnings", ls.warnings}};
 }
 
 }  // namespace
@@ -81,68 +149,174 @@ SearchSpace auto_space(const TuningProblem& p, const SearchSpace& given, nlohman
   return s;
 }
 
-TuneSummary run_auto(const TuningProblem& p, const SearchSpace& given, const TunerOptions& o) {
-  nlohmann::json details;
-  const SearchSpace space = auto_space(p, given, &details);
+std::optional<TuningProblem> quasi_static_surrogate(const TuningProblem& p, nlohmann::json* details) {
+  TuningProblem q = p;
+  double tau_e = 0, tau_m = INFINITY, dt = INFINITY;
+  bool any = false;
+  for (CostScenario& cs : q.scenarios) {
+    Scenario& sc = cs.scenario;
+    if (!sc.motor.inductance) continue;
+    any = true;
+    tau_e = std::max(tau_e, sc.motor.L_a / sc.motor.R_a);
+    tau_m = std::min(tau_m, robot_limits(sc.robot, sc.motor).tau_m);
+    dt = std::min(dt, sc.sim.dt);
+    sc.motor.inductance = false;
+    sc.sim.electrical_substeps = 0;  // one RK4 step per dt
+  }
+  if (!any) return std::nullopt;
+  if (details)
+    *details = {{"model", "quasi-static motor (L_a -> 0)"},
+                {"tau_e", tau_e},
+                {"tau_m", tau_m},
+                {"tau_e_over_tau_m", tau_e / tau_m},
+                {"tau_e_over_dt", tau_e / dt}};
+  return q;
+}
+
+TuneSummary refine(const TuningProblem& p, const SearchSpace& space, const std::vector<Gains>& candidates,
+                   const TunerOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
+  const auto since = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+  std::vector<Gains> c;
+  for (const Gains& g : candidates) {
+    if (static_cast<long>(c.size()) >= kRefineCandidates) break;
+    if (std::find(c.begin(), c.end(), g) == c.end()) c.push_back(g);
+  }
+  if (c.empty()) c.push_back(space.start);
+  // All candidates at once: lanes of batches (tuner/batch.h), the same bits as one by one.
+  const std::vector<Evaluation<double>> e = journaled_evaluate_many(p, problem_fingerprint(p), c);
+  const Objective merit(p, space);
+  std::size_t b = 0;
+  TuneSummary best;
+  for (std::size_t k = 0; k < c.size(); ++k) {
+    const double m = merit.merit_of(e[k]), v = max_violation_of(e[k].constraints);
+    if (o.monitor) o.monitor->record(1, m, v <= 0);
+    if (k == 0 || better_point(m, v, best.merit, best.max_violation)) {
+      b = k;
+      best.merit = m;
+      best.max_violation = v;
+      best.history.push_back({static_cast<long>(k) + 1, m, since()});
+    }
+  }
+  best.method = "auto";
+  best.gains = c[b];
+  best.space = space;
+  best.cost = e[b].cost;
+  best.evaluations = static_cast<long>(c.size());
+  best.evaluations_to_best = static_cast<long>(b) + 1;
+  best.wall_to_best_s = since();
 
-  // 4. Global: many short local searches (a 6 x 6 scan of KP_tau and K1 as
-  // starts was tried and found feasible gains less often than uniform starts).
-  TunerOptions g = o;
-  g.method = "multistart";
-  g.budget = std::max(1L, o.budget * 7 / 10);
-  g.starts = std::clamp(g.budget / kEvaluationsPerStart, 2L, 64L);
-  const TuneSummary global = tune(p, space, g);
-
-  // 5. Polish from the best point with what is left.
+  // The polish on p from the best candidate.
   TunerOptions l = o;
   l.method = "LN_BOBYQA";
-  l.budget = std::max(0L, o.budget - global.evaluations);
-  l.initial_step = 0.02;  // decades
+  l.budget = o.budget - best.evaluations;
+  l.initial_step = kRefineStep;
   l.xtol_rel = 1e-8;
-  TuneSummary best = global;
   TuneSummary polish;
   const bool stopped = o.monitor && o.monitor->stopped();
   if (!stopped && l.budget >= minimum_budget("LN_BOBYQA", space.dim())) {
     SearchSpace from = space;
-    from.start = global.gains;
+    from.start = best.gains;
     polish = tune(p, from, l);
+    const double offset_s = since() - polish.wall_time_s;
     for (const HistoryPoint& h : polish.history)
-      if (h.best_merit < best.history.back().best_merit || !(best.max_violation <= 0))
-        best.history.push_back({global.evaluations + h.evaluations, h.best_merit, h.wall_s + global.wall_time_s});
-    if (better_point(polish.merit, polish.max_violation, global.merit, global.max_violation)) {
+      if (h.best_merit < best.history.back().best_merit)
+        best.history.push_back({best.evaluations + h.evaluations, h.best_merit, h.wall_s + offset_s});
+    if (better_point(polish.merit, polish.max_violation, best.merit, best.max_violation)) {
       best.gains = polish.gains;
-      best.evaluation = polish.evaluation;
       best.cost = polish.cost;
       best.merit = polish.merit;
       best.max_violation = polish.max_violation;
-      best.evaluations_to_best = global.evaluations + polish.evaluations_to_best;
-      best.wall_to_best_s = global.wall_time_s + polish.wall_to_best_s;
+      best.evaluations_to_best = best.evaluations + polish.evaluations_to_best;
+      best.wall_to_best_s = offset_s + polish.wall_to_best_s;
     }
-    best.evaluations = global.evaluations + polish.evaluations;
+    best.evaluations += polish.evaluations;
+  }
+  best.evaluation = polish.method.empty() || !(best.gains == polish.gains) ? e[b] : polish.evaluation;
+  best.local_optima = {best.gains};
+  best.wall_time_s = since();
+  best.interrupted = o.monitor && o.monitor->stopped();
+  nlohmann::json cand = nlohmann::json::array();
+  for (const Evaluation<double>& x : e)
+    cand.push_back({{"cost", x.cost}, {"merit", merit.merit_of(x)}, {"max_constraint_violation", max_violation_of(x.constraints)}});
+  best.details = {{"candidates", c.size()}, {"candidate_results", cand}, {"best_candidate", b}};
+  if (!polish.method.empty()) best.details["polish"] = history_json(polish);
+  return best;
+}
+
+TuneSummary run_auto(const TuningProblem& p, const SearchSpace& given, const TunerOptions& o) {
+  nlohmann::json details;
+  const SearchSpace space = auto_space(p, given, &details);
+  const auto t0 = std::chrono::steady_clock::now();
+  nlohmann::json surrogate_details;
+  const long true_budget = std::max(minimum_budget("LN_BOBYQA", space.dim()) + kRefineCandidates, o.budget / 10);
+  const std::optional<TuningProblem> qs =
+      o.budget >= kMinSurrogateBudget ? quasi_static_surrogate(p, &surrogate_details) : std::nullopt;
+  TuneSummary best;
+  if (!qs) {
+    best = global_and_polish(p, space, o, details);
+    details["evaluations"] = {{"global", details["global"]["evaluations"]},
+                              {"polish", details.contains("polish") ? details["polish"]["evaluations"] : nlohmann::json(0)}};
+  } else {
+    // 4-5 on the quasi-static motor, then 7-8 on the true (inductive) model.
+    TunerOptions so = o;
+    so.budget = o.budget - true_budget;
+    const TuneSummary cheap = global_and_polish(*qs, space, so, surrogate_details);
+    surrogate_details["cost"] = cheap.cost;
+    surrogate_details["evaluations"] = cheap.evaluations;
+    TunerOptions r = o;
+    r.budget = true_budget;
+    best = refine(p, space, cheap.local_optima, r);
+    details["surrogate"] = surrogate_details;
+    details["refine"] = best.details;
+    details["evaluations"] = {{"quasi_static", cheap.evaluations}, {"true_model", best.evaluations}};
+    for (HistoryPoint& h : best.history) {
+      h.evaluations += cheap.evaluations;
+      h.wall_s += cheap.wall_time_s;
+    }
+    best.evaluations += cheap.evaluations;
+    best.evaluations_to_best += cheap.evaluations;
+    best.wall_to_best_s += cheap.wall_time_s;
   }
   best.method = "auto";
   best.space = space;
   best.warnings.clear();
   best.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  details["global"] = history_json(global);
-  if (!polish.method.empty()) details["polish"] = history_json(polish);
 
   best.interrupted = o.monitor && o.monitor->stopped();
-  if (best.interrupted) {  // the best point so far, without the analysis of step 6
-    best.details = details;
-    return best;
-  }
-  // 6. Standard errors and identifiability of the tuned gains.
-  const LocalSensitivity ls = local_sensitivity(p, space, best.gains);
-  details["identifiability"] = {{"gains", ls.fit_gains},
-                                {"standard_error_log10", ls.standard_error_log10},
-                                {"relative_standard_error", ls.relative_standard_error},
-                                {"eigenvalues", ls.eigenvalues},
-                                {"condition_number", ls.condition_number},
-                                {"warnings", ls.warnings}};
+  if (!best.interrupted) add_identifiability(p, space, best.gains, details);  // not when stopped: the best so far
   best.details = details;
   return best;
+}
+
+TuneSummary run_auto_robust(const TuningProblem& nominal, const TuningProblem& robust, const SearchSpace& given,
+                            const TunerOptions& o, TuneSummary* nominal_out) {
+  const auto t0 = std::chrono::steady_clock::now();
+  TunerOptions no = o;
+  no.method = "auto";
+  const TuneSummary n = tune(nominal, given, no);
+  TunerOptions r = o;
+  r.budget = robust_refine_budget(o.budget, n.space.dim());
+  TuneSummary best = refine(robust, n.space, n.local_optima, r);
+  nlohmann::json d;
+  d["warm_start"] = "the nominal robot's local optima (auto), best first, evaluated on the robot samples; LN_BOBYQA "
+                    "on the samples from the best";
+  d["nominal"] = history_json(n);
+  d["refine"] = best.details;
+  d["evaluations"] = {{"nominal", n.evaluations}, {"robust", best.evaluations}};
+  best.method = "auto";
+  best.space = n.space;
+  best.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  best.interrupted = best.interrupted || (o.monitor && o.monitor->stopped());
+  if (!best.interrupted) add_identifiability(robust, n.space, best.gains, d);
+  best.details = d;
+  for (const std::string& w : bound_warnings(best.space, best.gains)) best.warnings.push_back(w);
+  if (nominal_out) *nominal_out = n;
+  return best;
+}
+
+long robust_refine_budget(long budget, int dim) {
+  return std::max(minimum_budget("LN_BOBYQA", dim) + kRefineCandidates, budget / kRobustBudgetDivisor);
 }
 
 }  // namespace ddtune

@@ -19,8 +19,18 @@
 //  5. Polish: LN_BOBYQA from the best point with the rest, small first steps.
 //  6. Report: the Gauss-Newton standard errors and identifiability of the
 //     tuned gains (tuner/sensitivity.h) in the summary's details.
+// Multi-fidelity, when some motor is inductive (and the budget is at least
+// kMinSurrogateBudget): 4-5 run on quasi_static_surrogate(p) with 90 % of the
+// budget, then
+//  7. re-rank its local optima on p, all at once (lanes of batches), and
+//  8. refine: LN_BOBYQA on p from the best with the remaining 10 %.
+// The surrogate only guides the search: every reported number is p's.
 // Deterministic for a seed: the multistart merges its runs in index order.
 #pragma once
+
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <vector>
 
 #include "tuner/tuner.h"
 
@@ -30,5 +40,42 @@ namespace ddtune {
 SearchSpace auto_space(const TuningProblem& p, const SearchSpace& given, nlohmann::json* details = nullptr);
 
 TuneSummary run_auto(const TuningProblem& p, const SearchSpace& given, const TunerOptions& o);
+
+/// Local optima re-ranked on the true problem: at most this many (tune --robust,
+/// the inductive motor's multi-fidelity search).
+inline constexpr long kRefineCandidates = 8;
+/// First step of the refining LN_BOBYQA [decades]: the cheaper model's optimum
+/// is near, not at, the true one.
+inline constexpr double kRefineStep = 0.05;
+/// tune --robust with auto: the search on the robot samples gets budget / this.
+inline constexpr long kRobustBudgetDivisor = 5;
+/// Below this budget auto searches the true model only.
+inline constexpr long kMinSurrogateBudget = 160;
+
+/// The cheaper model auto searches first when some motor is inductive: the same
+/// problem with every motor quasi-static (motor.inductance false, one RK4 step
+/// per dt), the singular-perturbation limit L_a -> 0 of the inductive motor.
+/// Its trajectories are within O(tau_e / tau) of the inductive ones, tau_e =
+/// L_a / R_a and tau the fastest slow time scale (the mechanical time constant
+/// tau_m, the closed loop's); `details` gets tau_e, tau_m and their ratios to
+/// each other and to dt. nullopt when no scenario is inductive.
+std::optional<TuningProblem> quasi_static_surrogate(const TuningProblem& p, nlohmann::json* details = nullptr);
+
+/// Local search on p from the best of `candidates` (local optima of a cheaper
+/// model, best first; the first kRefineCandidates distinct ones): they are
+/// evaluated on p together (evaluate_many: lanes of batches, the same bits as
+/// one by one), then LN_BOBYQA runs on p from the best with the rest of
+/// o.budget (first steps kRefineStep). Every number in the summary is p's.
+TuneSummary refine(const TuningProblem& p, const SearchSpace& space, const std::vector<Gains>& candidates,
+                   const TunerOptions& o);
+
+/// tune --robust with auto: auto on the nominal problem (o.budget), then
+/// refine() on the robust problem from the nominal local optima with
+/// robust_refine_budget(o.budget) evaluations. *nominal_out gets the nominal
+/// run. Deterministic for a seed, for any thread count.
+TuneSummary run_auto_robust(const TuningProblem& nominal, const TuningProblem& robust, const SearchSpace& given,
+                            const TunerOptions& o, TuneSummary* nominal_out = nullptr);
+/// max(budget / kRobustBudgetDivisor, what refine needs for dim free gains).
+long robust_refine_budget(long budget, int dim);
 
 }  // namespace ddtune

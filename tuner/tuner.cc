@@ -389,6 +389,13 @@ TuneSummary run_multistart(const TuningProblem& p, const SearchSpace& s, const T
     if (better_point(runs[k].merit, runs[k].max_violation, runs[best_k].merit, runs[best_k].max_violation)) best_k = k;
     offset += runs[k].evaluations;
   }
+  std::vector<std::size_t> order(runs.size());
+  for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t c) {
+    return better_point(runs[a].merit, runs[a].max_violation, runs[c].merit, runs[c].max_violation);
+  });
+  best.local_optima.clear();
+  for (std::size_t k : order) best.local_optima.push_back(runs[k].gains);
   const TuneSummary& b = runs[best_k];
   best.gains = b.gains;
   best.evaluation = b.evaluation;

@@ -99,6 +99,10 @@ struct TuneSummary {
   nlohmann::json details;         ///< method-specific (NLopt result, Ceres report, ...)
   std::vector<std::string> warnings;  ///< gains at a search bound, ... (one line each)
   SearchSpace space;              ///< the space searched (auto changes the given one)
+  /// multistart: each start's best gains, best first (better_point, ties by
+  /// start); auto: its answer, then its multistart's. Starts for a search on a
+  /// costlier model (tuner/auto_tuner.h, refine).
+  std::vector<Gains> local_optima;
   /// The search was stopped by a callback (SIGINT in the tool) before it was
   /// done: the gains are the best point evaluated until then.
   bool interrupted = false;

@@ -2,11 +2,16 @@
 // budget and robot-relative problem must give gains that meet every default
 // requirement, and the gauge must be fixed.
 #include <doctest/doctest.h>
+#include <omp.h>
+
+#include <algorithm>
 
 #include "experiments/reports.h"
+#include "experiments/sensitivity_report.h"
 #include "experiments/tuning_config.h"
 #include "tests/support/fixtures.h"
 #include "tuner/auto_tuner.h"
+#include "tuner/sensitivity.h"
 
 using namespace ddtune;
 
@@ -61,4 +66,103 @@ TEST_CASE("a gain at its search bound is reported with a suggestion") {
   REQUIRE(w.size() == 1);
   CHECK(w[0].find("K1 = 0.001 is at its lower search bound") == 0);
   CHECK(w[0].find("\"K1\": [0.0001, 10]") != std::string::npos);
+}
+
+namespace {
+
+template <typename Body>
+auto on_threads(int threads, const Body& body) {
+  const int before = omp_get_max_threads();
+  omp_set_num_threads(threads);
+  auto r = body();
+  omp_set_num_threads(before);
+  return r;
+}
+
+// cart12 (inductive motors) with its robot-relative problem cut to 3 s a scenario.
+TuningSetup short_inductive_setup() {
+  const Config cfg = load_tuning_config(test::source_path("tests/data/robots/cart12.json"));
+  TuningSetup setup = parse_tuning(cfg);
+  apply_overrides(setup, {});
+  for (CostScenario& cs : setup.problem.scenarios) cs.scenario.sim.duration = 3.0;
+  setup.options.budget = 200;
+  return setup;
+}
+
+}  // namespace
+
+TEST_CASE("auto with inductive motors: searches the quasi-static model, answers on the true one") {
+  const TuningSetup setup = short_inductive_setup();
+  REQUIRE(setup.problem.scenarios.front().scenario.motor.inductance);
+  nlohmann::json qd;
+  const auto qs = quasi_static_surrogate(setup.problem, &qd);
+  REQUIRE(qs);
+  for (const CostScenario& cs : qs->scenarios) CHECK_FALSE(cs.scenario.motor.inductance);
+  CHECK(qd.at("tau_e").get<double>() == doctest::Approx(0.001));  // L_a / R_a = 2 mH / 2 ohm
+  CHECK(qd.at("tau_e_over_tau_m").get<double>() < 0.1);
+  // A quasi-static problem has no surrogate.
+  CHECK_FALSE(quasi_static_surrogate(*qs));
+
+  const TuneSummary s = on_threads(2, [&] { return tune(setup.problem, setup.space, setup.options); });
+  const nlohmann::json& ev = s.details.at("evaluations");
+  const long cheap = ev.at("quasi_static").get<long>(), dear = ev.at("true_model").get<long>();
+  CHECK(cheap > 0);
+  CHECK(dear > 0);
+  CHECK(cheap + dear == s.evaluations);
+  CHECK(s.evaluations <= setup.options.budget);
+  CHECK(dear <= 20);  // a tenth of the budget, at least what refine needs (8 candidates + 2 n + 2)
+  // Every reported number is the inductive model's, not the surrogate's.
+  const Evaluation<double> truth = evaluate(setup.problem, s.gains);
+  CHECK(s.cost == truth.cost);
+  CHECK(s.evaluation.cost == truth.cost);
+  CHECK(s.evaluation.scenario_cost == truth.scenario_cost);
+  CHECK(s.evaluation.constraints == truth.constraints);
+  CHECK(evaluate(*qs, s.gains).cost != truth.cost);
+  // The refined answer is no worse on the true model than the surrogate's own optimum.
+  const nlohmann::json& cand = s.details.at("refine").at("candidate_results");
+  REQUIRE(cand.size() >= 1);
+  const nlohmann::json& b = cand.at(s.details.at("refine").at("best_candidate").get<std::size_t>());
+  CHECK_FALSE(better_point(b.at("merit").get<double>(), b.at("max_constraint_violation").get<double>(), s.merit,
+                           s.max_violation));
+  CHECK(s.details.at("identifiability").at("gains").size() == 5);
+  // Deterministic for any thread count.
+  const TuneSummary one = on_threads(1, [&] { return tune(setup.problem, setup.space, setup.options); });
+  CHECK(one.gains == s.gains);
+  CHECK(one.cost == s.cost);
+  CHECK(one.evaluations == s.evaluations);
+}
+
+TEST_CASE("auto robust: warm-started from the nominal local optima, a smaller budget on the samples") {
+  const Config cfg = load_tuning_config(test::source_path("tests/data/robots/small12.json"));
+  TuningSetup setup = parse_tuning(cfg);
+  apply_overrides(setup, {});
+  for (CostScenario& cs : setup.problem.scenarios) cs.scenario.sim.duration = 3.0;
+  setup.options.budget = 300;
+  const SensitivityOptions so = parse_sensitivity(cfg, setup.problem);
+  const TuningProblem rp = robust_problem(setup.problem, so.uncertain, 4, 7, RobustObjective{});
+  TuneSummary nominal;
+  const TuneSummary s =
+      on_threads(2, [&] { return run_auto_robust(setup.problem, rp, setup.space, setup.options, &nominal); });
+  // The nominal search is a plain auto run.
+  const TuneSummary plain = tune(setup.problem, setup.space, setup.options);
+  CHECK(nominal.gains == plain.gains);
+  CHECK(nominal.cost == plain.cost);
+  REQUIRE(nominal.local_optima.size() >= 2);
+  CHECK(nominal.local_optima.front() == nominal.gains);
+  // The robust search: candidates from the nominal run, then a polish, within its budget.
+  const long budget = robust_refine_budget(setup.options.budget, nominal.space.dim());
+  CHECK(budget == 60);
+  CHECK(s.details.at("evaluations").at("robust").get<long>() == s.evaluations);
+  CHECK(s.evaluations <= budget);
+  CHECK(s.details.at("refine").at("candidates").get<long>() >= 2);
+  CHECK(s.details.at("refine").at("candidates").get<long>() <= kRefineCandidates);
+  const Evaluation<double> truth = evaluate(rp, s.gains);
+  CHECK(s.cost == truth.cost);
+  // No worse on the samples than the nominal optimum it started from.
+  const Evaluation<double> at_nominal = evaluate(rp, nominal.gains);
+  CHECK(s.merit <= Objective(rp, s.space).merit_of(at_nominal));
+  CHECK(s.gains.K3 == nominal.gains.K3);  // the nominal run's gauge and space
+  const TuneSummary one = on_threads(1, [&] { return run_auto_robust(setup.problem, rp, setup.space, setup.options); });
+  CHECK(one.gains == s.gains);
+  CHECK(one.cost == s.cost);
 }
