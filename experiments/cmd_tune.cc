@@ -16,7 +16,6 @@
 #include "experiments/sensitivity_report.h"
 #include "experiments/simulate.h"
 #include "experiments/tuning_config.h"
-#include "tuner/auto_tuner.h"
 
 namespace ddtune {
 
@@ -64,10 +63,7 @@ int run_tune(const Opts& o) {
   std::fprintf(stderr, "tune: %s, budget %ld evaluations, %zu scenarios%s, %d free gains, %zu requirements\n",
                setup.options.method.c_str(), setup.options.budget, setup.problem.scenarios.size(),
                setup.from_default ? " (robot-relative defaults)" : "", setup.space.dim(), setup.requirements.size());
-  const long robust_budget = !o.robust                         ? 0
-                             : setup.options.method == "auto" ? robust_refine_budget(setup.options.budget, setup.space.dim())
-                                                              : setup.options.budget;
-  CommandMonitor monitor("tune", setup.options.budget + robust_budget, o.quiet);
+  CommandMonitor monitor("tune", setup.options.budget * (o.robust ? 2 : 1), o.quiet);
   setup.options.monitor = monitor.monitor();
 
   TuneSummary s;
@@ -84,16 +80,8 @@ int run_tune(const Opts& o) {
   if (o.robust) {
     std::fprintf(stderr, "tune: robust cost = %s over %ld robot samples (%zu scenario runs per evaluation)\n",
                  describe(objective).c_str(), o.robust_samples, rp.scenarios.size());
-    // auto: warm-started from the nominal search's local optima with a fifth
-    // of the budget on the samples (tuner/auto_tuner.h); other methods search
-    // the robust problem from the start gains.
-    TuneSummary nominal;
-    if (setup.options.method == "auto") {
-      s = run_auto_robust(setup.problem, rp, setup.space, setup.options, &nominal);
-    } else {
-      nominal = tune(setup.problem, setup.space, setup.options);
-      s = tune(rp, setup.space, setup.options);
-    }
+    const TuneSummary nominal = tune(setup.problem, setup.space, setup.options);
+    s = tune(rp, setup.space, setup.options);
     // Both on the same fresh samples (the sensitivity seed, not the ones tuned on).
     const Robustness rn = robustness(setup.problem, nominal.gains, so);
     const Robustness rr = robustness(setup.problem, s.gains, so);

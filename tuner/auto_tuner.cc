@@ -244,14 +244,16 @@ TuneSummary refine(const TuningProblem& p, const SearchSpace& space, const std::
   return best;
 }
 
-TuneSummary run_auto(const TuningProblem& p, const SearchSpace& given, const TunerOptions& o) {
+namespace {
+
+TuneSummary auto_impl(const TuningProblem& p, const SearchSpace& given, const TunerOptions& o, bool multifidelity) {
   nlohmann::json details;
   const SearchSpace space = auto_space(p, given, &details);
   const auto t0 = std::chrono::steady_clock::now();
   nlohmann::json surrogate_details;
   const long true_budget = std::max(minimum_budget("LN_BOBYQA", space.dim()) + kRefineCandidates, o.budget / 10);
   const std::optional<TuningProblem> qs =
-      o.budget >= kMinSurrogateBudget ? quasi_static_surrogate(p, &surrogate_details) : std::nullopt;
+      multifidelity && o.budget >= kMinSurrogateBudget ? quasi_static_surrogate(p, &surrogate_details) : std::nullopt;
   TuneSummary best;
   if (!qs) {
     best = global_and_polish(p, space, o, details);
@@ -287,6 +289,16 @@ TuneSummary run_auto(const TuningProblem& p, const SearchSpace& given, const Tun
   if (!best.interrupted) add_identifiability(p, space, best.gains, details);  // not when stopped: the best so far
   best.details = details;
   return best;
+}
+
+}  // namespace
+
+TuneSummary run_auto(const TuningProblem& p, const SearchSpace& given, const TunerOptions& o) {
+  return auto_impl(p, given, o, false);
+}
+
+TuneSummary run_auto_multifidelity(const TuningProblem& p, const SearchSpace& given, const TunerOptions& o) {
+  return auto_impl(p, given, o, true);
 }
 
 TuneSummary run_auto_robust(const TuningProblem& nominal, const TuningProblem& robust, const SearchSpace& given,

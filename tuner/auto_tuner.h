@@ -19,9 +19,9 @@
 //  5. Polish: LN_BOBYQA from the best point with the rest, small first steps.
 //  6. Report: the Gauss-Newton standard errors and identifiability of the
 //     tuned gains (tuner/sensitivity.h) in the summary's details.
-// Multi-fidelity, when some motor is inductive (and the budget is at least
-// kMinSurrogateBudget): 4-5 run on quasi_static_surrogate(p) with 90 % of the
-// budget, then
+// run_auto_multifidelity (opt-in, not the default: see docs/TUNING.md), when
+// some motor is inductive and the budget is at least kMinSurrogateBudget: 4-5
+// run on quasi_static_surrogate(p) with 90 % of the budget, then
 //  7. re-rank its local optima on p, all at once (lanes of batches), and
 //  8. refine: LN_BOBYQA on p from the best with the remaining 10 %.
 // The surrogate only guides the search: every reported number is p's.
@@ -41,13 +41,20 @@ SearchSpace auto_space(const TuningProblem& p, const SearchSpace& given, nlohman
 
 TuneSummary run_auto(const TuningProblem& p, const SearchSpace& given, const TunerOptions& o);
 
+/// auto with the multi-fidelity search for inductive motors (steps 4-5 on the
+/// quasi-static surrogate, 7-8 on p; the same as run_auto when no motor is
+/// inductive). About 5x less compute than run_auto on the inductive test
+/// robots, but a worse answer there (docs/TUNING.md, "Multi-fidelity"), so
+/// `tune` does not use it. Deterministic for a seed, for any thread count.
+TuneSummary run_auto_multifidelity(const TuningProblem& p, const SearchSpace& given, const TunerOptions& o);
+
 /// Local optima re-ranked on the true problem: at most this many (tune --robust,
 /// the inductive motor's multi-fidelity search).
 inline constexpr long kRefineCandidates = 8;
 /// First step of the refining LN_BOBYQA [decades]: the cheaper model's optimum
 /// is near, not at, the true one.
 inline constexpr double kRefineStep = 0.05;
-/// tune --robust with auto: the search on the robot samples gets budget / this.
+/// run_auto_robust: the search on the robot samples gets budget / this.
 inline constexpr long kRobustBudgetDivisor = 5;
 /// Below this budget auto searches the true model only.
 inline constexpr long kMinSurrogateBudget = 160;
@@ -69,10 +76,11 @@ std::optional<TuningProblem> quasi_static_surrogate(const TuningProblem& p, nloh
 TuneSummary refine(const TuningProblem& p, const SearchSpace& space, const std::vector<Gains>& candidates,
                    const TunerOptions& o);
 
-/// tune --robust with auto: auto on the nominal problem (o.budget), then
-/// refine() on the robust problem from the nominal local optima with
-/// robust_refine_budget(o.budget) evaluations. *nominal_out gets the nominal
-/// run. Deterministic for a seed, for any thread count.
+/// A warm-started robust search (library only; `tune --robust` does not use
+/// it, see docs/TUNING.md "Robust tuning"): auto on the nominal problem
+/// (o.budget), then refine() on the robust problem from the nominal local
+/// optima with robust_refine_budget(o.budget) evaluations. *nominal_out gets
+/// the nominal run. Deterministic for a seed, for any thread count.
 TuneSummary run_auto_robust(const TuningProblem& nominal, const TuningProblem& robust, const SearchSpace& given,
                             const TunerOptions& o, TuneSummary* nominal_out = nullptr);
 /// max(budget / kRobustBudgetDivisor, what refine needs for dim free gains).

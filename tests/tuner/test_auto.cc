@@ -91,7 +91,7 @@ TuningSetup short_inductive_setup() {
 
 }  // namespace
 
-TEST_CASE("auto with inductive motors: searches the quasi-static model, answers on the true one") {
+TEST_CASE("multi-fidelity auto with inductive motors: searches the quasi-static model, answers on the true one") {
   const TuningSetup setup = short_inductive_setup();
   REQUIRE(setup.problem.scenarios.front().scenario.motor.inductance);
   nlohmann::json qd;
@@ -103,7 +103,8 @@ TEST_CASE("auto with inductive motors: searches the quasi-static model, answers 
   // A quasi-static problem has no surrogate.
   CHECK_FALSE(quasi_static_surrogate(*qs));
 
-  const TuneSummary s = on_threads(2, [&] { return tune(setup.problem, setup.space, setup.options); });
+  const TuneSummary s =
+      on_threads(2, [&] { return run_auto_multifidelity(setup.problem, setup.space, setup.options); });
   const nlohmann::json& ev = s.details.at("evaluations");
   const long cheap = ev.at("quasi_static").get<long>(), dear = ev.at("true_model").get<long>();
   CHECK(cheap > 0);
@@ -126,13 +127,14 @@ TEST_CASE("auto with inductive motors: searches the quasi-static model, answers 
                            s.max_violation));
   CHECK(s.details.at("identifiability").at("gains").size() == 5);
   // Deterministic for any thread count.
-  const TuneSummary one = on_threads(1, [&] { return tune(setup.problem, setup.space, setup.options); });
+  const TuneSummary one =
+      on_threads(1, [&] { return run_auto_multifidelity(setup.problem, setup.space, setup.options); });
   CHECK(one.gains == s.gains);
   CHECK(one.cost == s.cost);
   CHECK(one.evaluations == s.evaluations);
 }
 
-TEST_CASE("auto robust: warm-started from the nominal local optima, a smaller budget on the samples") {
+TEST_CASE("warm-started robust auto: from the nominal local optima, a smaller budget on the samples") {
   const Config cfg = load_tuning_config(test::source_path("tests/data/robots/small12.json"));
   TuningSetup setup = parse_tuning(cfg);
   apply_overrides(setup, {});
