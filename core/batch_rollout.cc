@@ -127,6 +127,8 @@ void rollout_batch_metrics(const Scenario* const* sc, const Gains* g, int count,
 
 namespace ddtune {
 
+std::size_t min_batch_jobs(int lanes) { return lanes <= 1 ? 1 : static_cast<std::size_t>(lanes / 2 + 1); }
+
 std::vector<std::vector<std::size_t>> plan_batches(const std::vector<RolloutJob>& jobs, int lanes) {
   // Classes of compatible scenarios, each represented by its first job's scenario.
   std::vector<const Scenario*> rep;
@@ -146,9 +148,16 @@ std::vector<std::vector<std::size_t>> plan_batches(const std::vector<RolloutJob>
     members[c].push_back(k);
   }
   const auto w = static_cast<std::size_t>(lanes < 1 ? 1 : lanes);
+  const std::size_t fill = min_batch_jobs(lanes);
   for (const auto& m : members)
-    for (std::size_t a = 0; a < m.size(); a += w)
-      chunks.emplace_back(m.begin() + static_cast<long>(a), m.begin() + static_cast<long>(std::min(a + w, m.size())));
+    for (std::size_t a = 0; a < m.size(); a += w) {
+      const std::size_t b = std::min(a + w, m.size());
+      if (b - a >= fill) {
+        chunks.emplace_back(m.begin() + static_cast<long>(a), m.begin() + static_cast<long>(b));
+      } else {  // too few to pay for a whole batch: scalar rollouts, the same bits
+        for (std::size_t k = a; k < b; ++k) chunks.push_back({m[k]});
+      }
+    }
   return chunks;
 }
 

@@ -139,9 +139,17 @@ struct RolloutJob {
 };
 
 /// How jobs are grouped into batches: each chunk holds the indices of at most
-/// `lanes` batch_compatible jobs, in increasing order. Deterministic: a
-/// function of the jobs and `lanes` only.
+/// `lanes` batch_compatible jobs, in increasing order. A group's last chunk
+/// with fewer than min_batch_jobs(lanes) jobs is split into one-job chunks
+/// (scalar rollouts): a batch costs as much for 2 jobs as for W. Deterministic:
+/// a function of the jobs and `lanes` only.
 std::vector<std::vector<std::size_t>> plan_batches(const std::vector<RolloutJob>& jobs, int lanes = batch_lanes());
+
+/// The fewest jobs worth a batch of `lanes` lanes: W/2 + 1 (5 of 8, 3 of 4).
+/// Measured (README, Benchmarks): an 8-lane AVX-512 batch costs 8 x 97.6 ns
+/// a step against 177.5 ns for one scalar rollout, so it pays from 4.4 jobs;
+/// a 4-lane AVX2 batch (4 x 115.6 ns) from 2.6.
+std::size_t min_batch_jobs(int lanes);
 
 /// Runs the jobs of one chunk and stores job k's metrics and status at
 /// metrics[k], status[k] (k the job's index). A chunk of one job runs the scalar

@@ -152,6 +152,7 @@ void put_summary(Writer& w, const TuneSummary& t) {
   w.put(static_cast<std::uint64_t>(t.warnings.size()));
   for (const std::string& x : t.warnings) w.put_string(x);
   put_space(w, t.space);
+  w.put_vector(t.local_optima);
   w.put(t.interrupted);
 }
 
@@ -178,6 +179,7 @@ TuneSummary get_summary(Reader& r) {
   t.warnings.resize(r.get<std::uint64_t>());
   for (std::string& x : t.warnings) x = r.get_string();
   t.space = get_space(r);
+  t.local_optima = r.get_vector<Gains>();
   t.interrupted = r.get<bool>();
   return t;
 }

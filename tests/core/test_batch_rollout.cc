@@ -4,6 +4,8 @@
 // diverge while others go on; and the evaluation seam (tuner/batch.h) against
 // evaluate() for any thread count.
 #include <doctest/doctest.h>
+
+#include <algorithm>
 #include <omp.h>
 
 #include <cstring>
@@ -228,6 +230,39 @@ TEST_CASE("batch_compatible: what lanes may differ in") {
   k.controller.law = ControlLaw::kKanayama;
   CHECK_FALSE(batch_compatible(k, k));
   CHECK_FALSE(batchable(k));
+}
+
+TEST_CASE("plan_batches: full batches, one-job chunks for a short remainder, every job once") {
+  const Config cfg = test::paper_config(json::object());
+  Scenario other = cfg.scenario;
+  other.sim.duration += 1;  // another class: never in a batch with the first
+  CHECK(min_batch_jobs(8) == 5);
+  CHECK(min_batch_jobs(4) == 3);
+  CHECK(min_batch_jobs(1) == 1);
+  for (int lanes : {1, 4, 8}) {
+    CAPTURE(lanes);
+    // 19 jobs of the first class (8 + 8 + 3 with 8 lanes) and 6 of the other, interleaved.
+    std::vector<RolloutJob> jobs;
+    for (int k = 0; k < 25; ++k) jobs.push_back({k % 4 == 3 ? &other : &cfg.scenario, cfg.gains});
+    const auto plan = plan_batches(jobs, lanes);
+    std::vector<int> seen(jobs.size(), 0);
+    for (const auto& chunk : plan) {
+      REQUIRE(!chunk.empty());
+      CHECK(chunk.size() <= static_cast<std::size_t>(lanes));
+      CHECK((chunk.size() == 1 || chunk.size() >= min_batch_jobs(lanes)));
+      CHECK(std::is_sorted(chunk.begin(), chunk.end()));
+      for (std::size_t k : chunk) {
+        ++seen[k];
+        CHECK(jobs[k].scenario == jobs[chunk[0]].scenario);
+      }
+    }
+    CHECK(std::all_of(seen.begin(), seen.end(), [](int n) { return n == 1; }));
+    // 8 lanes: 8 + 8 + 3 singles, and the other class's 6 in one batch; 4 lanes:
+    // 4 + 4 + 4 + 4 + 3, and 4 + 2 singles; 1 lane: every job alone.
+    if (lanes == 8) CHECK(plan.size() == 2 + 3 + 1);
+    if (lanes == 4) CHECK(plan.size() == 5 + 1 + 2);
+    if (lanes == 1) CHECK(plan.size() == jobs.size());
+  }
 }
 
 TEST_CASE("evaluate_many is evaluate() per gain set, for 1 and 2 threads") {

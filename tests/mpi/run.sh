@@ -55,39 +55,36 @@ cat >"$work/robot.json" <<'JSON'
  "tuning": {"methods": ["LN_BOBYQA", "LN_SBPLX", "GN_CRS2_LM", "GN_ISRES", "ceres"]}}
 JSON
 
-run_all() {  # run_all NAME ddtune-args... (the output folder is appended)
+run_all() {  # run_all NAME ddtune-args...: one process, then mpirun -np 1 and 2 (--no-plots --out appended)
   local name=$1
   shift
-  OMP_NUM_THREADS=2 "$exe" "$@" --quiet --no-plots --out "$work/$name.ref" >"$work/$name.ref.log" 2>&1 ||
+  OMP_NUM_THREADS=2 "$exe" "$@" --no-plots --out "$work/$name.ref" >"$work/$name.ref.log" 2>&1 ||
     { cat "$work/$name.ref.log" >&2; fail "$name: the one-process run failed"; }
   for cfg in "1 1" "2 1" "2 2"; do
     read -r np threads <<<"$cfg"
-    mpi "$np" "$threads" "$@" --quiet --no-plots --out "$work/$name.np$np.t$threads" >"$work/$name.log" 2>&1 ||
+    mpi "$np" "$threads" "$@" --no-plots --out "$work/$name.np$np.t$threads" >"$work/$name.log" 2>&1 ||
       { cat "$work/$name.log" >&2; fail "$name: mpirun -np $np ($threads threads) failed"; }
   done
 }
 
 echo "mpi test: sensitivity"
-run_all sens sensitivity "$work/sens.json"
+run_all sens sensitivity "$work/sens.json" --quiet
 for v in np1.t1 np2.t1 np2.t2; do same "$work/sens.ref/sensitivity.json" "$work/sens.$v/sensitivity.json"; done
 
 echo "mpi test: tune --robust"
-run_all robust tune "$work/robot.json" --robust --robust-samples 16 --method LN_BOBYQA --budget 30 --seed 3
+run_all robust tune "$work/robot.json" --robust --robust-samples 16 --method LN_BOBYQA --budget 30 --seed 3 --quiet
 for v in np1.t1 np2.t1 np2.t2; do
   same_unwalled "$work/robust.ref/tuning.json" "$work/robust.$v/tuning.json"
   same "$work/robust.ref/tuned_config.json" "$work/robust.$v/tuned_config.json"
 done
 
 echo "mpi test: compare"
-run_all cmp compare "$work/robot.json" --budget 30 --seed 2
+run_all cmp compare "$work/robot.json" --budget 30 --seed 2 --quiet
 for v in np1.t1 np2.t1 np2.t2; do same_unwalled "$work/cmp.ref/comparison.json" "$work/cmp.$v/comparison.json"; done
 
 echo "mpi test: pareto"
-OMP_NUM_THREADS=2 "$exe" pareto "$work/robot.json" --population 16 --generations 3 --seed 4 --no-single --no-plots \
-  --out "$work/par.ref" >"$work/par.log" 2>&1 || { cat "$work/par.log" >&2; fail "pareto: the one-process run failed"; }
-mpi 2 1 pareto "$work/robot.json" --population 16 --generations 3 --seed 4 --no-single --no-plots \
-  --out "$work/par.np2" >"$work/par.log" 2>&1 || { cat "$work/par.log" >&2; fail "pareto: mpirun -np 2 failed"; }
-same_unwalled "$work/par.ref/pareto.json" "$work/par.np2/pareto.json"
+run_all par pareto "$work/robot.json" --population 16 --generations 3 --seed 4 --no-single
+for v in np1.t1 np2.t1 np2.t2; do same_unwalled "$work/par.ref/pareto.json" "$work/par.$v/pareto.json"; done
 
 echo "mpi test: a worker killed mid-run"
 cat >"$work/big.json" <<'JSON'

@@ -98,6 +98,7 @@ TEST_CASE("wire: a tuning summary, its space and the options come back whole") {
 
   TuneSummary t = tune(p, space, o);
   t.warnings = {"first", "second line"};
+  t.local_optima = {cfg.gains, t.gains};
   const TuneSummary u = round_trip(t, wire::put_summary, wire::get_summary);
   CHECK(u.method == t.method);
   CHECK(u.gains == t.gains);
@@ -117,6 +118,7 @@ TEST_CASE("wire: a tuning summary, its space and the options come back whole") {
   CHECK(u.space.start == t.space.start);
   REQUIRE(u.space.free.size() == t.space.free.size());
   CHECK(u.space.free[1].upper == t.space.free[1].upper);
+  CHECK(u.local_optima == t.local_optima);
   CHECK(u.interrupted == t.interrupted);
 }
 
