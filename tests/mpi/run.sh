@@ -44,12 +44,15 @@ same_unwalled() {
   same "$1.unwalled" "$2.unwalled"
 }
 
-cat >"$work/sens.json" <<'JSON'
+sens_config() {  # sens_config BASE_SAMPLES BOOTSTRAP: a small sensitivity study on the paper robot
+  cat <<JSON
 {"base": "paper",
  "sensitivity": {"samples": 24, "sweep": {"points": 5},
-                 "sobol": {"base_samples": 64, "bootstrap": 20, "scenario": "fixed_target"},
+                 "sobol": {"base_samples": $1, "bootstrap": $2, "scenario": "fixed_target"},
                  "morris": {"trajectories": 4}}}
 JSON
+}
+sens_config 64 20 >"$work/sens.json"
 cat >"$work/robot.json" <<'JSON'
 {"base": "paper", "sensitivity": {"samples": 16},
  "tuning": {"methods": ["LN_BOBYQA", "LN_SBPLX", "GN_CRS2_LM", "GN_ISRES", "ceres"]}}
@@ -87,12 +90,7 @@ run_all par pareto "$work/robot.json" --population 16 --generations 3 --seed 4 -
 for v in np1.t1 np2.t1 np2.t2; do same_unwalled "$work/par.ref/pareto.json" "$work/par.$v/pareto.json"; done
 
 echo "mpi test: a worker killed mid-run"
-cat >"$work/big.json" <<'JSON'
-{"base": "paper",
- "sensitivity": {"samples": 24, "sweep": {"points": 5},
-                 "sobol": {"base_samples": 2048, "bootstrap": 0, "scenario": "fixed_target"},
-                 "morris": {"trajectories": 4}}}
-JSON
+sens_config 2048 0 >"$work/big.json"
 mkdir -p "$work/killed"
 set +e
 mpi 2 1 sensitivity "$work/big.json" --quiet --no-plots --out "$work/killed" >"$work/killed.log" 2>&1 &

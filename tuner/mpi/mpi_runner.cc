@@ -78,11 +78,6 @@ void decode_plan(const std::vector<char>& bytes, Plan& plan) {
   }
 }
 
-/// A job's results as they travel back to rank 0.
-struct JobResult {
-  Metrics metrics;
-  RolloutStatus status;
-};
 
 struct State {
   bool installed = false;
@@ -109,6 +104,40 @@ void bcast_bytes(std::vector<char>& b, std::int64_t n) {
   }
 }
 
+/// Every rank's bytes, gathered to rank 0 (on rank 0: one entry per rank; its own is empty).
+std::vector<std::vector<char>> gather_blobs(const std::vector<char>& mine, int rank) {
+  const int nranks = g.size;
+  int n = rank == 0 ? 0 : static_cast<int>(mine.size());
+  std::vector<int> counts(rank == 0 ? static_cast<std::size_t>(nranks) : 0), displs(counts.size(), 0);
+  MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD);
+  std::vector<char> all;
+  if (rank == 0) {
+    for (int r = 1; r < nranks; ++r) displs[r] = displs[r - 1] + counts[r - 1];
+    all.resize(static_cast<std::size_t>(displs.back() + counts.back()));
+  }
+  MPI_Gatherv(mine.data(), n, MPI_BYTE, all.data(), counts.data(), displs.data(), MPI_BYTE, 0, MPI_COMM_WORLD);
+  std::vector<std::vector<char>> out;
+  if (rank == 0)
+    for (int r = 0; r < nranks; ++r) out.emplace_back(all.begin() + displs[r], all.begin() + displs[r] + counts[r]);
+  return out;
+}
+
+/// The next `take` indices (chunks or tasks) from the shared counter: [first, first + take), or first >= n when none are left.
+std::int64_t fetch_tasks(std::int64_t take) {
+  std::int64_t first = 0;
+  MPI_Fetch_and_op(&take, &first, MPI_INT64_T, 0, 0, MPI_SUM, g.counter_win);
+  MPI_Win_flush(0, g.counter_win);
+  return first;
+}
+
+void reset_counter() {
+  const std::int64_t zero = 0;
+  std::int64_t previous = 0;
+  MPI_Fetch_and_op(&zero, &previous, MPI_INT64_T, 0, 0, MPI_REPLACE, g.counter_win);
+  MPI_Win_flush(0, g.counter_win);
+}
+
+
 /// Every rank: takes chunks from the shared counter, as many at a time as it
 /// has threads, and runs them. Returns the chunk indices it ran, in order.
 std::vector<std::size_t> take_and_run(const Plan& p, Metrics* metrics, RolloutStatus* status) {
@@ -116,74 +145,42 @@ std::vector<std::size_t> take_and_run(const Plan& p, Metrics* metrics, RolloutSt
   const std::int64_t take = std::max(1, omp_get_max_threads());
   std::vector<std::size_t> mine;
   for (;;) {
-    std::int64_t first = 0;
-    MPI_Fetch_and_op(&take, &first, MPI_INT64_T, 0, 0, MPI_SUM, g.counter_win);
-    MPI_Win_flush(0, g.counter_win);
+    const std::int64_t first = fetch_tasks(take);
     if (first >= n) break;
-    const std::int64_t last = std::min(n, first + take);
     std::vector<std::size_t> ids;
-    for (std::int64_t c = first; c < last; ++c) ids.push_back(static_cast<std::size_t>(c));
+    for (std::int64_t c = first; c < std::min(n, first + take); ++c) ids.push_back(static_cast<std::size_t>(c));
     run_chunk_range(p.jobs, p.chunks, ids.data(), ids.size(), metrics, status);
     mine.insert(mine.end(), ids.begin(), ids.end());
   }
   return mine;
 }
 
-/// Every rank: the counts, chunk ids and results of what it ran, gathered to
-/// rank 0, which stores the results by job index.
+/// Every rank: the results of the chunks it ran, gathered to rank 0, which
+/// stores them by job index. A worker sends, per chunk, its index and then
+/// the metrics and status of its jobs in chunk order.
 void gather(const Plan& p, const std::vector<std::size_t>& mine, Metrics* metrics, RolloutStatus* status, int rank) {
-  const int nranks = g.size;
-  int count = static_cast<int>(mine.size());
-  std::vector<int> counts(rank == 0 ? static_cast<std::size_t>(nranks) : 0);
-  MPI_Gather(&count, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD);
-
-  std::vector<std::uint64_t> ids_out(mine.begin(), mine.end());
-  std::vector<int> id_displs;
-  std::vector<std::uint64_t> ids_in;
-  if (rank == 0) {
-    id_displs.assign(static_cast<std::size_t>(nranks), 0);
-    for (int r = 1; r < nranks; ++r) id_displs[r] = id_displs[r - 1] + counts[r - 1];
-    ids_in.resize(static_cast<std::size_t>(id_displs.back() + counts.back()));
-  }
-  MPI_Gatherv(ids_out.data(), count, MPI_UINT64_T, ids_in.data(), counts.data(), id_displs.data(), MPI_UINT64_T, 0,
-              MPI_COMM_WORLD);
-
-  // Results of the jobs of each chunk, chunk by chunk, in the order sent.
-  std::vector<JobResult> res_out;
-  if (rank != 0)
-    for (std::size_t c : mine)
-      for (std::size_t k : p.chunks[c]) res_out.push_back({metrics[k], status[k]});
-  std::vector<int> byte_counts, byte_displs;
-  std::vector<char> res_in;
-  if (rank == 0) {
-    byte_counts.assign(static_cast<std::size_t>(nranks), 0);
-    byte_displs.assign(static_cast<std::size_t>(nranks), 0);
-    for (int r = 1; r < nranks; ++r) {
-      std::size_t jobs = 0;
-      for (int i = 0; i < counts[r]; ++i) jobs += p.chunks[ids_in[static_cast<std::size_t>(id_displs[r] + i)]].size();
-      byte_counts[r] = static_cast<int>(jobs * sizeof(JobResult));
-      byte_displs[r] = byte_displs[r - 1] + byte_counts[r - 1];
+  Writer w;
+  if (rank != 0) {
+    w.put(static_cast<std::uint64_t>(mine.size()));
+    for (std::size_t c : mine) {
+      w.put(static_cast<std::uint64_t>(c));
+      for (std::size_t k : p.chunks[c]) {
+        w.put(metrics[k]);
+        w.put(status[k]);
+      }
     }
-    res_in.resize(static_cast<std::size_t>(byte_displs.back() + byte_counts.back()));
   }
-  const int send_bytes = static_cast<int>(res_out.size() * sizeof(JobResult));
-  MPI_Gatherv(res_out.data(), send_bytes, MPI_BYTE, res_in.data(), byte_counts.data(), byte_displs.data(), MPI_BYTE,
-              0, MPI_COMM_WORLD);
-  if (rank != 0) return;
-  for (int r = 1; r < nranks; ++r) {
-    const char* at = res_in.data() + byte_displs[r];
-    for (int i = 0; i < counts[r]; ++i)
-      for (std::size_t k : p.chunks[ids_in[static_cast<std::size_t>(id_displs[r] + i)]]) {
-        JobResult jr;
-        std::memcpy(&jr, at, sizeof jr);
-        at += sizeof jr;
-        metrics[k] = jr.metrics;
-        status[k] = jr.status;
+  for (const std::vector<char>& b : gather_blobs(w.bytes(), rank)) {
+    if (b.empty()) continue;
+    Reader r(b);
+    const auto count = r.get<std::uint64_t>();
+    for (std::uint64_t i = 0; i < count; ++i)
+      for (std::size_t k : p.chunks.at(r.get<std::uint64_t>())) {
+        metrics[k] = r.get<Metrics>();
+        status[k] = r.get<RolloutStatus>();
       }
   }
 }
-
-void reset_counter();
 
 /// Rank 0: the header, as a non-blocking broadcast since the workers wait for
 /// it with one (blocking and non-blocking collectives do not match).
@@ -233,32 +230,6 @@ bool run_distributed(const std::vector<RolloutJob>& jobs, const BatchPlan& chunk
   return true;
 }
 
-/// Every rank's bytes, gathered to rank 0 (on rank 0: one entry per rank; its own is empty).
-std::vector<std::vector<char>> gather_blobs(const std::vector<char>& mine, int rank) {
-  const int nranks = g.size;
-  int n = rank == 0 ? 0 : static_cast<int>(mine.size());
-  std::vector<int> counts(rank == 0 ? static_cast<std::size_t>(nranks) : 0), displs(counts.size(), 0);
-  MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, MPI_COMM_WORLD);
-  std::vector<char> all;
-  if (rank == 0) {
-    for (int r = 1; r < nranks; ++r) displs[r] = displs[r - 1] + counts[r - 1];
-    all.resize(static_cast<std::size_t>(displs.back() + counts.back()));
-  }
-  MPI_Gatherv(mine.data(), n, MPI_BYTE, all.data(), counts.data(), displs.data(), MPI_BYTE, 0, MPI_COMM_WORLD);
-  std::vector<std::vector<char>> out;
-  if (rank == 0)
-    for (int r = 0; r < nranks; ++r) out.emplace_back(all.begin() + displs[r], all.begin() + displs[r] + counts[r]);
-  return out;
-}
-
-/// The next `take` task indices from the shared counter: [first, first + take), or first >= n when none are left.
-std::int64_t fetch_tasks(std::int64_t take) {
-  std::int64_t first = 0;
-  MPI_Fetch_and_op(&take, &first, MPI_INT64_T, 0, 0, MPI_SUM, g.counter_win);
-  MPI_Win_flush(0, g.counter_win);
-  return first;
-}
-
 /// Every rank: runs optimiser tasks from the shared counter (as many at a time
 /// as it has threads), each through `run(k)`, and returns their summaries.
 template <typename Run>
@@ -274,13 +245,6 @@ std::vector<std::pair<std::size_t, TuneSummary>> take_tasks(std::size_t n, const
     for (std::size_t i = 0; i < sums.size(); ++i) done.emplace_back(a + i, std::move(sums[i]));
   }
   return done;
-}
-
-void reset_counter() {
-  const std::int64_t zero = 0;
-  std::int64_t previous = 0;
-  MPI_Fetch_and_op(&zero, &previous, MPI_INT64_T, 0, 0, MPI_REPLACE, g.counter_win);
-  MPI_Win_flush(0, g.counter_win);
 }
 
 /// Rank 0's comparisons (tuner/compare.h): the optimiser methods are tasks
