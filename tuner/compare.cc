@@ -18,7 +18,8 @@ MethodSpec optimiser_method(const std::string& name) {
           [name](const TuningProblem& p, const SearchSpace& s, const TunerOptions& o) {
             TunerOptions mine = o;
             mine.method = name;
-            mine.parallel = false;  // one thread per method; the methods run side by side
+            // The methods run side by side, one per thread; a multistart's
+            // starts still share batch lanes there (lock step, tuner/lockstep.h).
             return tune(p, s, mine);
           },
           name};

@@ -14,6 +14,7 @@
 #include "tuner/ceres_tuner.h"
 #include "tuner/jet.h"
 #include "tuner/journal.h"
+#include "tuner/lockstep.h"
 
 namespace ddtune {
 
@@ -159,8 +160,8 @@ bool better_point(double merit, double violation, double other_merit, double oth
 
 // ---------------------------------------------------------------- Objective
 
-Objective::Objective(const TuningProblem& p, const SearchSpace& s, SearchMonitor* monitor)
-    : problem_(p), space_(s), t0_(std::chrono::steady_clock::now()), monitor_(monitor) {}
+Objective::Objective(const TuningProblem& p, const SearchSpace& s, SearchMonitor* monitor, GainEvaluator* evaluator)
+    : problem_(p), space_(s), t0_(std::chrono::steady_clock::now()), monitor_(monitor), evaluator_(evaluator) {}
 
 double Objective::elapsed() const {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
@@ -191,7 +192,8 @@ void Objective::record(const double* x, const Evaluation<double>& e) {
 
 const Evaluation<double>& Objective::evaluation_at(const double* x) {
   if (cache_x_.size() != static_cast<std::size_t>(space_.dim()) || !std::equal(cache_x_.begin(), cache_x_.end(), x)) {
-    cache_ = journaled_evaluate(problem_, space_.gains(x));  // cost and constraints only on a memo hit
+    // cost and constraints only on a memo hit
+    cache_ = evaluator_ ? evaluator_->evaluate(space_.gains(x)) : journaled_evaluate(problem_, space_.gains(x));
     cache_x_.assign(x, x + space_.dim());
   }
   return cache_;
@@ -244,7 +246,7 @@ TuneSummary Objective::summary(const std::string& method) const {
   for (const FreeGain& f : space_.free)
     start_inside = start_inside && space_.start[f.index] >= f.lower && space_.start[f.index] <= f.upper;
   if (start_inside && best_x_ == space_.coordinates(space_.start)) s.gains = space_.start;
-  s.evaluation = evaluate(problem_, s.gains);
+  s.evaluation = evaluator_ ? evaluator_->evaluate_full(s.gains) : evaluate(problem_, s.gains);
   s.cost = s.evaluation.cost;
   s.merit = merit_of(s.evaluation);
   s.max_violation = max_violation(s.evaluation.constraints);
@@ -360,18 +362,18 @@ TuneSummary run_multistart(const TuningProblem& p, const SearchSpace& s, const T
   for (long k = 1; k < starts; ++k)
     for (int j = 0; j < s.dim(); ++j) x0[static_cast<std::size_t>(k)].push_back(rng.uniform(lo[j], hi[j]));
   const AlgorithmInfo& local = *find_nlopt("LN_BOBYQA");
-  auto run_one = [&](std::size_t k) {
-    Objective obj(p, s, o.monitor);
+  auto run_one = [&](std::size_t k, GainEvaluator* evaluator) {
+    Objective obj(p, s, o.monitor, evaluator);
     TunerOptions lo_opt = o;
     lo_opt.seed = o.seed + k;
     run_nlopt(obj, local, lo_opt, share, x0[k]);
     return obj.summary("multistart");
   };
-  std::vector<TuneSummary> runs;
-  if (o.parallel) {
-    runs = batch_map(x0.size(), run_one);
+  std::vector<TuneSummary> runs(x0.size());
+  if (o.parallel) {  // in lock step: the starts' evaluations share lanes, threads and ranks; the same bits
+    run_lockstep(p, x0.size(), [&](std::size_t k, GainEvaluator& e) { runs[k] = run_one(k, &e); });
   } else {
-    for (std::size_t k = 0; k < x0.size(); ++k) runs.push_back(run_one(k));
+    for (std::size_t k = 0; k < x0.size(); ++k) runs[k] = run_one(k, nullptr);
   }
   // Merge as if the runs were done one after another.
   TuneSummary best = runs[0];

@@ -31,7 +31,10 @@ struct TunerOptions {
   std::uint64_t seed = 1;   ///< for stochastic methods
   double xtol_rel = 1e-6;   ///< local convergence tolerance in search coordinates
   double initial_step = 0;  ///< NLopt's first step in search coordinates (0: NLopt's choice)
-  bool parallel = true;     ///< multistart: run its local searches through batch_map
+  /// multistart: run its local searches in lock step, their evaluations sharing
+  /// batch lanes, threads and ranks (tuner/lockstep.h); false: one after
+  /// another. The same bits either way.
+  bool parallel = true;
   long starts = 0;          ///< multistart: local searches (0: budget / 60, within [2, 16])
   /// Iteration callbacks and stop requests (not owned; may be shared by runs in
   /// several threads); none if null. See tuner/progress.h.
@@ -43,6 +46,7 @@ struct TunerOptions {
 };
 
 struct TuneSummary;
+class GainEvaluator;  // tuner/lockstep.h
 
 /// What a tuning method is, for choosing one and for checking options: the one
 /// place that knows the methods (tune() dispatches through it).
@@ -120,7 +124,11 @@ class Objective {
  public:
   static constexpr double kPenaltyWeight = 1e3;
 
-  Objective(const TuningProblem& p, const SearchSpace& s, SearchMonitor* monitor = nullptr);
+  /// `evaluator`: where plain evaluations go (not owned; null: journaled_evaluate
+  /// here and now). The lock-step multistart passes one that shares batches
+  /// with other searches (tuner/lockstep.h); gradient evaluations stay here.
+  Objective(const TuningProblem& p, const SearchSpace& s, SearchMonitor* monitor = nullptr,
+            GainEvaluator* evaluator = nullptr);
 
   /// Merit at search coordinates x; records it.
   double merit(const double* x);
@@ -154,6 +162,7 @@ class Objective {
   std::vector<double> cache_x_;
   Evaluation<double> cache_;
   SearchMonitor* monitor_;
+  GainEvaluator* evaluator_;
 };
 
 /// Runs one method from space.start. Never throws for a valid problem, space and

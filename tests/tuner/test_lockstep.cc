@@ -1,0 +1,150 @@
+// Lock-step searches (tuner/lockstep.h): searches whose evaluations are
+// answered in shared rounds take exactly the paths they take alone, the
+// multistart gives the same bits in lock step as one start after another (for
+// 1 and 2 threads), rounds are as many as the longest search's evaluations,
+// and a failing search neither hangs nor hides its exception.
+#include <doctest/doctest.h>
+#include <omp.h>
+
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "cost/problem.h"
+#include "tests/support/fixtures.h"
+#include "tests/support/problems.h"
+#include "tuner/lockstep.h"
+#include "tuner/tuner.h"
+
+using namespace ddtune;
+
+namespace {
+
+TuningProblem circle_problem(Config* out = nullptr) {
+  const Config cfg = test::paper_config(
+      {{"simulation", {{"dt", 0.002}, {"duration", 2.0}, {"initial_state", {{"x", 0.8}, {"y", -0.3}, {"phi", 1.2}, {"v", 0.3}}}}},
+       {"target",
+        {{"type", "circle"}, {"position", nullptr}, {"center", {0.0, 0.0}}, {"radius", 1.0}, {"rate", 0.5},
+         {"phase", 0.0}}}});
+  if (out) *out = cfg;
+  return test::one_scenario(cfg.scenario, {{MetricId::kRmsError, 1, 1}, {MetricId::kControlEffort, 0.05, 1}});
+}
+
+// Search k: length(k) evaluations, each gain set depending on the previous
+// cost (a chain, as an optimiser's is); the trace is what it saw.
+struct Chain {
+  std::vector<std::vector<double>> trace;
+  static int length(std::size_t k) { return 1 + static_cast<int>((k * 7) % 5); }
+  void operator()(std::size_t k, GainEvaluator& e, const Gains& start) {
+    Gains g = start;
+    g.KP_tau *= 1.0 + 0.1 * static_cast<double>(k);
+    for (int i = 0; i < length(k); ++i) {
+      const Evaluation<double> r = i + 1 == length(k) ? e.evaluate_full(g) : e.evaluate(g);
+      trace[k].push_back(r.cost);
+      for (double c : r.constraints) trace[k].push_back(c);
+      if (i + 1 == length(k)) trace[k].push_back(r.metrics.at(0).rms_error.value_or(-1.0));
+      g.K1 *= 1.0 + 0.01 * (r.cost - static_cast<double>(static_cast<long>(r.cost)));
+      g.KI_tau *= 0.9;
+    }
+  }
+};
+
+}  // namespace
+
+TEST_CASE("lockstep: chains of dependent evaluations see the same bits as one after another") {
+  Config cfg;
+  const TuningProblem p = circle_problem(&cfg);
+  const std::size_t n = 11;  // more than one batch of 8 lanes, not a multiple of it
+  Chain alone;
+  alone.trace.resize(n);
+  DirectEvaluator direct(p);
+  for (std::size_t k = 0; k < n; ++k) alone(k, direct, cfg.gains);
+
+  const int saved = omp_get_max_threads();
+  for (int threads : {1, 2}) {
+    CAPTURE(threads);
+    omp_set_num_threads(threads);
+    Chain together;
+    together.trace.resize(n);
+    run_lockstep(p, n, [&](std::size_t k, GainEvaluator& e) { together(k, e, cfg.gains); });
+    for (std::size_t k = 0; k < n; ++k) {
+      CAPTURE(k);
+      REQUIRE(together.trace[k].size() == alone.trace[k].size());
+      for (std::size_t i = 0; i < alone.trace[k].size(); ++i) CHECK(together.trace[k][i] == alone.trace[k][i]);
+    }
+    long total = 0;
+    int longest = 0;
+    for (std::size_t k = 0; k < n; ++k) {
+      total += Chain::length(k);
+      longest = std::max(longest, Chain::length(k));
+    }
+    // Every live search posts once a round: rounds = the longest chain.
+    CHECK(last_lockstep_stats().rounds == longest);
+    CHECK(last_lockstep_stats().evaluations == total);
+  }
+  omp_set_num_threads(saved);
+}
+
+TEST_CASE("lockstep: the multistart in lock step equals the multistart one start after another") {
+  Config cfg;
+  const TuningProblem p = circle_problem(&cfg);
+  SearchSpace space = make_search_space(cfg.gains, {2, 4, 5});  // K3, KP_tau, KI_tau
+  TunerOptions o;
+  o.method = "multistart";
+  o.budget = 150;
+  o.starts = 5;
+  o.seed = 3;
+  o.parallel = false;
+  const TuneSummary serial = tune(p, space, o);
+  o.parallel = true;
+  const int saved = omp_get_max_threads();
+  for (int threads : {1, 2}) {
+    CAPTURE(threads);
+    omp_set_num_threads(threads);
+    const TuneSummary ls = tune(p, space, o);
+    // Each start posts its evaluations (fewer if it repeats a point: Objective
+    // caches the last one) and its summary's full evaluation.
+    CHECK(last_lockstep_stats().evaluations <= ls.evaluations + o.starts);
+    CHECK(last_lockstep_stats().rounds <= o.budget / o.starts + 1);  // a start has budget / starts
+    for (int i = 0; i < Gains::kSize; ++i) CHECK(ls.gains[i] == serial.gains[i]);
+    CHECK(ls.cost == serial.cost);
+    CHECK(ls.merit == serial.merit);
+    CHECK(ls.evaluations == serial.evaluations);
+    CHECK(ls.evaluations_to_best == serial.evaluations_to_best);
+    REQUIRE(ls.local_optima.size() == serial.local_optima.size());
+    for (std::size_t k = 0; k < ls.local_optima.size(); ++k) CHECK(ls.local_optima[k] == serial.local_optima[k]);
+    REQUIRE(ls.history.size() == serial.history.size());
+    for (std::size_t k = 0; k < ls.history.size(); ++k) {
+      CHECK(ls.history[k].evaluations == serial.history[k].evaluations);
+      CHECK(ls.history[k].best_merit == serial.history[k].best_merit);
+    }
+    CHECK(ls.evaluation.metrics.size() == serial.evaluation.metrics.size());
+    CHECK(ls.evaluation.metrics.at(0).rms_error.value() == serial.evaluation.metrics.at(0).rms_error.value());
+  }
+  omp_set_num_threads(saved);
+}
+
+TEST_CASE("lockstep: a search that throws or evaluates nothing ends the run, the others finish") {
+  Config cfg;
+  const TuningProblem p = circle_problem(&cfg);
+  std::vector<int> done(6, 0);
+  auto run = [&] {
+    run_lockstep(p, done.size(), [&](std::size_t k, GainEvaluator& e) {
+      if (k == 1) return;  // nothing to evaluate
+      for (std::size_t i = 0; i < k; ++i) {
+        (void)e.evaluate(cfg.gains);
+        if (k == 3 && i == 1) throw std::logic_error("search 3");
+        if (k == 4 && i == 0) throw std::out_of_range("search 4");
+      }
+      done[k] = 1;
+    });
+  };
+  CHECK_THROWS_WITH_AS(run(), "search 3", std::logic_error);  // the lowest k's exception
+  CHECK(done == std::vector<int>{1, 0, 1, 0, 0, 1});
+  CHECK(last_lockstep_stats().rounds == 5);  // search 5's five evaluations
+
+  run_lockstep(p, 0, [](std::size_t, GainEvaluator&) { FAIL("no search to run"); });
+  int once = 0;
+  run_lockstep(p, 1, [&](std::size_t, GainEvaluator& e) { once += e.evaluate(cfg.gains).cost > 0; });
+  CHECK(once == 1);
+}
