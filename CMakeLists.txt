@@ -103,7 +103,7 @@ add_custom_command(
 # experiments/: configuration files, output files, the command line.
 add_library(ddtune_experiments
   experiments/config.cc experiments/output.cc experiments/simulate.cc experiments/commands.cc
-  experiments/cmd_simulate.cc experiments/cmd_bench.cc experiments/cmd_reproduce.cc
+  experiments/cmd_simulate.cc experiments/cmd_bench.cc experiments/bench_multistart.cc experiments/cmd_reproduce.cc
   experiments/figures.cc experiments/reproduce.cc experiments/reports.cc experiments/tuning_config.cc
   experiments/cmd_tune.cc experiments/cmd_compare.cc experiments/comparison.cc experiments/calibration.cc
   experiments/sensitivity_report.cc experiments/cmd_sensitivity.cc experiments/safe_text.cc experiments/json_input.cc experiments/run_limits.cc experiments/output_set.cc

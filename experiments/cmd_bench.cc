@@ -1,16 +1,19 @@
 // `ddtune bench`: throughput of the simulation core on the paper's fixed-target
 // run (20 s at dt = 1 ms, 20 000 RK4 steps), one thread and all threads, the
 // scalar rollout and the batched one (core/batch_rollout.h), for the
-// quasi-static and the inductive motor.
+// quasi-static and the inductive motor; with --multistart also a multistart
+// one start after another and in lock step (experiments/bench_multistart.h).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <iostream>
+#include <optional>
 #include <omp.h>
 #include <vector>
 
 #include "core/batch_rollout.h"
 #include "core/rollout.h"
+#include "experiments/bench_multistart.h"
 #include "experiments/commands.h"
 #include "experiments/config.h"
 #include "experiments/provenance.h"
@@ -205,6 +208,7 @@ void register_bench(CLI::App& app, Commands& cmds) {
     std::string config;
     int threads = 0;
     bool mpi = false;
+    bool multistart = false;
   };
   auto o = std::make_shared<Opts>();
   sub->add_flag("--json", o->json, "print JSON instead of text");
@@ -215,6 +219,9 @@ void register_bench(CLI::App& app, Commands& cmds) {
   sub->add_flag("--mpi", o->mpi,
                 "measure the MPI backend instead: one plan of batches on rank 0 alone, then over every rank "
                 "(run as `mpirun -np N ddtune bench --mpi`)");
+  sub->add_flag("--multistart", o->multistart,
+                "also time a multistart (16 LN_BOBYQA starts x 20 evaluations on tune's problem for this robot) one "
+                "start after another and in lock step");
   sub->callback([&cmds, o] {
     cmds.run = [o] {
       const Config cfg = bench_config(o->config);
@@ -239,6 +246,11 @@ void register_bench(CLI::App& app, Commands& cmds) {
       const bool has_inductive = !cfg.scenario.motor.inductance && ind.motor.L_a > 0;
       const BenchRows inductive = has_inductive ? bench_rows(ind, cfg.gains, threads, o->seconds) : base;
       const std::string name = o->config.empty() ? "paper fixed target, 20 s, dt 1 ms" : o->config;
+      std::optional<MultistartBench> ms;
+      if (o->multistart) {
+        const TuningSetup setup = parse_tuning(cfg);
+        ms = bench_multistart(setup.problem, setup.space, 16, 20, threads);
+      }
       if (o->json) {
         nlohmann::json j = rows_json(base, steps);
         j["scenario"] = name;
@@ -247,6 +259,7 @@ void register_bench(CLI::App& app, Commands& cmds) {
           j["inductive"] = rows_json(inductive, steps);
           j["inductive"]["substeps"] = substeps_per_step(ind);
         }
+        if (ms) j["multistart"] = to_json(*ms);
         j["provenance"] = provenance("bench", &cfg);
         std::cout << j.dump(2) << "\n";
       } else {
@@ -257,6 +270,7 @@ void register_bench(CLI::App& app, Commands& cmds) {
           std::snprintf(label, sizeof label, "inductive motor (%d RK4 sub-steps per dt):", substeps_per_step(ind));
           print_rows(label, inductive);
         }
+        if (ms) print(*ms);
       }
       return 0;
     };

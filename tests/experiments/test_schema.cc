@@ -194,11 +194,15 @@ TEST_CASE("schema: simulate, tune, compare, staircase and bench outputs validate
   check_valid("staircase.schema.json", staircase);
   check_provenance(staircase, "staircase", false);
 
-  const RunResult bench = run_ddtune(tmp, "bench --json --seconds 0.05 --config " + c);
+  const RunResult bench = run_ddtune(tmp, "bench --json --seconds 0.05 --multistart --config " + c);
   REQUIRE(bench.status == 0);
   const json b = json::parse(bench.out);
   check_valid("bench.schema.json", b);
   check_provenance(b, "bench", false);
+  // The multistart one start after another and in lock step: the same answer.
+  CHECK(b.at("multistart").at("same_result") == true);
+  CHECK(b.at("multistart").at("evaluations") > 0);
+  CHECK(b.at("multistart").at("evaluations") <= 16 * 20);
 
   // Without mpirun: one rank, the plan run twice on this process.
   const RunResult bm = run_ddtune(tmp, "bench --mpi --json --seconds 0.05 --config " + c);

@@ -3,8 +3,8 @@
 # "Past one machine: MPI"). Checks the distributed backend of tuner/mpi/:
 #  1. `mpirun -np 1` and `-np 2` (1 and 2 OpenMP threads per rank) write
 #     byte-identical JSON to the one-process run for sensitivity (Sobol, Morris,
-#     Monte Carlo), robust tuning, compare and pareto (the last three without
-#     their measured wall times);
+#     Monte Carlo), robust tuning, a lock-step multistart tune, compare and
+#     pareto (the last four without their measured wall times);
 #  2. a worker rank killed in the middle of a run makes the job fail and leaves
 #     no output published; `--resume` then finishes it with the same bytes as an
 #     uninterrupted run.
@@ -79,6 +79,13 @@ run_all robust tune "$work/robot.json" --robust --robust-samples 16 --method LN_
 for v in np1.t1 np2.t1 np2.t2; do
   same_unwalled "$work/robust.ref/tuning.json" "$work/robust.$v/tuning.json"
   same "$work/robust.ref/tuned_config.json" "$work/robust.$v/tuned_config.json"
+done
+
+echo "mpi test: tune, multistart in lock step (the starts' rounds spread over the ranks)"
+run_all ms tune "$work/robot.json" --method multistart --budget 240 --seed 5 --quiet
+for v in np1.t1 np2.t1 np2.t2; do
+  same_unwalled "$work/ms.ref/tuning.json" "$work/ms.$v/tuning.json"
+  same "$work/ms.ref/tuned_config.json" "$work/ms.$v/tuned_config.json"
 done
 
 echo "mpi test: compare"
