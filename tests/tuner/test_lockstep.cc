@@ -148,3 +148,33 @@ TEST_CASE("lockstep: a search that throws or evaluates nothing ends the run, the
   run_lockstep(p, 1, [&](std::size_t, GainEvaluator& e) { once += e.evaluate(cfg.gains).cost > 0; });
   CHECK(once == 1);
 }
+
+namespace {
+struct StopAt final : IterationCallback {
+  long limit;
+  explicit StopAt(long n) : limit(n) {}
+  CallbackReturn operator()(const IterationSummary& s) override {  // under the monitor's lock
+    return s.evaluations >= limit ? CallbackReturn::kStop : CallbackReturn::kContinue;
+  }
+};
+}  // namespace
+
+TEST_CASE("lockstep: a stop request ends every start; the summary is the best point evaluated") {
+  Config cfg;
+  const TuningProblem p = circle_problem(&cfg);
+  SearchSpace space = make_search_space(cfg.gains, {2, 4, 5});
+  TunerOptions o;
+  o.method = "multistart";
+  o.budget = 160;
+  o.starts = 8;
+  SearchMonitor monitor;
+  StopAt stop(20);
+  monitor.add(&stop);
+  o.monitor = &monitor;
+  const TuneSummary cut = tune(p, space, o);
+  CHECK(cut.interrupted);
+  // Each start finishes the evaluation it is waiting for, then stops.
+  CHECK(cut.evaluations >= 20);
+  CHECK(cut.evaluations <= 20 + o.starts);
+  CHECK(cut.cost == evaluate(p, cut.gains).cost);
+}
