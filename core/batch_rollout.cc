@@ -10,7 +10,7 @@
 
 namespace ddtune {
 
-template MetricsT<double> simulate_metrics<double>(const Scenario&, const GainsT<double>&);
+template MetricsT<double> simulate_metrics<double>(const Scenario&, const GainsT<double>&, RolloutStatus*);
 
 bool batchable(const Scenario& s) { return s.controller.law == ControlLaw::kNlpid; }
 

@@ -301,15 +301,18 @@ RolloutStatus rollout_sampled_with(const Scenario& sc, const Gains& g, Hook&& ho
                     sc.target);
 }
 
-/// The metrics of one run.
+/// The metrics of one run; its status in *status if given. The generic
+/// evaluate<T> (cost/problem.h) runs its scenarios through here, so the
+/// metrics rollout is instantiated once per scalar type (build time).
 template <typename T>
-MetricsT<T> simulate_metrics(const Scenario& sc, const GainsT<T>& g) {
+MetricsT<T> simulate_metrics(const Scenario& sc, const GainsT<T>& g, RolloutStatus* status = nullptr) {
   MetricsAccumulator<T> acc(sc);
   const RolloutStatus st = rollout(sc, g, acc);
+  if (status) *status = st;
   return acc.finish(st.diverged);
 }
 
 // Instantiated once, in core/batch_rollout.cc (build time).
-extern template MetricsT<double> simulate_metrics<double>(const Scenario&, const GainsT<double>&);
+extern template MetricsT<double> simulate_metrics<double>(const Scenario&, const GainsT<double>&, RolloutStatus*);
 
 }  // namespace ddtune

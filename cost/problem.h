@@ -199,9 +199,9 @@ Evaluation<T> evaluate(const TuningProblem& p, const GainsT<T>& g) {
   std::vector<MetricsT<T>> metrics;
   std::vector<RolloutStatus> status;
   for (const CostScenario& cs : p.scenarios) {
-    MetricsAccumulator<T> acc(cs.scenario);
-    status.push_back(rollout(cs.scenario, g, acc));
-    metrics.push_back(acc.finish(status.back().diverged));
+    RolloutStatus st;
+    metrics.push_back(simulate_metrics(cs.scenario, g, &st));  // one instantiation of the rollout per T
+    status.push_back(st);
   }
   return evaluation_from(p, std::move(metrics), std::move(status));
 }
