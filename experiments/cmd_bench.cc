@@ -195,18 +195,64 @@ void print_mpi(const MpiBench& b) {
     std::printf("  (one process: run it as `mpirun -np N ddtune bench --mpi` with an MPI build)\n");
 }
 
+/// bench's options: --config is an option here, not the CONFIG positional.
+struct BenchOpts : CommonOptions {
+  bool json = false, mpi = false;
+  double seconds = 2.0;
+  int threads = 0;
+};
+
+int run_bench(const BenchOpts& o) {
+  const Config cfg = bench_config(o.config);
+  if (o.mpi) {
+    const MpiBench b = bench_mpi(cfg.scenario, cfg.gains, o.seconds);
+    if (o.json) {
+      nlohmann::json j = {{"scenario", o.config.empty() ? "paper fixed target, 20 s, dt 1 ms" : o.config},
+                          {"mpi", to_json(b)}};
+      j["provenance"] = provenance("bench", &cfg);
+      std::cout << j.dump(2) << "\n";
+    } else {
+      print_mpi(b);
+    }
+    return 0;
+  }
+  const int threads = o.threads > 0 ? o.threads : omp_get_max_threads();
+  const long steps = cfg.scenario.sim.steps();
+  const BenchRows base = bench_rows(cfg.scenario, cfg.gains, threads, o.seconds);
+  // The same run with the inductive (9-state) motor, RK4 sub-stepped.
+  Scenario ind = cfg.scenario;
+  ind.motor.inductance = true;
+  const bool has_inductive = !cfg.scenario.motor.inductance && ind.motor.L_a > 0;
+  const BenchRows inductive = has_inductive ? bench_rows(ind, cfg.gains, threads, o.seconds) : base;
+  const std::string name = o.config.empty() ? "paper fixed target, 20 s, dt 1 ms" : o.config;
+  if (o.json) {
+    nlohmann::json j = rows_json(base, steps);
+    j["scenario"] = name;
+    j["motor"] = cfg.scenario.motor.inductance ? "inductive" : "quasi_static";
+    if (has_inductive) {
+      j["inductive"] = rows_json(inductive, steps);
+      j["inductive"]["substeps"] = substeps_per_step(ind);
+    }
+    j["provenance"] = provenance("bench", &cfg);
+    std::cout << j.dump(2) << "\n";
+  } else {
+    std::printf("scenario: %s (%ld steps per rollout)\n", name.c_str(), steps);
+    print_rows(cfg.scenario.motor.inductance ? "inductive motor:" : "quasi-static motor:", base);
+    if (has_inductive) {
+      char label[96];
+      std::snprintf(label, sizeof label, "inductive motor (%d RK4 sub-steps per dt):", substeps_per_step(ind));
+      print_rows(label, inductive);
+    }
+  }
+  return 0;
+}
+
 }  // namespace
 
 void register_bench(CLI::App& app, Commands& cmds) {
-  auto* sub = app.add_subcommand("bench", "Measure rollouts and RK4 steps per second (paper fixed-target run)");
-  struct Opts {
-    bool json = false;
-    double seconds = 2.0;
-    std::string config;
-    int threads = 0;
-    bool mpi = false;
-  };
-  auto o = std::make_shared<Opts>();
+  auto o = std::make_shared<BenchOpts>();
+  auto* sub = register_command(app, cmds, "bench", "Measure rollouts and RK4 steps per second (paper fixed-target run)",
+                               kNoSharedOptions, o, run_bench);
   sub->add_flag("--json", o->json, "print JSON instead of text");
   sub->add_option("--seconds", o->seconds, "minimum measuring time per phase [s]")->check(CLI::Range(0.05, 600.0));
   sub->add_option("--config", o->config, "benchmark this configuration instead of the paper's fixed-target run");
@@ -215,52 +261,6 @@ void register_bench(CLI::App& app, Commands& cmds) {
   sub->add_flag("--mpi", o->mpi,
                 "measure the MPI backend instead: one plan of batches on rank 0 alone, then over every rank "
                 "(run as `mpirun -np N ddtune bench --mpi`)");
-  sub->callback([&cmds, o] {
-    cmds.run = [o] {
-      const Config cfg = bench_config(o->config);
-      if (o->mpi) {
-        const MpiBench b = bench_mpi(cfg.scenario, cfg.gains, o->seconds);
-        if (o->json) {
-          nlohmann::json j = {{"scenario", o->config.empty() ? "paper fixed target, 20 s, dt 1 ms" : o->config},
-                              {"mpi", to_json(b)}};
-          j["provenance"] = provenance("bench", &cfg);
-          std::cout << j.dump(2) << "\n";
-        } else {
-          print_mpi(b);
-        }
-        return 0;
-      }
-      const int threads = o->threads > 0 ? o->threads : omp_get_max_threads();
-      const long steps = cfg.scenario.sim.steps();
-      const BenchRows base = bench_rows(cfg.scenario, cfg.gains, threads, o->seconds);
-      // The same run with the inductive (9-state) motor, RK4 sub-stepped.
-      Scenario ind = cfg.scenario;
-      ind.motor.inductance = true;
-      const bool has_inductive = !cfg.scenario.motor.inductance && ind.motor.L_a > 0;
-      const BenchRows inductive = has_inductive ? bench_rows(ind, cfg.gains, threads, o->seconds) : base;
-      const std::string name = o->config.empty() ? "paper fixed target, 20 s, dt 1 ms" : o->config;
-      if (o->json) {
-        nlohmann::json j = rows_json(base, steps);
-        j["scenario"] = name;
-        j["motor"] = cfg.scenario.motor.inductance ? "inductive" : "quasi_static";
-        if (has_inductive) {
-          j["inductive"] = rows_json(inductive, steps);
-          j["inductive"]["substeps"] = substeps_per_step(ind);
-        }
-        j["provenance"] = provenance("bench", &cfg);
-        std::cout << j.dump(2) << "\n";
-      } else {
-        std::printf("scenario: %s (%ld steps per rollout)\n", name.c_str(), steps);
-        print_rows(cfg.scenario.motor.inductance ? "inductive motor:" : "quasi-static motor:", base);
-        if (has_inductive) {
-          char label[96];
-          std::snprintf(label, sizeof label, "inductive motor (%d RK4 sub-steps per dt):", substeps_per_step(ind));
-          print_rows(label, inductive);
-        }
-      }
-      return 0;
-    };
-  });
 }
 
 }  // namespace ddtune

@@ -15,21 +15,16 @@
 namespace ddtune {
 
 namespace {
-struct TuneOpts {
-  std::string config, out = ".";
+struct TuneOpts : CommonOptions {
   TuneOverrides overrides;
-  bool no_plots = false, report = false, quiet = false;
   std::string controllers;  ///< compare --controllers LIST
 };
 
-void add_common(CLI::App* sub, TuneOpts& o) {
-  sub->add_option("config", o.config, "configuration file; robot and motor suffice")->required();
-  sub->add_option("--out", o.out, "output folder (created if missing)")->required();
-  add_tuning_options(sub, o.overrides, false);
-  sub->add_flag("--no-plots", o.no_plots, "skip the gnuplot figures");
-  add_report_flag(sub, o.report);
-  add_quiet_flag(sub, o.quiet);
-}
+struct StaircaseOpts : TuneOpts {
+  long per_step = 40;
+  bool literal = false;
+  int sweeps = 4;
+};
 
 
 void print_outcome(const char* label, const nlohmann::ordered_json& j) {
@@ -63,106 +58,100 @@ int run_controllers(const TuneOpts& o) {
   return 0;
 }
 
+int run_compare(const TuneOpts& o) {
+  if (!o.controllers.empty()) return run_controllers(o);
+  const Config cfg = load_tuning_config(o.config);
+  TuningSetup setup = parse_tuning(cfg);
+  apply_overrides(setup, o.overrides, &setup.methods);
+  OutputSet out(o.out, "--out");
+  CommandJournal journal(o.out, "compare", cfg, setup, o.overrides.resume, nlohmann::json(setup.methods).dump());
+  for (const std::string& w : setup.warnings) std::fprintf(stderr, "compare: warning: %s\n", w.c_str());
+  std::fprintf(stderr, "compare: %zu methods + start gains + staircase, budget %ld each, in parallel\n",
+               setup.methods.size(), setup.options.budget);
+  // Every method's evaluations add up: the budget times the methods, plus the staircase's.
+  CommandMonitor monitor("compare", 0, o.quiet);
+  setup.options.monitor = monitor.monitor();
+  const auto j = run_comparison(cfg, setup, o.out, o.no_plots, "start");
+  monitor.end_search();
+  if (o.report) write_run_report(o.out, "compare", !o.no_plots);
+  out.commit();
+  for (const auto& m : j.at("methods"))
+    std::fprintf(stderr, "compare: %-12s cost %10.5g  evaluations %5ld  wall %6.2f s  requirements %s\n",
+                 m.at("method").get<std::string>().c_str(), m.at("cost").get<double>(),
+                 m.at("evaluations").get<long>(), m.at("wall_time_s").get<double>(),
+                 m.at("requirements_pass").get<bool>() ? "pass" : "FAIL");
+  return monitor.finish();
+}
+
+int run_staircase_command(const StaircaseOpts& o) {
+  const Config cfg = load_tuning_config(o.config);
+  check_staircase_steps(cfg.scenario.sim);
+  TuningSetup setup = parse_tuning(cfg);
+  TuneOverrides ov = o.overrides;
+  if (ov.budget && *ov.budget < 1) throw ConfigError("--budget", "must be >= 1");
+  const std::optional<long> budget = ov.budget;
+  ov.budget.reset();  // the staircase's budget is a cap on all its steps, not a method's budget
+  const std::vector<std::string> none;
+  apply_overrides(setup, ov, &none);
+  OutputSet out(o.out, "--out");
+  CommandJournal journal(o.out, "staircase", cfg, setup, ov.resume,
+                         "per_step " + std::to_string(o.per_step) + " literal " + std::to_string(o.literal) +
+                             " sweeps " + std::to_string(o.sweeps) + " cap " + std::to_string(budget.value_or(0)));
+  StaircaseOptions opt;
+  opt.budget_per_step = o.per_step;
+  opt.seed = setup.options.seed;
+  opt.literal = o.literal;
+  opt.max_sweeps = o.sweeps;
+  opt.budget = budget.value_or(0);
+  CommandMonitor monitor("staircase", 0, o.quiet);
+  opt.monitor = monitor.monitor();
+  if (!o.quiet)
+    opt.on_step = [](const StaircaseStep& s) {
+      std::fprintf(stderr, "staircase: sweep %d step %d done: cost %.5g -> %.5g, %ld evaluations\n", s.sweep,
+                   s.number, s.cost_before, s.cost_after, s.evaluations);
+    };
+  std::fprintf(stderr, "staircase: %s, %ld evaluations per step%s\n",
+               opt.literal ? "the paper's one pass (literal)" : "guarded sweeps", opt.budget_per_step,
+               opt.budget > 0 ? (", " + std::to_string(opt.budget) + " in all at most").c_str() : "");
+  const auto j = write_staircase(cfg, setup, opt, o.out, o.no_plots);
+  monitor.end_search();
+  if (o.report) write_run_report(o.out, "staircase", !o.no_plots);
+  out.commit();
+  for (const auto& s : j.at("steps"))
+    std::fprintf(stderr, "staircase: sweep %d step %d %-40s cost %.5g -> %.5g\n", s.at("sweep").get<int>(),
+                 s.at("step").get<int>(), s.at("title").get<std::string>().c_str(),
+                 s.at("cost_before").get<double>(), s.at("cost_after").get<double>());
+  std::fprintf(stderr, "staircase: combined cost %.6g at the start gains, %.6g at the final gains\n",
+               j.at("start_cost").get<double>(), j.at("final_cost").get<double>());
+  print_outcome("staircase", j);
+  return monitor.finish();
+}
+
 }  // namespace
 
 void register_compare(CLI::App& app, Commands& cmds) {
-  auto* sub = app.add_subcommand("compare",
-                                 "Compare the config's start gains, the automated staircase and each optimiser "
-                                 "(tuning.methods) on one combined cost and budget, each checked against the "
-                                 "requirements; write comparison.json and figures");
   auto o = std::make_shared<TuneOpts>();
-  add_common(sub, *o);
+  auto* sub = register_tuning_command(app, cmds, "compare",
+                                      "Compare the config's start gains, the automated staircase and each optimiser "
+                                      "(tuning.methods) on one combined cost and budget, each checked against the "
+                                      "requirements; write comparison.json and figures",
+                                      {}, o, run_compare, false);
   sub->add_option("--controllers", o->controllers,
                   "compare tracking laws instead of optimisers: a comma-separated list of nlpid, kanayama, samson, "
                   "fblin, each tuned with tuning.method and the budget on the same problem (docs/CONTROLLERS.md); "
                   "writes controllers.json, controllers.csv and controllers.png");
-  sub->callback([&cmds, o] {
-    cmds.run = [o] {
-      if (!o->controllers.empty()) return run_controllers(*o);
-      const Config cfg = load_tuning_config(o->config);
-      TuningSetup setup = parse_tuning(cfg);
-      apply_overrides(setup, o->overrides, &setup.methods);
-      OutputSet out(o->out, "--out");
-      CommandJournal journal(o->out, "compare", cfg, setup, o->overrides.resume, nlohmann::json(setup.methods).dump());
-      for (const std::string& w : setup.warnings) std::fprintf(stderr, "compare: warning: %s\n", w.c_str());
-      std::fprintf(stderr, "compare: %zu methods + start gains + staircase, budget %ld each, in parallel\n",
-                   setup.methods.size(), setup.options.budget);
-      // Every method's evaluations add up: the budget times the methods, plus the staircase's.
-      CommandMonitor monitor("compare", 0, o->quiet);
-      setup.options.monitor = monitor.monitor();
-      const auto j = run_comparison(cfg, setup, o->out, o->no_plots, "start");
-      monitor.end_search();
-      if (o->report) write_run_report(o->out, "compare", !o->no_plots);
-      out.commit();
-      for (const auto& m : j.at("methods"))
-        std::fprintf(stderr, "compare: %-12s cost %10.5g  evaluations %5ld  wall %6.2f s  requirements %s\n",
-                     m.at("method").get<std::string>().c_str(), m.at("cost").get<double>(),
-                     m.at("evaluations").get<long>(), m.at("wall_time_s").get<double>(),
-                     m.at("requirements_pass").get<bool>() ? "pass" : "FAIL");
-      return monitor.finish();
-    };
-  });
-
-  auto* st = app.add_subcommand("staircase",
-                                "Run the paper's six-step tuning procedure, automated (docs/TUNING.md): guarded "
-                                "sweeps until no step improves, or --literal for the paper's one pass; write "
-                                "staircase.json and staircase.png");
-  auto so = std::make_shared<TuneOpts>();
-  auto per_step = std::make_shared<long>(40);
-  auto literal = std::make_shared<bool>(false);
-  auto sweeps = std::make_shared<int>(4);
-  add_common(st, *so);
-  st->add_option("--budget-per-step", *per_step, "evaluations per one-gain step (step 6 gets twice this)")
+  auto so = std::make_shared<StaircaseOpts>();
+  auto* st = register_tuning_command(app, cmds, "staircase",
+                                     "Run the paper's six-step tuning procedure, automated (docs/TUNING.md): guarded "
+                                     "sweeps until no step improves, or --literal for the paper's one pass; write "
+                                     "staircase.json and staircase.png",
+                                     {}, so, run_staircase_command, false);
+  st->add_option("--budget-per-step", so->per_step, "evaluations per one-gain step (step 6 gets twice this)")
       ->capture_default_str()
       ->check(CLI::Range(4L, 100000L));
-  st->add_option("--max-sweeps", *sweeps, "six-step sweeps at most")->capture_default_str()->check(CLI::Range(1, 100));
-  st->add_flag("--literal", *literal,
+  st->add_option("--max-sweeps", so->sweeps, "six-step sweeps at most")->capture_default_str()->check(CLI::Range(1, 100));
+  st->add_flag("--literal", so->literal,
                "the paper's procedure as printed: one pass, each step judged by its own criterion only");
-  st->callback([&cmds, so, per_step, literal, sweeps] {
-    cmds.run = [so, per_step, literal, sweeps] {
-      const Config cfg = load_tuning_config(so->config);
-      check_staircase_steps(cfg.scenario.sim);
-      TuningSetup setup = parse_tuning(cfg);
-      TuneOverrides ov = so->overrides;
-      if (ov.budget && *ov.budget < 1) throw ConfigError("--budget", "must be >= 1");
-      const std::optional<long> budget = ov.budget;
-      ov.budget.reset();  // the staircase's budget is a cap on all its steps, not a method's budget
-      const std::vector<std::string> none;
-      apply_overrides(setup, ov, &none);
-      OutputSet out(so->out, "--out");
-      CommandJournal journal(so->out, "staircase", cfg, setup, ov.resume,
-                             "per_step " + std::to_string(*per_step) + " literal " + std::to_string(*literal) +
-                                 " sweeps " + std::to_string(*sweeps) + " cap " + std::to_string(budget.value_or(0)));
-      StaircaseOptions opt;
-      opt.budget_per_step = *per_step;
-      opt.seed = setup.options.seed;
-      opt.literal = *literal;
-      opt.max_sweeps = *sweeps;
-      opt.budget = budget.value_or(0);
-      CommandMonitor monitor("staircase", 0, so->quiet);
-      opt.monitor = monitor.monitor();
-      if (!so->quiet)
-        opt.on_step = [](const StaircaseStep& s) {
-          std::fprintf(stderr, "staircase: sweep %d step %d done: cost %.5g -> %.5g, %ld evaluations\n", s.sweep,
-                       s.number, s.cost_before, s.cost_after, s.evaluations);
-        };
-      std::fprintf(stderr, "staircase: %s, %ld evaluations per step%s\n",
-                   opt.literal ? "the paper's one pass (literal)" : "guarded sweeps", opt.budget_per_step,
-                   opt.budget > 0 ? (", " + std::to_string(opt.budget) + " in all at most").c_str() : "");
-      const auto j = write_staircase(cfg, setup, opt, so->out, so->no_plots);
-      monitor.end_search();
-      if (so->report) write_run_report(so->out, "staircase", !so->no_plots);
-      out.commit();
-      for (const auto& s : j.at("steps"))
-        std::fprintf(stderr, "staircase: sweep %d step %d %-40s cost %.5g -> %.5g\n", s.at("sweep").get<int>(),
-                     s.at("step").get<int>(), s.at("title").get<std::string>().c_str(),
-                     s.at("cost_before").get<double>(), s.at("cost_after").get<double>());
-      std::fprintf(stderr, "staircase: combined cost %.6g at the start gains, %.6g at the final gains\n",
-                   j.at("start_cost").get<double>(), j.at("final_cost").get<double>());
-      print_outcome("staircase", j);
-      return monitor.finish();
-    };
-  });
 }
 
 }  // namespace ddtune

@@ -24,11 +24,9 @@ namespace {
 
 using nlohmann::ordered_json;
 
-struct Opts {
-  std::string config, out = ".", gains, rates = "1000,500,200,100,50", node_name = "ddtune_controller",
-                      prefix = "ddtune_controller", date;
+struct Opts : CommonOptions {
+  std::string gains, rates = "1000,500,200,100,50", node_name = "ddtune_controller", prefix = "ddtune_controller", date;
   std::optional<double> rate;  // none: the config's
-  bool no_plots = false;
 };
 
 bool is_date(const std::string& d) {
@@ -185,14 +183,17 @@ int run_export(const Opts& o) {
 }  // namespace
 
 void register_export(CLI::App& app, Commands& cmds) {
-  auto* sub = app.add_subcommand(
-      "export",
+  auto o = std::make_shared<Opts>();
+  auto* sub = register_command(
+      app, cmds, "export",
       "From tuned gains to a running robot: write a dependency-free C99 controller (PREFIX.h, PREFIX.c; the sampled "
       "controller of docs/MODEL.md section 6), a ROS 2 parameter file (PREFIX.yaml), a plain PREFIX.json and "
-      "export_report.json with the saturation and rate check (docs/DEPLOY.md)");
-  auto o = std::make_shared<Opts>();
-  sub->add_option("config", o->config, "configuration file, e.g. the tuned_config.json of `ddtune tune`")->required();
-  sub->add_option("--out", o->out, "output folder (created if missing)")->required();
+      "export_report.json with the saturation and rate check (docs/DEPLOY.md)",
+      {.config = kTunedConfigHelp,
+       .no_plots = "skip the gnuplot figure of the rate check",
+       .report = false,
+       .quiet = false},
+      o, run_export);
   sub->add_option("--gains", o->gains, "export the gains of this tuning.json instead of the config's");
   sub->add_option_function<double>("--rate", [o](const double& v) { o->rate = v; },
                   "controller rate the code runs at [Hz] (default: the config's controller.period in sampled mode, "
@@ -204,8 +205,6 @@ void register_export(CLI::App& app, Commands& cmds) {
       ->capture_default_str();
   sub->add_option("--date", o->date,
                   "date YYYY-MM-DD written into the files (default: SOURCE_DATE_EPOCH's UTC date, else today's)");
-  sub->add_flag("--no-plots", o->no_plots, "skip the gnuplot figure of the rate check");
-  sub->callback([&cmds, o] { cmds.run = [o] { return run_export(*o); }; });
 }
 
 }  // namespace ddtune

@@ -11,10 +11,12 @@
 #include "experiments/figures.h"
 #include "experiments/output.h"
 #include "experiments/output_set.h"
+#include "experiments/provenance.h"
 #include "experiments/reports.h"
 #include "experiments/safe_text.h"
 #include "experiments/tuning_config.h"
 #include "tuner/pareto.h"
+#include "tuner/progress.h"
 
 namespace ddtune {
 
@@ -22,12 +24,11 @@ namespace {
 
 using nlohmann::ordered_json;
 
-struct Opts {
-  std::string config, out = ".";
+struct Opts : CommonOptions {
   TuneOverrides overrides;
   std::optional<long> population, generations;
   std::optional<std::string> algorithm;
-  bool no_single = false, no_plots = false, report = false;
+  bool no_single = false;
 };
 
 /// The `pareto` section (docs/PARETO.md); errors name their JSON pointer.
@@ -184,9 +185,17 @@ int run_pareto(const Opts& opt) {
   marks.push_back(mark("weighted", setup.space.gains(r.front[weighted].x)));
   std::optional<TuneSummary> single;
   if (!opt.no_single) {
-    std::fprintf(stderr, "pareto: single-objective optimum of the tuning cost with %s, budget %ld\n",
-                 setup.options.method.c_str(), setup.options.budget);
-    single = tune(setup.problem, setup.space, setup.options);
+    if (!opt.quiet)
+      std::fprintf(stderr, "pareto: single-objective optimum of the tuning cost with %s, budget %ld\n",
+                   setup.options.method.c_str(), setup.options.budget);
+    // Progress lines only: pareto keeps no journal, so SIGINT ends it as before.
+    SearchMonitor monitor;
+    Progress lines("pareto", setup.options.budget, opt.quiet ? nullptr : stderr);
+    monitor.add(&lines);
+    TunerOptions to = setup.options;
+    to.monitor = &monitor;
+    single = tune(setup.problem, setup.space, to);
+    lines.flush(monitor.summary());
     marks.push_back(mark("single_objective", single->gains));
   }
 
@@ -242,7 +251,7 @@ int run_pareto(const Opts& opt) {
   if (single) mj["single_objective"]["method"] = single->method;
   j["marked"] = mj;
   j["problem"] = problem_to_json(setup.problem);
-
+  j["provenance"] = provenance("pareto", &cfg, o.seed);
   out.write("pareto.json", j.dump(2) + "\n");
   out.write("pareto_front.csv", csv);
   out.write("pareto_hypervolume.csv", hv_csv);
@@ -279,15 +288,13 @@ int run_pareto(const Opts& opt) {
 }  // namespace
 
 void register_pareto(CLI::App& app, Commands& cmds) {
-  auto* sub = app.add_subcommand(
-      "pareto",
+  auto o = std::make_shared<Opts>();
+  auto* sub = register_tuning_command(
+      app, cmds, "pareto",
       "Multi-objective tuning (docs/PARETO.md): the non-dominated set of gains for the `pareto` section's objectives "
       "(default tracking RMS, control effort, saturation) with pagmo2's NSGA-II; write pareto.json, the hypervolume per "
-      "generation, a knee and a weighted point as tuned configs, and pairwise front figures");
-  auto o = std::make_shared<Opts>();
-  sub->add_option("config", o->config, "configuration file; robot and motor suffice")->required();
-  sub->add_option("--out", o->out, "output folder")->capture_default_str();
-  add_tuning_options(sub, o->overrides, true);
+      "generation, a knee and a weighted point as tuned configs, and pairwise front figures",
+      {}, o, run_pareto, true);
   sub->add_option_function<long>("--population", [o](const long& v) { o->population = v; },
                                  "population size (overrides pareto.population; a multiple of 4 for nsga2)")
       ->check(CLI::Range(8L, 10000L));
@@ -299,9 +306,6 @@ void register_pareto(CLI::App& app, Commands& cmds) {
       ->check(CLI::IsMember(pareto_algorithms()));
   sub->add_flag("--no-single", o->no_single,
                 "skip the single-objective tuning run (with --method and --budget) whose optimum is marked");
-  sub->add_flag("--no-plots", o->no_plots, "skip the gnuplot figures");
-  add_report_flag(sub, o->report);
-  sub->callback([&cmds, o] { cmds.run = [o] { return run_pareto(*o); }; });
 }
 
 }  // namespace ddtune

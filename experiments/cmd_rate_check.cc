@@ -10,9 +10,8 @@ namespace ddtune {
 
 namespace {
 
-struct Opts {
-  std::string config, out = ".", gains, rates = "1000,500,200,100,50";
-  bool no_plots = false;
+struct Opts : CommonOptions {
+  std::string gains, rates = "1000,500,200,100,50";
 };
 
 int run_rate_check(const Opts& o) {
@@ -45,21 +44,19 @@ int run_rate_check(const Opts& o) {
 }  // namespace
 
 void register_rate_check(CLI::App& app, Commands& cmds) {
-  auto* sub = app.add_subcommand(
-      "rate-check",
+  auto o = std::make_shared<Opts>();
+  auto* sub = register_command(
+      app, cmds, "rate-check",
       "Discrete-time check: run the tuning problem's scenarios and requirements with the controller sampled (zero-order "
       "hold) at each of --rates; write rate_check.json, rate_check.csv and the figure rate_check.png "
-      "(docs/DEPLOY.md)");
-  auto o = std::make_shared<Opts>();
-  sub->add_option("config", o->config, "configuration file, e.g. the tuned_config.json of `ddtune tune`")->required();
-  sub->add_option("--out", o->out, "output folder (created if missing)")->required();
+      "(docs/DEPLOY.md)",
+      {.config = kTunedConfigHelp, .no_plots = "skip the gnuplot figure", .report = false, .quiet = false}, o,
+      run_rate_check);
   sub->add_option("--gains", o->gains, "check the gains of this tuning.json instead of the config's");
   sub->add_option("--rates", o->rates,
                   "controller rates in Hz, comma-separated; each period 1/rate must be a whole multiple of "
                   "simulation.dt")
       ->capture_default_str();
-  sub->add_flag("--no-plots", o->no_plots, "skip the gnuplot figure");
-  sub->callback([&cmds, o] { cmds.run = [o] { return run_rate_check(*o); }; });
 }
 
 }  // namespace ddtune

@@ -8,29 +8,27 @@
 namespace ddtune {
 
 void register_report(CLI::App& app, Commands& cmds) {
-  auto* sub = app.add_subcommand(
-      "report",
-      "Write DIR/report.html: one self-contained page (inline SVG figures, no scripts, nothing fetched) of what a "
-      "study folder holds: robot and problem, tuned gains, requirements, convergence of every method, responses, "
-      "staircase, sensitivity, Pareto front, provenance (docs/REPORT.md)");
-  struct Opts {
+  struct Opts : CommonOptions {
     std::string dir;
-    bool no_plots = false;
   };
   auto o = std::make_shared<Opts>();
+  const CommandSpec spec{
+      .config = nullptr, .out = false, .no_plots = "tables only, no gnuplot figures", .report = false, .quiet = false};
+  auto* sub = register_command(
+      app, cmds, "report",
+      "Write DIR/report.html: one self-contained page (inline SVG figures, no scripts, nothing fetched) of what a "
+      "study folder holds: robot and problem, tuned gains, requirements, convergence of every method, responses, "
+      "staircase, sensitivity, Pareto front, provenance (docs/REPORT.md)",
+      spec, o, [](const Opts& o) {
+        ReportOptions ro;
+        ro.figures = !o.no_plots;
+        const ReportResult r = write_report(o.dir, o.dir, ro);
+        std::fprintf(stderr, "report: wrote %s/report.html (%zu sections, %d figures%s)\n", o.dir.c_str(),
+                     r.sections.size(), r.figures,
+                     r.figures_missing ? (", " + std::to_string(r.figures_missing) + " missing").c_str() : "");
+        return 0;
+      });
   sub->add_option("dir", o->dir, "folder written by tune, compare, staircase, sensitivity or reproduce")->required();
-  sub->add_flag("--no-plots", o->no_plots, "tables only, no gnuplot figures");
-  sub->callback([&cmds, o] {
-    cmds.run = [o] {
-      ReportOptions ro;
-      ro.figures = !o->no_plots;
-      const ReportResult r = write_report(o->dir, o->dir, ro);
-      std::fprintf(stderr, "report: wrote %s/report.html (%zu sections, %d figures%s)\n", o->dir.c_str(),
-                   r.sections.size(), r.figures,
-                   r.figures_missing ? (", " + std::to_string(r.figures_missing) + " missing").c_str() : "");
-      return 0;
-    };
-  });
 }
 
 void write_run_report(const std::string& out, const char* command, bool figures) {

@@ -16,16 +16,18 @@
 namespace ddtune {
 
 void register_reproduce(CLI::App& app, Commands& cmds) {
-  auto* sub = app.add_subcommand("reproduce",
-                                 "Run the paper's experiments (and the checks around them) and write figures, JSON and "
-                                 "a README.md table into --out");
-  auto o = std::make_shared<ReproduceOptions>();
-  sub->add_option("--out", o->out, "output folder (created if missing)")->required();
-  sub->add_flag("--no-plots", o->no_plots, "skip the gnuplot figures");
-  sub->add_flag("--quiet", o->quiet, "no progress lines on stderr");
-  sub->callback([&cmds, o] {
-    cmds.run = [o] { return run_reproduce(*o); };
-  });
+  auto o = std::make_shared<CommonOptions>();
+  const CommandSpec spec{.config = nullptr, .report = false};
+  register_command(app, cmds, "reproduce",
+                   "Run the paper's experiments (and the checks around them) and write figures, JSON and a README.md "
+                   "table into --out",
+                   spec, o, [](const CommonOptions& o) {
+                     ReproduceOptions r;
+                     r.out = o.out;
+                     r.no_plots = o.no_plots;
+                     r.quiet = o.quiet;
+                     return run_reproduce(r);
+                   });
 }
 
 }  // namespace ddtune

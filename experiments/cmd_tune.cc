@@ -21,14 +21,12 @@ namespace ddtune {
 
 namespace {
 
-struct Opts {
-  std::string config, out = ".";
+struct Opts : CommonOptions {
   TuneOverrides overrides;
   bool robust = false;
   long robust_samples = 8;
   std::string robust_objective = "mean";
   std::optional<double> rate;  ///< --rate: tune with the controller sampled at this rate [Hz]
-  bool report = false, quiet = false, no_plots = false;
 };
 
 /// The controller rates `tune` checks its gains at after tuning (as `ddtune
@@ -192,15 +190,13 @@ int run_tune(const Opts& o) {
 }  // namespace
 
 void register_tune(CLI::App& app, Commands& cmds) {
-  auto* sub = app.add_subcommand(
-      "tune",
+  auto o = std::make_shared<Opts>();
+  auto* sub = register_tuning_command(
+      app, cmds, "tune",
       "Tune the gains for the configured robot on the tuning problem (the config's `tuning` section, or scenarios "
       "derived from the robot's own limits), check the requirements; write tuning.json and tuned_config.json (ready "
-      "for `simulate`)");
-  auto o = std::make_shared<Opts>();
-  sub->add_option("config", o->config, "configuration file; robot and motor suffice")->required();
-  sub->add_option("--out", o->out, "output folder (created if missing)")->required();
-  add_tuning_options(sub, o->overrides, true);
+      "for `simulate`)",
+      {.no_plots = "skip the figure tuning_responses.png (start against tuned gains)"}, o, run_tune, true);
   sub->add_flag("--robust", o->robust,
                 "minimise a robust cost over seeded samples of the uncertain robot parameters (the config's "
                 "sensitivity.uncertain, else 10 % on masses, inertias, geometry and motor constants); also tunes the "
@@ -216,10 +212,6 @@ void register_tune(CLI::App& app, Commands& cmds) {
       "--rate", [o](const double& v) { o->rate = v; },
       "tune for a controller sampled at this rate in Hz (zero-order hold, as firmware runs it); its period must be a "
       "whole multiple of each scenario's dt. Default: the configured controller (continuous unless set)");
-  add_report_flag(sub, o->report);
-  add_quiet_flag(sub, o->quiet);
-  sub->add_flag("--no-plots", o->no_plots, "skip the figure tuning_responses.png (start against tuned gains)");
-  sub->callback([&cmds, o] { cmds.run = [o] { return run_tune(*o); }; });
 }
 
 }  // namespace ddtune

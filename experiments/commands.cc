@@ -18,6 +18,17 @@ void register_commands(CLI::App& app, Commands& cmds) {
   register_reproduce(app, cmds);
 }
 
+CLI::App* add_command(CLI::App& app, const std::string& name, const std::string& help, CommonOptions& o,
+                      const CommandSpec& spec) {
+  CLI::App* sub = app.add_subcommand(name, help);
+  if (spec.config) sub->add_option("config", o.config, spec.config)->required();
+  if (spec.out) sub->add_option("--out", o.out, "output folder (created if missing)")->required();
+  if (spec.no_plots) sub->add_flag("--no-plots", o.no_plots, spec.no_plots);
+  if (spec.report) add_report_flag(sub, o.report);
+  if (spec.quiet) add_quiet_flag(sub, o.quiet);
+  return sub;
+}
+
 void add_quiet_flag(CLI::App* sub, bool& quiet) {
   sub->add_flag("--quiet", quiet, "no progress lines on stderr (the summary at the end is still printed)");
 }

@@ -153,11 +153,32 @@ TEST_CASE("cli config: an unknown command-line option is a bad input") {
   CHECK(r.err.find("--bogus-option") != std::string::npos);
 }
 
-TEST_CASE("cli config: a missing --out is a bad input") {
+TEST_CASE("cli config: a missing --out is a bad input for every command that writes files") {
   TempDir tmp("cli_config_missing_out");
   const fs::path cfg = tmp.write("cfg.json", paper_config_text());
-  const RunResult r = run_ddtune(tmp, "simulate " + quoted(cfg));
+  for (const std::string cmd :
+       {"simulate", "tune", "compare", "staircase", "sensitivity", "pareto", "rate-check", "export"}) {
+    CAPTURE(cmd);
+    const RunResult r = run_ddtune(tmp, cmd + " " + quoted(cfg) + " --no-plots");
+    check_bad_input(r, "error: command line: ", tmp.path / "out");
+    CHECK(r.err.find("--out") != std::string::npos);
+  }
+  const RunResult r = run_ddtune(tmp, "reproduce --no-plots --quiet");
   check_bad_input(r, "error: command line: ", tmp.path / "out");
+  CHECK(files_in(tmp.path) == 1);  // only cfg.json: nothing was written into the working folder
+}
+
+TEST_CASE("cli: the long commands take --quiet, with one help text") {
+  TempDir tmp("cli_quiet_help");
+  for (const std::string cmd : {"tune", "compare", "staircase", "sensitivity", "pareto", "reproduce"}) {
+    CAPTURE(cmd);
+    const RunResult r = run_ddtune(tmp, cmd + " --help");
+    CHECK(r.status == 0);
+    CHECK(r.out.find("--quiet") != std::string::npos);
+    CHECK(r.out.find("no progress lines on stderr (the summary at the end is still printed)") != std::string::npos);
+    CHECK(r.out.find("--out") != std::string::npos);
+    CHECK(r.out.find("REQUIRED") != std::string::npos);
+  }
 }
 
 TEST_CASE("cli config: --out naming an existing file is a bad input at --out") {

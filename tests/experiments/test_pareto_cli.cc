@@ -81,3 +81,21 @@ TEST_CASE("cli pareto: bad input is exit code 2 naming the field") {
   check_bad_input(r, "error: /pareto/weights:", out);
 }
 
+TEST_CASE("cli pareto: --quiet silences the single-objective run's progress lines, not the outputs") {
+  TempDir tmp("cli_pareto_quiet");
+  const fs::path cfg = tmp.write("c.json", kConfig);
+  const auto loud = run_ddtune(tmp, "pareto " + quoted(cfg) + " --no-plots --out " + quoted(tmp.path / "a"));
+  INFO(loud.err);
+  REQUIRE(loud.status == 0);
+  CHECK(loud.err.find("pareto: 30/30 evaluations, best") != std::string::npos);
+  CHECK(loud.err.find("pareto: single-objective optimum") != std::string::npos);
+  const auto quiet = run_ddtune(tmp, "pareto " + quoted(cfg) + " --no-plots --quiet --out " + quoted(tmp.path / "b"));
+  INFO(quiet.err);
+  REQUIRE(quiet.status == 0);
+  CHECK(quiet.err.find("evaluations, best") == std::string::npos);
+  CHECK(quiet.err.find("single-objective optimum") == std::string::npos);
+  CHECK(quiet.err.find("non-dominated points") != std::string::npos);  // the summary stays
+  // The same front either way: watching never changes the search.
+  CHECK(json::parse(slurp(tmp.path / "a" / "pareto.json")).at("front") ==
+        json::parse(slurp(tmp.path / "b" / "pareto.json")).at("front"));
+}
