@@ -4,8 +4,11 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <type_traits>
+#include <variant>
 
 #include "core/model.h"
+#include "core/target_fields.h"
 #include "cost/problem.h"
 #include "tuner/batch.h"
 #include "tuner/journal.h"
@@ -370,23 +373,63 @@ SearchResult all_gains_step(const TuningProblem& p, const Gains& g, const Stairc
   return r;
 }
 
+template <typename S, typename V>
+struct IsAlternative;
+template <typename S, typename... Ts>
+struct IsAlternative<S, std::variant<Ts...>> : std::bool_constant<(std::is_same_v<S, Ts> || ...)> {};
+
+/// The stored fields of `s` into `j` under their table's names, as the
+/// configuration parser (experiments/config.cc read_fields) reads them back.
+template <typename S>
+void write_fields(const S& s, nlohmann::json& j) {
+  for (const FieldGroup<S>& g : field_table<S>())
+    for (const Field<S>& f : g.fields) {
+      if (!f.stored()) continue;
+      switch (f.kind) {
+        case FieldKind::kPoint:
+        case FieldKind::kInterval: {
+          const std::vector<double> v = f.get_list(s);
+          j[f.name] = {v[0], v[1]};
+          break;
+        }
+        case FieldKind::kPoints: {
+          const std::vector<double> v = f.get_list(s);
+          nlohmann::json points = nlohmann::json::array();
+          for (std::size_t i = 0; i + 1 < v.size(); i += 2) points.push_back({v[i], v[i + 1]});
+          j[f.name] = points;
+          break;
+        }
+        case FieldKind::kSeed: j[f.name] = f.get_seed(s); break;
+        case FieldKind::kInteger: j[f.name] = std::lround(f.get(s)); break;
+        case FieldKind::kBoolean: j[f.name] = f.get(s) != 0; break;
+        case FieldKind::kChoice: j[f.name] = f.choices()[static_cast<std::size_t>(f.get(s)) - 1]; break;
+        case FieldKind::kNumber: j[f.name] = f.get(s); break;
+      }
+    }
+}
+
 }  // namespace
 
 nlohmann::json target_to_json(const Target& target) {
-  if (const auto* st = std::get_if<StationaryTarget>(&target))
-    return {{"type", "stationary"}, {"position", {st->position[0], st->position[1]}}};
-  if (const auto* l = std::get_if<LineTarget>(&target))
-    return {{"type", "line"}, {"start", {l->start[0], l->start[1]}}, {"speed", l->speed}, {"heading", l->heading}};
-  if (const auto* c = std::get_if<CircleTarget>(&target))
-    return {{"type", "circle"}, {"center", {c->center[0], c->center[1]}}, {"radius", c->radius},
-            {"rate", c->rate},  {"phase", c->phase}};
-  if (const auto* s = std::get_if<SineTarget>(&target))
-    return {{"type", "sine"}, {"x_speed", s->x_speed}, {"amplitude", s->amplitude}, {"omega", s->omega},
-            {"phase", s->phase}, {"x0", s->x0}, {"y0", s->y0}};
-  const auto& p = std::get<PolylineTarget>(target);
-  nlohmann::json w = nlohmann::json::array();
-  for (const Vec2& v : p.waypoints()) w.push_back({v[0], v[1]});
-  return {{"type", "polyline"}, {"waypoints", w}, {"speed", p.speed()}};
+  // By the target tables (core/target_fields.h): a type's parameter struct is
+  // the variant's alternative, or for a polyline its spec; a zigzag is the
+  // polyline it made, so ZigzagSpec never matches.
+  nlohmann::json j;
+  for_each_target_type([&](const auto& t) {
+    using S = typename std::decay_t<decltype(t)>::Spec;
+    if constexpr (std::is_same_v<S, PolylineSpec>) {
+      if (const auto* p = std::get_if<PolylineTarget>(&target)) {
+        j["type"] = t.name;
+        write_fields(PolylineSpec{p->waypoints(), p->speed()}, j);
+      }
+    } else if constexpr (IsAlternative<S, Target>::value) {
+      if (const S* spec = std::get_if<S>(&target)) {
+        j["type"] = t.name;
+        write_fields(*spec, j);
+      }
+    }
+  });
+  return j;
 }
 
 SimcDesign simc_speed_loop(const RobotParams& robot, const MotorParams& motor, double K3) {

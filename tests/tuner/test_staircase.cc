@@ -220,3 +220,34 @@ TEST_CASE("the staircase's total budget caps its sweeps") {
   CHECK(before_last < 30);
   CHECK(r.steps.size() < 6);
 }
+
+TEST_CASE("staircase: target_to_json writes every target kind by its field table, as before, and reads back") {
+  const PolylineTarget poly({{0, 0}, {1, 0}, {1, 0}, {1, 2.5}}, 0.75);  // the repeated point is dropped
+  ZigzagSpec zz;
+  zz.seed = 7;
+  const std::vector<std::pair<Target, std::string>> cases = {
+      {StationaryTarget{{1.5, -2}}, R"({"position":[1.5,-2.0],"type":"stationary"})"},
+      {LineTarget{{0, 0.5}, 0.5, 0.25}, R"({"heading":0.25,"speed":0.5,"start":[0.0,0.5],"type":"line"})"},
+      {CircleTarget{{1, 2}, 3, -0.5, 0.125},
+       R"({"center":[1.0,2.0],"phase":0.125,"radius":3.0,"rate":-0.5,"type":"circle"})"},
+      {SineTarget{0.5, 1, 2, 0.25, -1, 3},
+       R"({"amplitude":1.0,"omega":2.0,"phase":0.25,"type":"sine","x0":-1.0,"x_speed":0.5,"y0":3.0})"},
+      {poly, R"({"speed":0.75,"type":"polyline","waypoints":[[0.0,0.0],[1.0,0.0],[1.0,2.5]]})"},
+  };
+  // The exact text the hand-written writer gave (the journal's header holds it).
+  for (const auto& c : cases) {
+    const std::string& expected = c.second;
+    CAPTURE(expected);
+    CHECK(target_to_json(c.first).dump() == expected);
+  }
+  // Every kind, a zigzag too (as the polyline it made), parses back to the same target.
+  std::vector<Target> all;
+  for (const auto& c : cases) all.push_back(c.first);
+  all.push_back(PolylineTarget(zigzag_waypoints(zz), zz.speed));
+  for (const Target& t : all) {
+    const std::string text = target_to_json(t).dump();
+    CAPTURE(text);
+    const Config cfg = parse_config(resolve_base({{"base", "paper"}, {"target", target_to_json(t)}}, "."));
+    CHECK(cfg.scenario.target == t);
+  }
+}
