@@ -354,6 +354,13 @@ const std::vector<OutputKind>& output_kinds() {
        "this is a reproduce result (paper_experiments.json); pass one of the bundled paper/* profiles as base"},
       {"calibration", {"targets", "fit", "gains_fixed"},
        "this is a reproduce result (calibration.json); pass a configuration file"},
+      {"controllers", {"controllers", "best", "problem"},
+       "this is a controller comparison (controllers.json); pass one of its controllers/LAW_tuned_config.json"},
+      {"pareto", {"front", "hypervolume", "knee", "marked"},
+       "this is a Pareto result (pareto.json); pass one of its knee_tuned_config.json, weighted_tuned_config.json or "
+       "front/NNN_tuned_config.json"},
+      {"wall_times", {"methods", "controllers", "provenance"},
+       "this is reproduce's wall_times.json (measured times); pass a configuration file"},
   };
   return k;
 }

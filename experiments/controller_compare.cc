@@ -9,6 +9,7 @@
 #include "cost/requirements.h"
 #include "experiments/figures.h"
 #include "experiments/output.h"
+#include "experiments/provenance.h"
 #include "experiments/reports.h"
 #include "experiments/safe_text.h"
 #include "experiments/simulate.h"
@@ -177,6 +178,7 @@ ordered_json run_controller_comparison(const Config& cfg, const TuningSetup& set
       best = k;
   j["best"] = control_law_name(runs[best].law);
   j["problem"] = problem_to_json(setup.problem);
+  j["provenance"] = provenance("controllers", &cfg, setup.options.seed);
   write_file_atomic(out / "controllers.json", j.dump(2) + "\n");
   write_file_atomic(out / "controllers.csv", csv);
   write_file_atomic(out / "controllers_rms.dat", rms);

@@ -4,10 +4,11 @@
 //   "provenance": {"ddtune_version": "0.1.0", "output": "tuning",
 //                  "config_hash": "fnv1a64:0123456789abcdef", "seed": 1}
 //
-// `output` names the kind of file (tuning, comparison, staircase, sensitivity,
-// metrics, bench, rate_check, export_report, paper_experiments, calibration);
-// it is also how a ddtune output given where a configuration is expected is
-// recognised (experiments/config.h). `config_hash` is the FNV-1a 64 hash of
+// `output` names the kind of file (tuning, comparison, controllers, staircase,
+// pareto, sensitivity, metrics, bench, rate_check, export_report,
+// paper_experiments, calibration, wall_times); it is also how a ddtune
+// output given where a configuration is expected is recognised
+// (experiments/config.h). `config_hash` is the FNV-1a 64 hash of
 // the resolved configuration document (after `base` and the defaults were
 // merged in; the same hash as the journal's header), null where no
 // configuration was read; `seed` is the run's seed, null for a run that draws

@@ -175,6 +175,24 @@ void write_paper_experiments(const ReproduceOptions& o) {
   write_paper_experiments(o, StageProgress(o.quiet), table_paper, table_init);
 }
 
+ordered_json take_wall_times(ordered_json& comparison, ordered_json& controllers, const Config& cfg,
+                             std::uint64_t seed) {
+  ordered_json walls;
+  walls["methods"] = ordered_json::object();
+  for (auto& m : comparison.at("methods")) {
+    walls["methods"][m.at("method").get<std::string>()] = {{"wall_time_s", m.at("wall_time_s")},
+                                                           {"wall_to_best_s", m.at("wall_to_best_s")}};
+    strip_wall(m);
+  }
+  walls["controllers"] = ordered_json::object();
+  for (auto& c : controllers.at("controllers")) {
+    walls["controllers"][c.at("law").get<std::string>()] = {{"wall_time_s", c.at("wall_time_s")}};
+    strip_wall(c);
+  }
+  walls["provenance"] = provenance("wall_times", &cfg, seed);
+  return walls;
+}
+
 int run_reproduce(const ReproduceOptions& o) {
   const StageProgress progress(o.quiet);
   const std::filesystem::path out = o.out;
@@ -226,15 +244,6 @@ int run_reproduce(const ReproduceOptions& o) {
   progress("compare: paper gains, staircase and %zu optimisers, budget %ld evaluations each, in parallel "
            "(about 2 min on 2 cores)", setup.methods.size(), setup.options.budget);
   ordered_json cmp = run_comparison(tcfg, setup, out, o.no_plots, "paper");
-  // Measured times change from run to run: they go to an ignored file, so that
-  // results/ changes only when the numbers do.
-  ordered_json walls = ordered_json::object();
-  for (auto& m : cmp.at("methods")) {
-    walls[m.at("method").get<std::string>()] = {{"wall_time_s", m.at("wall_time_s")},
-                                                {"wall_to_best_s", m.at("wall_to_best_s")}};
-    strip_wall(m);
-  }
-  write_file_atomic(out / "comparison.json", cmp.dump(2) + "\n");
 
   // The tracking laws, each tuned with the same method, budget and seed on the
   // same problem (docs/CONTROLLERS.md).
@@ -243,10 +252,10 @@ int run_reproduce(const ReproduceOptions& o) {
   progress("controllers: nlpid, kanayama, samson, fblin, each tuned with %s, budget %ld, in parallel",
            setup.options.method.c_str(), setup.options.budget);
   ordered_json ctl = run_controller_comparison(tcfg, setup, laws, out, o.no_plots);
-  for (auto& c : ctl.at("controllers")) {
-    walls["controller " + c.at("law").get<std::string>()] = {{"wall_time_s", c.at("wall_time_s")}};
-    strip_wall(c);
-  }
+  // Measured times change from run to run: they go to an ignored file, so that
+  // results/ changes only when the numbers do.
+  const ordered_json walls = take_wall_times(cmp, ctl, tcfg, setup.options.seed);
+  write_file_atomic(out / "comparison.json", cmp.dump(2) + "\n");
   write_file_atomic(out / "controllers.json", ctl.dump(2) + "\n");
   std::string table_ctl = "| law | combined cost | requirements | peak voltage [V] | worst saturation fraction |";
   std::string rule = "|---|---|---|---|---|";

@@ -1,9 +1,13 @@
 // The main job behind `ddtune reproduce`.
 #pragma once
 
+#include <cstdint>
+#include <nlohmann/json.hpp>
 #include <string>
 
 namespace ddtune {
+
+struct Config;
 
 struct ReproduceOptions {
   std::string out = "results";
@@ -18,5 +22,12 @@ int run_reproduce(const ReproduceOptions& options);
 /// (their folders and figures) and paper_experiments.json, into options.out,
 /// which must exist.
 void write_paper_experiments(const ReproduceOptions& options);
+
+/// Moves the measured times (keys naming "wall") out of a comparison.json and
+/// a controllers.json document into the wall_times.json document
+/// (docs/wall_times.schema.json), which reproduce writes beside them: the
+/// tracked results then change only when the numbers do.
+nlohmann::ordered_json take_wall_times(nlohmann::ordered_json& comparison, nlohmann::ordered_json& controllers,
+                                       const Config& cfg, std::uint64_t seed);
 
 }  // namespace ddtune

@@ -85,7 +85,7 @@ TEST_CASE("schema: the generated docs are the committed ones (regenerate: ddtune
 TEST_CASE("schema: every output schema holds the same provenance object") {
   const json expected = json::parse(provenance_schema().dump());
   for (const char* f : {"tuning", "comparison", "staircase", "bench", "rate_check", "export_report",
-                        "paper_experiments", "calibration"}) {
+                        "paper_experiments", "calibration", "controllers", "wall_times", "pareto"}) {
     CAPTURE(f);
     const json s = json::parse(slurp(docs() / (std::string(f) + ".schema.json")));
     CHECK(s.at("$defs").at("provenance") == expected);
@@ -259,6 +259,62 @@ TEST_CASE("schema: reproduce's paper_experiments.json and calibration.json valid
   CHECK_FALSE(schema_errors("calibration.schema.json", extra).empty());
 }
 
+TEST_CASE("schema: controllers.json and reproduce's wall_times.json validate and carry provenance") {
+  TempDir tmp("schema_controllers");
+  const fs::path cfg = tmp.write("c.json", quick_doc().dump());
+  const std::string c = quoted(cfg);
+  const RunResult cl = run_ddtune(tmp, "compare " + c + " --controllers nlpid,kanayama --seed 4 --no-plots --out " +
+                                           quoted(tmp.path / "ctl"));
+  INFO(cl.err);
+  REQUIRE(cl.status == 0);
+  nlohmann::ordered_json ctl = nlohmann::ordered_json::parse(slurp(tmp.path / "ctl" / "controllers.json"));
+  check_valid("controllers.schema.json", json::parse(ctl.dump()));
+  check_provenance(json::parse(ctl.dump()), "controllers", true);
+  CHECK(ctl.at("provenance").at("seed") == 4);
+  json extra = json::parse(ctl.dump());
+  extra["controllers"][0]["per_scenario"][0]["unlisted"] = 1;
+  CHECK_FALSE(schema_errors("controllers.schema.json", extra).empty());
+
+  // reproduce moves the measured times of comparison.json and controllers.json into wall_times.json.
+  REQUIRE(run_ddtune(tmp, "compare " + c + " --seed 4 --no-plots --out " + quoted(tmp.path / "cmp")).status == 0);
+  nlohmann::ordered_json cmp = nlohmann::ordered_json::parse(slurp(tmp.path / "cmp" / "comparison.json"));
+  const json walls = json::parse(take_wall_times(cmp, ctl, load_tuning_config(cfg), 4).dump());
+  check_valid("wall_times.schema.json", walls);
+  check_provenance(walls, "wall_times", true);
+  CHECK(walls.at("provenance").at("config_hash") == json::parse(ctl.dump()).at("provenance").at("config_hash"));
+  CHECK(walls.at("methods").size() == cmp.at("methods").size());
+  CHECK(walls.at("controllers").size() == 2);
+  CHECK(walls.at("controllers").at("kanayama").at("wall_time_s").get<double>() >= 0);
+  // What stays in the tracked files has no measured time, and still validates.
+  CHECK(cmp.dump().find("wall") == std::string::npos);
+  CHECK(ctl.dump().find("wall") == std::string::npos);
+  check_valid("controllers.schema.json", json::parse(ctl.dump()));
+  json bad = walls;
+  bad["methods"]["LN_BOBYQA"]["unlisted"] = 1;
+  CHECK_FALSE(schema_errors("wall_times.schema.json", bad).empty());
+}
+
+TEST_CASE("schema: pareto.json validates and carries provenance") {
+  TempDir tmp("schema_pareto");
+  json doc = quick_doc();
+  doc["pareto"] = {{"population", 8}, {"generations", 2}, {"seed", 6}};
+  const fs::path cfg = tmp.write("c.json", doc.dump());
+  const RunResult r = run_ddtune(tmp, "pareto " + quoted(cfg) + " --no-plots --quiet --out " + quoted(tmp.path / "p"));
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  const json pareto = json::parse(slurp(tmp.path / "p" / "pareto.json"));
+  check_valid("pareto.schema.json", pareto);
+  check_provenance(pareto, "pareto", true);
+  CHECK(pareto.at("provenance").at("seed") == 6);
+  // An objective's value is a number keyed by its name; any other key is unlisted.
+  json extra = pareto;
+  extra["front"][0]["unlisted"] = "x";
+  CHECK_FALSE(schema_errors("pareto.schema.json", extra).empty());
+  extra = pareto;
+  extra["marked"]["knee"].erase("cost");
+  CHECK_FALSE(schema_errors("pareto.schema.json", extra).empty());
+}
+
 TEST_CASE("schema: a ddtune output given as a configuration says what to pass instead") {
   TempDir tmp("schema_outputs_as_config");
   const fs::path out = tmp.path / "out";
@@ -277,6 +333,8 @@ TEST_CASE("schema: a ddtune output given as a configuration says what to pass in
       {"sensitivity.json", {{"local", json::object()}, {"sweeps", json::array()}, {"robustness", json::object()}},
        "this is a sensitivity result"},
       {"metrics.json", {{"rms_error", 1}, {"diverged", false}, {"peak_speed", 1}}, "this is the metrics.json"},
+      {"controllers.json", {{"controllers", json::array()}, {"best", "nlpid"}, {"problem", json::object()}},
+       "this is a controller comparison (controllers.json); pass one of its controllers/LAW_tuned_config.json"},
   };
   for (const Case& k : cases) {
     CAPTURE(k.file);
