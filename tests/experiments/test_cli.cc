@@ -165,7 +165,7 @@ TEST_CASE("cli config: a missing --out is a bad input for every command that wri
   }
   const RunResult r = run_ddtune(tmp, "reproduce --no-plots --quiet");
   check_bad_input(r, "error: command line: ", tmp.path / "out");
-  CHECK(files_in(tmp.path) == 1);  // only cfg.json: nothing was written into the working folder
+  CHECK(files_in(tmp.path) == 1);  // only cfg.json: the refused runs wrote nothing beside it
 }
 
 TEST_CASE("cli: the long commands take --quiet, with one help text") {

@@ -247,7 +247,9 @@ TEST_CASE("staircase: target_to_json writes every target kind by its field table
   for (const Target& t : all) {
     const std::string text = target_to_json(t).dump();
     CAPTURE(text);
-    const Config cfg = parse_config(resolve_base({{"base", "paper"}, {"target", target_to_json(t)}}, "."));
+    const nlohmann::json doc = {
+        {"base", "paper"}, {"simulation", {{"dt", 0.01}, {"duration", 1.0}}}, {"target", target_to_json(t)}};
+    const Config cfg = parse_config(resolve_base(doc, "."));
     CHECK(cfg.scenario.target == t);
   }
 }
