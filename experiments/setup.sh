@@ -43,4 +43,6 @@ if ((${#missing[@]})); then
 fi
 
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DDDTUNE_CI_EXTRA="$checks" -DDDTUNE_MPI="$checks" >/dev/null
+build_start=$(date +%s)
 cmake --build build -j"$(nproc)"
+echo "setup: build took $(( $(date +%s) - build_start )) s"
