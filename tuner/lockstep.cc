@@ -5,7 +5,6 @@
 #include <exception>
 #include <mutex>
 #include <stdexcept>
-#include <system_error>
 #include <thread>
 #include <utility>
 #include <vector>
@@ -138,7 +137,7 @@ void run_lockstep(const TuningProblem& p, std::size_t n,
         r.coordinator.notify_one();
       });
     }
-  } catch (const std::system_error&) {
+  } catch (...) {  // std::system_error (no more threads) or bad_alloc: none may stay joinable
     {
       std::lock_guard<std::mutex> lock(r.mu);
       r.go = true;
