@@ -64,7 +64,7 @@ include(GNUInstallDirs)
 
 # core/: the simulation, Eigen only.
 add_library(ddtune_core
-  core/batch_rollout.cc core/controllers.cc core/limits.cc core/params.cc core/rng.cc core/scenario.cc core/target.cc)
+  core/batch_rollout.cc core/controllers.cc core/observed.cc core/observed_lanes.cc core/limits.cc core/params.cc core/rng.cc core/scenario.cc core/target.cc)
 # Installed, the headers are under include/ddtune/ (core/, cost/, tuner/,
 # experiments/): `#include <ddtune/tuner/tuner.h>`, and their own includes
 # ("core/params.h") resolve through include/ddtune.
@@ -111,13 +111,37 @@ add_library(ddtune_experiments
   experiments/cmd_export.cc experiments/html_report.cc experiments/cmd_report.cc experiments/cmd_pareto.cc
   experiments/controller_compare.cc experiments/config_schema.cc experiments/cmd_schema.cc experiments/provenance.cc
   ${DDTUNE_PROFILES_CC})
-set_source_files_properties(experiments/journal_run.cc experiments/cmd_export.cc experiments/html_report.cc
-                            experiments/provenance.cc PROPERTIES COMPILE_DEFINITIONS DDTUNE_VERSION="${PROJECT_VERSION}")
+# (For the whole target, not per file: a file with its own definitions would
+# leave the unity build's batches below.)
+target_compile_definitions(ddtune_experiments PRIVATE DDTUNE_VERSION="${PROJECT_VERSION}")
 target_link_libraries(ddtune_experiments PUBLIC ddtune_tuner nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX CLI11::CLI11)
 
 
+# Unity build (build time): the libraries' and the tests' sources compile in
+# batches of up to 8 files, so that nlohmann-json's and CLI11's templates are
+# parsed and instantiated once a batch instead of once a file (a clean build of
+# everything took about 1300 CPU seconds file by file). The files that hold
+# the heavy instantiations of the loop compile on their own, side by side.
+# -DDDTUNE_UNITY_BUILD=OFF compiles file by file (quicker rebuilds after
+# editing one file).
+option(DDTUNE_UNITY_BUILD "Compile each target's sources in batches (faster clean build)" ON)
+set(DDTUNE_UNITY_BATCH 8)
+set_target_properties(ddtune_core ddtune_cost ddtune_tuner ddtune_experiments PROPERTIES
+                      UNITY_BUILD ${DDTUNE_UNITY_BUILD} UNITY_BUILD_BATCH_SIZE ${DDTUNE_UNITY_BATCH})
+set_source_files_properties(core/batch_rollout.cc core/observed.cc core/observed_lanes.cc tuner/jet.cc tuner/jet_residuals.cc
+                            tuner/sensitivity.cc cost/problem.cc ${DDTUNE_PROFILES_CC}
+                            PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+# The command line, configuration, output and report layer (experiments/) and
+# the tests compile at -O1 in Release: none of their code is on a hot path
+# (every rollout, cost and search runs in core/, cost/ and tuner/ at -O3), and
+# -O1 halves their compile time. The bits are the same at every level: IEEE
+# operations only, no fast-math, no FMA contraction.
+set(DDTUNE_LIGHT_OPT $<$<CONFIG:Release>:-O1>)
+target_compile_options(ddtune_experiments PRIVATE ${DDTUNE_LIGHT_OPT})
+
 add_executable(ddtune experiments/main.cc)
 target_link_libraries(ddtune PRIVATE ddtune_experiments)
+target_compile_options(ddtune PRIVATE ${DDTUNE_LIGHT_OPT})
 
 # The distributed backend (tuner/mpi/): `mpirun -np N ddtune ...` spreads the
 # evaluation seam's chunks over ranks. Off by default; only the program links
@@ -175,6 +199,10 @@ target_include_directories(ddtune_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(ddtune_tests PRIVATE DDTUNE_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
                                                 DDTUNE_EXE="$<TARGET_FILE:ddtune>")
 add_dependencies(ddtune_tests ddtune)
+target_compile_options(ddtune_tests PRIVATE ${DDTUNE_LIGHT_OPT})
+set_target_properties(ddtune_tests PROPERTIES UNITY_BUILD ${DDTUNE_UNITY_BUILD} UNITY_BUILD_BATCH_SIZE ${DDTUNE_UNITY_BATCH})
+# doctest's main must be alone (it defines DOCTEST_CONFIG_IMPLEMENT).
+set_source_files_properties(tests/main.cc PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 # One CTest entry per test folder, each running every doctest case of its files
 # (doctest_discover_tests mangles test names that contain commas).
 foreach(dir core cost tuner experiments)

@@ -56,6 +56,21 @@ bool batch_compatible(const Scenario& a, const Scenario& b);
 void rollout_batch_metrics(const Scenario* const* sc, const Gains* g, int count, Metrics* metrics,
                            RolloutStatus* status, BatchIsa isa = batch_isa());
 
+/// The batched loop with any observer, through the compiled version `isa`
+/// (core/observed_lanes.cc): runs sc[i] with gains g[i] for i < count (1 <= count <=
+/// kMaxBatchLanes, and <= batch_lanes(isa) for AVX2 and AVX-512; all
+/// batch_compatible with sc[0]) and calls observe(i, sample) for every running
+/// lane at every sample; returns the statuses (entries from count on are
+/// unused). AVX2 and AVX-512 advance the lanes together (samples in lane order
+/// at each step); generic x86-64 runs them one after another as scalar
+/// rollouts, as rollout_batch_metrics does. Every version gives each lane the
+/// scalar rollout's samples bit for bit. Throws std::invalid_argument for a
+/// count out of range. For tests and tools that look at every sample of a
+/// batch; the template rollout_lanes below is for the library's own loops.
+std::array<RolloutStatus, kMaxBatchLanes> rollout_lanes_observed(const Scenario* const* sc, const Gains* g, int count,
+                                                                 FunctionRef<void(int, const Sample<double>&)> observe,
+                                                                 BatchIsa isa = batch_isa());
+
 namespace detail {
 
 /// Any target, dispatched at each call.

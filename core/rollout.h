@@ -22,6 +22,7 @@
 #include <variant>
 
 #include "core/controllers.h"
+#include "core/function_ref.h"
 #include "core/metrics.h"
 #include "core/model.h"
 #include "core/scenario.h"
@@ -314,5 +315,18 @@ MetricsT<T> simulate_metrics(const Scenario& sc, const GainsT<T>& g, RolloutStat
 
 // Instantiated once, in core/batch_rollout.cc (build time).
 extern template MetricsT<double> simulate_metrics<double>(const Scenario&, const GainsT<double>&, RolloutStatus*);
+
+/// rollout() with any observer, compiled once (core/observed.cc): the same
+/// samples and status, bit for bit, at the price of one indirect call a sample.
+/// For tools and tests that look at every sample (trajectories, peaks, traces):
+/// each lambda given to the template rollout() instantiates the whole loop
+/// again, which is what made the build slow.
+RolloutStatus rollout_observed(const Scenario& sc, const Gains& g, FunctionRef<void(const Sample<double>&)> observe);
+
+/// rollout_sampled_with() compiled once (core/observed.cc), for the same reason.
+RolloutStatus rollout_sampled_observed(
+    const Scenario& sc, const Gains& g,
+    FunctionRef<void(long, const State<double>&, const TargetSample&, detail::Held<double>&)> hook,
+    FunctionRef<void(const Sample<double>&)> observe);
 
 }  // namespace ddtune

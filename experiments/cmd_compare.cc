@@ -15,12 +15,12 @@
 namespace ddtune {
 
 namespace {
-struct TuneOpts : CommonOptions {
+struct CompareOpts : CommonOptions {
   TuneOverrides overrides;
   std::string controllers;  ///< compare --controllers LIST
 };
 
-struct StaircaseOpts : TuneOpts {
+struct StaircaseOpts : CompareOpts {
   long per_step = 40;
   bool literal = false;
   int sweeps = 4;
@@ -32,7 +32,7 @@ void print_outcome(const char* label, const nlohmann::ordered_json& j) {
                j.at("requirements_pass").get<bool>() ? "all pass" : "SOME FAIL",
                requirements_table(j.at("requirements")).c_str());
 }
-int run_controllers(const TuneOpts& o) {
+int run_controllers(const CompareOpts& o) {
   const std::vector<ControlLaw> laws = parse_controller_list(o.controllers, "--controllers");
   if (o.overrides.resume) throw ConfigError("--resume", "compare --controllers keeps no journal; run it again instead");
   const Config cfg = load_tuning_config(o.config);
@@ -58,7 +58,7 @@ int run_controllers(const TuneOpts& o) {
   return 0;
 }
 
-int run_compare(const TuneOpts& o) {
+int run_compare(const CompareOpts& o) {
   if (!o.controllers.empty()) return run_controllers(o);
   const Config cfg = load_tuning_config(o.config);
   TuningSetup setup = parse_tuning(cfg);
@@ -130,7 +130,7 @@ int run_staircase_command(const StaircaseOpts& o) {
 }  // namespace
 
 void register_compare(CLI::App& app, Commands& cmds) {
-  auto o = std::make_shared<TuneOpts>();
+  auto o = std::make_shared<CompareOpts>();
   auto* sub = register_tuning_command(app, cmds, "compare",
                                       "Compare the config's start gains, the automated staircase and each optimiser "
                                       "(tuning.methods) on one combined cost and budget, each checked against the "

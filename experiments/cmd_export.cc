@@ -24,7 +24,7 @@ namespace {
 
 using nlohmann::ordered_json;
 
-struct Opts : CommonOptions {
+struct ExportOpts : CommonOptions {
   std::string gains, rates = "1000,500,200,100,50", node_name = "ddtune_controller", prefix = "ddtune_controller", date;
   std::optional<double> rate;  // none: the config's
 };
@@ -46,7 +46,7 @@ std::string export_date(const std::string& given) {
   return utc_now("%Y-%m-%d");
 }
 
-int run_export(const Opts& o) {
+int run_export(const ExportOpts& o) {
   const Config cfg = load_tuning_config(o.config);
   if (cfg.scenario.controller.law != ControlLaw::kNlpid)
     throw ConfigError("/controller/law", "export generates the paper's NL-PID only (controller.law nlpid)");
@@ -183,7 +183,7 @@ int run_export(const Opts& o) {
 }  // namespace
 
 void register_export(CLI::App& app, Commands& cmds) {
-  auto o = std::make_shared<Opts>();
+  auto o = std::make_shared<ExportOpts>();
   auto* sub = register_command(
       app, cmds, "export",
       "From tuned gains to a running robot: write a dependency-free C99 controller (PREFIX.h, PREFIX.c; the sampled "

@@ -24,7 +24,7 @@ namespace {
 
 using nlohmann::ordered_json;
 
-struct Opts : CommonOptions {
+struct ParetoOpts : CommonOptions {
   TuneOverrides overrides;
   std::optional<long> population, generations;
   std::optional<std::string> algorithm;
@@ -140,7 +140,7 @@ std::string fronts_script(const ParetoOptions& o, const std::vector<std::string>
   return s;
 }
 
-int run_pareto(const Opts& opt) {
+int run_pareto(const ParetoOpts& opt) {
   if (opt.overrides.resume) throw ConfigError("--resume", "pareto keeps no journal; run it again instead");
   const Config cfg = load_tuning_config(opt.config);
   TuningSetup setup = parse_tuning(cfg);
@@ -288,7 +288,7 @@ int run_pareto(const Opts& opt) {
 }  // namespace
 
 void register_pareto(CLI::App& app, Commands& cmds) {
-  auto o = std::make_shared<Opts>();
+  auto o = std::make_shared<ParetoOpts>();
   auto* sub = register_tuning_command(
       app, cmds, "pareto",
       "Multi-objective tuning (docs/PARETO.md): the non-dominated set of gains for the `pareto` section's objectives "

@@ -10,11 +10,11 @@ namespace ddtune {
 
 namespace {
 
-struct Opts : CommonOptions {
+struct RateCheckOpts : CommonOptions {
   std::string gains, rates = "1000,500,200,100,50";
 };
 
-int run_rate_check(const Opts& o) {
+int run_rate_check(const RateCheckOpts& o) {
   const Config cfg = load_tuning_config(o.config);
   const TuningSetup setup = parse_tuning(cfg);
   const Gains g = o.gains.empty() ? cfg.gains : gains_from_tuning_json(o.gains, cfg.gains);
@@ -44,7 +44,7 @@ int run_rate_check(const Opts& o) {
 }  // namespace
 
 void register_rate_check(CLI::App& app, Commands& cmds) {
-  auto o = std::make_shared<Opts>();
+  auto o = std::make_shared<RateCheckOpts>();
   auto* sub = register_command(
       app, cmds, "rate-check",
       "Discrete-time check: run the tuning problem's scenarios and requirements with the controller sampled (zero-order "

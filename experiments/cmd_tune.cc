@@ -21,7 +21,7 @@ namespace ddtune {
 
 namespace {
 
-struct Opts : CommonOptions {
+struct TuneOpts : CommonOptions {
   TuneOverrides overrides;
   bool robust = false;
   long robust_samples = 8;
@@ -44,7 +44,7 @@ nlohmann::ordered_json robust_stats(const Robustness& r) {
           {"median", r.quantiles[2].second}};
 }
 
-int run_tune(const Opts& o) {
+int run_tune(const TuneOpts& o) {
   const Config cfg = load_tuning_config(o.config);
   TuningSetup setup = parse_tuning(cfg);
   apply_overrides(setup, o.overrides);
@@ -190,7 +190,7 @@ int run_tune(const Opts& o) {
 }  // namespace
 
 void register_tune(CLI::App& app, Commands& cmds) {
-  auto o = std::make_shared<Opts>();
+  auto o = std::make_shared<TuneOpts>();
   auto* sub = register_tuning_command(
       app, cmds, "tune",
       "Tune the gains for the configured robot on the tuning problem (the config's `tuning` section, or scenarios "

@@ -19,7 +19,7 @@ namespace {
 // Largest |V_cmd| of a run (up to divergence).
 double peak_command(const Scenario& sc, const Gains& g) {
   double peak = 0;
-  rollout(sc, g, [&](const Sample<double>& s) {
+  rollout_observed(sc, g, [&](const Sample<double>& s) {
     peak = std::max({peak, std::abs(s.u.V_cmd_r), std::abs(s.u.V_cmd_l)});
   });
   return peak;
@@ -36,7 +36,6 @@ RatePoint evaluate_point(const TuningProblem& p, const std::vector<Requirement>&
   return r;
 }
 
-std::string fmt(double x) { return format_double(x); }
 
 }  // namespace
 
@@ -52,7 +51,7 @@ std::vector<double> parse_rates(const std::string& text, const std::string& opti
       throw ConfigError(option, "must be a comma-separated list of rates in Hz, not \"" + text + "\"");
     if (!(std::isfinite(v) && v > 0 && v <= 1e6)) throw ConfigError(option, "each rate must be in (0, 1e6] Hz");
     if (std::find(out.begin(), out.end(), v) != out.end())
-      throw ConfigError(option, "rate " + fmt(v) + " Hz is given twice");
+      throw ConfigError(option, "rate " + format_double(v) + " Hz is given twice");
     out.push_back(v);
     if (end == text.size()) break;
     i = end + 1;
@@ -65,13 +64,13 @@ TuningProblem sampled_problem(const TuningProblem& p, double rate_hz, const std:
   TuningProblem q = p;
   const double period = 1.0 / rate_hz;
   if (!std::isfinite(period))
-    throw ConfigError(option, "rate " + fmt(rate_hz) + " Hz is too low: its period 1 / rate is not a finite number");
+    throw ConfigError(option, "rate " + format_double(rate_hz) + " Hz is too low: its period 1 / rate is not a finite number");
   for (CostScenario& cs : q.scenarios) {
     cs.scenario.controller.mode = ControllerMode::kSampled;
     cs.scenario.controller.period = period;
     if (const auto err = validate(cs.scenario.controller, cs.scenario.sim))
-      throw ConfigError(option, "rate " + fmt(rate_hz) + " Hz: period " + fmt(period) + " s " + err->what +
-                                    " (dt " + fmt(cs.scenario.sim.dt) + " s, scenario " + cs.name + ")");
+      throw ConfigError(option, "rate " + format_double(rate_hz) + " Hz: period " + format_double(period) + " s " + err->what +
+                                    " (dt " + format_double(cs.scenario.sim.dt) + " s, scenario " + cs.name + ")");
   }
   return q;
 }
@@ -156,8 +155,8 @@ void write_rate_check(const std::filesystem::path& dir, const RateCheck& r, cons
   std::sort(asc.begin(), asc.end(), [](const RatePoint* a, const RatePoint* b) { return *a->rate_hz < *b->rate_hz; });
   std::string csv = "rate_hz,period_s,cost,requirements_pass,worst_saturation_fraction\n";
   for (const RatePoint* x : asc)
-    csv += fmt(*x->rate_hz) + "," + fmt(1.0 / *x->rate_hz) + "," + fmt(x->eval.cost) + "," + (x->pass ? "1" : "0") +
-           "," + fmt(worst_saturation(*x)) + "\n";
+    csv += format_double(*x->rate_hz) + "," + format_double(1.0 / *x->rate_hz) + "," + format_double(x->eval.cost) + "," + (x->pass ? "1" : "0") +
+           "," + format_double(worst_saturation(*x)) + "\n";
   write_file_atomic(dir / "rate_check.csv", csv);
   if (no_plots || asc.empty()) return;
   const std::string d = gp_string("rate_check.csv");
@@ -171,7 +170,7 @@ void write_rate_check(const std::filesystem::path& dir, const RateCheck& r, cons
   s += "plot " + d + " using 'rate_hz':'cost' with linespoints lw 2 pt 7 lc rgb '#1f77b4' title 'sampled', \\\n";
   s += "     " + d + " using 'rate_hz':($4 > 0 ? 1/0 : $3) with points pt 2 ps 2 lw 2 lc rgb '#d62728' "
        "title 'requirements fail', \\\n";
-  s += "     " + fmt(r.configured.eval.cost) + " with lines dt 2 lc rgb 'black' title 'as configured'\n";
+  s += "     " + format_double(r.configured.eval.cost) + " with lines dt 2 lc rgb 'black' title 'as configured'\n";
   draw_figure(s, dir, "rate_check", "rate-check");
 }
 

@@ -74,7 +74,7 @@ Config bundled_experiment(const std::string& name) {
   throw std::runtime_error("no bundled experiment " + name);
 }
 
-std::string fmt(const std::optional<double>& x, const char* f = "%.3g") {
+std::string fmt_opt(const std::optional<double>& x, const char* f = "%.3g") {
   if (!x) return "never";
   char buf[64];
   std::snprintf(buf, sizeof buf, f, *x);
@@ -98,7 +98,7 @@ ordered_json paper_experiments(const ReproduceOptions& o, const StageProgress& p
                           out, name, "reproduce");
     }
     progress("paper experiment %-12s arrival %s, final error %.3g m%s", name.c_str(),
-             fmt(res.metrics.arrival_time, "%.2f s").c_str(), res.metrics.final_error.value_or(NAN), drawn ? ", figure drawn" : "");
+             fmt_opt(res.metrics.arrival_time, "%.2f s").c_str(), res.metrics.final_error.value_or(NAN), drawn ? ", figure drawn" : "");
     ordered_json e;
     e["description"] = cfg.description;
     e["config"] = cfg.resolved;
@@ -106,9 +106,9 @@ ordered_json paper_experiments(const ReproduceOptions& o, const StageProgress& p
     e["figure"] = drawn ? ordered_json(name + ".png") : ordered_json(nullptr);
     all[name] = e;
     const Metrics& m = res.metrics;
-    table += "| " + name + " | " + fmt(m.arrival_time, "%.2f s") + " | " + fmt(m.final_error) + " | " +
-             fmt(m.rms_error) + " | " + fmt(m.peak_speed) + " | " + fmt(m.peak_yaw_rate) + " | " +
-             fmt(m.peak_torque) + " | " + fmt(100 * m.saturation_fraction, "%.1f %%") + " | " +
+    table += "| " + name + " | " + fmt_opt(m.arrival_time, "%.2f s") + " | " + fmt_opt(m.final_error) + " | " +
+             fmt_opt(m.rms_error) + " | " + fmt_opt(m.peak_speed) + " | " + fmt_opt(m.peak_yaw_rate) + " | " +
+             fmt_opt(m.peak_torque) + " | " + fmt_opt(100 * m.saturation_fraction, "%.1f %%") + " | " +
              (drawn ? "[" + name + ".png](" + name + ".png)" : "-") + " |\n";
   }
   return all;
@@ -213,7 +213,7 @@ int run_reproduce(const ReproduceOptions& o) {
     char row[256];
     std::snprintf(row, sizeof row, "| %s | %.3g | %.3g | %s | %.3g | %.3g | %.3g |\n", init,
                   c.at("KP_tau").get<double>(), c.at("KI_tau").get<double>(),
-                  c.at("arrival_time").is_null() ? "never" : fmt(c.at("arrival_time").get<double>(), "%.2f").c_str(),
+                  c.at("arrival_time").is_null() ? "never" : fmt_opt(c.at("arrival_time").get<double>(), "%.2f").c_str(),
                   c.at("peak_speed").get<double>(), c.at("peak_yaw_rate").get<double>(),
                   c.at("peak_torque").get<double>());
     table_cal += row;
@@ -271,7 +271,7 @@ int run_reproduce(const ReproduceOptions& o) {
                   c.at("peak_voltage").get<double>(), c.at("worst_saturation_fraction").get<double>());
     table_ctl += row;
     for (const auto& sc : c.at("per_scenario"))
-      table_ctl += " " + (sc.at("rms_error").is_number() ? fmt(sc.at("rms_error").get<double>(), "%.3g") : "-") +
+      table_ctl += " " + (sc.at("rms_error").is_number() ? fmt_opt(sc.at("rms_error").get<double>(), "%.3g") : "-") +
                    (sc.at("diverged").get<bool>() ? " (diverged)" : "") + " |";
     table_ctl += "\n";
     progress("controllers: %-9s cost %.4g, requirements %s", c.at("law").get<std::string>().c_str(),
@@ -321,8 +321,8 @@ int run_reproduce(const ReproduceOptions& o) {
                                       "example_heavy robot (60 kg, 24 V), gains tuned by ddtune tune (auto)",
                                       run.scenario.motor.V_max),
                   out, "own_robot", "reproduce");
-    table_own = "Start gains: cost " + fmt(evaluate(os.problem, os.space.start).cost, "%.4g") + "; tuned (" +
-                std::to_string(t.evaluations) + " evaluations): cost " + fmt(t.cost, "%.4g") + ", requirements " +
+    table_own = "Start gains: cost " + fmt_opt(evaluate(os.problem, os.space.start).cost, "%.4g") + "; tuned (" +
+                std::to_string(t.evaluations) + " evaluations): cost " + fmt_opt(t.cost, "%.4g") + ", requirements " +
                 (all_pass(req) ? "all pass" : "some fail") + ".\n\n```\n" + requirements_table(req) + "```\n";
     progress("own robot: cost %.4g, requirements %s", t.cost, all_pass(req) ? "all pass" : "some fail");
   }
@@ -370,8 +370,8 @@ int run_reproduce(const ReproduceOptions& o) {
   readme += "\n## Does the robot reach (5, 5) in 20 s with the paper's K1..K4?\n\n" + table_init;
   readme += "\n## Calibration of KP_tau, KI_tau against the paper's report (calibration.json)\n\n" + table_cal;
   readme += "\n## The automated six-step staircase (staircase.json)\n\nGuarded sweeps; combined cost " +
-            fmt(stair.at("start_cost").get<double>(), "%.4g") + " at the paper's gains, " +
-            fmt(stair.at("final_cost").get<double>(), "%.4g") + " at the staircase's, requirements " +
+            fmt_opt(stair.at("start_cost").get<double>(), "%.4g") + " at the paper's gains, " +
+            fmt_opt(stair.at("final_cost").get<double>(), "%.4g") + " at the staircase's, requirements " +
             (stair.at("requirements_pass").get<bool>() ? "all pass" : "some fail") + ":\n\n```\n" +
             requirements_table(stair.at("requirements")) + "```\n\n" + table_stair;
   readme += "\n![staircase](staircase.png)\n";

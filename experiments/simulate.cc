@@ -17,7 +17,7 @@ SimulationOutput run_simulation(const Config& cfg) {
   const Scenario& sc = cfg.scenario;
   MetricsAccumulator<double> acc(sc);
   TrajectoryWriter writer(sc.sim.output_every);
-  const RolloutStatus st = rollout(sc, cfg.gains, [&](const Sample<double>& s) {
+  const RolloutStatus st = rollout_observed(sc, cfg.gains, [&](const Sample<double>& s) {
     acc(s);
     writer(s);
   });

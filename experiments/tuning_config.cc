@@ -109,7 +109,7 @@ int scenario_index(const TuningProblem& p, const std::string& name, const std::s
   return static_cast<int>(it - sc.begin());
 }
 
-std::string fmt(const char* format, double a, double b, double c) {
+std::string fmt3(const char* format, double a, double b, double c) {
   char buf[160];
   std::snprintf(buf, sizeof buf, format, a, b, c);
   return buf;
@@ -124,20 +124,20 @@ std::vector<std::string> feasibility_warnings(const TuningProblem& p, const Robo
     const double v = peak_target_speed(s);
     if (v > 0.9 * lim.v_max)
       out.push_back("scenario \"" + cs.name + "\": the target moves at up to " +
-                    fmt("%.3g m/s, %.0f %% of the robot's top speed %.3g m/s", v, 100 * v / lim.v_max, lim.v_max));
+                    fmt3("%.3g m/s, %.0f %% of the robot's top speed %.3g m/s", v, 100 * v / lim.v_max, lim.v_max));
     if (const auto* c = std::get_if<CircleTarget>(&s.target)) {
       const double speed = std::abs(c->rate * c->radius);
       const double limit = circle_rate_limit(s.robot, s.motor, speed);
       if (std::abs(c->rate) > limit)
         out.push_back("scenario \"" + cs.name + "\": " +
-                      fmt("a circle at %.3g rad/s and %.3g m/s is above the steady-circle limit %.3g rad/s", c->rate,
+                      fmt3("a circle at %.3g rad/s and %.3g m/s is above the steady-circle limit %.3g rad/s", c->rate,
                           speed, limit));
     }
     if (std::holds_alternative<StationaryTarget>(s.target)) {
       const double settle = settle_limit(s, lim);
       if (s.sim.duration < settle)
         out.push_back("scenario \"" + cs.name + "\": " +
-                      fmt("duration %.3g s is shorter than the settling limit %.3g s (2 D / v_max + 2 s, v_max %.3g "
+                      fmt3("duration %.3g s is shorter than the settling limit %.3g s (2 D / v_max + 2 s, v_max %.3g "
                           "m/s)", s.sim.duration, settle, lim.v_max));
     }
   }

@@ -9,6 +9,7 @@
 #include <omp.h>
 
 #include <cstring>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -101,34 +102,47 @@ LaneSet lanes_for(const Config& cfg) {
   return L;
 }
 
-template <int W>
-void check_lanes_equal_scalar(const Config& cfg) {
+/// Every batch of the compiled version `isa` (its lane count) over the eight
+/// lanes of lanes_for(cfg), against scalar rollouts, sample by sample.
+void check_lanes_equal_scalar(const Config& cfg, BatchIsa isa) {
   const LaneSet L = lanes_for(cfg);
+  const int W = isa == BatchIsa::kGeneric ? kMaxBatchLanes : batch_lanes(isa);
   for (int first = 0; first + W <= kMaxBatchLanes; first += W) {
     std::vector<const Scenario*> sc;
     for (int i = 0; i < W; ++i) sc.push_back(&L.sc[static_cast<std::size_t>(first + i)]);
-    std::vector<std::vector<std::vector<double>>> trace(W);
-    const auto st = rollout_lanes<W>(sc.data(), L.g.data() + first, W,
-                                     [&](int i, const Sample<double>& s) { trace[i].push_back(flatten(s)); });
+    std::vector<std::vector<std::vector<double>>> trace(static_cast<std::size_t>(W));
+    const auto st = rollout_lanes_observed(
+        sc.data(), L.g.data() + first, W,
+        [&](int i, const Sample<double>& s) { trace[static_cast<std::size_t>(i)].push_back(flatten(s)); }, isa);
     for (int i = 0; i < W; ++i) {
+      const auto ui = static_cast<std::size_t>(i);
       std::vector<std::vector<double>> ref;
-      const RolloutStatus rs = rollout(*sc[static_cast<std::size_t>(i)], L.g[static_cast<std::size_t>(first + i)],
-                                       [&](const Sample<double>& s) { ref.push_back(flatten(s)); });
+      const RolloutStatus rs = rollout_observed(*sc[ui], L.g[static_cast<std::size_t>(first + i)],
+                                                [&](const Sample<double>& s) { ref.push_back(flatten(s)); });
       CAPTURE(first + i);
-      CHECK(st[static_cast<std::size_t>(i)].diverged == rs.diverged);
-      CHECK(st[static_cast<std::size_t>(i)].steps_done == rs.steps_done);
-      CHECK(same_trace(trace[i], ref));
-      if (!same_trace(trace[i], ref)) {
+      CHECK(st[ui].diverged == rs.diverged);
+      CHECK(st[ui].steps_done == rs.steps_done);
+      CHECK(same_trace(trace[ui], ref));
+      if (!same_trace(trace[ui], ref)) {
         std::size_t k = 0;
-        while (k < std::min(trace[i].size(), ref.size()) && trace[i][k] == ref[k]) ++k;
+        while (k < std::min(trace[ui].size(), ref.size()) && trace[ui][k] == ref[k]) ++k;
         std::size_t f = 0;
-        if (k < std::min(trace[i].size(), ref.size()))
-          while (f < ref[k].size() && same(trace[i][k][f], ref[k][f])) ++f;
-        MESSAGE("lane " << first + i << " sizes " << trace[i].size() << " " << ref.size() << " first diff sample " << k
-                        << " field " << f);
+        if (k < std::min(trace[ui].size(), ref.size()))
+          while (f < ref[k].size() && same(trace[ui][k][f], ref[k][f])) ++f;
+        MESSAGE("lane " << first + i << " sizes " << trace[ui].size() << " " << ref.size() << " first diff sample "
+                        << k << " field " << f);
       }
     }
   }
+}
+
+/// The vector versions this machine runs (AVX2: 4 lanes, AVX-512: 8).
+std::vector<BatchIsa> vector_isas() {
+  std::vector<BatchIsa> v;
+  for (BatchIsa isa : {BatchIsa::kAvx2, BatchIsa::kAvx512})
+    if (batch_isa_supported(isa)) v.push_back(isa);
+  if (v.empty()) MESSAGE("no AVX2 on this machine: only the generic version (scalar rollouts) is checked");
+  return v;
 }
 
 }  // namespace
@@ -151,9 +165,11 @@ TEST_CASE("every batch lane is the scalar rollout of its scenario and gains, bit
                                                  {"motor", {{"inductance", inductive}}},
                                                  {"controller", ctl},
                                                  {"simulation", {{"duration", inductive ? 0.6 : 2.0}}}});
-          check_lanes_equal_scalar<2>(cfg);
-          check_lanes_equal_scalar<4>(cfg);
-          check_lanes_equal_scalar<8>(cfg);
+          check_lanes_equal_scalar(cfg, BatchIsa::kGeneric);
+          for (BatchIsa isa : vector_isas()) {
+            CAPTURE(batch_isa_name(isa));
+            check_lanes_equal_scalar(cfg, isa);
+          }
         }
       }
     }
@@ -165,15 +181,31 @@ TEST_CASE("lane 6 diverges while the others finish; fewer jobs than lanes") {
   const LaneSet L = lanes_for(cfg);
   std::vector<const Scenario*> sc;
   for (const Scenario& s : L.sc) sc.push_back(&s);
-  const auto st = rollout_lanes<8>(sc.data(), L.g.data(), 8, [](int, const Sample<double>&) {});
-  CHECK(st[6].diverged);
-  CHECK(st[6].steps_done < cfg.scenario.sim.steps());
-  for (int i : {0, 1, 2, 3, 4, 5, 7}) CHECK_FALSE(st[static_cast<std::size_t>(i)].diverged);
-  // Three jobs in an 8-lane batch: the idle lanes are neither observed nor reported.
-  int observed_other = 0;
-  const auto st3 = rollout_lanes<8>(sc.data(), L.g.data(), 3, [&](int i, const Sample<double>&) { observed_other += i >= 3; });
-  CHECK(observed_other == 0);
-  CHECK(st3[2].steps_done == cfg.scenario.sim.steps());
+  std::vector<BatchIsa> isas = vector_isas();
+  isas.push_back(BatchIsa::kGeneric);
+  for (BatchIsa isa : isas) {
+    CAPTURE(batch_isa_name(isa));
+    const int W = isa == BatchIsa::kGeneric ? kMaxBatchLanes : batch_lanes(isa);
+    // Lane 6 sits in the second batch of a 4-lane version.
+    const int first = W == kMaxBatchLanes ? 0 : kMaxBatchLanes - W;
+    const auto st = rollout_lanes_observed(sc.data() + first, L.g.data() + first, W,
+                                           [](int, const Sample<double>&) {}, isa);
+    for (int i = first; i < first + W; ++i) {
+      CAPTURE(i);
+      CHECK(st[static_cast<std::size_t>(i - first)].diverged == (i == 6));
+      if (i == 6) CHECK(st[static_cast<std::size_t>(i - first)].steps_done < cfg.scenario.sim.steps());
+    }
+    // Three jobs in a batch: the idle lanes are neither observed nor reported.
+    int observed_other = 0;
+    const auto st3 = rollout_lanes_observed(sc.data(), L.g.data(), 3,
+                                            [&](int i, const Sample<double>&) { observed_other += i >= 3; }, isa);
+    CHECK(observed_other == 0);
+    CHECK(st3[2].steps_done == cfg.scenario.sim.steps());
+    CHECK_THROWS_AS(rollout_lanes_observed(sc.data(), L.g.data(), 0, [](int, const Sample<double>&) {}, isa),
+                    std::invalid_argument);
+    CHECK_THROWS_AS(rollout_lanes_observed(sc.data(), L.g.data(), W + 1, [](int, const Sample<double>&) {}, isa),
+                    std::invalid_argument);
+  }
 }
 
 TEST_CASE("every compiled ISA version gives the scalar metrics") {

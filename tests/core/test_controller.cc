@@ -244,7 +244,7 @@ TEST_CASE("anti-windup modes over a saturating rollout") {
     const double KI = cfg.gains.KI_tau;
     const std::string m = mode;
     Run r;
-    const RolloutStatus st = rollout(cfg.scenario, cfg.gains, [&](const Sample<double>& s) {
+    const RolloutStatus st = rollout_observed(cfg.scenario, cfg.gains, [&](const Sample<double>& s) {
       r.max_abs_z = std::max({r.max_abs_z, std::abs(s.X[kZr]), std::abs(s.X[kZl])});
       const double Err[2] = {s.u.Err_r, s.u.Err_l}, Vc[2] = {s.u.V_cmd_r, s.u.V_cmd_l}, V[2] = {s.u.V_r, s.u.V_l},
                    zd[2] = {s.u.zdot_r, s.u.zdot_l};
@@ -288,7 +288,7 @@ TEST_CASE("sampled mode holds V over each controller period") {
   SUBCASE("period = 10 dt") {
     Config cfg = test::paper_config({{"controller", {{"mode", "sampled"}, {"period", 0.01}}}});
     std::vector<double> Vr, Vl, zr, zdot_r;
-    rollout(cfg.scenario, cfg.gains, [&](const Sample<double>& s) {
+    rollout_observed(cfg.scenario, cfg.gains, [&](const Sample<double>& s) {
       Vr.push_back(s.u.V_r);
       Vl.push_back(s.u.V_l);
       zr.push_back(s.X[kZr]);
@@ -321,8 +321,8 @@ TEST_CASE("sampled mode holds V over each controller period") {
       Config cont = test::paper_config({{"simulation", sim}, {"controller", gains}});
       Config samp = test::paper_config({{"simulation", sim}, {"controller", sampled}});
       std::vector<std::array<double, 2>> a, b;
-      rollout(cont.scenario, cont.gains, [&](const Sample<double>& s) { a.push_back({s.X[kX], s.X[kY]}); });
-      rollout(samp.scenario, samp.gains, [&](const Sample<double>& s) { b.push_back({s.X[kX], s.X[kY]}); });
+      rollout_observed(cont.scenario, cont.gains, [&](const Sample<double>& s) { a.push_back({s.X[kX], s.X[kY]}); });
+      rollout_observed(samp.scenario, samp.gains, [&](const Sample<double>& s) { b.push_back({s.X[kX], s.X[kY]}); });
       REQUIRE(a.size() == b.size());
       double dev = 0;
       for (std::size_t k = 0; k < a.size(); ++k) dev = std::max(dev, std::hypot(a[k][0] - b[k][0], a[k][1] - b[k][1]));

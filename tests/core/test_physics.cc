@@ -17,7 +17,7 @@ namespace {
 // Gains that keep the paper robot far from the 12 V limiter over 2 s towards
 // (5, 5): about 0.3 V at t = 0, and a weak derivative term (K3 KP_tau = 0.1
 // V/(m/s)), so the closed loop is smooth and not stiff at dt = 0.02.
-json smooth_gains() {
+json smooth_gains_patch() {
   return {{"K1", 0.03}, {"K2", 6.0}, {"K3", 0.1}, {"K4", 0.1}, {"KP_tau", 1.0}, {"KI_tau", 0.5}};
 }
 
@@ -30,7 +30,7 @@ struct RunEnd {
 
 RunEnd run(const Scenario& sc, const Gains& g) {
   RunEnd r;
-  const RolloutStatus st = rollout(sc, g, [&](const Sample<double>& s) {
+  const RolloutStatus st = rollout_observed(sc, g, [&](const Sample<double>& s) {
     r.max_abs_V_cmd = std::max({r.max_abs_V_cmd, std::abs(s.u.V_cmd_r), std::abs(s.u.V_cmd_l)});
     r.X_final = s.X;
     ++r.samples;
@@ -60,7 +60,7 @@ TEST_CASE("RK4 on the smooth closed loop converges with order 4 (Richardson rati
   };
   for (const Variant& var : variants) {
     SUBCASE(var.name) {
-      json patch = {{"controller", smooth_gains()}, {"simulation", {{"duration", 2.0}}}};
+      json patch = {{"controller", smooth_gains_patch()}, {"simulation", {{"duration", 2.0}}}};
       patch.merge_patch(var.patch);
       Config cfg = test::paper_config(patch);
       std::vector<RunEnd> ends;
@@ -98,7 +98,7 @@ TEST_CASE("zero gains leave the robot at rest exactly") {
          {"motor", {{"inductance", inductance}}},
          {"simulation", {{"duration", 1.0}}}});
     long samples = 0, bad = 0;
-    const RolloutStatus st = rollout(cfg.scenario, cfg.gains, [&](const Sample<double>& s) {
+    const RolloutStatus st = rollout_observed(cfg.scenario, cfg.gains, [&](const Sample<double>& s) {
       ++samples;
       const bool still = s.X[kX] == 0.0 && s.X[kY] == 0.0 && s.X[kPhi] == 0.0 && s.X[kV] == 0.0 &&
                          s.X[kOmega] == 0.0 && s.X[kZr] == 0.0 && s.X[kZl] == 0.0 && s.X[kIr] == 0.0 &&
@@ -137,7 +137,7 @@ TEST_CASE("with V = 0 and the gear-consistent back emf the kinetic energy never 
       };
       std::vector<double> E;
       double max_abs_V = 0;
-      const RolloutStatus st = rollout(sc, cfg.gains, [&](const Sample<double>& s) {
+      const RolloutStatus st = rollout_observed(sc, cfg.gains, [&](const Sample<double>& s) {
         E.push_back(energy(s.X));
         max_abs_V = std::max({max_abs_V, std::abs(s.u.V_r), std::abs(s.u.V_l)});
       });
@@ -261,7 +261,7 @@ TEST_CASE("the inductive motor at dt = 1 ms is within 1e-6 m of a 100 times fine
         s.sim.electrical_substeps = substeps;
         std::vector<std::array<double, 2>> p;
         p.reserve(5001);
-        const RolloutStatus st = rollout(s, cfg.gains, [&](const Sample<double>& smp) {
+        const RolloutStatus st = rollout_observed(s, cfg.gains, [&](const Sample<double>& smp) {
           p.push_back({smp.X[kX], smp.X[kY]});
         });
         return std::make_pair(st, p);

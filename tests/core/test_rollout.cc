@@ -11,7 +11,7 @@ TEST_CASE("a target dead ahead keeps y = 0 and omega = 0 exactly") {
     Config cfg = test::paper_config({{"target", {{"position", {4.0, 0.0}}}},
                                      {"motor", {{"inductance", std::string(motor_model) == "inductive"}}}});
     double max_abs_y = 0, max_abs_omega = 0, max_x = 0;
-    rollout(cfg.scenario, cfg.gains, [&](const Sample<double>& s) {
+    rollout_observed(cfg.scenario, cfg.gains, [&](const Sample<double>& s) {
       max_abs_y = std::max(max_abs_y, std::abs(s.X[kY]));
       max_abs_omega = std::max(max_abs_omega, std::abs(s.X[kOmega]));
       max_x = std::max(max_x, s.X[kX]);

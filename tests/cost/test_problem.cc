@@ -51,7 +51,7 @@ using test::one_scenario;
 TEST_CASE("cost: the smooth scenario really is smooth (no limiter, no heading gate)") {
   const Config cfg = circle_config(2.0);
   double min_er = INFINITY, max_abs_ephi = 0;
-  rollout(cfg.scenario, cfg.gains, [&](const Sample<double>& s) {
+  rollout_observed(cfg.scenario, cfg.gains, [&](const Sample<double>& s) {
     min_er = std::min(min_er, s.u.err.e_r);
     max_abs_ephi = std::max(max_abs_ephi, std::abs(s.u.err.e_phi));
   });

@@ -13,10 +13,10 @@ using namespace ddtune;
 namespace {
 
 /// One stationary scenario with hand-set metrics, to check requirements on.
-struct Case {
+struct RequirementCase {
   TuningProblem p;
   Evaluation<double> e;
-  Case() {
+  RequirementCase() {
     const Config cfg = test::paper_config(nlohmann::json::object());
     p.scenarios.push_back({"a", cfg.scenario, 1.0, {}});
     p.scenarios.push_back({"b", cfg.scenario, 1.0, {}});
@@ -33,7 +33,7 @@ struct Case {
 }  // namespace
 
 TEST_CASE("requirements: value, limit, margin and pass by hand") {
-  Case c;
+  RequirementCase c;
   const std::vector<Requirement> reqs = {{"settling_time", 4.0, -1}, {"overshoot", 0.05, 0}, {"saturation_fraction", 0.5, 0}};
   const auto r = check_requirements(c.p, reqs, c.e);
   REQUIRE(r.size() == 4);  // settling on both scenarios, then one each
@@ -53,7 +53,7 @@ TEST_CASE("requirements: value, limit, margin and pass by hand") {
 }
 
 TEST_CASE("requirements: divergence fails every requirement and 'diverged' counts it") {
-  Case c;
+  RequirementCase c;
   c.e.status[0].diverged = true;
   const auto r = check_requirements(c.p, {{"diverged", 0.0, -1}, {"overshoot", 0.05, 0}}, c.e);
   REQUIRE(r.size() == 3);
@@ -67,7 +67,7 @@ TEST_CASE("requirements: divergence fails every requirement and 'diverged' count
 }
 
 TEST_CASE("requirements: a metric that does not apply is not checked; constraints are tightened") {
-  Case c;
+  RequirementCase c;
   c.e.metrics[1].overshoot = std::nullopt;  // e.g. a moving target
   CHECK(check_requirements(c.p, {{"overshoot", 0.05, -1}}, c.e).size() == 1);
   const auto cons = requirement_constraints({{"settling_time", 4.0, 1}, {"saturation_fraction", 0.5, -1},

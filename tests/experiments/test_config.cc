@@ -22,6 +22,7 @@
 #include "experiments/config.h"
 #include "experiments/tuning_config.h"
 #include "tests/support/fixtures.h"
+#include "tests/support/process.h"
 
 using namespace ddtune;
 using nlohmann::json;
@@ -120,24 +121,7 @@ std::string where_of_file(const std::filesystem::path& path) {
 
 Config parse(const json& doc, const std::filesystem::path& dir = ".") { return parse_config(resolve_base(doc, dir)); }
 
-/// A folder under /tmp unique to this test and process, removed afterwards.
-struct TempDir {
-  std::filesystem::path path;
-  explicit TempDir(const std::string& name)
-      : path(std::filesystem::path("/tmp") / ("ddtune_" + name + "_" + std::to_string(::getpid()))) {
-    std::filesystem::remove_all(path);
-    std::filesystem::create_directories(path);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path, ec);
-  }
-  void write(const std::string& rel, const std::string& text) const {
-    const std::filesystem::path p = path / rel;
-    std::filesystem::create_directories(p.parent_path());
-    std::ofstream(p, std::ios::binary) << text;
-  }
-};
+using test::TempDir;
 
 const std::vector<std::string> kRobotRequired = {"m_body",    "m_wheel",      "I_body",     "I_wheel",   "I_wheel_diam",
                                                  "cg_offset", "wheel_radius", "half_track", "gear_ratio"};

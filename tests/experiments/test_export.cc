@@ -3,7 +3,7 @@
 // anti-windup mode and integrator initialisation is compiled with the system C
 // compiler (cc -std=c99 -pedantic -Wall -Wextra -Werror -ffp-contract=off),
 // loaded with dlopen and run in closed loop against ddtune's plant in sampled
-// mode (rollout_sampled_with): its voltages at every sample and the whole
+// mode (rollout_sampled_observed): its voltages at every sample and the whole
 // trajectory must equal ddtune's own sampled-mode run bit for bit. The same
 // code compiled with -fsanitize=undefined runs the recorded inputs in a small
 // C harness and must give the same voltages, without a UBSan report.
@@ -51,9 +51,9 @@ std::string quoted(const std::string& p) { return ddtune::test::quoted(std::file
 
 bool have_cc() { return std::system("cc --version >/dev/null 2>&1") == 0; }
 
-bool same_bits(double a, double b) { return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b); }
+bool bits_equal(double a, double b) { return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b); }
 
-struct Case {
+struct ExportCase {
   std::string name;
   json controller;  // gains and options
   json target;
@@ -63,12 +63,12 @@ struct Case {
 };
 
 // One observed sample: the plant state and the applied voltages.
-struct Row {
+struct ExportRow {
   State<double> X;
   double V_r, V_l;
 };
 
-Scenario scenario_of(const Case& c) {
+Scenario scenario_of(const ExportCase& c) {
   json ctl = c.controller;
   ctl["mode"] = "sampled";
   ctl["period"] = c.period;
@@ -80,7 +80,7 @@ Scenario scenario_of(const Case& c) {
   return cfg.scenario;
 }
 
-Gains gains_of(const json& ctl) {
+Gains export_gains_of(const json& ctl) {
   Gains g;
   for (int i = 0; i < Gains::kSize; ++i) g[i] = ctl.at(Gains::kNames[static_cast<std::size_t>(i)]).get<double>();
   return g;
@@ -125,11 +125,11 @@ struct Loaded {
   }
 };
 
-void run_case(const TempDir& tmp, const Case& c, int index, std::vector<std::vector<Row>>& runs) {
+void run_case(const TempDir& tmp, const ExportCase& c, int index, std::vector<std::vector<ExportRow>>& runs) {
   CAPTURE(c.name);
   const Scenario sc = scenario_of(c);
   REQUIRE(!validate(sc));
-  const Gains g = gains_of(c.controller);
+  const Gains g = export_gains_of(c.controller);
   const std::string prefix = "ctl" + std::to_string(index);
   const std::string src = write_code(tmp, export_of(sc, g, prefix));
   const std::string so = (tmp.path / ("lib" + prefix + ".so")).string();
@@ -144,11 +144,11 @@ void run_case(const TempDir& tmp, const Case& c, int index, std::vector<std::vec
   REQUIRE((lib.step != nullptr));
 
   // ddtune's own sampled run, and the inputs the controller saw at each sample.
-  std::vector<Row> own;
+  std::vector<ExportRow> own;
   std::string inputs;
   const long hold = std::lround(sc.controller.period / sc.sim.dt);
   long saturated = 0;
-  const RolloutStatus st_own = rollout(sc, g, [&](const Sample<double>& s) {
+  const RolloutStatus st_own = rollout_observed(sc, g, [&](const Sample<double>& s) {
     own.push_back({s.X, s.u.V_r, s.u.V_l});
     if (s.k % hold == 0) {
       char line[400];
@@ -162,17 +162,17 @@ void run_case(const TempDir& tmp, const Case& c, int index, std::vector<std::vec
   REQUIRE(own.size() == static_cast<std::size_t>(sc.sim.steps() + 1));
 
   // The C controller in closed loop with the plant.
-  std::vector<Row> ext;
+  std::vector<ExportRow> ext;
   CState state{0, 0};
   long samples = 0, mismatches = 0;
-  const RolloutStatus st_ext = rollout_sampled_with(
+  const RolloutStatus st_ext = rollout_sampled_observed(
       sc, g,
       [&](long k, const State<double>& X, const TargetSample& tg, detail::Held<double>& held) {
         const CTarget t{tg.x, tg.y, tg.vx, tg.vy};
         const CMeas m{X[kX], X[kY], X[kPhi], X[kV], X[kOmega]};
         if (k == 0) lib.init(&state, &t, &m);
         const COut v = lib.step(&state, &t, &m, sc.controller.period);
-        mismatches += !same_bits(v.V_r, held.V_r) || !same_bits(v.V_l, held.V_l);
+        mismatches += !bits_equal(v.V_r, held.V_r) || !bits_equal(v.V_l, held.V_l);
         ++samples;
         held.V_r = v.V_r;  // the plant sees the C controller's voltages
         held.V_l = v.V_l;
@@ -184,8 +184,8 @@ void run_case(const TempDir& tmp, const Case& c, int index, std::vector<std::vec
   REQUIRE(ext.size() == own.size());
   long differing = 0;
   for (std::size_t i = 0; i < own.size(); ++i) {
-    bool same = same_bits(own[i].V_r, ext[i].V_r) && same_bits(own[i].V_l, ext[i].V_l);
-    for (int j = 0; j < kStateSize; ++j) same = same && same_bits(own[i].X[j], ext[i].X[j]);
+    bool same = bits_equal(own[i].V_r, ext[i].V_r) && bits_equal(own[i].V_l, ext[i].V_l);
+    for (int j = 0; j < kStateSize; ++j) same = same && bits_equal(own[i].X[j], ext[i].X[j]);
     differing += !same;
   }
   CHECK(differing == 0);
@@ -219,8 +219,8 @@ void run_case(const TempDir& tmp, const Case& c, int index, std::vector<std::vec
     long k = 0, bad = 0, n = 0;
     std::string a, b;
     while (lines >> a >> b) {
-      const Row& r = own[static_cast<std::size_t>(k)];
-      bad += !same_bits(std::strtod(a.c_str(), nullptr), r.V_r) || !same_bits(std::strtod(b.c_str(), nullptr), r.V_l);
+      const ExportRow& r = own[static_cast<std::size_t>(k)];
+      bad += !bits_equal(std::strtod(a.c_str(), nullptr), r.V_r) || !bits_equal(std::strtod(b.c_str(), nullptr), r.V_l);
       k += hold;
       ++n;
     }
@@ -229,10 +229,10 @@ void run_case(const TempDir& tmp, const Case& c, int index, std::vector<std::vec
   }
 }
 
-bool differ(const std::vector<Row>& a, const std::vector<Row>& b) {
+bool differ(const std::vector<ExportRow>& a, const std::vector<ExportRow>& b) {
   for (std::size_t i = 0; i < std::min(a.size(), b.size()); ++i)
     for (int j = 0; j < kStateSize; ++j)
-      if (!same_bits(a[i].X[j], b[i].X[j])) return true;
+      if (!bits_equal(a[i].X[j], b[i].X[j])) return true;
   return a.size() != b.size();
 }
 
@@ -249,7 +249,7 @@ TEST_CASE("export: the generated C controller reproduces the sampled run bit for
   const json near = {{"type", "stationary"}, {"position", {2.5, -1.5}}};
   const json circle = {{"type", "circle"}, {"position", nullptr}, {"center", {-1.0, 2.0}}, {"radius", 1.5}, {"rate", 0.8}, {"phase", -1.2}};
   int index = 0;
-  std::vector<std::vector<Row>> runs;
+  std::vector<std::vector<ExportRow>> runs;
   // Every anti-windup mode and both initialisations, on two gain sets, targets and rates.
   for (const char* init : {"zero", "derivative_consistent"}) {
     for (const char* aw : {"none", "clamp", "back_calculation"}) {

@@ -55,7 +55,7 @@ TEST_CASE("rollout: non-finite controller outputs end the run as diverged; no ba
     const Config cfg = parse_config(resolve_base(doc_with(c), "."));
     long samples = 0;
     bool all_finite = true;
-    const RolloutStatus st = rollout(cfg.scenario, cfg.gains, [&](const Sample<double>& s) {
+    const RolloutStatus st = rollout_observed(cfg.scenario, cfg.gains, [&](const Sample<double>& s) {
       ++samples;
       for (double x : s.X) all_finite = all_finite && std::isfinite(x);
       for (double x : {s.u.err.e_r, s.u.err.e_phi, s.u.Err_r, s.u.Err_l, s.u.V_cmd_r, s.u.V_cmd_l, s.u.V_r, s.u.V_l,
@@ -79,7 +79,7 @@ TEST_CASE("rollout: non-finite controller outputs end the run as diverged; no ba
 
 TEST_CASE("rollout: a run that diverges at step 0 observes nothing; its optional metrics are empty") {
   const Config cfg = parse_config(resolve_base(doc_with({{"KP_tau", 1.7e308}, {"K1", 10.0}}), "."));
-  const RolloutStatus st = rollout(cfg.scenario, cfg.gains, [](const Sample<double>&) {});
+  const RolloutStatus st = rollout_observed(cfg.scenario, cfg.gains, [](const Sample<double>&) {});
   CHECK(st.diverged);
   CHECK(st.steps_done == 0);
   const Metrics m = simulate_metrics(cfg.scenario, cfg.gains);

@@ -29,13 +29,13 @@ using ddtune::test::run_ddtune;
 using ddtune::test::RunResult;
 using ddtune::test::TempDir;
 
-json paper_doc() {
+json limits_paper_doc() {
   return {{"base", "paper"},
           {"simulation", {{"dt", 0.001}, {"duration", 1.0}}},
           {"target", {{"type", "stationary"}, {"position", {1.0, 1.0}}}}};
 }
 
-std::string where_of(const json& doc) {
+std::string limits_where_of(const json& doc) {
   try {
     parse_config(resolve_base(doc, "."));
   } catch (const ConfigError& e) {
@@ -63,13 +63,13 @@ void check_refused(const std::string& command, const json& doc, const std::strin
 }  // namespace
 
 TEST_CASE("limits: steps per run at most 1e9, named at /simulation/duration") {
-  json d = paper_doc();
+  json d = limits_paper_doc();
   d["simulation"]["duration"] = 1e6;  // exactly 1e9 steps: accepted by validation
-  CHECK(where_of(d).empty());
+  CHECK(limits_where_of(d).empty());
   d["simulation"]["duration"] = 1.000001e6;
-  CHECK(where_of(d) == "/simulation/duration");
+  CHECK(limits_where_of(d) == "/simulation/duration");
   d["simulation"]["dt"] = 5e-324;  // duration / dt overflows to inf
-  CHECK(where_of(d) == "/simulation/duration");
+  CHECK(limits_where_of(d) == "/simulation/duration");
 }
 
 TEST_CASE("limits: simulate's trajectory rows are bounded, named at /simulation/output_every") {
@@ -83,29 +83,29 @@ TEST_CASE("limits: simulate's trajectory rows are bounded, named at /simulation/
   CHECK(trajectory_rows(s) == 500001);
   CHECK_NOTHROW(check_trajectory_rows(s));
 
-  json d = paper_doc();
+  json d = limits_paper_doc();
   d["simulation"]["duration"] = 1e5;  // 1e8 steps, one row each
   check_refused("simulate", d, "/simulation/output_every");
 }
 
 TEST_CASE("limits: the inductive motor's automatic sub-steps at most 1000, named at /motor/L_a") {
-  json d = paper_doc();
+  json d = limits_paper_doc();
   d["motor"] = {{"inductance", true}};
-  CHECK(where_of(d).empty());  // the paper's motor: 12 sub-steps
+  CHECK(limits_where_of(d).empty());  // the paper's motor: 12 sub-steps
   for (double L : {1e-300, 5e-324}) {
     d["motor"]["L_a"] = L;  // ceil(10 dt R_a / L_a) is 1e298 or inf
     CAPTURE(L);
-    CHECK(where_of(d) == "/motor/L_a");
+    CHECK(limits_where_of(d) == "/motor/L_a");
   }
   // Given sub-steps replace the automatic count; the bound of those holds.
   d["simulation"]["substeps"] = 4;
-  CHECK(where_of(d).empty());
+  CHECK(limits_where_of(d).empty());
   d["motor"]["L_a"] = 1e-300;
   d["simulation"].erase("substeps");
   check_refused("simulate", d, "/motor/L_a");
 
   // The conversion in rollout.h is defined for any input, valid or not.
-  Scenario sc = parse_config(resolve_base(paper_doc(), ".")).scenario;
+  Scenario sc = parse_config(resolve_base(limits_paper_doc(), ".")).scenario;
   sc.motor.inductance = true;
   for (double L : {5e-324, 1e-300, 0.0, -1.0, std::nan("")}) {
     sc.motor.L_a = L;
@@ -119,22 +119,22 @@ TEST_CASE("limits: the inductive motor's automatic sub-steps at most 1000, named
 }
 
 TEST_CASE("limits: a sampled period must be finite, at most the duration and a whole multiple of dt") {
-  json d = paper_doc();
+  json d = limits_paper_doc();
   d["controller"] = {{"mode", "sampled"}, {"period", 0.01}};
-  CHECK(where_of(d).empty());
+  CHECK(limits_where_of(d).empty());
   d["controller"]["period"] = 1.0;  // equal to the duration
-  CHECK(where_of(d).empty());
+  CHECK(limits_where_of(d).empty());
   for (double p : {1e308, 1.001, 1e20, 0.0105}) {
     d["controller"]["period"] = p;
     CAPTURE(p);
-    CHECK(where_of(d) == "/controller/period");
+    CHECK(limits_where_of(d) == "/controller/period");
   }
   d["controller"]["period"] = 1e308;
   check_refused("simulate", d, "/controller/period");
 }
 
 TEST_CASE("limits: a tuning scenario has at most 1e7 steps, named at its duration") {
-  json d = paper_doc();
+  json d = limits_paper_doc();
   d["tuning"] = {{"scenarios",
                   {{{"name", "ok"},
                     {"simulation", {{"dt", 0.001}, {"duration", 1.0}}},
@@ -164,7 +164,7 @@ TEST_CASE("limits: the staircase's own step scenarios are bounded at the config'
   CHECK_NOTHROW(check_staircase_steps(s));
   s.dt *= 0.999;
   CHECK_THROWS_AS(check_staircase_steps(s), ConfigError);
-  json d = paper_doc();
+  json d = limits_paper_doc();
   d["simulation"]["dt"] = 1e-6;
   d["simulation"]["duration"] = 1.0;
   check_refused("staircase", d, "/simulation/dt");

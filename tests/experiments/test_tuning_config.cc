@@ -67,14 +67,14 @@ void expect_error(const json& tuning, const std::string& where) {
 }
 
 /// good_tuning() with the value at JSON pointer `ptr` set to `value`.
-json with(const std::string& ptr, const json& value) {
+json tc_with(const std::string& ptr, const json& value) {
   json t = good_tuning();
   t[json::json_pointer(ptr)] = value;
   return t;
 }
 
 /// good_tuning() without the key at `ptr`.
-json without(const std::string& ptr) {
+json tc_without(const std::string& ptr) {
   json t = good_tuning();
   const json::json_pointer p(ptr);
   t[p.parent_pointer()].erase(p.back());
@@ -184,7 +184,7 @@ TEST_CASE("tuning config: a good section is read field by field") {
     CHECK(u.problem.residual_period == 0.02);
   }
   SUBCASE("no method: multistart") {
-    const TuningSetup u = parse_section(without("/method"));
+    const TuningSetup u = parse_section(tc_without("/method"));
     CHECK(u.options.method == "auto");
   }
 }
@@ -206,60 +206,60 @@ TEST_CASE("tuning config: without a tuning section the robot-relative default pr
 
 TEST_CASE("tuning config: bad sections are rejected naming the field") {
   // Keys.
-  expect_error(with("/xyz", 1), "/tuning/xyz");
-  expect_error(with("/scenarios/0/xyz", 1), "/tuning/scenarios/0/xyz");
-  expect_error(with("/constraints/0/xyz", 1), "/tuning/constraints/0/xyz");
+  expect_error(tc_with("/xyz", 1), "/tuning/xyz");
+  expect_error(tc_with("/scenarios/0/xyz", 1), "/tuning/scenarios/0/xyz");
+  expect_error(tc_with("/constraints/0/xyz", 1), "/tuning/constraints/0/xyz");
   // Scenarios.
-  expect_error(with("/scenarios", json::array()), "/tuning/scenarios");
-  expect_error(with("/scenarios", json::object()), "/tuning/scenarios");
-  expect_error(with("/scenarios/0/weight", -1), "/tuning/scenarios/0/weight");
-  expect_error(without("/scenarios/0/simulation"), "/tuning/scenarios/0/simulation");
-  expect_error(without("/scenarios/0/terms"), "/tuning/scenarios/0/terms");
+  expect_error(tc_with("/scenarios", json::array()), "/tuning/scenarios");
+  expect_error(tc_with("/scenarios", json::object()), "/tuning/scenarios");
+  expect_error(tc_with("/scenarios/0/weight", -1), "/tuning/scenarios/0/weight");
+  expect_error(tc_without("/scenarios/0/simulation"), "/tuning/scenarios/0/simulation");
+  expect_error(tc_without("/scenarios/0/terms"), "/tuning/scenarios/0/terms");
   // Terms.
-  expect_error(with("/scenarios/0/terms/xyz", 1), "/tuning/scenarios/0/terms/xyz");
-  expect_error(with("/scenarios/0/terms", json::object()), "/tuning/scenarios/0/terms");
-  expect_error(with("/scenarios/0/terms/rms_error", -1), "/tuning/scenarios/0/terms/rms_error");
-  expect_error(with("/scenarios/0/terms/rms_error", "big"), "/tuning/scenarios/0/terms/rms_error");
-  expect_error(with("/scenarios/0/terms/control_effort/scale", 0), "/tuning/scenarios/0/terms/control_effort/scale");
-  expect_error(with("/scenarios/0/terms/control_effort/scale", -2), "/tuning/scenarios/0/terms/control_effort/scale");
-  expect_error(with("/scenarios/0/terms/control_effort/xyz", 1), "/tuning/scenarios/0/terms/control_effort/xyz");
+  expect_error(tc_with("/scenarios/0/terms/xyz", 1), "/tuning/scenarios/0/terms/xyz");
+  expect_error(tc_with("/scenarios/0/terms", json::object()), "/tuning/scenarios/0/terms");
+  expect_error(tc_with("/scenarios/0/terms/rms_error", -1), "/tuning/scenarios/0/terms/rms_error");
+  expect_error(tc_with("/scenarios/0/terms/rms_error", "big"), "/tuning/scenarios/0/terms/rms_error");
+  expect_error(tc_with("/scenarios/0/terms/control_effort/scale", 0), "/tuning/scenarios/0/terms/control_effort/scale");
+  expect_error(tc_with("/scenarios/0/terms/control_effort/scale", -2), "/tuning/scenarios/0/terms/control_effort/scale");
+  expect_error(tc_with("/scenarios/0/terms/control_effort/xyz", 1), "/tuning/scenarios/0/terms/control_effort/xyz");
   // Errors inside a scenario's simulation, target and metrics are re-pointed into it.
-  expect_error(with("/scenarios/0/simulation/duration", -1), "/tuning/scenarios/0/simulation/duration");
-  expect_error(with("/scenarios/0/simulation/dt", 0), "/tuning/scenarios/0/simulation/dt");
-  expect_error(with("/scenarios/0/target/radius", -1), "/tuning/scenarios/0/target/radius");
-  expect_error(with("/scenarios/0/target/type", "spiral"), "/tuning/scenarios/0/target/type");
-  expect_error(with("/scenarios/0/metrics", {{"from", 5.0}}), "/tuning/scenarios/0/metrics/from");
+  expect_error(tc_with("/scenarios/0/simulation/duration", -1), "/tuning/scenarios/0/simulation/duration");
+  expect_error(tc_with("/scenarios/0/simulation/dt", 0), "/tuning/scenarios/0/simulation/dt");
+  expect_error(tc_with("/scenarios/0/target/radius", -1), "/tuning/scenarios/0/target/radius");
+  expect_error(tc_with("/scenarios/0/target/type", "spiral"), "/tuning/scenarios/0/target/type");
+  expect_error(tc_with("/scenarios/0/metrics", {{"from", 5.0}}), "/tuning/scenarios/0/metrics/from");
   // Free gains and bounds.
-  expect_error(with("/free", {"KP_tau", "K9"}), "/tuning/free/1");
-  expect_error(with("/free", {"KP_tau", "KP_tau"}), "/tuning/free/1");
-  expect_error(with("/free", json::array()), "/tuning/free");
-  expect_error(with("/bounds/KP_tau", {5.0, 5.0}), "/tuning/bounds/KP_tau");
-  expect_error(with("/bounds/KP_tau", {10.0, 1.0}), "/tuning/bounds/KP_tau");
-  expect_error(with("/bounds/KP_tau", {0.0, 10.0}), "/tuning/bounds/KP_tau");   // log scale
-  expect_error(with("/bounds/KP_tau", {-1.0, 10.0}), "/tuning/bounds/KP_tau");  // log scale
-  expect_error(with("/bounds/KP_tau", {1.0}), "/tuning/bounds/KP_tau");
-  expect_error(with("/scale", "cubic"), "/tuning/scale");
+  expect_error(tc_with("/free", {"KP_tau", "K9"}), "/tuning/free/1");
+  expect_error(tc_with("/free", {"KP_tau", "KP_tau"}), "/tuning/free/1");
+  expect_error(tc_with("/free", json::array()), "/tuning/free");
+  expect_error(tc_with("/bounds/KP_tau", {5.0, 5.0}), "/tuning/bounds/KP_tau");
+  expect_error(tc_with("/bounds/KP_tau", {10.0, 1.0}), "/tuning/bounds/KP_tau");
+  expect_error(tc_with("/bounds/KP_tau", {0.0, 10.0}), "/tuning/bounds/KP_tau");   // log scale
+  expect_error(tc_with("/bounds/KP_tau", {-1.0, 10.0}), "/tuning/bounds/KP_tau");  // log scale
+  expect_error(tc_with("/bounds/KP_tau", {1.0}), "/tuning/bounds/KP_tau");
+  expect_error(tc_with("/scale", "cubic"), "/tuning/scale");
   // Options.
-  expect_error(with("/method", "LN_NOSUCH"), "/tuning/method");
-  expect_error(with("/budget", 0), "/tuning/budget");
-  expect_error(with("/budget", 2.5), "/tuning/budget");
-  expect_error(with("/seed", -1), "/tuning/seed");
-  expect_error(with("/methods", {"LN_BOBYQA", "LN_NOSUCH"}), "/tuning/methods/1");
-  expect_error(with("/divergence_penalty", 0), "/tuning/divergence_penalty");
-  expect_error(with("/residual_period", -0.1), "/tuning/residual_period");
+  expect_error(tc_with("/method", "LN_NOSUCH"), "/tuning/method");
+  expect_error(tc_with("/budget", 0), "/tuning/budget");
+  expect_error(tc_with("/budget", 2.5), "/tuning/budget");
+  expect_error(tc_with("/seed", -1), "/tuning/seed");
+  expect_error(tc_with("/methods", {"LN_BOBYQA", "LN_NOSUCH"}), "/tuning/methods/1");
+  expect_error(tc_with("/divergence_penalty", 0), "/tuning/divergence_penalty");
+  expect_error(tc_with("/residual_period", -0.1), "/tuning/residual_period");
   // Constraints.
-  expect_error(with("/constraints/0/scenario", "nowhere"), "/tuning/constraints/0/scenario");
-  expect_error(with("/constraints/0/max", 0), "/tuning/constraints/0/max");
-  expect_error(with("/constraints/0/max", -1), "/tuning/constraints/0/max");
-  expect_error(with("/constraints/0/metric", "xyz"), "/tuning/constraints/0/metric");
-  expect_error(without("/constraints/0/max"), "/tuning/constraints/0/max");
-  expect_error(with("/constraints", json::object()), "/tuning/constraints");
+  expect_error(tc_with("/constraints/0/scenario", "nowhere"), "/tuning/constraints/0/scenario");
+  expect_error(tc_with("/constraints/0/max", 0), "/tuning/constraints/0/max");
+  expect_error(tc_with("/constraints/0/max", -1), "/tuning/constraints/0/max");
+  expect_error(tc_with("/constraints/0/metric", "xyz"), "/tuning/constraints/0/metric");
+  expect_error(tc_without("/constraints/0/max"), "/tuning/constraints/0/max");
+  expect_error(tc_with("/constraints", json::object()), "/tuning/constraints");
 }
 
 TEST_CASE("tuning config: a negative weight in a term's object form names the weight field") {
   // Like scale (".../control_effort/scale"), the error should name the field
   // that is wrong, ".../control_effort/weight".
-  expect_error(with("/scenarios/0/terms/control_effort/weight", -1),
+  expect_error(tc_with("/scenarios/0/terms/control_effort/weight", -1),
                "/tuning/scenarios/0/terms/control_effort/weight");
 }
 

@@ -26,4 +26,11 @@ inline constexpr const char* kLineTuningConfig = R"({"base": "paper", "tuning": 
                    "target": {"type": "line", "start": [0, 1], "speed": 0.5, "heading": 0},
                    "terms": {"rms_error": 1, "control_effort": 0.01}}]}})";
 
+/// The index of the gain named `name` in Gains (Gains::kNames), -1 if none.
+inline int gain_index(const char* name) {
+  for (int i = 0; i < Gains::kSize; ++i)
+    if (std::string(name) == Gains::kNames[static_cast<std::size_t>(i)]) return i;
+  return -1;
+}
+
 }  // namespace ddtune::test

@@ -34,6 +34,7 @@ struct TempDir {
   }
   fs::path write(const std::string& name, const std::string& text) const {
     const fs::path p = path / name;
+    fs::create_directories(p.parent_path());
     std::ofstream(p, std::ios::binary) << text;
     return p;
   }

@@ -29,7 +29,7 @@ std::vector<std::string> lines_of(const std::filesystem::path& p) {
   return v;
 }
 
-Config circle_config(double duration) {
+Config journal_circle_config(double duration) {
   return test::paper_config(
       {{"simulation",
         {{"dt", 0.002}, {"duration", duration},
@@ -39,11 +39,7 @@ Config circle_config(double duration) {
          {"phase", 0.0}}}});
 }
 
-int gain_index(const char* name) {
-  for (int i = 0; i < Gains::kSize; ++i)
-    if (std::string(name) == Gains::kNames[static_cast<std::size_t>(i)]) return i;
-  return -1;
-}
+using test::gain_index;
 
 void write_text(const std::filesystem::path& p, const std::string& s) { std::ofstream(p, std::ios::binary) << s; }
 
@@ -53,7 +49,7 @@ std::uint64_t bits_of(double x) {
   return b;
 }
 
-void check_same(const TuneSummary& a, const TuneSummary& b) {
+void check_same_summary(const TuneSummary& a, const TuneSummary& b) {
   for (int i = 0; i < Gains::kSize; ++i) CHECK(bits_of(a.gains[i]) == bits_of(b.gains[i]));
   CHECK(bits_of(a.cost) == bits_of(b.cost));
   CHECK(bits_of(a.merit) == bits_of(b.merit));
@@ -139,7 +135,7 @@ TEST_CASE("journal: resume preloads good lines, ignores a torn last line and bad
 }
 
 TEST_CASE("journal: problems with different scenarios, constraints or robust settings have different fingerprints") {
-  const Config cfg = circle_config(2.0);
+  const Config cfg = journal_circle_config(2.0);
   TuningProblem p = one_scenario(cfg.scenario, {{MetricId::kRmsError, 1, 1}});
   const std::uint64_t f = problem_fingerprint(p);
   CHECK(problem_fingerprint(p) == f);
@@ -160,7 +156,7 @@ TEST_CASE("journal: problems with different scenarios, constraints or robust set
 TEST_CASE("journal: a replay from a full or a cut journal gives the bits of the run, with no new evaluations") {
   TempDir tmp("journal_replay");
   const auto file = tmp.path / Journal::kFileName;
-  const Config cfg = circle_config(2.0);
+  const Config cfg = journal_circle_config(2.0);
   TuningProblem p = one_scenario(cfg.scenario, {{MetricId::kRmsError, 1, 1}, {MetricId::kControlEffort, 0.05, 1}});
   p.constraints = {{MetricId::kPeakVoltage, 10.0, -1}};
   SearchSpace space = make_search_space(cfg.gains, {gain_index("K3"), gain_index("KP_tau"), gain_index("KI_tau")});
@@ -178,7 +174,7 @@ TEST_CASE("journal: a replay from a full or a cut journal gives the bits of the 
       first = tune(p, space, o);
       written = j.appended();
     }
-    check_same(plain, first);
+    check_same_summary(plain, first);
     CHECK(written > 0);
     {
       Journal j(file, method, true);
@@ -187,7 +183,7 @@ TEST_CASE("journal: a replay from a full or a cut journal gives the bits of the 
       CHECK(j.appended() == 0);
       CHECK(j.hits() >= written);
     }
-    check_same(first, replay);
+    check_same_summary(first, replay);
     // Keep the header and the first third of the records, plus a torn line.
     std::vector<std::string> lines = lines_of(file);
     std::string text;
@@ -200,7 +196,7 @@ TEST_CASE("journal: a replay from a full or a cut journal gives the bits of the 
       resumed = tune(p, space, o);
       CHECK(j.appended() > 0);
     }
-    check_same(first, resumed);
+    check_same_summary(first, resumed);
   }
   CHECK(current_journal() == nullptr);
 }

@@ -16,11 +16,7 @@ namespace {
 
 using test::one_scenario;
 
-int gain_index(const char* name) {
-  for (int i = 0; i < Gains::kSize; ++i)
-    if (std::string(name) == Gains::kNames[static_cast<std::size_t>(i)]) return i;
-  return -1;
-}
+using test::gain_index;
 
 TuningProblem small_problem(SearchSpace& space) {
   const Config cfg = test::paper_config(

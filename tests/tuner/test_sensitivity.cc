@@ -27,6 +27,7 @@
 #include "experiments/sensitivity_report.h"
 #include "experiments/tuning_config.h"
 #include "tests/support/fixtures.h"
+#include "tests/support/process.h"
 #include "tests/support/schema.h"
 #include "tuner/sensitivity.h"
 
@@ -83,19 +84,7 @@ Gains smooth_gains(const Config& cfg) {
   return g;
 }
 
-/// A fresh, empty folder under the system temp directory, removed at scope exit.
-struct TempDir {
-  fs::path path;
-  explicit TempDir(const std::string& tag) {
-    path = fs::temp_directory_path() / ("ddtune_" + tag + "_" + std::to_string(::getpid()));
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path, ec);
-  }
-};
+using test::TempDir;
 
 std::string read_text(const fs::path& p) {
   std::ifstream in(p);
@@ -106,7 +95,7 @@ std::string read_text(const fs::path& p) {
 
 /// Runs `body` with `threads` OpenMP threads and restores the previous setting.
 template <typename Body>
-auto with_threads(int threads, const Body& body) {
+auto sens_with_threads(int threads, const Body& body) {
   const int before = omp_get_max_threads();
   omp_set_num_threads(threads);
   auto r = body();
@@ -413,8 +402,8 @@ TEST_CASE("sensitivity: robustness is identical for a seed and different for ano
   const Robustness r2 = robustness(setup.problem, cfg.gains, o);
   REQUIRE(r1.cost.size() == 12);
   CHECK(same_robustness(r1, r2));
-  const Robustness t1 = with_threads(1, [&] { return robustness(setup.problem, cfg.gains, o); });
-  const Robustness t2 = with_threads(2, [&] { return robustness(setup.problem, cfg.gains, o); });
+  const Robustness t1 = sens_with_threads(1, [&] { return robustness(setup.problem, cfg.gains, o); });
+  const Robustness t2 = sens_with_threads(2, [&] { return robustness(setup.problem, cfg.gains, o); });
   CHECK(same_robustness(t1, t2));
   CHECK(same_robustness(t1, r1));
   // Sanity of the statistics.

@@ -28,7 +28,7 @@ namespace {
 /// A circle of radius 1 m at 0.5 rad/s; the robot starts 0.36 m behind the
 /// target, already moving, so the RMS error measures tracking rather than the
 /// first approach. Paper gains K1..K4 with integrator_init derivative_consistent.
-Config circle_config(double duration) {
+Config tuners_circle_config(double duration) {
   return test::paper_config(
       {{"simulation",
         {{"dt", 0.002}, {"duration", duration},
@@ -40,11 +40,7 @@ Config circle_config(double duration) {
 
 using test::one_scenario;
 
-int gain_index(const char* name) {
-  for (int i = 0; i < Gains::kSize; ++i)
-    if (std::string(name) == Gains::kNames[static_cast<std::size_t>(i)]) return i;
-  return -1;
-}
+using test::gain_index;
 
 struct GridBest {
   double f = INFINITY;
@@ -119,7 +115,7 @@ TEST_CASE("tuner: Ceres and NLopt recover the grid optimum of a two-gain problem
   // (about rms_error^2 + 0.05 control_effort, residual_period = dt), not J, and
   // the two minimisers differ (KP_tau, KI_tau about (0.34, 0.91) for J and
   // (0.52, 0.57) for F), so Ceres is checked against the grid optimum of F.
-  const Config cfg = circle_config(4.0);
+  const Config cfg = tuners_circle_config(4.0);
   TuningProblem p = one_scenario(cfg.scenario, {{MetricId::kRmsError, 1, 1}, {MetricId::kControlEffort, 0.05, 1}});
   p.residual_period = cfg.scenario.sim.dt;
   SearchSpace space = make_search_space(cfg.gains, {gain_index("KP_tau"), gain_index("KI_tau")});
@@ -210,7 +206,7 @@ TEST_CASE("tuner: constrained methods respect a constraint that is active at the
   // J = rms_error on the 4 s circle over KP_tau, KI_tau. Unconstrained, the best
   // tracking drives the voltage into the 12 V limiter; peak_voltage <= 8 V
   // forbids that, so the constrained optimum lies on the constraint.
-  const Config cfg = circle_config(4.0);
+  const Config cfg = tuners_circle_config(4.0);
   TuningProblem constrained = one_scenario(cfg.scenario, {{MetricId::kRmsError, 1, 1}});
   constrained.constraints = {{MetricId::kPeakVoltage, 8.0, 0}};
   TuningProblem free_problem = constrained;
@@ -256,7 +252,7 @@ TEST_CASE("tuner: every method runs on a tiny problem within its budget") {
   // 2 s circle, three free gains (dim 3), a loose constraint so that the
   // constraint paths run too. A value-and-gradient call is charged 1 + dim, so a
   // gradient method may end at most 1 + dim past the budget.
-  const Config cfg = circle_config(2.0);
+  const Config cfg = tuners_circle_config(2.0);
   TuningProblem p = one_scenario(cfg.scenario, {{MetricId::kRmsError, 1, 1}, {MetricId::kControlEffort, 0.05, 1}});
   p.constraints = {{MetricId::kPeakVoltage, 10.0, -1}};
   SearchSpace space = make_search_space(cfg.gains, {gain_index("K3"), gain_index("KP_tau"), gain_index("KI_tau")});
@@ -295,7 +291,7 @@ TEST_CASE("tuner: every method runs on a tiny problem within its budget") {
 }
 
 TEST_CASE("tuner: compare_methods gives the same bits with 1 and 2 threads") {
-  const Config cfg = circle_config(2.0);
+  const Config cfg = tuners_circle_config(2.0);
   TuningProblem p = one_scenario(cfg.scenario, {{MetricId::kRmsError, 1, 1}, {MetricId::kControlEffort, 0.05, 1}});
   p.constraints = {{MetricId::kPeakVoltage, 10.0, -1}};
   SearchSpace space = make_search_space(cfg.gains, {gain_index("K3"), gain_index("KP_tau"), gain_index("KI_tau")});
@@ -357,7 +353,7 @@ TEST_CASE("tuner: compare_methods gives the same bits with 1 and 2 threads") {
 }
 
 TEST_CASE("tuner: evaluate_fixed reports the exact gains and one evaluation") {
-  const Config cfg = circle_config(2.0);
+  const Config cfg = tuners_circle_config(2.0);
   TuningProblem p = one_scenario(cfg.scenario, {{MetricId::kRmsError, 1, 1}});
   const TuneSummary s = evaluate_fixed(p, cfg.gains, "paper");
   CHECK(s.method == "paper");
@@ -367,7 +363,7 @@ TEST_CASE("tuner: evaluate_fixed reports the exact gains and one evaluation") {
 }
 
 TEST_CASE("tuner: a budget below the method's minimum is said, not silent") {
-  const Config cfg = circle_config(2.0);
+  const Config cfg = tuners_circle_config(2.0);
   const TuningProblem p = one_scenario(cfg.scenario, {{MetricId::kRmsError, 1, 1}});
   const SearchSpace space = make_search_space(cfg.gains);
   TunerOptions o;

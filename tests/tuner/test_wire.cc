@@ -27,7 +27,7 @@ T round_trip(const T& x, Put put, Get get) {
 }
 
 // Metrics compared value by value (their padding bytes are not part of them).
-void check_same(const Metrics& a, const Metrics& b) {
+void check_same_metrics(const Metrics& a, const Metrics& b) {
   for_each_metric([&](const auto& row) {
     const auto x = row.get(a), y = row.get(b);
     CHECK(metric_as<double>(x).has_value() == metric_as<double>(y).has_value());
@@ -74,7 +74,7 @@ TEST_CASE("wire: every target kind, both motor models and a robust problem run t
     CHECK(a[i].scenario_cost == b[i].scenario_cost);
     CHECK(a[i].constraints == b[i].constraints);
     REQUIRE(a[i].metrics.size() == b[i].metrics.size());
-    for (std::size_t s = 0; s < a[i].metrics.size(); ++s) check_same(a[i].metrics[s], b[i].metrics[s]);
+    for (std::size_t s = 0; s < a[i].metrics.size(); ++s) check_same_metrics(a[i].metrics[s], b[i].metrics[s]);
   }
 }
 
@@ -112,7 +112,7 @@ TEST_CASE("wire: a tuning summary, its space and the options come back whole") {
   CHECK(u.evaluation.cost == t.evaluation.cost);
   CHECK(u.evaluation.scenario_cost == t.evaluation.scenario_cost);
   REQUIRE(u.evaluation.metrics.size() == t.evaluation.metrics.size());
-  check_same(u.evaluation.metrics[0], t.evaluation.metrics[0]);
+  check_same_metrics(u.evaluation.metrics[0], t.evaluation.metrics[0]);
   CHECK(u.details == t.details);
   CHECK(u.warnings == t.warnings);
   CHECK(u.space.start == t.space.start);
