@@ -73,12 +73,6 @@ std::array<RolloutStatus, kMaxBatchLanes> rollout_lanes_observed(const Scenario*
 
 namespace detail {
 
-/// Any target, dispatched at each call.
-struct AnyTarget {
-  const Target* target;
-  TargetSample at(double t) const { return evaluate(*target, t); }
-};
-
 /// Lane i of a batched sample, as the scalar rollout's observer sees it.
 template <int W>
 struct LaneSample {

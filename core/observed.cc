@@ -6,15 +6,19 @@
 
 namespace ddtune {
 
+// Both dispatch on the target's type at each call (detail::AnyTarget): one
+// compiled loop each instead of one per target type; the same bits.
 RolloutStatus rollout_observed(const Scenario& sc, const Gains& g, FunctionRef<void(const Sample<double>&)> observe) {
-  return rollout(sc, g, observe);
+  return detail::rollout_any_target(sc, g, observe);
 }
 
 RolloutStatus rollout_sampled_observed(
     const Scenario& sc, const Gains& g,
     FunctionRef<void(long, const State<double>&, const TargetSample&, detail::Held<double>&)> hook,
     FunctionRef<void(const Sample<double>&)> observe) {
-  return rollout_sampled_with(sc, g, hook, observe);
+  const Plant p(sc.robot, sc.motor, sc.controller);
+  const State<double> X0 = detail::initial_state<double>(sc);
+  return detail::rollout_impl(sc, p, X0, detail::AnyTarget{&sc.target}, g, observe, &hook);
 }
 
 }  // namespace ddtune

@@ -273,6 +273,22 @@ State<T> initial_state(const Scenario& sc) {
   return X;
 }
 
+/// Any target, its type dispatched at each call: the loop is then compiled once
+/// for every target type rather than once per type. The same at() runs, so the
+/// samples are the same bits as with the target's own type.
+struct AnyTarget {
+  const Target* target;
+  TargetSample at(double t) const { return evaluate(*target, t); }
+};
+
+/// rollout() with the target dispatched at each call (AnyTarget).
+template <typename T, typename Observer>
+RolloutStatus rollout_any_target(const Scenario& sc, const GainsT<T>& g, Observer&& observe) {
+  const Plant p(sc.robot, sc.motor, sc.controller);
+  const State<T> X0 = initial_state<T>(sc);
+  return rollout_impl(sc, p, X0, AnyTarget{&sc.target}, g, observe);
+}
+
 }  // namespace detail
 
 /// Simulates `sc` with gains `g`, calling `observe(const Sample<T>&)` at every
@@ -280,12 +296,21 @@ State<T> initial_state(const Scenario& sc) {
 /// becomes non-finite or |v| exceeds 10 v_max, or when the controller's or the
 /// motors' outputs at a sample are not finite; the bad sample is not observed.
 /// The scenario must be valid (see validate()).
+///
+/// For double the loop is compiled once per target type (the target inlined:
+/// the hot path). Other scalar types (Jets) dispatch on the target's type at
+/// each evaluation instead, so their loop is compiled once (build time; a Jet
+/// stage costs far more than the dispatch); the values are the same.
 template <typename T, typename Observer>
 RolloutStatus rollout(const Scenario& sc, const GainsT<T>& g, Observer&& observe) {
-  const Plant p(sc.robot, sc.motor, sc.controller);
-  const State<T> X0 = detail::initial_state<T>(sc);
-  return std::visit([&](const auto& target) { return detail::rollout_impl(sc, p, X0, target, g, observe); },
-                    sc.target);
+  if constexpr (!std::is_same_v<T, double>) {
+    return detail::rollout_any_target(sc, g, observe);
+  } else {
+    const Plant p(sc.robot, sc.motor, sc.controller);
+    const State<T> X0 = detail::initial_state<T>(sc);
+    return std::visit([&](const auto& target) { return detail::rollout_impl(sc, p, X0, target, g, observe); },
+                      sc.target);
+  }
 }
 
 /// A sampled-mode run whose controller is replaced at every sample t_k = j T_c

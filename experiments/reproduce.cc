@@ -305,9 +305,18 @@ int run_reproduce(const ReproduceOptions& o) {
     const TuneSummary t = tune(os.problem, os.space, os.options);
     const auto req = check_requirements(os.problem, os.requirements, t.evaluation);
     ordered_json j = summary_to_json(t, os.problem);
+    // The keys of `ddtune tune`'s tuning.json (docs/tuning.schema.json) but the
+    // rate check and the measured times (wall_times.json holds those).
+    j["start_gains"] = gains_to_json(os.space.start);
+    j["start_cost"] = evaluate(os.problem, os.space.start).cost;
     j["requirements"] = requirements_to_json(req);
     j["requirements_pass"] = all_pass(req);
+    j["requirement_margin"] = os.requirement_margin;
     j["warnings"] = t.warnings;
+    j["seed"] = os.options.seed;
+    j["budget"] = os.options.budget;
+    j["problem"] = problem_to_json(os.problem);
+    j["provenance"] = provenance("tuning", &ocfg, os.options.seed);
     strip_wall(j);
     make_output_dir(out / "own_robot", "--out");
     write_file_atomic(out / "own_robot" / "tuning.json", j.dump(2) + "\n");

@@ -319,6 +319,36 @@ TEST_CASE("schema: pareto.json validates and carries provenance") {
   CHECK_FALSE(schema_errors("pareto.schema.json", extra).empty());
 }
 
+TEST_CASE("schema: the tracked results/ files validate against their schemas") {
+  // What `ddtune reproduce` wrote into the repository: its comparison and own
+  // robot's tuning.json have no measured times (kept out of tracked files).
+  const fs::path results = fs::path(DDTUNE_SOURCE_DIR) / "results";
+  const std::vector<std::pair<std::string, std::string>> files = {
+      {"comparison.json", "comparison.schema.json"},
+      {"own_robot/tuning.json", "tuning.schema.json"},
+      {"calibration.json", "calibration.schema.json"},
+      {"controllers.json", "controllers.schema.json"},
+      {"paper_experiments.json", "paper_experiments.schema.json"},
+      {"sensitivity.json", "sensitivity.schema.json"},
+      {"staircase.json", "staircase.schema.json"},
+      {"fixed_target/metrics.json", "metrics.schema.json"},
+      {"sine/metrics.json", "metrics.schema.json"},
+      {"zigzag/metrics.json", "metrics.schema.json"},
+      {"own_robot/tuned_config.json", "config.schema.json"},
+      {"controllers/nlpid_tuned_config.json", "config.schema.json"},
+  };
+  for (const auto& entry : files) {
+    const std::string& file = entry.first;  // not a structured binding: clang 14 cannot capture those in CAPTURE
+    const std::string& schema = entry.second;
+    CAPTURE(file);
+    REQUIRE(fs::exists(results / file));
+    const json doc = json::parse(slurp(results / file));
+    check_valid(schema, doc);
+    if (file.find("tuned_config") == std::string::npos) CHECK(doc.contains("provenance"));
+    for (const char* key : {"wall_time_s", "wall_to_best_s"}) CHECK(doc.dump().find(key) == std::string::npos);
+  }
+}
+
 TEST_CASE("schema: a ddtune output given as a configuration says what to pass instead") {
   TempDir tmp("schema_outputs_as_config");
   const fs::path out = tmp.path / "out";
