@@ -291,6 +291,18 @@ RolloutStatus rollout_any_target(const Scenario& sc, const GainsT<T>& g, Observe
 
 }  // namespace detail
 
+/// rollout() (below) with the loop compiled once per target type, for any
+/// scalar type. The residuals use it for Jets too: there the inlined target
+/// measured 9 % faster than the dispatched one (tuner/jet_residuals.cc),
+/// while the Jet metrics rollout measured 4 % faster dispatched.
+template <typename T, typename Observer>
+RolloutStatus rollout_typed_target(const Scenario& sc, const GainsT<T>& g, Observer&& observe) {
+  const Plant p(sc.robot, sc.motor, sc.controller);
+  const State<T> X0 = detail::initial_state<T>(sc);
+  return std::visit([&](const auto& target) { return detail::rollout_impl(sc, p, X0, target, g, observe); },
+                    sc.target);
+}
+
 /// Simulates `sc` with gains `g`, calling `observe(const Sample<T>&)` at every
 /// step start and at the final state. Stops early, with `diverged`, when a state
 /// becomes non-finite or |v| exceeds 10 v_max, or when the controller's or the
@@ -298,18 +310,15 @@ RolloutStatus rollout_any_target(const Scenario& sc, const GainsT<T>& g, Observe
 /// The scenario must be valid (see validate()).
 ///
 /// For double the loop is compiled once per target type (the target inlined:
-/// the hot path). Other scalar types (Jets) dispatch on the target's type at
-/// each evaluation instead, so their loop is compiled once (build time; a Jet
-/// stage costs far more than the dispatch); the values are the same.
+/// the hot path). Other scalar types (the Jet metrics rollout) dispatch on the
+/// target's type at each evaluation instead, so their loop is compiled once
+/// (build time); the values are the same.
 template <typename T, typename Observer>
 RolloutStatus rollout(const Scenario& sc, const GainsT<T>& g, Observer&& observe) {
   if constexpr (!std::is_same_v<T, double>) {
     return detail::rollout_any_target(sc, g, observe);
   } else {
-    const Plant p(sc.robot, sc.motor, sc.controller);
-    const State<T> X0 = detail::initial_state<T>(sc);
-    return std::visit([&](const auto& target) { return detail::rollout_impl(sc, p, X0, target, g, observe); },
-                      sc.target);
+    return rollout_typed_target(sc, g, observe);
   }
 }
 

@@ -12,7 +12,10 @@ cxx="${DDTUNE_FUZZ_CXX:-clang++}"
 command -v "$cxx" >/dev/null || { echo "fuzz: $cxx not found (apt-get install clang)" >&2; exit 1; }
 
 # -O1 with line tables: quick to compile, readable stack traces; assertions on.
-cmake -S . -B build-fuzz -DCMAKE_CXX_COMPILER="$cxx" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+# Ninja for a new folder, as experiments/setup.sh does.
+generator=()
+[ -f build-fuzz/CMakeCache.txt ] || ! command -v ninja >/dev/null 2>&1 || generator=(-G Ninja)
+cmake "${generator[@]}" -S . -B build-fuzz -DCMAKE_CXX_COMPILER="$cxx" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only" \
   -DDDTUNE_FUZZ=ON -DDDTUNE_SANITIZE=ON -DDDTUNE_CI_EXTRA=OFF >/dev/null
 start=$(date +%s)

@@ -8,7 +8,10 @@
 # README, "Fuzzing and sanitizers".
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-cmake -S . -B build-asan -DCMAKE_CXX_COMPILER="${DDTUNE_SANITIZE_CXX:-clang++}" -DCMAKE_BUILD_TYPE=Release \
+# Ninja for a new folder, as experiments/setup.sh does.
+generator=()
+[ -f build-asan/CMakeCache.txt ] || ! command -v ninja >/dev/null 2>&1 || generator=(-G Ninja)
+cmake "${generator[@]}" -S . -B build-asan -DCMAKE_CXX_COMPILER="${DDTUNE_SANITIZE_CXX:-clang++}" -DCMAKE_BUILD_TYPE=Release \
   -DDDTUNE_SANITIZE=ON -DDDTUNE_FUZZ=OFF -DDDTUNE_CI_EXTRA=OFF -DDDTUNE_UNITY_BUILD=OFF >/dev/null
 start=$(date +%s)
 cmake --build build-asan -j2
