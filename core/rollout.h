@@ -291,10 +291,8 @@ RolloutStatus rollout_any_target(const Scenario& sc, const GainsT<T>& g, Observe
 
 }  // namespace detail
 
-/// rollout() (below) with the loop compiled once per target type, for any
-/// scalar type. The residuals use it for Jets too: there the inlined target
-/// measured 9 % faster than the dispatched one (tuner/jet_residuals.cc),
-/// while the Jet metrics rollout measured 4 % faster dispatched.
+/// rollout() (below) with the loop compiled once per target type (the target
+/// inlined), for any scalar type.
 template <typename T, typename Observer>
 RolloutStatus rollout_typed_target(const Scenario& sc, const GainsT<T>& g, Observer&& observe) {
   const Plant p(sc.robot, sc.motor, sc.controller);
@@ -310,9 +308,11 @@ RolloutStatus rollout_typed_target(const Scenario& sc, const GainsT<T>& g, Obser
 /// The scenario must be valid (see validate()).
 ///
 /// For double the loop is compiled once per target type (the target inlined:
-/// the hot path). Other scalar types (the Jet metrics rollout) dispatch on the
-/// target's type at each evaluation instead, so their loop is compiled once
-/// (build time); the values are the same.
+/// the hot path). Other scalar types (Jets: the metrics rollout and the
+/// residuals) dispatch on the target's type at each evaluation instead, so
+/// their loop is compiled once (build time: tuner/jet_residuals.cc 78 -> 26
+/// CPU s); the values are the same, and a Jet evaluation measured as fast
+/// either way (within 2 %, the same binary otherwise).
 template <typename T, typename Observer>
 RolloutStatus rollout(const Scenario& sc, const GainsT<T>& g, Observer&& observe) {
   if constexpr (!std::is_same_v<T, double>) {

@@ -44,7 +44,7 @@ void residuals(const TuningProblem& p, const GainsT<T>& g, std::vector<T>& out, 
     long written = 0;
     T last_x(0.0), last_y(0.0);
     MetricsAccumulator<T> acc(sc);
-    const RolloutStatus st = rollout_typed_target(sc, g, [&](const Sample<T>& s) {
+    const RolloutStatus st = rollout(sc, g, [&](const Sample<T>& s) {
       acc(s);
       if (s.k >= first && s.k % stride == 0 && written < count) {
         last_x = w * s.u.err.e_x;
