@@ -291,16 +291,6 @@ RolloutStatus rollout_any_target(const Scenario& sc, const GainsT<T>& g, Observe
 
 }  // namespace detail
 
-/// rollout() (below) with the loop compiled once per target type (the target
-/// inlined), for any scalar type.
-template <typename T, typename Observer>
-RolloutStatus rollout_typed_target(const Scenario& sc, const GainsT<T>& g, Observer&& observe) {
-  const Plant p(sc.robot, sc.motor, sc.controller);
-  const State<T> X0 = detail::initial_state<T>(sc);
-  return std::visit([&](const auto& target) { return detail::rollout_impl(sc, p, X0, target, g, observe); },
-                    sc.target);
-}
-
 /// Simulates `sc` with gains `g`, calling `observe(const Sample<T>&)` at every
 /// step start and at the final state. Stops early, with `diverged`, when a state
 /// becomes non-finite or |v| exceeds 10 v_max, or when the controller's or the
@@ -318,7 +308,10 @@ RolloutStatus rollout(const Scenario& sc, const GainsT<T>& g, Observer&& observe
   if constexpr (!std::is_same_v<T, double>) {
     return detail::rollout_any_target(sc, g, observe);
   } else {
-    return rollout_typed_target(sc, g, observe);
+    const Plant p(sc.robot, sc.motor, sc.controller);
+    const State<T> X0 = detail::initial_state<T>(sc);
+    return std::visit([&](const auto& target) { return detail::rollout_impl(sc, p, X0, target, g, observe); },
+                      sc.target);
   }
 }
 
