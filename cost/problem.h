@@ -20,6 +20,8 @@
 // the gradient of the smooth pieces only (tuner/README in docs/TUNING.md).
 #pragma once
 
+#include <omp.h>
+
 #include <algorithm>
 #include <cmath>
 #include <optional>
@@ -194,14 +196,17 @@ Evaluation<T> evaluation_from(const TuningProblem& p, std::vector<MetricsT<T>> m
 /// Simulates every scenario with gains g. Never throws for any finite gains.
 /// For double gains the non-template overload below is chosen, which gives the
 /// same bits faster.
+/// The scenarios run on OpenMP threads unless the caller is parallel already
+/// (each writes its own entry: the same bits for any thread count).
 template <typename T>
 Evaluation<T> evaluate(const TuningProblem& p, const GainsT<T>& g) {
-  std::vector<MetricsT<T>> metrics;
-  std::vector<RolloutStatus> status;
-  for (const CostScenario& cs : p.scenarios) {
-    RolloutStatus st;
-    metrics.push_back(simulate_metrics(cs.scenario, g, &st));  // one instantiation of the rollout per T
-    status.push_back(st);
+  const long n = static_cast<long>(p.scenarios.size());
+  std::vector<MetricsT<T>> metrics(p.scenarios.size());
+  std::vector<RolloutStatus> status(p.scenarios.size());
+#pragma omp parallel for schedule(dynamic, 1) if (n > 1 && !omp_in_parallel())
+  for (long s = 0; s < n; ++s) {
+    const auto k = static_cast<std::size_t>(s);
+    metrics[k] = simulate_metrics(p.scenarios[k].scenario, g, &status[k]);  // one instantiation of the rollout per T
   }
   return evaluation_from(p, std::move(metrics), std::move(status));
 }
@@ -226,6 +231,7 @@ std::size_t residual_count(const TuningProblem& p);
 /// diverged scenario's samples after divergence hold the last error values and
 /// its penalty residuals the divergence penalty. out.size() == residual_count(p).
 /// If `cost` is given, the problem's cost J at g is stored there (same rollouts).
+/// The scenarios run on OpenMP threads as in evaluate(); the same bits.
 template <typename T>
 void residuals(const TuningProblem& p, const GainsT<T>& g, std::vector<T>& out, double* cost = nullptr);
 

@@ -20,6 +20,20 @@ enum { kK1 = 0, kK2, kK3, kK4, kKP, kKI };
 // 4 seeds where 60 (17 starts) did for 2 of 4.
 constexpr long kEvaluationsPerStart = 40;
 
+// Racing in the global phase: after BOBYQA's initial design (2 dim + 1 points)
+// and two model steps, only the kRaceKeep best starts go on. On 12 tunes
+// (paper, heavy24, small12, tiny6 x seeds 1-3; 26 starts each) the start that
+// won the unraced multistart ranked at most 1st-2nd at that point (at most 5th
+// after the initial design alone), so racing returned the same answer.
+constexpr long kRaceKeep = 8;
+
+// The polish stops when BOBYQA's steps fall below this (relative, in log10
+// coordinates). On those 12 tunes 1e-5 against 1e-8 took 55-116 polish
+// evaluations instead of 84-542 and changed the cost by at most 3.8e-5
+// (relative), every requirement's pass unchanged.
+constexpr double kPolishXtol = 1e-5;
+long race_after(int dim) { return 2L * dim + 3; }
+
 FreeGain* find(SearchSpace& s, int index) {
   for (FreeGain& f : s.free)
     if (f.index == index) return &f;
@@ -54,6 +68,8 @@ TuneSummary global_and_polish(const TuningProblem& p, const SearchSpace& space, 
   g.method = "multistart";
   g.budget = std::max(1L, o.budget * 7 / 10);
   g.starts = std::clamp(g.budget / kEvaluationsPerStart, 2L, 64L);
+  g.race_after = race_after(space.dim());
+  g.race_keep = kRaceKeep;
   const TuneSummary global = tune(p, space, g);
 
   // 5. Polish from the best point with what is left.
@@ -61,7 +77,7 @@ TuneSummary global_and_polish(const TuningProblem& p, const SearchSpace& space, 
   l.method = "LN_BOBYQA";
   l.budget = std::max(0L, o.budget - global.evaluations);
   l.initial_step = 0.02;  // decades
-  l.xtol_rel = 1e-8;
+  l.xtol_rel = kPolishXtol;
   TuneSummary best = global;
   TuneSummary polish;
   const bool stopped = o.monitor && o.monitor->stopped();
@@ -211,7 +227,7 @@ TuneSummary refine(const TuningProblem& p, const SearchSpace& space, const std::
   l.method = "LN_BOBYQA";
   l.budget = o.budget - best.evaluations;
   l.initial_step = kRefineStep;
-  l.xtol_rel = 1e-8;
+  l.xtol_rel = kPolishXtol;
   TuneSummary polish;
   const bool stopped = o.monitor && o.monitor->stopped();
   if (!stopped && l.budget >= minimum_budget("LN_BOBYQA", space.dim())) {

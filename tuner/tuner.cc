@@ -7,6 +7,7 @@
 #include <cstdarg>
 #include <cstdio>
 #include <nlopt.hpp>
+#include <optional>
 
 #include "core/rng.h"
 #include "tuner/auto_tuner.h"
@@ -147,6 +148,8 @@ bool TunerOptions::IsValid(std::string* error) const {
     e = "initial_step must be finite and >= 0";
   } else if (starts < 0) {
     e = "starts must be >= 0 (0: budget / 60)";
+  } else if (race_after < 0 || race_keep < 0) {
+    e = "race_after and race_keep must be >= 0 (0: no race)";
   }
   if (!e.empty() && error) *error = e;
   return e.empty();
@@ -174,7 +177,10 @@ double Objective::merit_of(const Evaluation<double>& e) const {
 void Objective::record(const double* x, double cost, double vsq, double vmax, long charge) {
   evaluations_ += charge;
   const double m = cost + kPenaltyWeight * vsq;
-  if (monitor_) monitor_->record(charge, m, vmax <= 0);
+  if (unreported_ > 0)
+    unreported_ -= std::min(unreported_, charge);
+  else if (monitor_)
+    monitor_->record(charge, m, vmax <= 0);
   if (best_x_.empty() || better_point(m, vmax, best_merit_, best_violation_)) {
     best_merit_ = m;
     best_cost_ = cost;
@@ -347,10 +353,63 @@ nlohmann::json run_nlopt(Objective& obj, const AlgorithmInfo& info, const TunerO
   return {{"nlopt_result", result}, {"nlopt_result_code", code}, {"algorithm", info.name}};
 }
 
+// A search's plain evaluations, in order (a racing multistart's first phase).
+struct EvaluationRecord {
+  std::vector<Gains> gains;
+  std::vector<Evaluation<double>> results;
+};
+
+// Forwards to `inner` and keeps what it answered.
+class RecordingEvaluator final : public GainEvaluator {
+ public:
+  RecordingEvaluator(GainEvaluator& inner, EvaluationRecord& record) : inner_(inner), record_(record) {}
+  Evaluation<double> evaluate(const Gains& g) override {
+    Evaluation<double> e = inner_.evaluate(g);
+    record_.gains.push_back(g);
+    record_.results.push_back(e);
+    return e;
+  }
+  Evaluation<double> evaluate_full(const Gains& g) override { return inner_.evaluate_full(g); }
+
+ private:
+  GainEvaluator& inner_;
+  EvaluationRecord& record_;
+};
+
+// Answers from a record while the search asks for the same gains in the same
+// order (a deterministic search restarted from the same point does), then
+// forwards to `inner`.
+class ReplayingEvaluator final : public GainEvaluator {
+ public:
+  ReplayingEvaluator(GainEvaluator& inner, const EvaluationRecord& record) : inner_(inner), record_(record) {}
+  Evaluation<double> evaluate(const Gains& g) override {
+    if (next_ < record_.gains.size() && record_.gains[next_] == g) {
+      ++replayed_;
+      return record_.results[next_++];
+    }
+    next_ = record_.gains.size();  // off the recorded path (never expected): evaluate from here on
+    return inner_.evaluate(g);
+  }
+  Evaluation<double> evaluate_full(const Gains& g) override { return inner_.evaluate_full(g); }
+  long replayed() const { return replayed_; }
+
+ private:
+  GainEvaluator& inner_;
+  const EvaluationRecord& record_;
+  std::size_t next_ = 0;
+  long replayed_ = 0;
+};
+
 // Seeded multistart: start 0 is the warm start, the others uniform in the box
 // (search coordinates); each runs LN_BOBYQA with an equal share of the budget.
 // The local runs go through batch_map and are merged in index order, so the
 // result does not depend on the thread count.
+//
+// Racing (o.race_after, o.race_keep): every start first runs to race_after
+// evaluations (NLopt's path does not depend on maxeval, so this is the prefix
+// of its full run); the race_keep best of those stopped there then run again
+// from their start with the full share, their first race_after evaluations
+// answered from the record, so each continues exactly along its own path.
 TuneSummary run_multistart(const TuningProblem& p, const SearchSpace& s, const TunerOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
   const long starts = o.starts > 0 ? o.starts : std::clamp(o.budget / 60, 2L, 16L);
@@ -362,18 +421,60 @@ TuneSummary run_multistart(const TuningProblem& p, const SearchSpace& s, const T
   for (long k = 1; k < starts; ++k)
     for (int j = 0; j < s.dim(); ++j) x0[static_cast<std::size_t>(k)].push_back(rng.uniform(lo[j], hi[j]));
   const AlgorithmInfo& local = *find_nlopt("LN_BOBYQA");
-  auto run_one = [&](std::size_t k, GainEvaluator* evaluator) {
-    Objective obj(p, s, o.monitor, evaluator);
+  const bool racing = o.race_after > 0 && o.race_keep > 0 && o.race_keep < starts && o.race_after < share;
+  std::vector<EvaluationRecord> records(racing ? x0.size() : 0);
+  std::vector<std::string> nlopt_result(x0.size());
+  std::vector<long> replayed(x0.size(), 0);
+  // Start k on `evaluator` with `budget` evaluations, recording (first phase)
+  // or replaying (second) when racing.
+  auto run_one = [&](std::size_t k, GainEvaluator& evaluator, long budget, bool replay) {
+    std::optional<RecordingEvaluator> recording;
+    std::optional<ReplayingEvaluator> replaying;
+    GainEvaluator* e = &evaluator;
+    if (racing && !replay) e = &recording.emplace(evaluator, records[k]);
+    if (racing && replay) e = &replaying.emplace(evaluator, records[k]);
+    Objective obj(p, s, o.monitor, e);
+    if (replay) obj.replaying(static_cast<long>(records[k].gains.size()));
     TunerOptions lo_opt = o;
     lo_opt.seed = o.seed + k;
-    run_nlopt(obj, local, lo_opt, share, x0[k]);
-    return obj.summary("multistart");
+    const nlohmann::json d = run_nlopt(obj, local, lo_opt, budget, x0[k]);
+    nlopt_result[k] = d.value("nlopt_result", "");
+    TuneSummary summary = obj.summary("multistart");
+    if (replaying) replayed[k] = replaying->replayed();
+    return summary;
   };
+  // Runs run_one for each start in `which`, in lock step or one after another.
   std::vector<TuneSummary> runs(x0.size());
-  if (o.parallel) {  // in lock step: the starts' evaluations share lanes, threads and ranks; the same bits
-    run_lockstep(p, x0.size(), [&](std::size_t k, GainEvaluator& e) { runs[k] = run_one(k, &e); });
-  } else {
-    for (std::size_t k = 0; k < x0.size(); ++k) runs[k] = run_one(k, nullptr);
+  auto run_all = [&](const std::vector<std::size_t>& which, long budget, bool replay) {
+    if (o.parallel && which.size() > 1) {  // in lock step: the starts' evaluations share lanes, threads and ranks; the same bits
+      run_lockstep(p, which.size(),
+                   [&](std::size_t i, GainEvaluator& e) { runs[which[i]] = run_one(which[i], e, budget, replay); });
+    } else {
+      DirectEvaluator direct(p);
+      for (std::size_t k : which) runs[k] = run_one(k, direct, budget, replay);
+    }
+  };
+  std::vector<std::size_t> all(x0.size());
+  for (std::size_t k = 0; k < all.size(); ++k) all[k] = k;
+  run_all(all, racing ? o.race_after : share, false);
+  std::vector<std::size_t> kept;
+  if (racing) {
+    // The starts stopped by the cut, best first; the first race_keep go on.
+    std::vector<std::size_t> cut;
+    for (std::size_t k : all)
+      if (nlopt_result[k] == "MAXEVAL_REACHED") cut.push_back(k);
+    std::stable_sort(cut.begin(), cut.end(), [&](std::size_t a, std::size_t c) {
+      return better_point(runs[a].merit, runs[a].max_violation, runs[c].merit, runs[c].max_violation);
+    });
+    cut.resize(std::min(cut.size(), static_cast<std::size_t>(o.race_keep)));
+    std::sort(cut.begin(), cut.end());
+    kept = cut;
+    const double first_phase_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (!(o.monitor && o.monitor->stopped())) {
+      run_all(cut, share, true);
+      for (std::size_t k : cut)
+        for (HistoryPoint& h : runs[k].history) h.wall_s += first_phase_s;
+    }
   }
   // Merge as if the runs were done one after another.
   TuneSummary best = runs[0];
@@ -410,6 +511,14 @@ TuneSummary run_multistart(const TuningProblem& p, const SearchSpace& s, const T
   best.wall_to_best_s = best.history.empty() ? 0 : best.history.back().wall_s;
   best.details = {{"starts", starts}, {"local", "LN_BOBYQA"}, {"evaluations_per_start", share},
                   {"best_start", best_k}};
+  if (racing) {
+    long recorded = 0, hits = 0;
+    for (std::size_t k : kept) {
+      recorded += static_cast<long>(records[k].gains.size());
+      hits += replayed[k];
+    }
+    best.details["race"] = {{"after", o.race_after}, {"kept", kept}, {"recorded", recorded}, {"replayed", hits}};
+  }
   best.method = "multistart";
   best.interrupted = o.monitor && o.monitor->stopped();
   return best;

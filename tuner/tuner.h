@@ -36,6 +36,13 @@ struct TunerOptions {
   /// another. The same bits either way.
   bool parallel = true;
   long starts = 0;          ///< multistart: local searches (0: budget / 60, within [2, 16])
+  /// multistart: racing. After race_after evaluations, only the race_keep
+  /// starts with the best points so far (better_point; ties by start) go on,
+  /// along the path they would have taken anyway; the others end there. So the
+  /// answer is the unraced one whenever its best start is among them. 0: every
+  /// start runs to its share (no race).
+  long race_after = 0;
+  long race_keep = 0;
   /// Iteration callbacks and stop requests (not owned; may be shared by runs in
   /// several threads); none if null. See tuner/progress.h.
   SearchMonitor* monitor = nullptr;
@@ -141,6 +148,9 @@ class Objective {
   void record(const double* x, double cost, double violation_sq, double max_violation, long charge = 1);
 
   double merit_of(const Evaluation<double>& e) const;
+  /// The next n evaluations were reported to the monitor by an earlier run (a
+  /// racing multistart replays them): record them without reporting again.
+  void replaying(long n) { unreported_ = n; }
   long evaluations() const { return evaluations_; }
   const TuningProblem& problem() const { return problem_; }
   const SearchSpace& space() const { return space_; }
@@ -163,6 +173,7 @@ class Objective {
   Evaluation<double> cache_;
   SearchMonitor* monitor_;
   GainEvaluator* evaluator_;
+  long unreported_ = 0;
 };
 
 /// Runs one method from space.start. Never throws for a valid problem, space and

@@ -116,6 +116,8 @@ void put_options(Writer& w, const TunerOptions& o) {
   w.put(o.initial_step);
   w.put(o.parallel);
   w.put(o.starts);
+  w.put(o.race_after);
+  w.put(o.race_keep);
 }
 
 TunerOptions get_options(Reader& r) {
@@ -127,6 +129,8 @@ TunerOptions get_options(Reader& r) {
   o.initial_step = r.get<double>();
   o.parallel = r.get<bool>();
   o.starts = r.get<long>();
+  o.race_after = r.get<long>();
+  o.race_keep = r.get<long>();
   return o;
 }
 

@@ -6,6 +6,7 @@
 #include <doctest/doctest.h>
 #include <omp.h>
 
+#include <algorithm>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -177,4 +178,85 @@ TEST_CASE("lockstep: a stop request ends every start; the summary is the best po
   CHECK(cut.evaluations >= 20);
   CHECK(cut.evaluations <= 20 + o.starts);
   CHECK(cut.cost == evaluate(p, cut.gains).cost);
+}
+
+TEST_CASE("multistart racing: the kept starts take their unraced paths, the others end at the cut") {
+  Config cfg;
+  const TuningProblem p = circle_problem(&cfg);
+  SearchSpace space = make_search_space(cfg.gains, {2, 4, 5});
+  TunerOptions o;
+  o.method = "multistart";
+  o.budget = 240;
+  o.starts = 8;  // 30 evaluations each
+  o.seed = 5;
+  const TuneSummary unraced = tune(p, space, o);
+  const std::size_t winner = unraced.details.at("best_start").get<std::size_t>();
+  // Every start's best point, as the unraced multistart found it.
+  auto found_unraced = [&](const Gains& g) {
+    for (const Gains& x : unraced.local_optima)
+      if (x == g) return true;
+    return false;
+  };
+
+  const int saved = omp_get_max_threads();
+  int winner_kept = 0, winner_dropped = 0;
+  // A cut after BOBYQA's initial design in 3 dimensions (7 points) and two
+  // steps, and one so early that the winner may be cut.
+  for (const auto& [after, keep] : std::vector<std::pair<long, long>>{{9, 1}, {9, 3}, {9, 7}, {2, 1}, {2, 2}, {4, 1}}) {
+    CAPTURE(after);
+    CAPTURE(keep);
+    TunerOptions r = o;
+    r.race_after = after;
+    r.race_keep = keep;
+    std::vector<TuneSummary> runs;
+    for (int parallel : {0, 1, 2}) {  // one start after another; lock step on 1 and on 2 threads
+      CAPTURE(parallel);
+      r.parallel = parallel > 0;
+      omp_set_num_threads(std::max(parallel, 1));
+      SearchMonitor monitor;
+      r.monitor = &monitor;
+      runs.push_back(tune(p, space, r));
+      const TuneSummary& s = runs.back();
+      // Each evaluation reaches the monitor once, replayed ones included.
+      CHECK(monitor.summary().evaluations == s.evaluations);
+      const nlohmann::json& race = s.details.at("race");
+      const auto kept = race.at("kept").get<std::vector<std::size_t>>();
+      REQUIRE(static_cast<long>(kept.size()) == keep);
+      // NLopt's path does not depend on maxeval: every recorded evaluation of
+      // a kept start is asked for again, in the same order.
+      CHECK(race.at("replayed").get<long>() == race.at("recorded").get<long>());
+      CHECK(race.at("recorded").get<long>() >= keep * (r.race_after - 1));
+      // A kept start ends where it ends unraced.
+      long same = 0;
+      for (const Gains& g : s.local_optima) same += found_unraced(g);
+      CHECK(same >= keep);
+      CHECK(s.evaluations < unraced.evaluations);
+      if (std::find(kept.begin(), kept.end(), winner) != kept.end()) {
+        ++winner_kept;
+        for (int i = 0; i < Gains::kSize; ++i) CHECK(s.gains[i] == unraced.gains[i]);
+        CHECK(s.cost == unraced.cost);
+      } else {  // the answer can only be worse than the unraced one
+        ++winner_dropped;
+        CHECK_FALSE(better_point(s.merit, s.max_violation, unraced.merit, unraced.max_violation));
+      }
+      CHECK(s.cost == evaluate(p, s.gains).cost);
+    }
+    for (const TuneSummary& s : runs) {  // the same bits for any parallelism
+      for (int i = 0; i < Gains::kSize; ++i) CHECK(s.gains[i] == runs[0].gains[i]);
+      CHECK(s.evaluations == runs[0].evaluations);
+      CHECK(s.details == runs[0].details);
+    }
+  }
+  omp_set_num_threads(saved);
+  CHECK(winner_kept > 0);
+  CHECK(winner_dropped > 0);
+
+  // Keeping every start is no race.
+  TunerOptions all = o;
+  all.race_after = 9;
+  all.race_keep = o.starts;
+  const TuneSummary same = tune(p, space, all);
+  CHECK(same.evaluations == unraced.evaluations);
+  for (int i = 0; i < Gains::kSize; ++i) CHECK(same.gains[i] == unraced.gains[i]);
+  CHECK_FALSE(same.details.contains("race"));
 }
