@@ -14,9 +14,11 @@
 //     K2 in v_max (1 s) x [1e-3, 1e2], K4 in v_max (1 s) x [1e-4, 1e1],
 //     KP_tau and KI_tau in their SIMC values x [1e-2, 1e2] and x [1e-5, 1e2].
 //  4. Global search: a seeded multistart of LN_BOBYQA (start 0 the seed, the
-//     others uniform in the log box) with 70 % of the budget, about 60
-//     evaluations a start.
-//  5. Polish: LN_BOBYQA from the best point with the rest, small first steps.
+//     others uniform in the log box) with 70 % of the budget, 40 evaluations a
+//     start, raced: after 2 dim + 3 evaluations only the 8 best starts go on
+//     (TunerOptions::race_after, race_keep), each along its own path.
+//  5. Polish: LN_BOBYQA from the best point with the rest, small first steps,
+//     until its steps fall below 1e-5 (relative, log10 coordinates).
 //  6. Report: the Gauss-Newton standard errors and identifiability of the
 //     tuned gains (tuner/sensitivity.h) in the summary's details.
 // run_auto_multifidelity (opt-in, not the default: see docs/TUNING.md), when
