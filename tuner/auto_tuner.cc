@@ -23,8 +23,9 @@ constexpr long kEvaluationsPerStart = 40;
 // Racing in the global phase: after BOBYQA's initial design (2 dim + 1 points)
 // and two model steps, only the kRaceKeep best starts go on. On 12 tunes
 // (paper, heavy24, small12, tiny6 x seeds 1-3; 26 starts each) the start that
-// won the unraced multistart ranked at most 1st-2nd at that point (at most 5th
-// after the initial design alone), so racing returned the same answer.
+// won the unraced multistart ranked 1st or 2nd at that point (at most 5th
+// after the initial design alone); on those, 5 inductive tunes and 16 random
+// variants of the test robots racing kept the unraced winner every time.
 constexpr long kRaceKeep = 8;
 
 // The polish stops when BOBYQA's steps fall below this (relative, in log10

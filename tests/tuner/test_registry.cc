@@ -83,6 +83,12 @@ TEST_CASE("registry: TunerOptions::IsValid names the wrong option") {
   o.starts = -1;
   CHECK_FALSE(o.IsValid(&e));
   CHECK(e.find("starts") == 0);
+  for (int which : {0, 1}) {
+    o = TunerOptions{};
+    (which ? o.race_keep : o.race_after) = -1;
+    CHECK_FALSE(o.IsValid(&e));
+    CHECK(e.find("race_after and race_keep") == 0);
+  }
 }
 
 TEST_CASE("registry: a monitor changes no bit; a stopping callback ends each method with the best point so far") {

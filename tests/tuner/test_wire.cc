@@ -87,11 +87,15 @@ TEST_CASE("wire: a tuning summary, its space and the options come back whole") {
   o.budget = 25;
   o.seed = 9;
   o.starts = 3;
+  o.race_after = 11;
+  o.race_keep = 2;
   const TunerOptions ob = round_trip(o, wire::put_options, wire::get_options);
   CHECK(ob.method == o.method);
   CHECK(ob.budget == o.budget);
   CHECK(ob.seed == o.seed);
   CHECK(ob.starts == o.starts);
+  CHECK(ob.race_after == o.race_after);
+  CHECK(ob.race_keep == o.race_keep);
   CHECK(ob.xtol_rel == o.xtol_rel);
   CHECK(ob.parallel == o.parallel);
   CHECK(ob.monitor == nullptr);
