@@ -175,6 +175,10 @@ double Objective::merit_of(const Evaluation<double>& e) const {
 }
 
 void Objective::record(const double* x, double cost, double vsq, double vmax, long charge) {
+  if (record_point(x, cost, vsq, vmax, charge)) best_evaluation_.reset();
+}
+
+bool Objective::record_point(const double* x, double cost, double vsq, double vmax, long charge) {
   evaluations_ += charge;
   const double m = cost + kPenaltyWeight * vsq;
   if (unreported_ > 0)
@@ -189,11 +193,18 @@ void Objective::record(const double* x, double cost, double vsq, double vmax, lo
     best_at_ = evaluations_;
     best_wall_ = elapsed();
     history_.push_back({evaluations_, m, best_wall_});
+    return true;
   }
+  return false;
 }
 
 void Objective::record(const double* x, const Evaluation<double>& e) {
-  record(x, e.cost, violation_sq(e.constraints), max_violation(e.constraints));
+  if (record_point(x, e.cost, violation_sq(e.constraints), max_violation(e.constraints), 1)) {
+    if (e.metrics.size() == problem_.scenarios.size())
+      best_evaluation_ = e;
+    else
+      best_evaluation_.reset();  // a journal record: cost and constraints only
+  }
 }
 
 const Evaluation<double>& Objective::evaluation_at(const double* x) {
@@ -252,7 +263,12 @@ TuneSummary Objective::summary(const std::string& method) const {
   for (const FreeGain& f : space_.free)
     start_inside = start_inside && space_.start[f.index] >= f.lower && space_.start[f.index] <= f.upper;
   if (start_inside && best_x_ == space_.coordinates(space_.start)) s.gains = space_.start;
-  s.evaluation = evaluator_ ? evaluator_->evaluate_full(s.gains) : evaluate(problem_, s.gains);
+  // An evaluation is a pure function of (problem, gains): the best point's own
+  // evaluation is what evaluating it again would give, bit for bit.
+  if (best_evaluation_ && !best_x_.empty() && s.gains == space_.gains(best_x_))
+    s.evaluation = *best_evaluation_;
+  else
+    s.evaluation = evaluator_ ? evaluator_->evaluate_full(s.gains) : evaluate(problem_, s.gains);
   s.cost = s.evaluation.cost;
   s.merit = merit_of(s.evaluation);
   s.max_violation = max_violation(s.evaluation.constraints);

@@ -11,6 +11,7 @@
 #include <chrono>
 #include <cstdint>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -171,6 +172,10 @@ class Objective {
   std::vector<HistoryPoint> history_;
   std::vector<double> cache_x_;
   Evaluation<double> cache_;
+  // The best point's evaluation when it came with every metric (not from a
+  // journal record): summary() reports it instead of evaluating again.
+  std::optional<Evaluation<double>> best_evaluation_;
+  bool record_point(const double* x, double cost, double violation_sq, double max_violation, long charge);
   SearchMonitor* monitor_;
   GainEvaluator* evaluator_;
   long unreported_ = 0;
