@@ -260,3 +260,29 @@ TEST_CASE("multistart racing: the kept starts take their unraced paths, the othe
   for (int i = 0; i < Gains::kSize; ++i) CHECK(same.gains[i] == unraced.gains[i]);
   CHECK_FALSE(same.details.contains("race"));
 }
+
+TEST_CASE("multistart racing: a stop request in either phase ends the run with the best point evaluated") {
+  Config cfg;
+  const TuningProblem p = circle_problem(&cfg);
+  SearchSpace space = make_search_space(cfg.gains, {2, 4, 5});
+  TunerOptions o;
+  o.method = "multistart";
+  o.budget = 240;
+  o.starts = 8;
+  o.race_after = 9;
+  o.race_keep = 3;
+  // 8 x 9 evaluations before the cut: the first stop comes before it, the second after.
+  for (long at : {20L, 100L}) {
+    CAPTURE(at);
+    SearchMonitor monitor;
+    StopAt stop(at);
+    monitor.add(&stop);
+    o.monitor = &monitor;
+    const TuneSummary cut = tune(p, space, o);
+    CHECK(cut.interrupted);
+    CHECK(cut.evaluations >= at);
+    CHECK(cut.evaluations <= at + o.starts);
+    CHECK(monitor.summary().evaluations == cut.evaluations);
+    CHECK(cut.cost == evaluate(p, cut.gains).cost);
+  }
+}
