@@ -441,6 +441,7 @@ TuneSummary run_multistart(const TuningProblem& p, const SearchSpace& s, const T
   std::vector<EvaluationRecord> records(racing ? x0.size() : 0);
   std::vector<std::string> nlopt_result(x0.size());
   std::vector<long> replayed(x0.size(), 0);
+  std::vector<long> first_evaluations(x0.size(), 0);  // each start's evaluations before the cut (the monitor has them)
   // Start k on `evaluator` with `budget` evaluations, recording (first phase)
   // or replaying (second) when racing.
   auto run_one = [&](std::size_t k, GainEvaluator& evaluator, long budget, bool replay) {
@@ -450,7 +451,7 @@ TuneSummary run_multistart(const TuningProblem& p, const SearchSpace& s, const T
     if (racing && !replay) e = &recording.emplace(evaluator, records[k]);
     if (racing && replay) e = &replaying.emplace(evaluator, records[k]);
     Objective obj(p, s, o.monitor, e);
-    if (replay) obj.replaying(static_cast<long>(records[k].gains.size()));
+    if (replay) obj.replaying(first_evaluations[k]);
     TunerOptions lo_opt = o;
     lo_opt.seed = o.seed + k;
     const nlohmann::json d = run_nlopt(obj, local, lo_opt, budget, x0[k]);
@@ -485,6 +486,7 @@ TuneSummary run_multistart(const TuningProblem& p, const SearchSpace& s, const T
     cut.resize(std::min(cut.size(), static_cast<std::size_t>(o.race_keep)));
     std::sort(cut.begin(), cut.end());
     kept = cut;
+    for (std::size_t k : all) first_evaluations[k] = runs[k].evaluations;
     const double first_phase_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (!(o.monitor && o.monitor->stopped())) {
       run_all(cut, share, true);
