@@ -418,8 +418,8 @@ class ReplayingEvaluator final : public GainEvaluator {
 
 // Seeded multistart: start 0 is the warm start, the others uniform in the box
 // (search coordinates); each runs LN_BOBYQA with an equal share of the budget.
-// The local runs go through batch_map and are merged in index order, so the
-// result does not depend on the thread count.
+// The local runs go in lock step (tuner/lockstep.h) and are merged in index
+// order, so the result does not depend on the thread count.
 //
 // Racing (o.race_after, o.race_keep): every start first runs to race_after
 // evaluations (NLopt's path does not depend on maxeval, so this is the prefix
@@ -442,6 +442,7 @@ TuneSummary run_multistart(const TuningProblem& p, const SearchSpace& s, const T
   std::vector<std::string> nlopt_result(x0.size());
   std::vector<long> replayed(x0.size(), 0);
   std::vector<long> first_evaluations(x0.size(), 0);  // each start's evaluations before the cut (the monitor has them)
+  std::vector<std::vector<HistoryPoint>> first_history(x0.size());
   // Start k on `evaluator` with `budget` evaluations, recording (first phase)
   // or replaying (second) when racing.
   auto run_one = [&](std::size_t k, GainEvaluator& evaluator, long budget, bool replay) {
@@ -485,13 +486,24 @@ TuneSummary run_multistart(const TuningProblem& p, const SearchSpace& s, const T
     });
     cut.resize(std::min(cut.size(), static_cast<std::size_t>(o.race_keep)));
     std::sort(cut.begin(), cut.end());
-    kept = cut;
-    for (std::size_t k : all) first_evaluations[k] = runs[k].evaluations;
+    for (std::size_t k : cut) {
+      first_evaluations[k] = runs[k].evaluations;
+      first_history[k] = runs[k].history;
+    }
     const double first_phase_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (!(o.monitor && o.monitor->stopped())) {
+      kept = cut;
       run_all(cut, share, true);
+      // Wall times: the replayed prefix's are the first run's; the rest came after it.
       for (std::size_t k : cut)
-        for (HistoryPoint& h : runs[k].history) h.wall_s += first_phase_s;
+        for (std::size_t i = 0; i < runs[k].history.size(); ++i) {
+          HistoryPoint& h = runs[k].history[i];
+          if (h.evaluations <= first_evaluations[k] && i < first_history[k].size() &&
+              first_history[k][i].evaluations == h.evaluations)
+            h.wall_s = first_history[k][i].wall_s;
+          else
+            h.wall_s += first_phase_s;
+        }
     }
   }
   // Merge as if the runs were done one after another.

@@ -150,15 +150,18 @@ class Objective {
 
   double merit_of(const Evaluation<double>& e) const;
   /// The next n evaluations were reported to the monitor by an earlier run (a
-  /// racing multistart replays them): record them without reporting again.
+  /// racing multistart replays them): record them without reporting again
+  /// (each is charged 1: no gradient method replays).
   void replaying(long n) { unreported_ = n; }
   long evaluations() const { return evaluations_; }
   const TuningProblem& problem() const { return problem_; }
   const SearchSpace& space() const { return space_; }
   TuneSummary summary(const std::string& method) const;
   double elapsed() const;
-  /// A callback asked to stop: the method should return what it has.
-  bool stopped() const { return monitor_ && monitor_->stopped(); }
+  /// A callback asked to stop: the method should return what it has. Not while
+  /// replaying: replayed evaluations cost nothing, so a replay runs to its end
+  /// and the run keeps what an earlier run already evaluated.
+  bool stopped() const { return unreported_ == 0 && monitor_ && monitor_->stopped(); }
 
  private:
   const TuningProblem& problem_;

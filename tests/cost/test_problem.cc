@@ -14,6 +14,7 @@
 #include <doctest/doctest.h>
 
 #include <ceres/jet.h>
+#include <omp.h>
 
 #include <algorithm>
 #include <cmath>
@@ -319,4 +320,68 @@ TEST_CASE("cost: metric names round-trip, and constraint_count counts per scenar
   p.scenarios.resize(3);
   p.constraints = {{MetricId::kOvershoot, 0.1, -1}, {MetricId::kPeakVoltage, 10, 2}};
   CHECK(constraint_count(p) == 4);
+}
+
+TEST_CASE("cost: Jet evaluations and residuals of several scenarios are the same bits on 1 and 2 threads") {
+  // Three scenarios of different lengths (so different residual counts) and weights.
+  TuningProblem p;
+  for (int s = 0; s < 3; ++s) {
+    const Config cfg = circle_config(1.0 + 0.5 * s, {{"simulation", {{"initial_state", {{"x", 0.8 - 0.2 * s}}}}}});
+    TuningProblem one = one_scenario(cfg.scenario, {{MetricId::kRmsError, 1, 1}, {MetricId::kControlEffort, 0.05, 1}},
+                                     "circle" + std::to_string(s));
+    one.scenarios[0].weight = 1.0 + s;
+    p.scenarios.push_back(one.scenarios[0]);
+  }
+  p.residual_period = 0.05;
+  const Config cfg = circle_config(1.0);
+  const SearchSpace space = make_search_space(cfg.gains);
+  const std::vector<double> x = space.coordinates(cfg.gains);
+  Jet6 xj[6];
+  for (int j = 0; j < 6; ++j) xj[j] = Jet6(x[static_cast<std::size_t>(j)], j);
+  auto same_jet = [](const Jet6& a, const Jet6& b) {
+    bool same = a.a == b.a;
+    for (int j = 0; j < 6; ++j) same = same && a.v[j] == b.v[j];
+    return same;
+  };
+
+  const int saved = omp_get_max_threads();
+  std::vector<Evaluation<Jet6>> ev;
+  std::vector<std::vector<Jet6>> rj;
+  std::vector<std::vector<double>> rd;
+  std::vector<double> cost;
+  for (int threads : {1, 2}) {
+    omp_set_num_threads(threads);
+    ev.push_back(evaluate(p, space.gains(xj)));
+    rj.emplace_back();
+    residuals(p, space.gains(xj), rj.back());
+    rd.emplace_back();
+    cost.push_back(0);
+    residuals(p, space.gains(x), rd.back(), &cost.back());
+  }
+  omp_set_num_threads(saved);
+  CHECK(same_jet(ev[0].cost, ev[1].cost));
+  REQUIRE(ev[0].scenario_cost.size() == 3);
+  for (std::size_t s = 0; s < 3; ++s) CHECK(same_jet(ev[0].scenario_cost[s], ev[1].scenario_cost[s]));
+  REQUIRE(rj[0].size() == residual_count(p));
+  REQUIRE(rj[1].size() == rj[0].size());
+  for (std::size_t i = 0; i < rj[0].size(); ++i) CHECK(same_jet(rj[0][i], rj[1][i]));
+  CHECK(rd[0] == rd[1]);
+  CHECK(cost[0] == cost[1]);
+
+  // Each scenario's block is that scenario's residuals alone, in order, and
+  // the cost is the scenario costs summed in order: the layout of one thread.
+  const Gains g = space.gains(x);  // through log10 and back, as rd was computed
+  const Evaluation<double> e = evaluate(p, g);
+  CHECK(cost[0] == e.cost);
+  CHECK(ev[0].cost.a == e.cost);
+  std::vector<double> joined;
+  for (const CostScenario& cs : p.scenarios) {
+    TuningProblem one;
+    one.scenarios.push_back(cs);
+    one.residual_period = p.residual_period;
+    std::vector<double> r;
+    residuals(one, g, r);
+    joined.insert(joined.end(), r.begin(), r.end());
+  }
+  CHECK(joined == rd[0]);
 }

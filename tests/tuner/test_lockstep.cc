@@ -271,9 +271,12 @@ TEST_CASE("multistart racing: a stop request in either phase ends the run with t
   o.starts = 8;
   o.race_after = 9;
   o.race_keep = 3;
-  // 8 x 9 evaluations before the cut: the first stop comes before it, the second after.
-  for (long at : {20L, 100L}) {
+  // 8 x 9 evaluations before the cut: the first stop comes before it, the
+  // second after; in lock step and one start after another.
+  for (const auto& [at, parallel] : std::vector<std::pair<long, bool>>{{20, true}, {100, true}, {20, false}, {100, false}}) {
     CAPTURE(at);
+    CAPTURE(parallel);
+    o.parallel = parallel;
     SearchMonitor monitor;
     StopAt stop(at);
     monitor.add(&stop);
