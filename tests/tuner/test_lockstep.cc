@@ -202,7 +202,8 @@ TEST_CASE("multistart racing: the kept starts take their unraced paths, the othe
   int winner_kept = 0, winner_dropped = 0;
   // A cut after BOBYQA's initial design in 3 dimensions (7 points) and two
   // steps, and one so early that the winner may be cut.
-  for (const auto& [after, keep] : std::vector<std::pair<long, long>>{{9, 1}, {9, 3}, {9, 7}, {2, 1}, {2, 2}, {4, 1}}) {
+  for (const std::pair<long, long>& cut : std::vector<std::pair<long, long>>{{9, 1}, {9, 3}, {9, 7}, {2, 1}, {2, 2}, {4, 1}}) {
+    const long after = cut.first, keep = cut.second;  // not a structured binding: clang 14 cannot capture one
     CAPTURE(after);
     CAPTURE(keep);
     TunerOptions r = o;
@@ -273,7 +274,9 @@ TEST_CASE("multistart racing: a stop request in either phase ends the run with t
   o.race_keep = 3;
   // 8 x 9 evaluations before the cut: the first stop comes before it, the
   // second after; in lock step and one start after another.
-  for (const auto& [at, parallel] : std::vector<std::pair<long, bool>>{{20, true}, {100, true}, {20, false}, {100, false}}) {
+  for (const std::pair<long, bool>& c : std::vector<std::pair<long, bool>>{{20, true}, {100, true}, {20, false}, {100, false}}) {
+    const long at = c.first;
+    const bool parallel = c.second;
     CAPTURE(at);
     CAPTURE(parallel);
     o.parallel = parallel;
