@@ -428,7 +428,8 @@ class ReplayingEvaluator final : public GainEvaluator {
 // answered from the record, so each continues exactly along its own path.
 TuneSummary run_multistart(const TuningProblem& p, const SearchSpace& s, const TunerOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
-  const long starts = o.starts > 0 ? o.starts : std::clamp(o.budget / 60, 2L, 16L);
+  // At most one start per evaluation: a share of 0 would be NLopt's "no limit".
+  const long starts = std::min(o.budget, o.starts > 0 ? o.starts : std::clamp(o.budget / 60, 2L, 16L));
   const long share = o.budget / starts;
   Rng rng(o.seed);
   const std::vector<double> lo = s.lower(), hi = s.upper();

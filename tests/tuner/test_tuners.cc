@@ -375,4 +375,14 @@ TEST_CASE("tuner: a budget below the method's minimum is said, not silent") {
   CHECK(s.warnings.back().find("below the 28 evaluations multistart needs") != std::string::npos);
   o.budget = 28;
   for (const std::string& w : tune(p, space, o).warnings) CHECK(w.find("below the") == std::string::npos);
+  // Fewer evaluations than starts: one start per evaluation, never NLopt's
+  // maxeval 0 ("no limit").
+  for (long starts : {0L, 5L}) {
+    CAPTURE(starts);
+    o.budget = 1;
+    o.starts = starts;
+    const TuneSummary tiny = tune(p, space, o);
+    CHECK(tiny.evaluations <= 1);
+    CHECK(tiny.cost == evaluate(p, tiny.gains).cost);
+  }
 }
