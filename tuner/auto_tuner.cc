@@ -249,7 +249,10 @@ TuneSummary refine(const TuningProblem& p, const SearchSpace& space, const std::
     }
     best.evaluations += polish.evaluations;
   }
-  best.evaluation = polish.method.empty() || !(best.gains == polish.gains) ? e[b] : polish.evaluation;
+  if (!polish.method.empty() && best.gains == polish.gains)
+    best.evaluation = polish.evaluation;
+  else  // a journal record has cost and constraints only: evaluate again for the metrics
+    best.evaluation = e[b].metrics.size() == p.scenarios.size() ? e[b] : evaluate(p, c[b]);
   best.local_optima = {best.gains};
   best.wall_time_s = since();
   best.interrupted = o.monitor && o.monitor->stopped();
