@@ -442,8 +442,7 @@ TuneSummary run_multistart(const TuningProblem& p, const SearchSpace& s, const T
   std::vector<EvaluationRecord> records(racing ? x0.size() : 0);
   std::vector<std::string> nlopt_result(x0.size());
   std::vector<long> replayed(x0.size(), 0);
-  std::vector<long> first_evaluations(x0.size(), 0);  // each start's evaluations before the cut (the monitor has them)
-  std::vector<std::vector<HistoryPoint>> first_history(x0.size());
+  std::vector<TuneSummary> first;  // each start's run to the cut (the monitor has its evaluations)
   // Start k on `evaluator` with `budget` evaluations, recording (first phase)
   // or replaying (second) when racing.
   auto run_one = [&](std::size_t k, GainEvaluator& evaluator, long budget, bool replay) {
@@ -453,7 +452,7 @@ TuneSummary run_multistart(const TuningProblem& p, const SearchSpace& s, const T
     if (racing && !replay) e = &recording.emplace(evaluator, records[k]);
     if (racing && replay) e = &replaying.emplace(evaluator, records[k]);
     Objective obj(p, s, o.monitor, e);
-    if (replay) obj.replaying(first_evaluations[k]);
+    if (replay) obj.replaying(first[k].evaluations);
     TunerOptions lo_opt = o;
     lo_opt.seed = o.seed + k;
     const nlohmann::json d = run_nlopt(obj, local, lo_opt, budget, x0[k]);
@@ -487,10 +486,7 @@ TuneSummary run_multistart(const TuningProblem& p, const SearchSpace& s, const T
     });
     cut.resize(std::min(cut.size(), static_cast<std::size_t>(o.race_keep)));
     std::sort(cut.begin(), cut.end());
-    for (std::size_t k : cut) {
-      first_evaluations[k] = runs[k].evaluations;
-      first_history[k] = runs[k].history;
-    }
+    first = runs;
     const double first_phase_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (!(o.monitor && o.monitor->stopped())) {
       kept = cut;
@@ -499,9 +495,9 @@ TuneSummary run_multistart(const TuningProblem& p, const SearchSpace& s, const T
       for (std::size_t k : cut)
         for (std::size_t i = 0; i < runs[k].history.size(); ++i) {
           HistoryPoint& h = runs[k].history[i];
-          if (h.evaluations <= first_evaluations[k] && i < first_history[k].size() &&
-              first_history[k][i].evaluations == h.evaluations)
-            h.wall_s = first_history[k][i].wall_s;
+          const std::vector<HistoryPoint>& before = first[k].history;
+          if (i < before.size() && before[i].evaluations == h.evaluations)
+            h.wall_s = before[i].wall_s;
           else
             h.wall_s += first_phase_s;
         }

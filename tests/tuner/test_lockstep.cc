@@ -50,6 +50,15 @@ struct Chain {
   }
 };
 
+// The multistart on the circle problem's three gains K3, KP_tau, KI_tau.
+TunerOptions multistart_options(long budget, long starts) {
+  TunerOptions o;
+  o.method = "multistart";
+  o.budget = budget;
+  o.starts = starts;
+  return o;
+}
+
 }  // namespace
 
 TEST_CASE("lockstep: chains of dependent evaluations see the same bits as one after another") {
@@ -164,10 +173,7 @@ TEST_CASE("lockstep: a stop request ends every start; the summary is the best po
   Config cfg;
   const TuningProblem p = circle_problem(&cfg);
   SearchSpace space = make_search_space(cfg.gains, {2, 4, 5});
-  TunerOptions o;
-  o.method = "multistart";
-  o.budget = 160;
-  o.starts = 8;
+  TunerOptions o = multistart_options(160, 8);
   SearchMonitor monitor;
   StopAt stop(20);
   monitor.add(&stop);
@@ -184,10 +190,7 @@ TEST_CASE("multistart racing: the kept starts take their unraced paths, the othe
   Config cfg;
   const TuningProblem p = circle_problem(&cfg);
   SearchSpace space = make_search_space(cfg.gains, {2, 4, 5});
-  TunerOptions o;
-  o.method = "multistart";
-  o.budget = 240;
-  o.starts = 8;  // 30 evaluations each
+  TunerOptions o = multistart_options(240, 8);  // 30 evaluations each
   o.seed = 5;
   const TuneSummary unraced = tune(p, space, o);
   const std::size_t winner = unraced.details.at("best_start").get<std::size_t>();
@@ -266,10 +269,7 @@ TEST_CASE("multistart racing: a stop request in either phase ends the run with t
   Config cfg;
   const TuningProblem p = circle_problem(&cfg);
   SearchSpace space = make_search_space(cfg.gains, {2, 4, 5});
-  TunerOptions o;
-  o.method = "multistart";
-  o.budget = 240;
-  o.starts = 8;
+  TunerOptions o = multistart_options(240, 8);
   o.race_after = 9;
   o.race_keep = 3;
   // 8 x 9 evaluations before the cut: the first stop comes before it, the
