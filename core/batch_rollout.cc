@@ -18,7 +18,10 @@ bool batch_compatible(const Scenario& a, const Scenario& b) {
   if (!batchable(a) || !batchable(b)) return false;
   SimOptions sa = a.sim, sb = b.sim;
   sa.initial_state = sb.initial_state = InitialState{};
-  return a.target == b.target && a.controller == b.controller && sa == sb &&
+  // Lanes share the deployment but for its noise seed (each lane has its stream).
+  std::optional<Deployment> da = a.deployment, db = b.deployment;
+  if (da && db) da->seed = db->seed = 0;
+  return a.target == b.target && a.controller == b.controller && sa == sb && da == db &&
          a.motor.inductance == b.motor.inductance && substeps_per_step(a) == substeps_per_step(b);
 }
 

@@ -11,8 +11,8 @@
 //
 // Lanes must share what the loop treats as one: the target, the controller
 // options, the simulation options other than the initial state, the motor
-// model (inductance) and the RK4 sub-step count (batch_compatible); and the
-// law must be the NL-PID.
+// model (inductance), the RK4 sub-step count and the deployment other than its
+// noise seed (batch_compatible); and the law must be the NL-PID.
 //
 // rollout_batch_metrics is compiled for AVX-512 (8 lanes) and AVX2 (4 lanes),
 // and the widest the machine runs is chosen at run time (core/batch_rollout.cc);
@@ -111,14 +111,18 @@ DDTUNE_INLINE std::array<RolloutStatus, W> rollout_lanes(const Scenario* const* 
   for (int i = 0; i < W; ++i) {
     const int src = i < count ? i : 0;
     const Scenario& s = *sc[src];
-    plants[static_cast<std::size_t>(i)] = Plant(s.robot, s.motor, s.controller);
+    plants[static_cast<std::size_t>(i)] = plant_of(s);
     const State<double> x0 = detail::initial_state<double>(s);
     for (int j = 0; j < kStateSize; ++j) X0[j].set(i, x0[j]);
     for (int j = 0; j < Gains::kSize; ++j) gv[j].set(i, g[src][j]);
   }
   const PlantT<Vd<W>> p = PlantT<Vd<W>>::gather(plants);
   detail::LaneState<Vd<W>> lanes;
-  for (int i = 0; i < W; ++i) lanes.active.m[i] = i < count ? -1 : 0;
+  for (int i = 0; i < W; ++i) {
+    lanes.active.m[i] = i < count ? -1 : 0;
+    const Scenario& s = *sc[i < count ? i : 0];
+    lanes.noise_seed[i] = s.deployment ? s.deployment->seed : 0;
+  }
   auto obs = [&](const Sample<Vd<W>>& s, const M<W>& active) DDTUNE_LAMBDA_INLINE {
     for (int i = 0; i < W; ++i)
       if (active[i]) {

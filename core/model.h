@@ -57,6 +57,8 @@ struct PlantT {
   P v_max;                // no-load speed, for divergence detection
   bool inductance = false;
   ControllerOptions opt;
+  /// The motor driver's current limit I_max [A] (docs/MODEL.md section 6a); 0: none.
+  double I_max = 0;
 
   PlantT() = default;
   PlantT(const RobotParams& r, const MotorParams& m, const ControllerOptions& c)
@@ -99,6 +101,7 @@ struct PlantT {
     }
     out.inductance = lanes[0].inductance;
     out.opt = lanes[0].opt;
+    out.I_max = lanes[0].I_max;
     return out;
   }
 };
@@ -209,7 +212,39 @@ DDTUNE_INLINE MotorOutputs<T> motor_outputs(const PlantT<P>& p, const State<T>& 
   return m;
 }
 
-/// Time derivative of the state for applied voltages V and integrator rates zdot.
+/// The voltage the motor driver applies for the voltage V asked of it at wheel
+/// speed w and current i (docs/MODEL.md section 6a): with a current limit I_max,
+/// the quasi-static motor's V is clipped to [e - R_a I_max, e + R_a I_max],
+/// e = K_b g w (then to the supply, +-V_max, which wins when the wheel is driven
+/// beyond its no-load speed); the inductive motor's V is held at most
+/// e + R_a I_max while i >= I_max and at least e - R_a I_max while i <= -I_max,
+/// which keeps i from growing past the limit. Without a limit, V itself.
+/// Non-smooth where the limit switches.
+template <typename T, typename P>
+DDTUNE_INLINE T driver_voltage(const PlantT<P>& p, const T& V, const T& w, const T& i) {
+  if (!(p.I_max > 0)) return V;
+  const T e = p.Kbg * w;
+  const T hi = e + p.Ra * p.I_max, lo = e - p.Ra * p.I_max;
+  if (p.inductance) {
+    const T a = select(mask_and(value_of(i) >= p.I_max, value_of(V) > value_of(hi)), hi, V);
+    return select(mask_and(value_of(i) <= -p.I_max, value_of(a) < value_of(lo)), lo, a);
+  }
+  const T a = select(value_of(V) > value_of(hi), hi, select(value_of(V) < value_of(lo), lo, V));
+  return limit_symmetric(a, p.Vmax);
+}
+
+/// The applied voltages of both motors at state X for the voltages asked (driver_voltage).
+template <typename T, typename P>
+DDTUNE_INLINE void driver_voltages(const PlantT<P>& p, const State<T>& X, T& V_r, T& V_l) {
+  if (!(p.I_max > 0)) return;
+  const T w_r = (X[kV] + p.L * X[kOmega]) * p.inv_R;
+  const T w_l = (X[kV] - p.L * X[kOmega]) * p.inv_R;
+  V_r = driver_voltage(p, V_r, w_r, X[kIr]);
+  V_l = driver_voltage(p, V_l, w_l, X[kIl]);
+}
+
+/// Time derivative of the state for the voltages V asked of the motor driver
+/// (applied as driver_voltage says) and integrator rates zdot.
 template <typename T, typename P>
 DDTUNE_INLINE State<T> plant_derivative(const PlantT<P>& p, const State<T>& X, const T& c, const T& s, const T& V_r, const T& V_l,
                           const T& zdot_r, const T& zdot_l) {
@@ -217,16 +252,19 @@ DDTUNE_INLINE State<T> plant_derivative(const PlantT<P>& p, const State<T>& X, c
   const T& omega = X[kOmega];
   const T w_r = (v + p.L * omega) * p.inv_R;
   const T w_l = (v - p.L * omega) * p.inv_R;
+  // The motor driver's current limit, if any (a no-op without one).
+  const T Va_r = driver_voltage(p, V_r, w_r, X[kIr]);
+  const T Va_l = driver_voltage(p, V_l, w_l, X[kIl]);
   State<T> dX;
   T i_r, i_l;
   if (p.inductance) {
     i_r = X[kIr];
     i_l = X[kIl];
-    dX[kIr] = (V_r - p.Ra * i_r - p.Kbg * w_r) * p.inv_La;
-    dX[kIl] = (V_l - p.Ra * i_l - p.Kbg * w_l) * p.inv_La;
+    dX[kIr] = (Va_r - p.Ra * i_r - p.Kbg * w_r) * p.inv_La;
+    dX[kIl] = (Va_l - p.Ra * i_l - p.Kbg * w_l) * p.inv_La;
   } else {
-    i_r = (V_r - p.Kbg * w_r) * p.inv_Ra;
-    i_l = (V_l - p.Kbg * w_l) * p.inv_Ra;
+    i_r = (Va_r - p.Kbg * w_r) * p.inv_Ra;
+    i_l = (Va_l - p.Kbg * w_l) * p.inv_Ra;
     dX[kIr] = T(0.0);
     dX[kIl] = T(0.0);
   }

@@ -16,7 +16,7 @@ RolloutStatus rollout_sampled_observed(
     const Scenario& sc, const Gains& g,
     FunctionRef<void(long, const State<double>&, const TargetSample&, detail::Held<double>&)> hook,
     FunctionRef<void(const Sample<double>&)> observe) {
-  const Plant p(sc.robot, sc.motor, sc.controller);
+  const Plant p = plant_of(sc);
   const State<double> X0 = detail::initial_state<double>(sc);
   return detail::rollout_impl(sc, p, X0, detail::AnyTarget{&sc.target}, g, observe, &hook);
 }

@@ -1,5 +1,6 @@
 #include "core/params.h"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -108,7 +109,46 @@ const FieldTable<SimOptions>& field_table<SimOptions>() {
   return t;
 }
 
+template <>
+const FieldTable<Deployment>& field_table<Deployment>() {
+  using D = Deployment;
+  static const FieldTable<D> t = {
+      {{"deployment"},
+       {number<&D::rate_hz>("rate_hz", "Hz", Range::kPositive, kOptional,
+                            "the controller's rate: sampled with the zero-order hold every 1 / rate_hz, a whole multiple of `simulation.dt`"),
+        number<&D::latency_s>("latency_s", "s", Range::kNonNegative, kOptional,
+                              "from the measurement at t_k to the voltage computed from it being applied; a whole multiple of `simulation.dt`. Default: one period, 1 / rate_hz"),
+        number<&D::current_limit>("current_limit", "A", Range::kNonNegative, kOptional,
+                                  "the motor driver's limit on |i| (it lowers the applied voltage so that |i| stays inside); must be > 0 when given; absent: no limit"),
+        seed<&D::seed>("seed", kOptional, "the measurement noise's random stream (tune gives each scenario and noise draw its own, derived from tuning.seed)")}},
+      {{"deployment", "noise"},
+       {number<&D::noise_position>("position", "m", Range::kNonNegative, kOptional, "standard deviation of the x and y readings"),
+        number<&D::noise_heading>("heading", "rad", Range::kNonNegative, kOptional, "standard deviation of the phi reading"),
+        number<&D::noise_speed>("speed", "m/s", Range::kNonNegative, kOptional, "standard deviation of the v reading"),
+        number<&D::noise_yaw_rate>("yaw_rate", "rad/s", Range::kNonNegative, kOptional, "standard deviation of the omega reading")}}};
+  return t;
+}
+
 // ---------------------------------------------------------------- validation
+
+bool whole_steps(double x, double dt, double min) {
+  const double ratio = x / dt;
+  return std::isfinite(ratio) && std::abs(ratio - std::round(ratio)) <= 1e-9 * std::max(1.0, ratio) &&
+         std::round(ratio) >= min;
+}
+
+long latency_steps(const Deployment& d, double dt) { return std::lround(d.latency_s / dt); }
+
+std::optional<FieldError> validate(const Deployment& d, const SimOptions& s) {
+  if (auto err = validate_fields(d)) return err;
+  if (1.0 / d.rate_hz > s.duration) return FieldError{{"deployment", "rate_hz"}, "its period 1 / rate_hz must be at most simulation.duration"};
+  if (!whole_steps(1.0 / d.rate_hz, s.dt))
+    return FieldError{{"deployment", "rate_hz"}, "its period 1 / rate_hz must be a whole multiple of simulation.dt"};
+  if (d.latency_s > s.duration) return FieldError{{"deployment", "latency_s"}, "must be at most simulation.duration"};
+  if (!whole_steps(d.latency_s, s.dt, 0))
+    return FieldError{{"deployment", "latency_s"}, "must be a whole multiple of simulation.dt"};
+  return std::nullopt;
+}
 
 long SimOptions::steps() const { return std::lround(duration / dt); }
 

@@ -113,6 +113,27 @@ struct ControllerOptions {
   bool operator==(const ControllerOptions&) const = default;
 };
 
+/// How the controller runs on the robot (docs/MODEL.md section 6a, the
+/// configuration's `deployment`): sampled at rate_hz with a zero-order hold
+/// (the scenario's controller.mode is `sampled` with period 1 / rate_hz), its
+/// voltage applied latency_s after the measurement it was computed from, its
+/// readings of x, y, phi, v and omega perturbed by seeded Gaussian noise, and
+/// the motor driver holding |i| <= current_limit. The plant stays continuous.
+/// A Scenario without one is the idealised controller its options describe.
+struct Deployment {
+  double rate_hz = 200;           ///< controller rate [Hz]
+  double latency_s = 0.005;       ///< measurement to applied voltage [s]; a whole multiple of dt
+  double noise_position = 0.002;  ///< standard deviation of the x and y readings [m]
+  double noise_heading = 0.005;   ///< of the phi reading [rad]
+  double noise_speed = 0.01;      ///< of the v reading [m/s]
+  double noise_yaw_rate = 0.02;   ///< of the omega reading [rad/s]
+  double current_limit = 0;       ///< the driver's limit on |i| [A]; 0: none
+  std::uint64_t seed = 1;         ///< the measurement noise's stream
+  bool operator==(const Deployment&) const = default;
+  /// Whether any reading is noisy.
+  bool noisy() const { return noise_position > 0 || noise_heading > 0 || noise_speed > 0 || noise_yaw_rate > 0; }
+};
+
 /// Initial pose and velocity (integrators and currents start as docs/MODEL.md says).
 struct InitialState {
   double x = 0, y = 0, phi = 0, v = 0, omega = 0;
@@ -142,6 +163,7 @@ template <> const FieldTable<Gains>& field_table<Gains>();
 template <> const FieldTable<ControllerOptions>& field_table<ControllerOptions>();
 template <> const FieldTable<InitialState>& field_table<InitialState>();
 template <> const FieldTable<SimOptions>& field_table<SimOptions>();
+template <> const FieldTable<Deployment>& field_table<Deployment>();
 
 /// Limits that keep every run finishable (docs/CONFIG.md, "Limits on input").
 inline constexpr double kMaxSteps = 1e9;   ///< round(duration / dt)
@@ -156,6 +178,14 @@ std::optional<FieldError> validate(const MotorParams& m);
 std::optional<FieldError> validate(const Gains& g);
 std::optional<FieldError> validate(const ControllerOptions& c, const SimOptions& s);
 std::optional<FieldError> validate(const SimOptions& s);
+/// The deployment's own ranges, its latency a whole multiple of dt and its
+/// period 1 / rate_hz a whole multiple of dt, within the run.
+std::optional<FieldError> validate(const Deployment& d, const SimOptions& s);
+
+/// The simulation steps of a deployment's latency, round(latency_s / dt).
+long latency_steps(const Deployment& d, double dt);
+/// Whether x / dt is a whole number >= `min` (relative tolerance 1e-9).
+bool whole_steps(double x, double dt, double min = 1);
 
 /// No-load speeds used to scale scenarios and to detect divergence (docs/MODEL.md section 5):
 /// v_max = R V_max / (K_b g), omega_max = v_max / L.

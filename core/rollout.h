@@ -17,14 +17,19 @@
 // in the time loop, safe to call from many threads at once.
 #pragma once
 
+#include <array>
 #include <cmath>
+#include <cstdint>
+#include <optional>
 #include <type_traits>
 #include <variant>
+#include <vector>
 
 #include "core/controllers.h"
 #include "core/function_ref.h"
 #include "core/metrics.h"
 #include "core/model.h"
+#include "core/noise.h"
 #include "core/scenario.h"
 
 namespace ddtune {
@@ -44,6 +49,14 @@ inline int substeps_per_step(const Scenario& sc) {
   const double m = automatic_substeps(sc.motor, sc.sim.dt);
   if (!(m >= 1)) return 1;
   return m < kMaxSubsteps ? static_cast<int>(m) : kMaxSubsteps;
+}
+
+/// The closed loop's constants for a scenario: its robot, motor and controller
+/// options, and its deployment's current limit.
+inline Plant plant_of(const Scenario& sc) {
+  Plant p(sc.robot, sc.motor, sc.controller);
+  if (sc.deployment) p.I_max = sc.deployment->current_limit;
+  return p;
 }
 
 namespace detail {
@@ -114,11 +127,63 @@ struct Held {
 // The default of rollout_impl's `sample_hook`: nothing replaces the held outputs.
 struct NoSampleHook {};
 
-/// Where a batch of lanes stands: the lanes still running, and each lane's status.
+/// Where a batch of lanes stands: the lanes still running, each lane's status,
+/// and each lane's measurement-noise seed (its scenario's deployment.seed).
 template <typename T>
 struct LaneState {
   mask_t<T> active;
   RolloutStatus status[T::kLanes];
+  std::uint64_t noise_seed[T::kLanes] = {};
+};
+
+/// The controller's readings of a deployed run (docs/MODEL.md section 6a): the
+/// state plus the noise of core/noise.h, one draw per controller sample. A
+/// batch has a stream per lane, or one for all when the lanes share a seed
+/// (the common case: one scenario, many gains), which gives the same bits.
+template <typename T, typename P, bool kBatch>
+class NoisyReadings {
+ public:
+  static constexpr int kStreams = [] {
+    if constexpr (kBatch) return T::kLanes;
+    else return 1;
+  }();
+
+  NoisyReadings(const Deployment& d, const std::uint64_t* seeds)
+      : sd_{d.noise_position, d.noise_position, d.noise_heading, d.noise_speed, d.noise_yaw_rate} {
+    for (int i = 0; i < kStreams; ++i) {
+      stream_[i] = NoiseStream(seeds[i]);
+      shared_ = shared_ && seeds[i] == seeds[0];
+    }
+  }
+
+  /// The readings at the next controller sample of the true state X.
+  DDTUNE_INLINE State<T> read(const State<T>& X) {
+    static constexpr int kIndex[5] = {kX, kY, kPhi, kV, kOmega};
+    State<T> R = X;
+    double n[5];
+    if constexpr (kBatch) {
+      if (shared_) {
+        stream_[0].next(n);
+        for (int c = 0; c < 5; ++c) R[kIndex[c]] = X[kIndex[c]] + P(sd_[c] * n[c]);
+      } else {
+        P add[5];
+        for (int i = 0; i < kStreams; ++i) {
+          stream_[i].next(n);
+          for (int c = 0; c < 5; ++c) add[c].set(i, sd_[c] * n[c]);
+        }
+        for (int c = 0; c < 5; ++c) R[kIndex[c]] = X[kIndex[c]] + add[c];
+      }
+    } else {
+      stream_[0].next(n);
+      for (int c = 0; c < 5; ++c) R[kIndex[c]] = X[kIndex[c]] + sd_[c] * n[c];
+    }
+    return R;
+  }
+
+ private:
+  double sd_[5];
+  NoiseStream stream_[kStreams];
+  bool shared_ = true;
 };
 
 /// The one rollout loop, for a scalar run (T double or a Jet, P double) and for a
@@ -173,29 +238,69 @@ DDTUNE_INLINE RolloutStatus rollout_impl(const Scenario& sc, const PlantT<P>& p,
     X[kZl] = g.K3 * (e.e_long - g.K4 * e.e_phi);
   }
 
+  // The deployment (docs/MODEL.md section 6a): latency, noisy readings and the
+  // driver's current limit (PlantT::I_max) on top of the sampled controller.
+  const Deployment* dep = sc.deployment ? &*sc.deployment : nullptr;
+  const long latency = sampled && dep ? latency_steps(*dep, dt) : 0;
+  std::optional<NoisyReadings<T, P, kBatch>> noise;
+  if (sampled && dep && dep->noisy()) {
+    if constexpr (kBatch) {
+      noise.emplace(*dep, lanes->noise_seed);
+    } else {
+      noise.emplace(*dep, &dep->seed);
+    }
+  }
+  // Voltages computed but not yet applied: the one computed at sample j (step
+  // j hold) is applied from step j hold + latency on, until the next takes over.
+  std::vector<std::array<T, 2>> pending(latency > 0 ? static_cast<std::size_t>(latency / hold + 2) : 0);
+
   Held<T> held;
+  T asked_r(0.0), asked_l(0.0);  // the voltages the driver is asked for (applied, before its current limit)
   // The controller at a step start: in sampled mode its outputs are replaced by
-  // the held values, refreshed every `hold` steps.
+  // the held values, refreshed every `hold` steps from the readings, and the
+  // voltage is the one computed `latency` steps before (0 before the first).
   auto controller_at = [&](long k, const State<T>& Xk, const TargetSample& tk, const T& c, const T& s)
                            DDTUNE_LAMBDA_INLINE {
-    ControlSignals<T> u = control(p, gc, tk, Xk, c, s);
-    if (sampled) {
-      if (k % hold == 0) {
+    ControlSignals<T> u = control(p, gc, tk, Xk, c, s);  // on the true state: the metrics' errors
+    if (!sampled) {
+      asked_r = u.V_r;
+      asked_l = u.V_l;
+      return u;
+    }
+    if (k % hold == 0) {
+      if (noise) {
+        const State<T> R = noise->read(Xk);
+        T cr, sr;
+        det::sincos(R[kPhi], sr, cr);
+        const ControlSignals<T> ur = control(p, gc, tk, R, cr, sr);
+        held = {ur.V_r, ur.V_l, ur.V_cmd_r, ur.V_cmd_l, ur.zdot_r, ur.zdot_l};
+        if constexpr (!std::is_same_v<SampleHook, NoSampleHook>) (*sample_hook)(k, R, tk, held);
+      } else {
         held = {u.V_r, u.V_l, u.V_cmd_r, u.V_cmd_l, u.zdot_r, u.zdot_l};
         if constexpr (!std::is_same_v<SampleHook, NoSampleHook>) (*sample_hook)(k, Xk, tk, held);
       }
-      u.V_r = held.V_r;
-      u.V_l = held.V_l;
-      u.V_cmd_r = held.V_cmd_r;
-      u.V_cmd_l = held.V_cmd_l;
-      u.zdot_r = held.zdot_r;
-      u.zdot_l = held.zdot_l;
+      if (latency > 0) pending[static_cast<std::size_t>((k / hold) % static_cast<long>(pending.size()))] = {held.V_r, held.V_l};
     }
+    if (latency == 0) {
+      asked_r = held.V_r;
+      asked_l = held.V_l;
+    } else if (k >= latency && (k - latency) % hold == 0) {
+      const auto& a = pending[static_cast<std::size_t>(((k - latency) / hold) % static_cast<long>(pending.size()))];
+      asked_r = a[0];
+      asked_l = a[1];
+    }
+    u.V_r = asked_r;
+    u.V_l = asked_l;
+    driver_voltages(p, Xk, u.V_r, u.V_l);
+    u.V_cmd_r = held.V_cmd_r;
+    u.V_cmd_l = held.V_cmd_l;
+    u.zdot_r = held.zdot_r;
+    u.zdot_l = held.zdot_l;
     return u;
   };
   // Right-hand side at a stage whose heading has cos c, sin s.
   auto rhs = [&](const State<T>& Xs, const TargetSample& ts, const T& c, const T& s) DDTUNE_LAMBDA_INLINE {
-    if (sampled) return plant_derivative(p, Xs, c, s, held.V_r, held.V_l, held.zdot_r, held.zdot_l);
+    if (sampled) return plant_derivative(p, Xs, c, s, asked_r, asked_l, held.zdot_r, held.zdot_l);
     const ControlSignals<T> u = control(p, gc, ts, Xs, c, s);
     return plant_derivative(p, Xs, c, s, u.V_r, u.V_l, u.zdot_r, u.zdot_l);
   };
@@ -220,7 +325,7 @@ DDTUNE_INLINE RolloutStatus rollout_impl(const Scenario& sc, const PlantT<P>& p,
       const TargetSample tmid = target.at(tj + 0.5 * h);
       const TargetSample tend = j + 1 == m ? target.at(t_next) : target.at(tj + h);
       if (j > 0) det::sincos(X[kPhi], sj, cj);
-      k1 = j == 0 ? plant_derivative(p, X, c, s, u.V_r, u.V_l, u.zdot_r, u.zdot_l) : rhs(X, ts, cj, sj);
+      k1 = j == 0 ? plant_derivative(p, X, c, s, asked_r, asked_l, u.zdot_r, u.zdot_l) : rhs(X, ts, cj, sj);
       // The stages' headings differ from the sub-step start by a small increment;
       // rotate (cj, sj) by it instead of calling sincos (see stage_heading).
       axpy(tmp, X, 0.5 * h, k1);
@@ -284,7 +389,7 @@ struct AnyTarget {
 /// rollout() with the target dispatched at each call (AnyTarget).
 template <typename T, typename Observer>
 RolloutStatus rollout_any_target(const Scenario& sc, const GainsT<T>& g, Observer&& observe) {
-  const Plant p(sc.robot, sc.motor, sc.controller);
+  const Plant p = plant_of(sc);
   const State<T> X0 = initial_state<T>(sc);
   return rollout_impl(sc, p, X0, AnyTarget{&sc.target}, g, observe);
 }
@@ -308,7 +413,7 @@ RolloutStatus rollout(const Scenario& sc, const GainsT<T>& g, Observer&& observe
   if constexpr (!std::is_same_v<T, double>) {
     return detail::rollout_any_target(sc, g, observe);
   } else {
-    const Plant p(sc.robot, sc.motor, sc.controller);
+    const Plant p = plant_of(sc);
     const State<T> X0 = detail::initial_state<T>(sc);
     return std::visit([&](const auto& target) { return detail::rollout_impl(sc, p, X0, target, g, observe); },
                       sc.target);
@@ -323,7 +428,7 @@ RolloutStatus rollout(const Scenario& sc, const GainsT<T>& g, Observer&& observe
 /// the C code of `ddtune export`, in closed loop against the plant.
 template <typename Hook, typename Observer>
 RolloutStatus rollout_sampled_with(const Scenario& sc, const Gains& g, Hook&& hook, Observer&& observe) {
-  const Plant p(sc.robot, sc.motor, sc.controller);
+  const Plant p = plant_of(sc);
   const State<double> X0 = detail::initial_state<double>(sc);
   return std::visit([&](const auto& target) { return detail::rollout_impl(sc, p, X0, target, g, observe, &hook); },
                     sc.target);

@@ -15,7 +15,16 @@ struct Scenario {
   ControllerOptions controller;
   SimOptions sim;
   Target target;
+  /// How the controller runs on the robot (docs/MODEL.md section 6a); none: the
+  /// idealised controller of `controller` (continuous, or sampled without
+  /// latency, noise or current limit).
+  std::optional<Deployment> deployment;
 };
+
+/// The scenario with the controller deployed as `d`: sampled every 1 / rate_hz.
+Scenario deployed(Scenario s, const Deployment& d);
+/// The scenario with the idealised controller: no deployment, the controller continuous.
+Scenario idealised(Scenario s);
 
 /// Validates every part of the scenario; the first error found, by field path.
 std::optional<FieldError> validate(const Scenario& s);

@@ -83,10 +83,11 @@ struct LaneSet {
   std::vector<Gains> g;
 };
 
-LaneSet lanes_for(const Config& cfg) {
+LaneSet lanes_for(const Config& cfg, bool own_noise_seeds = false) {
   LaneSet L;
   for (int i = 0; i < kMaxBatchLanes; ++i) {
     Scenario s = cfg.scenario;
+    if (own_noise_seeds && s.deployment) s.deployment->seed = 11 + static_cast<std::uint64_t>(i % 3);
     Gains g = cfg.gains;
     g.K1 *= 1.0 + 0.15 * i;
     g.KP_tau *= 1.0 + 0.1 * (i % 3);
@@ -104,8 +105,8 @@ LaneSet lanes_for(const Config& cfg) {
 
 /// Every batch of the compiled version `isa` (its lane count) over the eight
 /// lanes of lanes_for(cfg), against scalar rollouts, sample by sample.
-void check_lanes_equal_scalar(const Config& cfg, BatchIsa isa) {
-  const LaneSet L = lanes_for(cfg);
+void check_lanes_equal_scalar(const Config& cfg, BatchIsa isa, bool own_noise_seeds = false) {
+  const LaneSet L = lanes_for(cfg, own_noise_seeds);
   const int W = isa == BatchIsa::kGeneric ? kMaxBatchLanes : batch_lanes(isa);
   for (int first = 0; first + W <= kMaxBatchLanes; first += W) {
     std::vector<const Scenario*> sc;
@@ -170,6 +171,33 @@ TEST_CASE("every batch lane is the scalar rollout of its scenario and gains, bit
             CAPTURE(batch_isa_name(isa));
             check_lanes_equal_scalar(cfg, isa);
           }
+        }
+      }
+    }
+  }
+}
+
+TEST_CASE("a deployed controller (latency, noise, current limit) in batch lanes is the scalar rollout, bit for bit") {
+  for (const auto& entry : targets()) {
+    const std::string& tname = entry.first;
+    const json& target = entry.second;
+    for (const bool inductive : {false, true}) {
+      for (const bool own_seeds : {false, true}) {
+        CAPTURE(tname);
+        CAPTURE(inductive);
+        CAPTURE(own_seeds);
+        Config cfg = test::paper_config({{"target", target},
+                                         {"motor", {{"inductance", inductive}}},
+                                         {"controller", {{"anti_windup", "clamp"}}},
+                                         {"simulation", {{"duration", inductive ? 0.6 : 2.0}}}});
+        Deployment d;  // 200 Hz, one period late, the default noise
+        d.latency_s = 0.007;  // not a whole number of periods
+        d.current_limit = 6.0;
+        cfg.scenario = deployed(cfg.scenario, d);
+        check_lanes_equal_scalar(cfg, BatchIsa::kGeneric, own_seeds);
+        for (BatchIsa isa : vector_isas()) {
+          CAPTURE(batch_isa_name(isa));
+          check_lanes_equal_scalar(cfg, isa, own_seeds);
         }
       }
     }
@@ -258,6 +286,13 @@ TEST_CASE("batch_compatible: what lanes may differ in") {
   h.motor.R_a *= 3;
   REQUIRE(substeps_per_step(g) != substeps_per_step(h));
   CHECK_FALSE(batch_compatible(g, h));
+  // A deployment: lanes may differ in its noise seed only.
+  Scenario da = deployed(a, Deployment{}), db = da;
+  db.deployment->seed = 99;
+  CHECK(batch_compatible(da, db));
+  CHECK_FALSE(batch_compatible(a, da));
+  db.deployment->latency_s = 0.01;
+  CHECK_FALSE(batch_compatible(da, db));
   Scenario k = a;
   k.controller.law = ControlLaw::kKanayama;
   CHECK_FALSE(batch_compatible(k, k));
