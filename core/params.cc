@@ -147,6 +147,9 @@ std::optional<FieldError> validate(const Deployment& d, const SimOptions& s) {
   if (d.latency_s > s.duration) return FieldError{{"deployment", "latency_s"}, "must be at most simulation.duration"};
   if (!whole_steps(d.latency_s, s.dt, 0))
     return FieldError{{"deployment", "latency_s"}, "must be a whole multiple of simulation.dt"};
+  if (d.latency_s * d.rate_hz > static_cast<double>(kMaxLatencyPeriods) + 1e-9)
+    return FieldError{{"deployment", "latency_s"}, "must be at most " + std::to_string(kMaxLatencyPeriods) +
+                                                     " controller periods (62 / rate_hz)"};
   return std::nullopt;
 }
 

@@ -168,6 +168,7 @@ template <> const FieldTable<Deployment>& field_table<Deployment>();
 /// Limits that keep every run finishable (docs/CONFIG.md, "Limits on input").
 inline constexpr double kMaxSteps = 1e9;   ///< round(duration / dt)
 inline constexpr int kMaxSubsteps = 1000;  ///< RK4 sub-steps per dt, given or automatic
+inline constexpr long kMaxLatencyPeriods = 62;  ///< deployment.latency_s in controller periods
 
 /// The automatic RK4 sub-step count of the inductive motor, ceil(10 dt R_a / L_a)
 /// (see core/rollout.h), as a double: it may be huge or not finite for bad input.

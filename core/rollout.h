@@ -17,13 +17,13 @@
 // in the time loop, safe to call from many threads at once.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
 #include <optional>
 #include <type_traits>
 #include <variant>
-#include <vector>
 
 #include "core/controllers.h"
 #include "core/function_ref.h"
@@ -252,7 +252,9 @@ DDTUNE_INLINE RolloutStatus rollout_impl(const Scenario& sc, const PlantT<P>& p,
   }
   // Voltages computed but not yet applied: the one computed at sample j (step
   // j hold) is applied from step j hold + latency on, until the next takes over.
-  std::vector<std::array<T, 2>> pending(latency > 0 ? static_cast<std::size_t>(latency / hold + 2) : 0);
+  // (A fixed array on the stack: a heap block need not have a lane type's alignment.)
+  std::array<std::array<T, 2>, kMaxLatencyPeriods + 2> pending;
+  const long n_pending = std::min(latency / hold + 2, kMaxLatencyPeriods + 2);  // valid scenarios: never clipped
 
   Held<T> held;
   T asked_r(0.0), asked_l(0.0);  // the voltages the driver is asked for (applied, before its current limit)
@@ -279,13 +281,13 @@ DDTUNE_INLINE RolloutStatus rollout_impl(const Scenario& sc, const PlantT<P>& p,
         held = {u.V_r, u.V_l, u.V_cmd_r, u.V_cmd_l, u.zdot_r, u.zdot_l};
         if constexpr (!std::is_same_v<SampleHook, NoSampleHook>) (*sample_hook)(k, Xk, tk, held);
       }
-      if (latency > 0) pending[static_cast<std::size_t>((k / hold) % static_cast<long>(pending.size()))] = {held.V_r, held.V_l};
+      if (latency > 0) pending[static_cast<std::size_t>((k / hold) % n_pending)] = {held.V_r, held.V_l};
     }
     if (latency == 0) {
       asked_r = held.V_r;
       asked_l = held.V_l;
     } else if (k >= latency && (k - latency) % hold == 0) {
-      const auto& a = pending[static_cast<std::size_t>(((k - latency) / hold) % static_cast<long>(pending.size()))];
+      const auto& a = pending[static_cast<std::size_t>(((k - latency) / hold) % n_pending)];
       asked_r = a[0];
       asked_l = a[1];
     }
