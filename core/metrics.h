@@ -26,6 +26,19 @@ struct MetricsT {
   double saturation_fraction = 0;
   T saturation_excess{0}, control_effort{0}, energy{0};
   T peak_speed{0}, peak_yaw_rate{0}, peak_torque{0}, peak_voltage{0}, peak_current{0};
+  /// The applied voltages' total variation per controller period, in
+  /// rail-to-rail swings, mean of both motors:
+  /// (sum_k |V_r(t_k) - V_r(t_{k-1})| + the same for V_l) / (2 V_max x 2 T / T_c),
+  /// k = 1..n, T_c the controller period (dt for the continuous controller).
+  /// A relay switching rails every period gives 1; noise of standard deviation
+  /// s through the controller about 0.6 s / V_max, at any rate. [-]
+  T voltage_variation{0};
+  /// Limiter reversals per second and motor: the samples k = 0..n-1 at which a
+  /// motor's command is saturated (|V_cmd| > V_max, as saturation_fraction) on
+  /// the other side from its last saturated sample, counted for both motors,
+  /// over 2 T. A relay between the rails at f reversals a second gives f; a
+  /// bang-bang transient a handful per run. Piecewise constant in the gains. [1/s]
+  double chatter = 0;
   bool diverged = false;
 };
 using Metrics = MetricsT<double>;
@@ -48,7 +61,9 @@ class MetricsAccumulator {
  public:
   MetricsAccumulator(const Scenario& sc) : dt_(sc.sim.dt), t0_(sc.sim.metrics_from), radius_(sc.sim.arrival_radius),
         duration_(sc.sim.duration), vmax_(sc.motor.V_max), p0_{sc.sim.initial_state.x, sc.sim.initial_state.y},
-        phi0_(sc.sim.initial_state.phi) {
+        phi0_(sc.sim.initial_state.phi),
+        period_(sc.controller.mode == ControllerMode::kSampled && sc.controller.period > 0 ? sc.controller.period
+                                                                                             : sc.sim.dt) {
     if (const auto* st = std::get_if<StationaryTarget>(&sc.target)) {
       const double dx = st->position[0] - p0_[0], dy = st->position[1] - p0_[1];
       dist_ = std::hypot(dx, dy);
@@ -114,6 +129,13 @@ class MetricsAccumulator {
     peak(m_.peak_voltage, s.u.V_l);
     peak(m_.peak_current, s.motor.i_r);
     peak(m_.peak_current, s.motor.i_l);
+    if (s.k > 0) variation_ += abs_of(s.u.V_r - last_V_r_) + abs_of(s.u.V_l - last_V_l_);
+    last_V_r_ = s.u.V_r;
+    last_V_l_ = s.u.V_l;
+    if (s.integrated) {
+      reversal(side_r_, value_of(s.u.V_cmd_r));
+      reversal(side_l_, value_of(s.u.V_cmd_l));
+    }
   }
 
   /// The metrics of the samples seen; `diverged` as the rollout reported.
@@ -141,10 +163,23 @@ class MetricsAccumulator {
       m.heading_overshoot = value_of(over) > 0 ? over : T(0.0);
     }
     m.saturation_fraction = integrated_ > 0 ? static_cast<double>(saturated_) / static_cast<double>(integrated_) : 0.0;
+    if (T_end > 0) {
+      m.voltage_variation = variation_ * (period_ / (4.0 * vmax_ * T_end));
+      m.chatter = static_cast<double>(reversals_) / (2.0 * T_end);
+    }
     return m;
   }
 
  private:
+  // A saturated command on the other side from the motor's last one is a reversal.
+  void reversal(int& side, double V_cmd) {
+    const int now = V_cmd > vmax_ ? 1 : V_cmd < -vmax_ ? -1 : 0;
+    if (now != 0) {
+      if (side == -now) ++reversals_;
+      side = now;
+    }
+  }
+
   static void peak(T& best, const T& x) {
     const T a = abs_of(x);
     if (value_of(a) > value_of(best)) best = a;
@@ -153,14 +188,17 @@ class MetricsAccumulator {
   double dt_, t0_, radius_, duration_, vmax_;
   Vec2 p0_;
   double phi0_;
+  double period_;  // the controller period T_c
   double dist_ = 0, ux_ = 0, uy_ = 0;
   std::optional<double> theta_f_;
 
   MetricsT<T> m_;
   T sum_er2_{0}, sum_ephi2_{0}, max_er_{0}, final_er_{0}, max_prog_{0}, max_dev_{0};
+  T variation_{0}, last_V_r_{0}, last_V_l_{0};
   bool has_max_ = false, has_prog_ = false, has_dev_ = false;
   std::optional<double> arrival_;
-  long last_outside_ = -1, last_k_ = -1, integrated_ = 0, saturated_ = 0;
+  long last_outside_ = -1, last_k_ = -1, integrated_ = 0, saturated_ = 0, reversals_ = 0;
+  int side_r_ = 0, side_l_ = 0;  // the side of each motor's last saturated command
 };
 
 }  // namespace ddtune

@@ -230,13 +230,6 @@ DDTUNE_INLINE RolloutStatus rollout_impl(const Scenario& sc, const PlantT<P>& p,
 
   State<T> X = X0;
   TargetSample tg = target.at(0.0);
-  if (sc.controller.integrator_init == IntegratorInit::kDerivativeConsistent) {
-    T s0, c0;
-    det::sincos(X[kPhi], s0, c0);
-    const TrackingErrors<T> e = tracking_errors(p, tg, X, c0, s0);
-    X[kZr] = g.K3 * (e.e_long + g.K4 * e.e_phi);
-    X[kZl] = g.K3 * (e.e_long - g.K4 * e.e_phi);
-  }
 
   // The deployment (docs/MODEL.md section 6a): latency, noisy readings and the
   // driver's current limit (PlantT::I_max) on top of the sampled controller.
@@ -249,6 +242,19 @@ DDTUNE_INLINE RolloutStatus rollout_impl(const Scenario& sc, const PlantT<P>& p,
     } else {
       noise.emplace(*dep, &dep->seed);
     }
+  }
+  // The first sample's readings, drawn before the integrators start: a deployed
+  // controller initialises them from what it reads.
+  std::optional<State<T>> first_reading;
+  if (noise) first_reading = noise->read(X);
+
+  if (sc.controller.integrator_init == IntegratorInit::kDerivativeConsistent) {
+    const State<T>& R = first_reading ? *first_reading : X;
+    T s0, c0;
+    det::sincos(R[kPhi], s0, c0);
+    const TrackingErrors<T> e = tracking_errors(p, tg, R, c0, s0);
+    X[kZr] = g.K3 * (e.e_long + g.K4 * e.e_phi);
+    X[kZl] = g.K3 * (e.e_long - g.K4 * e.e_phi);
   }
   // Voltages computed but not yet applied: the one computed at sample j (step
   // j hold) is applied from step j hold + latency on, until the next takes over.
@@ -271,7 +277,11 @@ DDTUNE_INLINE RolloutStatus rollout_impl(const Scenario& sc, const PlantT<P>& p,
     }
     if (k % hold == 0) {
       if (noise) {
-        const State<T> R = noise->read(Xk);
+        State<T> R = k == 0 ? *first_reading : noise->read(Xk);
+        if (k == 0) {  // the integrators as initialised
+          R[kZr] = Xk[kZr];
+          R[kZl] = Xk[kZl];
+        }
         T cr, sr;
         det::sincos(R[kPhi], sr, cr);
         const ControlSignals<T> ur = control(p, gc, tk, R, cr, sr);

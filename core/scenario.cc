@@ -8,13 +8,13 @@ std::optional<FieldError> validate(const Scenario& s) {
   if (auto e = validate(s.robot)) return e;
   if (auto e = validate(s.motor)) return e;
   if (auto e = validate(s.sim)) return e;
-  if (auto e = validate(s.controller, s.sim)) return e;
-  if (s.deployment) {
+  if (s.deployment) {  // before the controller: its period comes from the deployment
     if (auto e = validate(*s.deployment, s.sim)) return e;
     const double period = 1.0 / s.deployment->rate_hz;
     if (s.controller.mode != ControllerMode::kSampled || std::abs(s.controller.period - period) > 1e-9 * period)
       return FieldError{{"controller", "mode"}, "must be sampled with period 1 / deployment.rate_hz when a deployment is given"};
   }
+  if (auto e = validate(s.controller, s.sim)) return e;
   if (s.motor.inductance && s.sim.electrical_substeps == 0 && !(automatic_substeps(s.motor, s.sim.dt) <= kMaxSubsteps))
     return FieldError{{"motor", "L_a"}, "with inductance, the automatic RK4 sub-step count ceil(10 dt R_a / L_a) must be at most " +
                                         std::to_string(kMaxSubsteps) + " (raise L_a, lower simulation.dt or set simulation.substeps)"};

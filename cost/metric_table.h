@@ -31,7 +31,9 @@
   X(PeakYawRate, peak_yaw_rate, "rad/s", false, "max |omega| over the run") \
   X(PeakTorque, peak_torque, "N m", false, "max |N K_t i| over the run, both wheels") \
   X(PeakVoltage, peak_voltage, "V", false, "max |V| applied over the run, both wheels") \
-  X(PeakCurrent, peak_current, "A", false, "max |i| over the run, both wheels")
+  X(PeakCurrent, peak_current, "A", false, "max |i| over the run, both wheels") \
+  X(VoltageVariation, voltage_variation, "-", false, "the applied voltages' total variation per controller period in rail-to-rail swings, mean of both motors: sum of |V(t_k) - V(t_k-1)| over both motors / (2 V_max x 2 T / T_c); a relay switching rails every period gives 1") \
+  X(Chatter, chatter, "1/s", false, "limiter reversals per second and motor: samples whose command is saturated on the other side from that motor's last saturated sample, both motors, over 2 T; a relay between the rails gives its switching rate")
 // clang-format on
 
 namespace ddtune {

@@ -92,14 +92,27 @@ std::vector<Requirement> default_requirements(const TuningProblem& p, const Robo
       const double settle = settle_limit(s, lim);
       out.push_back({"settling_time", settle, k});
       out.push_back({"overshoot", 0.05, k});
-      out.push_back({"saturation_fraction", 0.5 * std::min(1.0, settle / s.sim.duration), k});
+      out.push_back({"saturation_fraction", saturation_limit(s, lim), k});
     } else {
       out.push_back({"saturation_fraction", 0.5, k});
       out.push_back({"rms_error", 0.1 * peak_target_speed(s), k});
     }
+    if (s.deployment) {
+      out.push_back({"chatter", kChatterLimit, k});
+      out.push_back({"voltage_variation", kVoltageVariationLimit, k});
+      if (s.deployment->current_limit > 0) out.push_back({"peak_current", kCurrentLimitSlack * s.deployment->current_limit, k});
+    }
     out.push_back({kDiverged, 0.0, k});
   }
   return out;
+}
+
+double saturation_limit(const Scenario& s, const RobotLimits& lim) {
+  const double settle = settle_limit(s, lim);
+  const auto* t = std::get_if<StationaryTarget>(&s.target);
+  const double D = std::hypot(t->position[0] - s.sim.initial_state.x, t->position[1] - s.sim.initial_state.y);
+  const double travel = std::min(time_to_cover(lim, D), settle);
+  return std::min(1.0, (travel + 0.5 * (settle - travel)) / s.sim.duration);
 }
 
 }  // namespace ddtune

@@ -55,11 +55,35 @@ std::vector<Constraint> requirement_constraints(const std::vector<Requirement>& 
 
 /// The default requirements of a problem's scenarios for a robot (docs/TUNING.md):
 /// on a stationary target, settling within 2 D / v_max + 2 s (D the initial
-/// distance), overshoot <= 5 %, saturated at most half of that settling limit;
-/// on a moving target, saturated at most half of the time and an RMS error
-/// (from metrics.from) of at most 0.1 s times the target's peak speed; on every
-/// scenario, no divergence.
+/// distance), overshoot <= 5 %, saturated at most saturation_limit; on a moving
+/// target, saturated at most half of the time and an RMS error (from
+/// metrics.from) of at most 0.1 s times the target's peak speed; with a
+/// deployment, chatter at most kChatterLimit and, with a current limit, the
+/// peak current at most kCurrentLimitSlack times it; on every scenario, no
+/// divergence.
 std::vector<Requirement> default_requirements(const TuningProblem& p, const RobotLimits& lim);
+
+/// The default chatter limit: one limiter reversal per second and motor. The
+/// relay-like gains of a tune without the deployment reverse tens of times a
+/// second at 200 Hz with one period of latency; a bang-bang transient that
+/// turns, drives and brakes reverses one to three times in a run (docs/TUNING.md).
+inline constexpr double kChatterLimit = 1.0;
+/// The default limit on voltage_variation: 3 % of a rail-to-rail swing per
+/// controller period (6 swings a second at 200 Hz). Measured at the default
+/// deployment on the 60 kg test robot: the relay-like gains of a tune without
+/// the deployment give 0.057-0.29 on five of the six scenarios (0.026 on the
+/// far target, where they travel saturated); gains tuned with the deployment,
+/// whose voltages wander with the noise only, 0.004-0.028.
+inline constexpr double kVoltageVariationLimit = 0.03;
+/// The peak current's default limit over the driver's: the inductive motor's
+/// current passes it by what one RK4 sub-step adds before the driver acts.
+inline constexpr double kCurrentLimitSlack = 1.05;
+
+/// The saturation limit of a stationary-target scenario, as a fraction of its
+/// duration: the time to cover D from rest at full voltage (time_to_cover; a
+/// robot that arrives fast travels saturated) plus half of the rest of the
+/// settling limit.
+double saturation_limit(const Scenario& s, const RobotLimits& lim);
 
 /// The settling limit of a stationary-target scenario: 2 D / v + 2 s, v the
 /// no-load speed of docs/MODEL.md section 5 (friction would make v smaller and the

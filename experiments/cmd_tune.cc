@@ -16,6 +16,7 @@
 #include "experiments/sensitivity_report.h"
 #include "experiments/simulate.h"
 #include "experiments/tuning_config.h"
+#include "tuner/margins.h"
 
 namespace ddtune {
 
@@ -26,12 +27,21 @@ struct TuneOpts : CommonOptions {
   bool robust = false;
   long robust_samples = 8;
   std::string robust_objective = "mean";
-  std::optional<double> rate;  ///< --rate: tune with the controller sampled at this rate [Hz]
 };
 
 /// The controller rates `tune` checks its gains at after tuning (as `ddtune
 /// rate-check` does); rates whose period does not fit a scenario's dt are skipped.
 const std::vector<double> kCheckRates = {1000, 500, 200, 100, 50};
+
+/// The verdict line: fit to deploy or not, and why (docs/TUNING.md, "Verdict").
+std::string verdict_text(bool requirements_pass, const Margins& m, const Config& cfg) {
+  if (!requirements_pass) return "NOT fit to deploy: some requirements fail (table above)";
+  if (!m.deployed)
+    return "requirements pass for " + describe_deployment(cfg) +
+           "; no deployment was checked (leave out --ideal, or give \"deployment\", to tune for the robot)";
+  if (!margins_pass(m)) return "NOT fit to deploy: the requirements pass, but " + describe_margins(m);
+  return "fit to deploy at " + describe_deployment(cfg) + ": every requirement passes, " + describe_margins(m);
+}
 
 void print_gains(const char* label, const Gains& g) {
   std::fprintf(stderr, "tune: %s K1 %.4g K2 %.4g K3 %.4g K4 %.4g KP_tau %.4g KI_tau %.4g\n", label, g.K1, g.K2, g.K3,
@@ -45,18 +55,14 @@ nlohmann::ordered_json robust_stats(const Robustness& r) {
 }
 
 int run_tune(const TuneOpts& o) {
-  const Config cfg = load_tuning_config(o.config);
+  const Config cfg = with_deployment(load_tuning_config(o.config), o.overrides.deployment);
   TuningSetup setup = parse_tuning(cfg);
   apply_overrides(setup, o.overrides);
-  if (o.rate) {
-    if (!std::isfinite(*o.rate) || *o.rate <= 0 || *o.rate > 1e6)
-      throw ConfigError("--rate", "must be in (0, 1e6] Hz");
-    setup.problem = sampled_problem(setup.problem, *o.rate, "--rate");
-  }
   OutputSet out(o.out, "--out");
   CommandJournal journal(o.out, "tune", cfg, setup, o.overrides.resume,
                          "robust " + std::to_string(o.robust) + " " + std::to_string(o.robust_samples) + " " +
-                             o.robust_objective + (o.rate ? " rate " + format_double(*o.rate) : ""));
+                             o.robust_objective);
+  std::fprintf(stderr, "tune: controller %s\n", describe_deployment(cfg).c_str());
   for (const std::string& w : setup.warnings) std::fprintf(stderr, "tune: warning: %s\n", w.c_str());
   std::fprintf(stderr, "tune: %s, budget %ld evaluations, %zu scenarios%s, %d free gains, %zu requirements\n",
                setup.options.method.c_str(), setup.options.budget, setup.problem.scenarios.size(),
@@ -107,9 +113,17 @@ int run_tune(const TuneOpts& o) {
   if (!all_pass(req)) warnings.push_back("the tuned gains fail some requirements (table above); try a larger --budget, "
                                          "wider tuning.bounds or looser requirements");
 
-  // Deployment: the same requirements with the controller sampled at common
-  // firmware rates. A controller tuned continuously can need a much faster
-  // loop than the robot's firmware runs (docs/DEPLOY.md).
+  // Margins: how far the gains are from failing on the robot (tuner/margins.h).
+  MarginOptions mo;
+  mo.seed = setup.options.seed;
+  const Margins margins = deployment_margins(setup.problem, setup.requirements, s.gains, mo);
+  const bool deploy_ok = all_pass(req) && margins_pass(margins);
+  if (margins.deployed && !margins_pass(margins))
+    warnings.push_back("the tuned gains have too little margin for the robot (" + describe_margins(margins) +
+                       "): a larger --budget, or a deployment closer to the robot's");
+
+  // Rates: the same requirements at common firmware rates (for a deployed
+  // problem, the latency in controller periods), as `ddtune rate-check` does.
   std::vector<double> rates;
   for (double r : kCheckRates) {
     try {
@@ -121,7 +135,11 @@ int run_tune(const TuneOpts& o) {
   }
   const RateCheck rc = rate_check(setup, s.gains, rates, "--rate");
   nlohmann::ordered_json rate_json;
-  rate_json["tuned_for"] = o.rate ? nlohmann::ordered_json(*o.rate) : nlohmann::ordered_json("continuous");
+  const Scenario& first = setup.problem.scenarios.front().scenario;
+  rate_json["tuned_for"] = first.deployment ? nlohmann::ordered_json(first.deployment->rate_hz)
+                           : first.controller.mode == ControllerMode::kSampled
+                               ? nlohmann::ordered_json(1.0 / (first.controller.period > 0 ? first.controller.period : first.sim.dt))
+                               : nlohmann::ordered_json("continuous");
   nlohmann::ordered_json per = nlohmann::ordered_json::array();
   for (const RatePoint& p : rc.rates)
     per.push_back({{"rate_hz", *p.rate_hz}, {"cost", p.eval.cost}, {"requirements_pass", p.pass},
@@ -129,10 +147,10 @@ int run_tune(const TuneOpts& o) {
   rate_json["rates"] = per;
   rate_json["lowest_passing_rate_hz"] =
       rc.lowest_passing_rate_hz ? nlohmann::ordered_json(*rc.lowest_passing_rate_hz) : nlohmann::ordered_json(nullptr);
-  if (all_pass(req) && !rates.empty() && !rc.lowest_passing_rate_hz)
+  if (all_pass(req) && !rates.empty() && !rc.lowest_passing_rate_hz && !margins.deployed)
     warnings.push_back("the tuned gains fail the requirements with the controller sampled at " +
-                       format_double(rates.front()) + " Hz and every lower rate checked: tune with --rate HZ at "
-                       "your controller's rate (docs/DEPLOY.md)");
+                       format_double(rates.front()) + " Hz and every lower rate checked: tune for your robot's "
+                       "deployment (leave out --ideal, or give deployment.rate_hz; docs/DEPLOY.md)");
 
   auto j = summary_to_json(s, o.robust ? rp : setup.problem);
   if (o.robust) {
@@ -148,15 +166,17 @@ int run_tune(const TuneOpts& o) {
   j["seed"] = setup.options.seed;
   j["budget"] = setup.options.budget;
   j["rate_check"] = rate_json;
+  j["deployment"] = deployment_to_json(cfg.scenario);
+  j["deployment_source"] = cfg.deployment_source;
+  j["margins"] = margins_to_json(margins);
+  j["verdict"] = {{"deploy", deploy_ok},
+                  {"requirements_pass", all_pass(req)},
+                  {"margins_pass", margins_pass(margins)},
+                  {"text", verdict_text(all_pass(req), margins, cfg)}};
   j["problem"] = problem_to_json(setup.problem);
   j["provenance"] = provenance("tuning", &cfg, setup.options.seed);
   out.write("tuning.json", j.dump(2) + "\n");
-  nlohmann::ordered_json tc = tuned_config_json(cfg, setup.problem, s.gains);
-  if (o.rate) {  // the gains belong to a sampled controller at that rate
-    tc["controller"]["mode"] = "sampled";
-    tc["controller"]["period"] = 1.0 / *o.rate;
-  }
-  out.write("tuned_config.json", tc.dump(2) + "\n");
+  out.write("tuned_config.json", tuned_config_json(cfg, setup.problem, s.gains).dump(2) + "\n");
   if (!o.no_plots) write_tune_figure(cfg, setup.problem, setup.space.start, s.gains, o.out);
   if (o.report) write_run_report(o.out, "tune", true);
   out.commit();
@@ -183,7 +203,9 @@ int run_tune(const TuneOpts& o) {
                  rc.lowest_passing_rate_hz
                      ? ("requirements pass down to " + format_double(*rc.lowest_passing_rate_hz) + " Hz").c_str()
                      : "requirements fail at every rate checked");
+  if (margins.deployed || margins.gain_margin_up) std::fprintf(stderr, "tune: margins: %s\n", describe_margins(margins).c_str());
   for (const std::string& w : warnings) std::fprintf(stderr, "tune: warning: %s\n", w.c_str());
+  std::fprintf(stderr, "tune: verdict: %s\n", verdict_text(all_pass(req), margins, cfg).c_str());
   return monitor.finish();
 }
 
@@ -208,10 +230,6 @@ void register_tune(CLI::App& app, Commands& cmds) {
                   "mean, cvar (the mean of the worst (1 - sensitivity.cvar_alpha) fraction of samples) or worst")
       ->capture_default_str()
       ->check(CLI::IsMember({"mean", "cvar", "worst"}));
-  sub->add_option_function<double>(
-      "--rate", [o](const double& v) { o->rate = v; },
-      "tune for a controller sampled at this rate in Hz (zero-order hold, as firmware runs it); its period must be a "
-      "whole multiple of each scenario's dt. Default: the configured controller (continuous unless set)");
 }
 
 }  // namespace ddtune

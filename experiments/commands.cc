@@ -33,6 +33,18 @@ void add_quiet_flag(CLI::App* sub, bool& quiet) {
   sub->add_flag("--quiet", quiet, "no progress lines on stderr (the summary at the end is still printed)");
 }
 
+void add_deployment_options(CLI::App* sub, DeploymentOverride& o, bool rate) {
+  sub->add_flag("--ideal", o.ideal,
+                "the idealised continuous controller (no sampling, latency, noise or current limit), as in the "
+                "paper; the same as \"deployment\": \"ideal\" (default: the config's deployment, else the default "
+                "deployment of docs/CONFIG.md: 200 Hz, one period late, odometry noise)");
+  if (rate)
+    sub->add_option_function<double>(
+        "--rate", [&o](const double& v) { o.rate_hz = v; },
+        "the deployed controller's rate in Hz (deployment.rate_hz; the latency stays one period unless the config "
+        "gives deployment.latency_s); its period must be a whole multiple of each scenario's dt");
+}
+
 void add_tuning_options(CLI::App* sub, TuneOverrides& o, bool method) {
   if (method) {
     std::string methods;
@@ -46,6 +58,7 @@ void add_tuning_options(CLI::App* sub, TuneOverrides& o, bool method) {
       "maximum cost evaluations (default: tuning.budget, else 1500 for auto and 300 for the other methods)");
   sub->add_option_function<long>("--seed", [&o](const long& v) { o.seed = v; },
                                  "seed of stochastic methods, >= 0 (default: tuning.seed, else 1)");
+  add_deployment_options(sub, o.deployment, true);
   sub->add_flag("--resume", o.resume,
                 "continue a killed run from the journal in --out (.ddtune-journal): same config and options, same "
                 "outputs as an uninterrupted run");

@@ -11,6 +11,7 @@
 namespace ddtune {
 
 struct TuneOverrides;
+struct DeploymentOverride;
 
 struct Commands {
   std::function<int()> run;  ///< set by the chosen subcommand's callback
@@ -79,8 +80,12 @@ void add_report_flag(CLI::App* sub, bool& report);
 /// For --report: write_report(out) into the open output set; a failure is a warning on stderr.
 void write_run_report(const std::string& out, const char* command, bool figures);
 
-/// --budget and --seed (and --method when `method` is true) into `o`, the same
-/// for tune, compare and staircase.
+/// --ideal (and --rate when `rate` is true): the deployment of the commands
+/// that simulate (experiments/config.h, with_deployment).
+void add_deployment_options(CLI::App* sub, DeploymentOverride& o, bool rate);
+
+/// --budget and --seed (and --method when `method` is true), --ideal, --rate
+/// and --resume into `o`, the same for tune, compare, staircase and pareto.
 void add_tuning_options(CLI::App* sub, TuneOverrides& o, bool method);
 
 /// register_command for a command that tunes (tune, compare, staircase,

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <optional>
 
 namespace ddtune {
@@ -69,6 +70,54 @@ Target parse_target(const StrictObject& o, std::string& type) {
   return *target;
 }
 
+// The deployment (docs/MODEL.md section 6a, docs/CONFIG.md "deployment"): the
+// file's object, "ideal", or, when the file says neither this nor
+// controller.mode, the default. Returns Config::deployment_source.
+std::string parse_deployment(const StrictObject& top, const json& resolved, Scenario& sc) {
+  const json& ctl = resolved.at("controller");
+  const bool mode_given = ctl.is_object() && ctl.contains("mode");
+  const bool period_given = ctl.is_object() && ctl.contains("period");
+  if (!top.has("deployment")) {
+    if (mode_given || period_given) return "controller";
+    sc = deployed(sc, Deployment{});
+    return "default";
+  }
+  const json& d = resolved.at("deployment");
+  if (d.is_string()) {
+    if (d.get<std::string>() != "ideal")
+      throw ConfigError("/deployment", "must be an object or \"ideal\", not \"" + d.get<std::string>() + "\"");
+    if (sc.controller.mode == ControllerMode::kSampled)
+      throw ConfigError("/controller/mode", "\"sampled\" disagrees with \"deployment\": \"ideal\" (the continuous controller)");
+    sc = idealised(sc);
+    return "ideal";
+  }
+  const StrictObject o = top.object("deployment");
+  Deployment dep;
+  read_fields(o, dep);
+  if (o.has("noise")) {
+    const StrictObject n = o.object("noise");
+    read_fields(n, dep);
+    n.finish();
+  }
+  o.finish();
+  // One period late unless the file says otherwise (a valid rate's period is a whole number of steps).
+  if (!o.has("latency_s") && dep.rate_hz > 0) dep.latency_s = 1.0 / dep.rate_hz;
+  if (o.has("current_limit") && !(dep.current_limit > 0))
+    throw ConfigError("/deployment/current_limit", "must be > 0 (leave it out for no limit)");
+  if (mode_given && sc.controller.mode != ControllerMode::kSampled)
+    throw ConfigError("/controller/mode", "\"continuous\" disagrees with the deployment, which samples the controller at "
+                                          "deployment.rate_hz (leave controller.mode out, or write \"deployment\": \"ideal\")");
+  if (period_given && dep.rate_hz > 0) {
+    const double period = 1.0 / dep.rate_hz;
+    const double given = sc.controller.period > 0 ? sc.controller.period : sc.sim.dt;
+    if (std::abs(given - period) > 1e-9 * period)
+      throw ConfigError("/controller/period", "disagrees with deployment.rate_hz (period 1 / rate_hz = " +
+                                                  std::to_string(period) + " s); leave controller.period out");
+  }
+  sc = deployed(sc, dep);
+  return "config";
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------- field tables
@@ -118,6 +167,7 @@ template void read_fields(const StrictObject&, Gains&);
 template void read_fields(const StrictObject&, ControllerOptions&);
 template void read_fields(const StrictObject&, InitialState&);
 template void read_fields(const StrictObject&, SimOptions&);
+template void read_fields(const StrictObject&, Deployment&);
 template void read_fields(const StrictObject&, StationaryTarget&);
 template void read_fields(const StrictObject&, LineTarget&);
 template void read_fields(const StrictObject&, CircleTarget&);
@@ -311,14 +361,94 @@ Config parse_config(const json& resolved) {
     read_fields(o, cfg.scenario.sim);
     o.finish();
   }
+  cfg.deployment_source = parse_deployment(top, resolved, cfg.scenario);
   if (top.has("tuning")) cfg.tuning = resolved.at("tuning");
   if (top.has("sensitivity")) cfg.sensitivity = resolved.at("sensitivity");
   if (top.has("pareto")) cfg.pareto = resolved.at("pareto");
   top.finish();
 
   if (auto e = validate(cfg.gains)) throw config_error(*e);
-  if (auto e = validate(cfg.scenario)) throw config_error(*e);
+  if (auto e = validate(cfg.scenario)) {
+    // The default deployment was not written in the file: say where it came from.
+    if (cfg.deployment_source == "default" && !e->path.empty() && e->path.front() == "deployment")
+      throw ConfigError("/simulation/dt", "the default deployment (a 200 Hz controller, one period late) needs a period "
+                                          "of a whole number of steps: " + e->what +
+                                          "; give a deployment.rate_hz that fits, another dt, or \"deployment\": \"ideal\"");
+    throw config_error(*e);
+  }
   return cfg;
+}
+
+Config with_deployment(const Config& cfg, const DeploymentOverride& o) {
+  if (!o.any()) return cfg;
+  if (o.ideal && o.rate_hz) throw ConfigError("--rate", "cannot be given with --ideal (the continuous controller has no rate)");
+  if (o.rate_hz && !(std::isfinite(*o.rate_hz) && *o.rate_hz > 0 && *o.rate_hz <= 1e6))
+    throw ConfigError("--rate", "must be in (0, 1e6] Hz");
+  json doc = cfg.resolved;
+  if (o.ideal) {
+    doc["deployment"] = "ideal";
+    doc["controller"].erase("mode");
+    doc["controller"].erase("period");
+  } else {
+    if (!doc.contains("deployment") || !doc["deployment"].is_object()) doc["deployment"] = json::object();
+    doc["deployment"]["rate_hz"] = *o.rate_hz;
+    doc["controller"].erase("mode");
+    doc["controller"].erase("period");
+  }
+  try {
+    Config out = parse_config(doc);
+    out.target_from_default = cfg.target_from_default;
+    return out;
+  } catch (const ConfigError& e) {
+    if (o.rate_hz && e.where() == "/deployment/rate_hz") {
+      char buf[200];
+      std::snprintf(buf, sizeof buf, "rate %g Hz: period %g s ", *o.rate_hz, 1.0 / *o.rate_hz);
+      const std::size_t at = e.message().find("must");
+      throw ConfigError("--rate", buf + (at == std::string::npos ? e.message() : e.message().substr(at)));
+    }
+    if (o.rate_hz && (e.where().rfind("/deployment", 0) == 0 || e.where() == "/simulation/dt"))
+      throw ConfigError("--rate", e.message());
+    throw;
+  }
+}
+
+nlohmann::ordered_json deployment_to_json(const Scenario& s) {
+  if (!s.deployment) {
+    if (s.controller.mode == ControllerMode::kSampled) return nullptr;
+    return "ideal";
+  }
+  const Deployment& d = *s.deployment;
+  nlohmann::ordered_json out = {{"rate_hz", d.rate_hz},
+                                {"latency_s", d.latency_s},
+                                {"noise",
+                                 {{"position", d.noise_position},
+                                  {"heading", d.noise_heading},
+                                  {"speed", d.noise_speed},
+                                  {"yaw_rate", d.noise_yaw_rate}}}};
+  if (d.current_limit > 0) out["current_limit"] = d.current_limit;
+  out["seed"] = d.seed;
+  return out;
+}
+
+std::string describe_deployment(const Config& cfg) {
+  const Scenario& s = cfg.scenario;
+  char buf[320];
+  if (!s.deployment) {
+    if (s.controller.mode == ControllerMode::kSampled) {
+      std::snprintf(buf, sizeof buf, "sampled every %g s, no latency, no noise (controller.mode)",
+                    s.controller.period > 0 ? s.controller.period : s.sim.dt);
+      return buf;
+    }
+    return cfg.deployment_source == "ideal" ? "the idealised continuous controller (deployment \"ideal\")"
+                                            : "the idealised continuous controller (controller.mode)";
+  }
+  const Deployment& d = *s.deployment;
+  std::string limit = d.current_limit > 0 ? "current limit " + std::to_string(d.current_limit).substr(0, 6) + " A"
+                                          : std::string("no current limit");
+  std::snprintf(buf, sizeof buf, "sampled at %g Hz, latency %g ms, noise %g m, %g rad, %g m/s, %g rad/s, %s%s",
+                d.rate_hz, 1e3 * d.latency_s, d.noise_position, d.noise_heading, d.noise_speed, d.noise_yaw_rate,
+                limit.c_str(), cfg.deployment_source == "default" ? " (the default deployment; \"deployment\" or --ideal to change)" : "");
+  return buf;
 }
 
 namespace {

@@ -13,6 +13,7 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
@@ -53,7 +54,36 @@ struct Config {
   nlohmann::json pareto;        ///< raw `pareto` section (null if absent), read by `ddtune pareto`
   nlohmann::json resolved;      ///< the whole document after `base` was merged in
   bool target_from_default = false;  ///< load_tuning_config: the file gave no target of its own
+  /// Where the scenario's deployment came from: "config" (the file's
+  /// `deployment` object), "default" (neither `deployment` nor
+  /// `controller.mode` given: the documented default deployment), "ideal"
+  /// (`"deployment": "ideal"`: the continuous controller) or "controller" (no
+  /// `deployment`, the controller as `controller.mode` says).
+  std::string deployment_source = "default";
 };
+
+/// Command-line choices of the deployment (`--ideal`, `--rate`), applied over the file's.
+struct DeploymentOverride {
+  bool ideal = false;               ///< the idealised continuous controller
+  std::optional<double> rate_hz;    ///< the deployment's rate (its latency stays one period unless the file gives one)
+  bool any() const { return ideal || rate_hz.has_value(); }
+};
+
+/// `cfg` parsed again with the override written into its document (errors
+/// name the option). A `--rate` over an ideal or controller-defined file
+/// deploys it with the default deployment at that rate.
+Config with_deployment(const Config& cfg, const DeploymentOverride& o);
+
+/// The scenario's deployment as a configuration writes it: the full object
+/// (every key, so that a file written from it pins what was assumed),
+/// "ideal" for the continuous controller without one, null for a sampled
+/// controller without one (the controller section says it all).
+nlohmann::ordered_json deployment_to_json(const Scenario& s);
+
+/// One line saying how the controller runs: "sampled at 200 Hz, latency 5 ms,
+/// noise 0.002 m, 0.005 rad, 0.01 m/s, 0.02 rad/s, no current limit (the default
+/// deployment)".
+std::string describe_deployment(const Config& cfg);
 
 /// Profiles compiled into the program: (name, JSON text).
 const std::vector<std::pair<std::string, std::string>>& bundled_profiles();

@@ -204,6 +204,16 @@ ordered_json config_schema() {
   simulation["properties"]["initial_state"] = initial;
   ordered_json metrics = object_schema("metric options (docs/MODEL.md section 9)");
   add_fields<SimOptions>(metrics, {"metrics"});
+  ordered_json noise = object_schema("standard deviations of the controller's readings, one draw per sample");
+  add_fields<Deployment>(noise, {"deployment", "noise"});
+  ordered_json dep_object = object_schema("how the controller runs on the robot (docs/MODEL.md section 6a)");
+  add_fields<Deployment>(dep_object, {"deployment"});
+  dep_object["properties"]["noise"] = noise;
+  const ordered_json deployment = {
+      {"description",
+       "the deployed controller (docs/CONFIG.md, deployment): an object, or \"ideal\" for the idealised continuous "
+       "controller; absent (and no controller.mode): the default deployment, every key at its default"},
+      {"oneOf", {dep_object, {{"const", "ideal"}}}}};
 
   ordered_json s = document_schema(
       "ddtune configuration",
@@ -220,6 +230,7 @@ ordered_json config_schema() {
       {"simulation", simulation},
       {"target", target_schema()},
       {"metrics", metrics},
+      {"deployment", deployment},
       {"tuning", {{"type", "object"}, {"description", "read by tune, staircase, compare (docs/TUNING.md)"}}},
       {"sensitivity", {{"type", "object"}, {"description", "read by sensitivity (docs/SENSITIVITY.md)"}}},
   };
@@ -268,6 +279,9 @@ std::vector<std::pair<std::string, std::string>> config_md_blocks() {
       {"initial_state", kMdHeader + md_rows<InitialState>({"simulation", "initial_state"})},
       {"target", target_md()},
       {"metrics", kMdHeader + md_rows<SimOptions>({"metrics"})},
+      {"deployment", kMdHeader + md_rows<Deployment>({"deployment"}) +
+                         "| `noise` | object | see below | see below | the readings' standard deviations |\n"},
+      {"noise", kMdHeader + md_rows<Deployment>({"deployment", "noise"})},
   };
 }
 

@@ -66,6 +66,20 @@ TuningProblem sampled_problem(const TuningProblem& p, double rate_hz, const std:
   if (!std::isfinite(period))
     throw ConfigError(option, "rate " + format_double(rate_hz) + " Hz is too low: its period 1 / rate is not a finite number");
   for (CostScenario& cs : q.scenarios) {
+    if (cs.scenario.deployment) {  // deployed: the same latency in controller periods (one period late stays so)
+      Deployment d = *cs.scenario.deployment;
+      const double periods = d.latency_s * d.rate_hz;
+      d.rate_hz = rate_hz;
+      d.latency_s = std::round(periods * period / cs.scenario.sim.dt) * cs.scenario.sim.dt;
+      if (const auto err = validate(d, cs.scenario.sim))
+        throw ConfigError(option, "rate " + format_double(rate_hz) + " Hz: " +
+                                      (err->path.back() == "rate_hz"
+                                           ? "period " + format_double(period) + " s must be a whole multiple of simulation.dt"
+                                           : err->dotted() + " " + err->what) +
+                                      " (dt " + format_double(cs.scenario.sim.dt) + " s, scenario " + cs.name + ")");
+      cs.scenario = deployed(cs.scenario, d);
+      continue;
+    }
     cs.scenario.controller.mode = ControllerMode::kSampled;
     cs.scenario.controller.period = period;
     if (const auto err = validate(cs.scenario.controller, cs.scenario.sim))

@@ -108,7 +108,16 @@ std::string requirements_table(const ordered_json& r) {
 ordered_json tuned_config_json(const Config& cfg, const TuningProblem& problem, const Gains& g) {
   const nlohmann::json& r = cfg.resolved;
   ordered_json out;
-  for (const char* key : {"description", "robot", "motor", "controller", "simulation", "target", "metrics"}) {
+  // Every section the run used, so that a later command on this file (simulate,
+  // rate-check, export, tune) sees the same problem: the deployment written out
+  // in full (what was assumed), and the tuning, sensitivity and pareto sections.
+  for (const char* key : {"description", "robot", "motor", "controller", "simulation", "target", "metrics",
+                          "deployment", "tuning", "sensitivity", "pareto"}) {
+    if (std::string(key) == "deployment") {
+      const ordered_json d = deployment_to_json(cfg.scenario);
+      if (!d.is_null()) out[key] = d;
+      continue;
+    }
     if (!r.contains(key)) continue;
     if (std::string(key) == "controller") {
       ordered_json c;

@@ -9,6 +9,7 @@
 
 #include "core/controllers.h"
 #include "cost/robot_problem.h"
+#include "tuner/margins.h"
 
 namespace ddtune {
 
@@ -79,6 +80,7 @@ CostScenario parse_scenario(const Config& cfg, const StrictObject& o, std::size_
               {"simulation", o.raw("simulation")},
               {"target", o.raw("target")}};
   if (o.has("metrics")) doc["metrics"] = o.raw("metrics");
+  if (cfg.resolved.contains("deployment")) doc["deployment"] = cfg.resolved.at("deployment");
   try {
     cs.scenario = parse_config(doc).scenario;
   } catch (const ConfigError& e) {
@@ -227,6 +229,11 @@ TuningSetup parse_tuning(const Config& cfg) {
     }
     setup.warnings = feasibility_warnings(setup.problem, setup.limits);
   }
+
+  // Each scenario reads its own measurement noise: streams derived from the
+  // deployment's seed and the scenario's index (tuner/margins.h).
+  for (std::size_t i = 0; i < setup.problem.scenarios.size(); ++i)
+    if (auto& d = setup.problem.scenarios[i].scenario.deployment) d->seed = noise_seed(d->seed, i);
 
   if (t.has("constraints")) {
     const json& cons = t.raw("constraints");

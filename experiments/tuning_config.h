@@ -51,6 +51,7 @@ struct TuneOverrides {
   std::optional<std::string> method;
   std::optional<long> budget, seed;
   bool resume = false;  ///< --resume: continue the journal in --out (experiments/journal_run.h)
+  DeploymentOverride deployment;  ///< --ideal, --rate
 };
 
 /// Applies the overrides (errors name the option: exit 2), then the method's

@@ -33,6 +33,11 @@ constexpr long kRaceKeep = 8;
 // evaluations instead of 84-542 and changed the cost by at most 3.8e-5
 // (relative), every requirement's pass unchanged.
 constexpr double kPolishXtol = 1e-5;
+
+// The deployed problem's second multistart (global_and_polish): its box is the
+// first one's best point times or divided by this factor, with this many starts.
+constexpr double kLocalBoxFactor = 3.0;
+constexpr long kLocalStarts = 24;
 long race_after(int dim) { return 2L * dim + 3; }
 
 FreeGain* find(SearchSpace& s, int index) {
@@ -58,20 +63,67 @@ double max_violation_of(const std::vector<double>& g) {
   return s;
 }
 
+bool deployed_problem(const TuningProblem& p) {
+  return std::any_of(p.scenarios.begin(), p.scenarios.end(),
+                     [](const CostScenario& cs) { return cs.scenario.deployment.has_value(); });
+}
+
 // Steps 4 and 5 on problem p: the global multistart with 70 % of o.budget, then
 // the polish from its best point with the rest. details gets "global" and
 // "polish"; local_optima holds the polished point, then the multistart's.
+//
+// On a deployed problem (noisy readings, latency) the landscape is rugged: the
+// settling time and the limiter counts jump where the noise lifts the error
+// over the radius or the command over the rail. There the global budget is
+// split: a first multistart (half of its starts), then a second one in the box
+// within a factor kLocalBoxFactor of the first one's best point. On the test
+// robots (seeds 1-2) this met more requirements than one multistart of all the
+// starts, or more starts in the whole box.
 TuneSummary global_and_polish(const TuningProblem& p, const SearchSpace& space, const TunerOptions& o,
                               nlohmann::json& details) {
   // 4. Global: many short local searches (a 6 x 6 scan of KP_tau and K1 as
   // starts was tried and found feasible gains less often than uniform starts).
+  const bool deployed = deployed_problem(p);
   TunerOptions g = o;
   g.method = "multistart";
   g.budget = std::max(1L, o.budget * 7 / 10);
   g.starts = std::clamp(g.budget / kEvaluationsPerStart, 2L, 64L);
   g.race_after = race_after(space.dim());
   g.race_keep = kRaceKeep;
-  const TuneSummary global = tune(p, space, g);
+  TuneSummary global = tune(p, space, g);
+  if (deployed && !(o.monitor && o.monitor->stopped())) {
+    SearchSpace local = space;
+    local.start = global.gains;
+    for (FreeGain& f : local.free) {
+      const double x = global.gains[f.index];
+      if (f.scale != GainScale::kLog || !(x > 0)) continue;
+      f.lower = std::max(f.lower, x / kLocalBoxFactor);
+      f.upper = std::min(f.upper, x * kLocalBoxFactor);
+    }
+    TunerOptions l2 = g;
+    l2.budget = g.budget - global.evaluations;
+    l2.starts = kLocalStarts;
+    l2.seed = o.seed + 1;
+    if (l2.budget >= l2.starts * (g.race_after + 1)) {
+      const TuneSummary second = tune(p, local, l2);
+      details["global_local_box"] = history_json(second);
+      const long before = global.evaluations;
+      for (const HistoryPoint& h : second.history)
+        if (h.best_merit < global.history.back().best_merit || !(global.max_violation <= 0))
+          global.history.push_back({before + h.evaluations, h.best_merit, h.wall_s + global.wall_time_s});
+      if (better_point(second.merit, second.max_violation, global.merit, global.max_violation)) {
+        global.gains = second.gains;
+        global.evaluation = second.evaluation;
+        global.cost = second.cost;
+        global.merit = second.merit;
+        global.max_violation = second.max_violation;
+        global.evaluations_to_best = before + second.evaluations_to_best;
+      }
+      global.evaluations = before + second.evaluations;
+      global.wall_time_s += second.wall_time_s;
+      for (const Gains& x : second.local_optima) global.local_optima.push_back(x);
+    }
+  }
 
   // 5. Polish from the best point with what is left.
   TunerOptions l = o;
@@ -151,11 +203,34 @@ SearchSpace auto_space(const TuningProblem& p, const SearchSpace& given, nlohman
   if (find(s, kKP)) s.start.KP_tau = simc.KP_tau;
   if (find(s, kKI)) s.start.KI_tau = simc.KI_tau;
   if (find(s, kK1)) s.start.K1 = 0.5 * k1_scale;
+  if (base.deployment && deployed_problem(p)) {
+    // The deployed seed: the PI's integral path carries the distance and heading
+    // terms (KI_tau K3 the position gain), its proportional path only a light
+    // speed damping (KP_tau K3), so noisy speed and yaw-rate readings meet a small
+    // gain. The ratios are those of the feasible CRS2 optima of the test robots
+    // at the default deployment (docs/TUNING.md, "The deployed problem").
+    if (find(s, kK1)) s.start.K1 = 0.1 * k1_scale;
+    if (find(s, kK2)) s.start.K2 = 2.0 * lim.v_max;
+    if (find(s, kK4)) s.start.K4 = 0.5 * lim.v_max;
+    if (find(s, kKP)) s.start.KP_tau = 0.08 * simc.KP_tau;
+    if (find(s, kKI)) s.start.KI_tau = 0.25 * simc.KI_tau;
+    d["seed"] = "deployed: K1 0.1 K3 / tau_m, K2 2 v_max, K4 0.5 v_max, KP_tau 0.08 and KI_tau 0.25 times SIMC's";
+  } else {
+    d["seed"] = "SIMC: KP_tau, KI_tau of the speed loop, K1 0.5 K3 / tau_m";
+  }
   place(find(s, kK1), k1_scale, 1e-3, 1e2);
   place(find(s, kK2), lim.v_max, 1e-3, 1e2);
   place(find(s, kK4), lim.v_max, 1e-4, 1e1);
-  place(find(s, kKP), simc.KP_tau, 1e-2, 1e2);
-  place(find(s, kKI), simc.KI_tau, 1e-7, 1e2);
+  if (base.deployment && deployed_problem(p)) {
+    // Noisy speed readings through KP_tau K3 above SIMC's speed-loop gain make
+    // the voltages wander (voltage_variation); an integral path too weak to
+    // carry the position loop leaves the proportional gains to amplify the noise.
+    place(find(s, kKP), simc.KP_tau, 1e-3, 1.0);
+    place(find(s, kKI), simc.KI_tau, 1e-3, 1e1);
+  } else {
+    place(find(s, kKP), simc.KP_tau, 1e-2, 1e2);
+    place(find(s, kKI), simc.KI_tau, 1e-7, 1e2);
+  }
   nlohmann::json bounds = nlohmann::json::object();
   for (FreeGain& f : s.free) {
     s.start[f.index] = std::clamp(s.start[f.index], f.lower, f.upper);

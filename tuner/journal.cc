@@ -1,5 +1,7 @@
 #include "tuner/journal.h"
 
+#include <type_traits>
+
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -276,20 +278,30 @@ std::uint64_t problem_fingerprint(const TuningProblem& p) {
       num(t.weight);
       num(t.scale);
     }
-    const RobotParams& r = sc.robot;
-    for (double x : {r.m_body, r.m_wheel, r.I_body, r.I_wheel, r.I_wheel_diam, r.cg_offset, r.wheel_radius,
-                     r.half_track, r.gear_ratio, r.viscous_friction})
-      num(x);
-    const MotorParams& m = sc.motor;
-    for (double x : {m.R_a, m.L_a, m.K_b, m.K_t, m.V_max, double(m.back_emf_through_gear), double(m.inductance)}) num(x);
-    const ControllerOptions& c = sc.controller;
-    for (double x : {c.heading_gate_radius, double(c.integrator_init), double(c.anti_windup), c.K_aw, double(c.mode),
-                     c.period})
-      num(x);
-    const SimOptions& o = sc.sim;
-    for (double x : {o.dt, o.duration, o.initial_state.x, o.initial_state.y, o.initial_state.phi, o.initial_state.v,
-                     o.initial_state.omega, o.arrival_radius, o.metrics_from, double(o.electrical_substeps)})
-      num(x);
+    // Every stored field of every parameter struct, from the field tables: a
+    // field added to a table is in the fingerprint without anyone listing it.
+    auto fields = [&](const auto& x) {
+      using S = std::decay_t<decltype(x)>;
+      for (const FieldGroup<S>& g : field_table<S>())
+        for (const Field<S>& f : g.fields) {
+          if (!f.stored()) continue;
+          s += std::string(f.name) + "=";
+          if (f.get_list) {
+            for (double v : f.get_list(x)) num(v);
+          } else if (f.get_seed) {
+            s += hex16(f.get_seed(x)) + ",";
+          } else {
+            num(f.get(x));
+          }
+        }
+    };
+    fields(sc.robot);
+    fields(sc.motor);
+    fields(sc.controller);
+    fields(sc.sim);
+    fields(sc.sim.initial_state);
+    if (sc.deployment) fields(*sc.deployment);
+    else s += "no deployment|";
     s += target_to_json(sc.target).dump() + "|";
   }
   for (const Constraint& c : p.constraints) {

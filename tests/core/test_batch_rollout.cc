@@ -37,7 +37,7 @@ bool same_metrics(const Metrics& a, const Metrics& b) {
          same(a.saturation_excess, b.saturation_excess) && same(a.control_effort, b.control_effort) &&
          same(a.energy, b.energy) && same(a.peak_speed, b.peak_speed) && same(a.peak_yaw_rate, b.peak_yaw_rate) &&
          same(a.peak_torque, b.peak_torque) && same(a.peak_voltage, b.peak_voltage) &&
-         same(a.peak_current, b.peak_current) && a.diverged == b.diverged;
+         same(a.peak_current, b.peak_current) && same(a.chatter, b.chatter) && same(a.voltage_variation, b.voltage_variation) && a.diverged == b.diverged;
 }
 
 /// Everything an observer sees at one sample, flattened.

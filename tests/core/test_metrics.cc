@@ -120,6 +120,16 @@ TEST_CASE("metrics of hand-made samples") {
     // sum (2 V_r - V_l) = 2 * 32 - 12 = 52 -> 5.2 J
     CHECK(m.energy == doctest::Approx(5.2).epsilon(1e-14));
   }
+  SUBCASE("voltage variation: the applied voltages' total variation in rail-to-rail swings per controller period") {
+    // V_r = 12, 12, 12, 12, 5, -12, -12, 0, 1, 2 and 12 at the final state: |steps| 7 + 17 + 12 + 1 + 1 + 10 = 48;
+    // V_l = 12 at k = 8 only: 12 + 12 = 24. (48 + 24) / (2 x 12 V x 2 motors x 1 s / 0.1 s) = 0.15 per period (dt).
+    CHECK(m.voltage_variation == doctest::Approx(0.15).epsilon(1e-14));
+  }
+  SUBCASE("chatter: limiter reversals per second and motor") {
+    // V_cmd_r saturated at k = 0 (+), 1 (+), 3 (+), 5 (-): one reversal at k = 5 (k = 6 is -12, not beyond;
+    // the final 30 is not counted); V_cmd_l saturated once (+14 at k = 8): none. 1 / (2 x 1 s).
+    CHECK(m.chatter == doctest::Approx(0.5).epsilon(1e-15));
+  }
   SUBCASE("peaks: max abs over all samples, the final one included") {
     CHECK(m.peak_speed == 3.5);
     CHECK(m.peak_yaw_rate == 0.7);

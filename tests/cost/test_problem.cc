@@ -314,7 +314,7 @@ TEST_CASE("cost: metric names round-trip, and constraint_count counts per scenar
     CHECK(id != MetricId::kInvalid);
     CHECK(std::string(metric_name(id)) == name);
   }
-  CHECK(metric_names().size() == 17);
+  CHECK(metric_names().size() == 19);
   CHECK(metric_from_name("nonsense") == MetricId::kInvalid);
   TuningProblem p;
   p.scenarios.resize(3);

@@ -254,8 +254,9 @@ TEST_CASE("cli config: a good run writes trajectory.csv and metrics.json as spec
   CHECK(split(lines[1], ',')[6] == "1");  // x_T
   CHECK(split(lines[1], ',')[7] == "1");  // y_T
 
-  // metrics.json: the 18 keys of docs/MODEL.md section 9 and the provenance
-  // object every output carries (docs/INTERFACE.md), nothing else.
+  // metrics.json: the 18 keys of docs/MODEL.md section 9, ddtune's two of the
+  // deployed controller (voltage_variation, chatter) and the provenance object
+  // every output carries (docs/INTERFACE.md), nothing else.
   const json m = json::parse(slurp(out / "metrics.json"));
   REQUIRE(m.is_object());
   const std::vector<std::string> keys = {"rms_error",         "max_error",           "final_error",
@@ -265,7 +266,7 @@ TEST_CASE("cli config: a good run writes trajectory.csv and metrics.json as spec
                                          "peak_speed",        "peak_yaw_rate",       "peak_torque",
                                          "peak_voltage",      "peak_current",        "diverged"};
   CHECK(keys.size() == 18);
-  CHECK(m.size() == 19);
+  CHECK(m.size() == 21);
   CHECK(m.at("provenance").at("output") == "metrics");
   for (const std::string& key : keys) {
     CAPTURE(key);
@@ -292,7 +293,7 @@ TEST_CASE("cli: tune refuses budgets and seeds it would silently change") {
 TEST_CASE("cli: tune keeps the user's own scenario in tuned_config.json and writes the gains in order") {
   TempDir tmp("cli_tuned_config");
   const fs::path cfg = tmp.write("c.json", R"({"base": "paper", "tuning": {"method": "LN_BOBYQA", "budget": 20,
-    "scenarios": [{"name": "mine", "simulation": {"duration": 2, "dt": 0.002},
+    "scenarios": [{"name": "mine", "simulation": {"duration": 2, "dt": 0.0025},
                    "target": {"type": "line", "start": [0, 1], "speed": 1, "heading": 0},
                    "terms": {"rms_error": 1}}],
     "requirements": [{"metric": "rms_error", "limit": 5, "scenario": "mine"}]}})");

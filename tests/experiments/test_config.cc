@@ -395,7 +395,11 @@ TEST_CASE("config: the step count round(duration / dt) is at most 1e9 and at lea
   CHECK(where_of(with(with(doc, "/simulation/dt", 1e-9), "/simulation/duration", 2.0)) == "/simulation/duration");
   // Fewer than one step.
   CHECK(where_of(with(doc, "/simulation/duration", 4e-4)) == "/simulation/duration");
-  CHECK(where_of(with(doc, "/simulation/duration", 1e-3)) == "(no error)");
+  // One step: too short for the default deployment's 5 ms period, a run of the idealised controller.
+  CHECK(where_of(with(doc, "/simulation/duration", 1e-3)) == "/simulation/dt");
+  json ideal = doc;
+  ideal["deployment"] = "ideal";
+  CHECK(where_of(with(ideal, "/simulation/duration", 1e-3)) == "(no error)");
 }
 
 TEST_CASE("config: output_every must be a whole number >= 1") {
@@ -674,8 +678,27 @@ TEST_CASE("config: defaults documented in docs/MODEL.md are applied") {
   CHECK(sc.controller.integrator_init == IntegratorInit::kZero);
   CHECK(sc.controller.anti_windup == AntiWindup::kNone);
   CHECK(sc.controller.K_aw == 1.0);
-  CHECK(sc.controller.mode == ControllerMode::kContinuous);
-  CHECK(sc.controller.period == 0.0);
+  // No deployment and no controller.mode: the default deployment (docs/CONFIG.md),
+  // a 200 Hz loop one period late with odometry noise and no current limit.
+  CHECK(cfg.deployment_source == "default");
+  REQUIRE(sc.deployment);
+  CHECK(*sc.deployment == Deployment{});
+  CHECK(sc.deployment->rate_hz == 200);
+  CHECK(sc.deployment->latency_s == 0.005);
+  CHECK(sc.deployment->noise_position == 0.002);
+  CHECK(sc.deployment->noise_heading == 0.005);
+  CHECK(sc.deployment->noise_speed == 0.01);
+  CHECK(sc.deployment->noise_yaw_rate == 0.02);
+  CHECK(sc.deployment->current_limit == 0);
+  CHECK(sc.controller.mode == ControllerMode::kSampled);
+  CHECK(sc.controller.period == 0.005);
+  // "ideal": the continuous controller of MODEL.md section 6.
+  json ideal = full_doc();
+  ideal["deployment"] = "ideal";
+  const Config ci = parse(ideal);
+  CHECK_FALSE(ci.scenario.deployment);
+  CHECK(ci.scenario.controller.mode == ControllerMode::kContinuous);
+  CHECK(ci.scenario.controller.period == 0.0);
   CHECK(sc.sim.output_every == 1);
   CHECK(sc.sim.electrical_substeps == 0);
   CHECK(sc.sim.metrics_from == 0.0);

@@ -12,7 +12,7 @@ namespace {
 
 // One short line scenario at a coarse step, so that a run takes a second or two.
 const char* kConfig = R"({"base": "paper", "tuning": {"method": "LN_BOBYQA", "budget": 30,
-  "scenarios": [{"name": "line", "simulation": {"duration": 2, "dt": 0.004},
+  "scenarios": [{"name": "line", "simulation": {"duration": 2, "dt": 0.005},
                  "target": {"type": "line", "start": [0, 0.5], "speed": 0.5, "heading": 0},
                  "terms": {"rms_error": 1}}],
   "requirements": [{"metric": "rms_error", "limit": 1, "scenario": "line"}]}})";

@@ -60,6 +60,7 @@ struct ExportCase {
   double period;
   bool inductance = false;
   double phi0 = 0;
+  json deployment = nullptr;  // a deployment (then period is 1 / its rate), or none: plain sampled mode
 };
 
 // One observed sample: the plant state and the applied voltages.
@@ -70,14 +71,17 @@ struct ExportRow {
 
 Scenario scenario_of(const ExportCase& c) {
   json ctl = c.controller;
-  ctl["mode"] = "sampled";
-  ctl["period"] = c.period;
-  const Config cfg = ddtune::test::paper_config(
-      {{"controller", ctl},
-       {"motor", {{"inductance", c.inductance}}},
-       {"simulation", {{"dt", 0.001}, {"duration", 4.0}, {"initial_state", {{"phi", c.phi0}}}}},
-       {"target", c.target}});
-  return cfg.scenario;
+  json patch = {{"motor", {{"inductance", c.inductance}}},
+                {"simulation", {{"dt", 0.001}, {"duration", 4.0}, {"initial_state", {{"phi", c.phi0}}}}},
+                {"target", c.target}};
+  if (c.deployment.is_null()) {
+    ctl["mode"] = "sampled";
+    ctl["period"] = c.period;
+  } else {
+    patch["deployment"] = c.deployment;
+  }
+  patch["controller"] = ctl;
+  return ddtune::test::paper_config(patch).scenario;
 }
 
 Gains export_gains_of(const json& ctl) {
@@ -193,8 +197,9 @@ void run_case(const TempDir& tmp, const ExportCase& c, int index, std::vector<st
   MESSAGE(c.name << ": " << samples << " samples, " << saturated << " saturated, bit-identical rows "
                  << own.size() - static_cast<std::size_t>(differing) << " of " << own.size());
 
-  // Under UBSan, in a harness that replays the recorded inputs.
-  if (index % 3 == 0) {
+  // Under UBSan, in a harness that replays the recorded inputs (the true
+  // states: not for a deployed case, whose controller reads noisy ones).
+  if (index % 3 == 0 && c.deployment.is_null()) {
     const std::string harness = tmp.write(prefix + "_main.c",
                                           "#include <stdio.h>\n#include \"" + prefix + ".h\"\n"
                                           "int main(void) {\n  " + prefix + "_target t;\n  " + prefix +
@@ -227,6 +232,12 @@ void run_case(const TempDir& tmp, const ExportCase& c, int index, std::vector<st
     CHECK(n == samples);
     CHECK(bad == 0);
   }
+}
+
+json b_of(json g) {
+  g["anti_windup"] = "clamp";
+  g["integrator_init"] = "derivative_consistent";
+  return g;
 }
 
 bool differ(const std::vector<ExportRow>& a, const std::vector<ExportRow>& b) {
@@ -286,6 +297,15 @@ TEST_CASE("export: the generated C controller reproduces the sampled run bit for
   d["KI_tau"] = 0;
   d["anti_windup"] = "back_calculation";
   run_case(tmp, {"KI_tau 0, back_calculation, 500 Hz", d, circle, 0.002, false, 0.5}, index++, runs);
+  // Deployed (docs/MODEL.md section 6a): the C controller reads the noisy
+  // measurements, its voltages reach the motors 7 ms (1.4 periods) late through
+  // a 6 A driver limit; the inductive motor at 50 Hz, 20 ms late.
+  const json dep = {{"rate_hz", 200}, {"latency_s", 0.007}, {"current_limit", 6}, {"seed", 5}};
+  run_case(tmp, {"brisk gains, circle, deployed at 200 Hz, 7 ms late, noisy, 6 A", b_of(brisk), circle, 0.005, false, 0.5, dep},
+           index++, runs);
+  const json dep50 = {{"rate_hz", 50}};
+  run_case(tmp, {"brisk gains, inductive, deployed at 50 Hz, one period late, noisy", b_of(brisk), near, 0.02, true, -1.0, dep50},
+           index++, runs);
 }
 
 TEST_CASE("export: generated code and parameter files are well formed") {
@@ -394,7 +414,10 @@ TEST_CASE("export: the command writes code, parameter files and the report") {
 
 TEST_CASE("export: warns when the gains saturate or fail at the rate; rate-check finds the lowest rate") {
   TempDir tmp("export_warn");
-  const auto cfg = tmp.write("robot.json", paper_with(kHighGains));
+  // Gains tuned for the idealised continuous controller, checked sampled (no latency, no noise).
+  json ideal = json::parse(paper_with(kHighGains));
+  ideal["deployment"] = "ideal";
+  const auto cfg = tmp.write("robot.json", ideal.dump());
   const RunResult r = run_ddtune(tmp, "export " + quoted(cfg.string()) + " --rate 100 --rates 1000,100 --no-plots --date 2026-01-02 --out " +
                                           quoted((tmp.path / "w").string()));
   INFO("stderr was: " << r.err);
@@ -427,7 +450,7 @@ TEST_CASE("export and rate-check: bad options exit 2 with one line naming the op
   const auto cfg = tmp.write("robot.json", paper_with(kHighGains));
   const std::filesystem::path out = tmp.path / "out";
   const std::string c = quoted(cfg.string()), o = " --out " + quoted(out.string());
-  check_bad_input(run_ddtune(tmp, "export " + c + " --rate 333" + o), "error: --rate: rate 333 Hz: period", out);
+  check_bad_input(run_ddtune(tmp, "export " + c + " --rate 333" + o), "error: --rate: rate 333 Hz: period ", out);
   check_bad_input(run_ddtune(tmp, "export " + c + " --rate -5" + o), "error: --rate: must be in (0, 1e6] Hz", out);
   check_bad_input(run_ddtune(tmp, "export " + c + " --rates 1000,abc" + o), "error: --rates: must be a comma-separated", out);
   check_bad_input(run_ddtune(tmp, "export " + c + " --rates 1000,1000" + o), "error: --rates: rate 1000 Hz is given twice", out);
@@ -440,7 +463,7 @@ TEST_CASE("export and rate-check: bad options exit 2 with one line naming the op
   check_bad_input(run_ddtune(tmp, "export " + c + " --rate 1e-320" + o), "error: --rate: rate 1e-320 Hz is too low", out);
   check_bad_input(run_ddtune(tmp, "export " + c + " --date 2026-13-01" + o), "error: --date: must be a date", out);
   check_bad_input(run_ddtune(tmp, "rate-check " + c + " --rates 0" + o), "error: --rates: each rate must be in (0, 1e6] Hz", out);
-  check_bad_input(run_ddtune(tmp, "rate-check " + c + " --rates 300" + o), "error: --rates: rate 300 Hz: period", out);
+  check_bad_input(run_ddtune(tmp, "rate-check " + c + " --rates 300" + o), "error: --rates: rate 300 Hz: period ", out);
 }
 
 TEST_CASE("tune --rate tunes the sampled controller and says so in tuned_config.json; tune checks the rates") {
@@ -453,9 +476,12 @@ TEST_CASE("tune --rate tunes the sampled controller and says so in tuned_config.
   const RunResult r = run_ddtune(tmp, "tune " + quoted(cfg.string()) + " --rate 200 --out " + quoted((tmp.path / "t").string()));
   INFO("stderr was: " << r.err);
   REQUIRE(r.status == 0);
+  // The deployment it was tuned for is written out in full: 200 Hz, one period late, the default noise.
   const json tc = json::parse(slurp(tmp.path / "t" / "tuned_config.json"));
-  CHECK(tc.at("controller").at("mode") == "sampled");
-  CHECK(tc.at("controller").at("period").get<double>() == 1.0 / 200);
+  CHECK(tc.at("deployment").at("rate_hz").get<double>() == 200);
+  CHECK(tc.at("deployment").at("latency_s").get<double>() == 1.0 / 200);
+  CHECK(tc.at("deployment").at("noise").at("position").get<double>() == 0.002);
+  CHECK(!tc.at("controller").contains("mode"));
   const json t = json::parse(slurp(tmp.path / "t" / "tuning.json"));
   CHECK(t.at("rate_check").at("tuned_for").get<double>() == 200);
   std::vector<double> rates;
@@ -477,7 +503,7 @@ TEST_CASE("tune --rate tunes the sampled controller and says so in tuned_config.
 
   const std::filesystem::path out = tmp.path / "bad";
   check_bad_input(run_ddtune(tmp, "tune " + quoted(cfg.string()) + " --rate 333 --out " + quoted(out.string())),
-            "error: --rate: rate 333 Hz: period", out);
+            "error: --rate: rate 333 Hz: period ", out);
   check_bad_input(run_ddtune(tmp, "tune " + quoted(cfg.string()) + " --rate 0 --out " + quoted(out.string())),
             "error: --rate: must be in (0, 1e6] Hz", out);
 }

@@ -39,11 +39,11 @@ const char* const kInjection = "x'; system 'touch PWNED'; print '";
 /// A small, fast tuning configuration: one 2 s scenario, three free gains.
 json small_tuning_doc(const std::string& scenario_name = "step") {
   json doc = {{"base", "paper"},
-              {"simulation", {{"dt", 0.002}, {"duration", 2.0}}},
+              {"simulation", {{"dt", 0.0025}, {"duration", 2.0}}},
               {"target", {{"type", "stationary"}, {"position", {1.0, 1.0}}}}};
   doc["tuning"] = {{"scenarios",
                     {{{"name", scenario_name},
-                      {"simulation", {{"dt", 0.002}, {"duration", 2.0}}},
+                      {"simulation", {{"dt", 0.0025}, {"duration", 2.0}}},
                       {"target", {{"type", "stationary"}, {"position", {1.0, 0.5}}}},
                       {"terms", {{"rms_error", 1}}}}}},
                    {"free", {"K3", "KP_tau", "KI_tau"}},

@@ -179,7 +179,7 @@ TEST_CASE("output set: kill -9 at random points of tune leaves the old or the ne
   json doc = sim_doc(1.0);
   doc["tuning"] = {{"scenarios",
                     {{{"name", "short"},
-                      {"simulation", {{"dt", 0.002}, {"duration", 1.0}}},
+                      {"simulation", {{"dt", 0.0025}, {"duration", 1.0}}},
                       {"target", {{"type", "stationary"}, {"position", {1.0, 0.5}}}},
                       {"terms", {{"rms_error", 1}}}}}},
                    {"free", {"K3", "KP_tau", "KI_tau"}},
@@ -223,6 +223,7 @@ TEST_CASE("output set: kill -9 at random points of compare leaves the old or the
   TempDir tmp("oset_kill_compare");
   json doc = sim_doc(1.0);
   doc["simulation"]["dt"] = 0.01;  // compare's staircase runs its own 10-20 s steps at this dt
+  doc["deployment"] = "ideal";      // (a 200 Hz controller needs a dt that divides 5 ms)
   doc["simulation"]["output_every"] = 1;
   doc["tuning"] = {{"scenarios",
                     {{{"name", "short"},

@@ -137,7 +137,7 @@ TEST_CASE("report: a tune + compare study gives a page with every section, check
   // Two short scenarios, one optimiser, small budgets (the staircase of
   // `compare` runs its steps at the config's own short simulation); one
   // requirement that passes and one that cannot (RMS error below 1 mm).
-  const fs::path cfg = tmp.write("c.json", R"({"base": "paper", "simulation": {"duration": 1, "dt": 0.01}, "tuning": {
+  const fs::path cfg = tmp.write("c.json", R"({"base": "paper", "deployment": "ideal", "simulation": {"duration": 1, "dt": 0.01}, "tuning": {
     "scenarios": [{"name": "line", "simulation": {"duration": 1, "dt": 0.01},
                    "target": {"type": "line", "start": [0, 1], "speed": 0.5, "heading": 0},
                    "terms": {"rms_error": 1, "control_effort": 0.01}},

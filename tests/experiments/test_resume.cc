@@ -135,7 +135,7 @@ TEST_CASE("resume: tune killed with SIGKILL and resumed publishes the files of a
 TEST_CASE("resume: staircase killed with SIGKILL and resumed publishes the files of an uninterrupted run") {
   TempDir tmp("resume_staircase");
   const fs::path cfg = tmp.write("c.json", R"({"base": "paper", "tuning": {
-    "scenarios": [{"name": "line", "simulation": {"duration": 4, "dt": 0.002},
+    "scenarios": [{"name": "line", "simulation": {"duration": 4, "dt": 0.0025},
                    "target": {"type": "line", "start": [0, 1], "speed": 0.5, "heading": 0},
                    "terms": {"rms_error": 1, "control_effort": 0.01}}]}})");
   const fs::path a = tmp.path / "a", b = tmp.path / "b";
@@ -156,7 +156,7 @@ TEST_CASE("resume: staircase killed with SIGKILL and resumed publishes the files
 TEST_CASE("resume: sensitivity killed with SIGKILL and resumed publishes the file of an uninterrupted run") {
   TempDir tmp("resume_sensitivity");
   const fs::path cfg = tmp.write("c.json", R"({"base": "paper", "tuning": {
-    "scenarios": [{"name": "line", "simulation": {"duration": 3, "dt": 0.002},
+    "scenarios": [{"name": "line", "simulation": {"duration": 3, "dt": 0.0025},
                    "target": {"type": "line", "start": [0, 1], "speed": 0.5, "heading": 0},
                    "terms": {"rms_error": 1, "control_effort": 0.01}}]},
     "sensitivity": {"samples": 64, "sweep": {"points": 3}, "sobol": {"base_samples": 64, "bootstrap": 50},

@@ -56,6 +56,7 @@ void check_provenance(const json& doc, const std::string& output, bool with_seed
 // A problem that tunes in a second: one short scenario, three free gains.
 json quick_doc() {
   return {{"base", "paper"},
+          {"deployment", "ideal"},  // (a 200 Hz controller needs a dt that divides 5 ms)
           {"simulation", {{"dt", 0.01}, {"duration", 1.0}, {"output_every", 10}}},
           {"target", {{"type", "stationary"}, {"position", {1.0, 0.5}}}},
           {"tuning",
@@ -326,6 +327,8 @@ TEST_CASE("schema: the tracked results/ files validate against their schemas") {
   const std::vector<std::pair<std::string, std::string>> files = {
       {"comparison.json", "comparison.schema.json"},
       {"own_robot/tuning.json", "tuning.schema.json"},
+      {"deployed/tuning.json", "tuning.schema.json"},
+      {"deployed/tuned_config.json", "config.schema.json"},
       {"calibration.json", "calibration.schema.json"},
       {"controllers.json", "controllers.schema.json"},
       {"paper_experiments.json", "paper_experiments.schema.json"},

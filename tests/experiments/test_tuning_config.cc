@@ -34,7 +34,7 @@ json good_tuning() {
     "scenarios": [{
       "name": "circle",
       "weight": 2,
-      "simulation": {"dt": 0.002, "duration": 2,
+      "simulation": {"dt": 0.0025, "duration": 2,
                      "initial_state": {"x": 0.8, "y": -0.3, "phi": 1.2, "v": 0.3}},
       "target": {"type": "circle", "center": [0, 0], "radius": 1, "rate": 0.5},
       "terms": {"rms_error": 1, "control_effort": {"weight": 0.05, "scale": 2}}
@@ -118,7 +118,7 @@ TEST_CASE("tuning config: a good section is read field by field") {
   const CostScenario& cs = s.problem.scenarios[0];
   CHECK(cs.name == "circle");
   CHECK(cs.weight == 2.0);
-  CHECK(cs.scenario.sim.dt == 0.002);
+  CHECK(cs.scenario.sim.dt == 0.0025);
   CHECK(cs.scenario.sim.duration == 2.0);
   CHECK(cs.scenario.sim.initial_state.x == 0.8);
   CHECK(std::holds_alternative<CircleTarget>(cs.scenario.target));
@@ -329,12 +329,12 @@ TEST_CASE("tuning config: ddtune tune with a bad tuning section exits 2 with one
 TEST_CASE("tuning config: ddtune compare writes the same comparison.json with 1 and 2 threads") {
   TempDir tmp("tuning_config_cli_compare");
   json doc = {{"base", "paper"},
-              {"simulation", {{"dt", 0.002}, {"duration", 2.0}}},
+              {"simulation", {{"dt", 0.0025}, {"duration", 2.0}}},
               {"target", {{"type", "stationary"}, {"position", {1.0, 1.0}}}}};
   json tuning = good_tuning();
   tuning["scenarios"].push_back(json::parse(R"({
       "name": "step",
-      "simulation": {"dt": 0.002, "duration": 2},
+      "simulation": {"dt": 0.0025, "duration": 2},
       "target": {"type": "stationary", "position": [1, 0.5]},
       "terms": {"rms_error": 1, "overshoot": {"weight": 1, "scale": 0.05}}
     })"));

@@ -8,11 +8,19 @@
 
 namespace ddtune::test {
 
-/// The paper profile with `patch` merged over it (a "base": "paper" document).
+/// The paper profile with `patch` merged over it (a "base": "paper" document),
+/// with the idealised controller (`"deployment": "ideal"`) unless the patch
+/// gives a deployment or a controller mode: most core tests check the model
+/// itself (docs/MODEL.md sections 3-9); the deployed controller (section 6a)
+/// has its own tests.
 inline Config paper_config(nlohmann::json patch) {
   nlohmann::json doc = {{"base", "paper"},
                         {"simulation", {{"dt", 0.001}, {"duration", 5.0}}},
                         {"target", {{"type", "stationary"}, {"position", {5.0, 5.0}}}}};
+  const bool says = patch.is_object() && (patch.contains("deployment") ||
+                                          (patch.contains("controller") && patch["controller"].is_object() &&
+                                           (patch["controller"].contains("mode") || patch["controller"].contains("period"))));
+  if (!says) doc["deployment"] = "ideal";
   if (patch.is_object()) doc.merge_patch(patch);
   return parse_config(resolve_base(doc, "."));
 }
@@ -22,7 +30,7 @@ inline std::string source_path(const std::string& relative) { return std::string
 
 /// The paper robot tuned on one 8 s line (the kill, resume and interrupt tests).
 inline constexpr const char* kLineTuningConfig = R"({"base": "paper", "tuning": {
-    "scenarios": [{"name": "line", "simulation": {"duration": 8, "dt": 0.002},
+    "scenarios": [{"name": "line", "simulation": {"duration": 8, "dt": 0.0025},
                    "target": {"type": "line", "start": [0, 1], "speed": 0.5, "heading": 0},
                    "terms": {"rms_error": 1, "control_effort": 0.01}}]}})";
 

@@ -15,10 +15,11 @@
 
 using namespace ddtune;
 
-TEST_CASE("auto meets the default requirements on test robots with only robot and motor given") {
+TEST_CASE("auto meets the default requirements on test robots with only robot and motor given (idealised controller)") {
   for (const char* robot : {"heavy24", "small12", "tiny6"}) {
     CAPTURE(robot);
-    const Config cfg = load_tuning_config(test::source_path(std::string("tests/data/robots/") + robot + ".json"));
+    const Config cfg = with_deployment(
+        load_tuning_config(test::source_path(std::string("tests/data/robots/") + robot + ".json")), DeploymentOverride{.ideal = true, .rate_hz = std::nullopt});
     TuningSetup setup = parse_tuning(cfg);
     apply_overrides(setup, {});
     REQUIRE(setup.options.method == "auto");
@@ -34,6 +35,40 @@ TEST_CASE("auto meets the default requirements on test robots with only robot an
     CHECK(s.space.dim() == 5);
     CHECK(s.details.at("identifiability").at("gains").size() == 5);
   }
+}
+
+TEST_CASE("auto at the default deployment: no relay, calm voltages, and most requirements met on every test robot") {
+  // The deployed problem (200 Hz, one period late, odometry noise) is rugged
+  // (docs/TUNING.md, "The deployed problem"): auto meets every requirement on
+  // some test robots and seeds, not all. What it must always deliver is a
+  // controller that is no relay: the limiter does not reverse, the voltages do
+  // not wander, no run diverges, and far more requirements pass than at the
+  // start gains.
+  int all_met = 0;
+  for (const char* robot : {"heavy24", "small12", "tiny6"}) {
+    CAPTURE(robot);
+    const Config cfg = load_tuning_config(test::source_path(std::string("tests/data/robots/") + robot + ".json"));
+    REQUIRE(cfg.scenario.deployment);
+    TuningSetup setup = parse_tuning(cfg);
+    apply_overrides(setup, {});
+    const TuneSummary s = tune(setup.problem, setup.space, setup.options);
+    const auto req = check_requirements(setup.problem, setup.requirements, s.evaluation);
+    const auto start = check_requirements(setup.problem, setup.requirements, evaluate(setup.problem, setup.space.start));
+    MESSAGE(robot << ": cost " << s.cost << " after " << s.evaluations << " evaluations\n" << requirements_table(req));
+    long passed = 0, passed_start = 0, fails = 0;
+    for (const RequirementResult& r : req) {
+      passed += r.pass;
+      if (r.metric == "chatter" || r.metric == "diverged") CHECK(r.pass);
+      if (r.metric == "voltage_variation") CHECK(*r.value <= 1.5 * r.limit);  // within 50 % of the limit
+      fails += !r.pass;
+    }
+    for (const RequirementResult& r : start) passed_start += r.pass;
+    CHECK(fails <= 4);
+    CHECK(passed > passed_start);
+    all_met += fails == 0;
+    CHECK(s.evaluations <= setup.options.budget);
+  }
+  CHECK(all_met >= 1);
 }
 
 TEST_CASE("auto: the controller's symmetry K1, K3 x c, KP_tau, KI_tau / c leaves the cost unchanged") {
@@ -57,7 +92,9 @@ TEST_CASE("auto: the controller's symmetry K1, K3 x c, KP_tau, KI_tau / c leaves
     CHECK(s.start[f.index] >= f.lower);
     CHECK(s.start[f.index] <= f.upper);
   }
-  CHECK(d.at("simc").at("KP_tau").get<double>() == s.start.KP_tau);
+  // The default deployment's seed: KP_tau 0.08 times SIMC's speed-loop design (docs/TUNING.md).
+  REQUIRE(setup.problem.scenarios.front().scenario.deployment);
+  CHECK(s.start.KP_tau == doctest::Approx(0.08 * d.at("simc").at("KP_tau").get<double>()).epsilon(1e-15));
 }
 
 TEST_CASE("a gain at its search bound is reported with a suggestion") {

@@ -248,7 +248,8 @@ TEST_CASE("staircase: target_to_json writes every target kind by its field table
     const std::string text = target_to_json(t).dump();
     CAPTURE(text);
     const nlohmann::json doc = {
-        {"base", "paper"}, {"simulation", {{"dt", 0.01}, {"duration", 1.0}}}, {"target", target_to_json(t)}};
+        {"base", "paper"}, {"deployment", "ideal"}, {"simulation", {{"dt", 0.01}, {"duration", 1.0}}},
+        {"target", target_to_json(t)}};
     const Config cfg = parse_config(resolve_base(doc, "."));
     CHECK(cfg.scenario.target == t);
   }
