@@ -151,6 +151,8 @@ GeneratedCode generate_c_controller(const ControllerExport& e) {
   prov += std::string(" * Controller: ddtune's sampled mode (docs/MODEL.md section 6) at ") + c_double(e.rate_hz) +
           " Hz, anti_windup " + enum_name(aw) + ", integrator_init " + enum_name(e.options.integrator_init) +
           ".\n";
+  if (!e.deployment.empty()) prov += " * Tuned and checked for: " + comment_text(e.deployment) + "\n";
+  if (!e.verdict.empty()) prov += " * " + comment_text(e.verdict) + "\n";
 
   std::string h;
   h += "/* " + p + ".h: the nonlinear PID tracking controller of a differential-drive robot\n";

@@ -32,6 +32,9 @@ struct ControllerExport {
   int substeps = 1;       ///< RK4 sub-steps per simulation step
   // Provenance, for the header comments (free text is sanitised).
   std::string version, date, robot, cost;
+  /// The deployment the gains were tuned and checked for ("200 Hz, 5 ms latency,
+  /// noise ..."), and a "FAIL: ..." line when they fail there; empty: none.
+  std::string deployment, verdict;
 };
 
 struct GeneratedCode {

@@ -77,6 +77,11 @@ int run_export(const ExportOpts& o) {
   } else if (!(std::isfinite(rate) && rate > 0 && rate <= 1e6)) {
     throw ConfigError("--rate", "must be in (0, 1e6] Hz");
   }
+  std::vector<std::string> warnings;
+  if (o.rate && cfg.scenario.deployment && std::abs(rate - cfg.scenario.deployment->rate_hz) > 1e-9 * rate)
+    warnings.push_back("--rate " + format_double(rate) + " Hz differs from the deployment's " +
+                       format_double(cfg.scenario.deployment->rate_hz) +
+                       " Hz the gains were tuned for: the rate check below is at --rate, one period late");
   std::vector<double> rates = parse_rates(o.rates, "--rates");
   sampled_problem(setup.problem, rate, "--rate");  // the requested rate's error names --rate
   if (std::find(rates.begin(), rates.end(), rate) == rates.end()) rates.push_back(rate);
@@ -111,8 +116,8 @@ int run_export(const ExportOpts& o) {
   std::snprintf(cost, sizeof cost, "tuning-problem cost %.6g as configured, %.6g sampled at %g Hz (%zu scenarios)",
                 rc.configured.eval.cost, at->eval.cost, rate, setup.problem.scenarios.size());
   e.cost = cost;
+  e.deployment = describe_deployment(cfg);
 
-  std::vector<std::string> warnings;
   const double sat = worst_saturation(*at);
   if (sat > 0.5) {
     char w[200];
@@ -130,6 +135,9 @@ int run_export(const ExportOpts& o) {
     warnings.push_back(w);
   }
 
+  if (!at->pass)
+    e.verdict = "FAIL: the gains fail the tuning problem's requirements at " + format_double(rate) + " Hz (" +
+                describe_deployment(cfg) + "); see export_report.json";
   const GeneratedCode code = generate_c_controller(e);
   out.write(o.prefix + ".h", code.header);
   out.write(o.prefix + ".c", code.source);
@@ -142,6 +150,7 @@ int run_export(const ExportOpts& o) {
   plain["node_name"] = o.node_name;
   plain["rate_hz"] = rate;
   plain["period_s"] = 1.0 / rate;
+  plain["deployment"] = deployment_to_json(cfg.scenario);
   plain["gains"] = gains_to_json(g);
   plain["limits"] = {{"V_max", e.V_max}};
   plain["heading_gate_radius"] = e.options.heading_gate_radius;
@@ -159,6 +168,7 @@ int run_export(const ExportOpts& o) {
   report["files"] = {o.prefix + ".h", o.prefix + ".c", o.prefix + ".yaml", o.prefix + ".json"};
   report["rate_hz"] = rate;
   report["period_s"] = 1.0 / rate;
+  report["deployment"] = deployment_to_json(cfg.scenario);
   report["gains"] = gains_to_json(g);
   report["peak_command"] = rate_point_to_json(*at, setup.problem)["peak_command"];
   report["saturated_fraction"] = sat;

@@ -499,6 +499,38 @@ void tuning_sections(Page& pg, const json& t, const std::string& rel, const std:
   }
   pg.close();
 
+  // The verdict and the margins (tuner/margins.h): fit to deploy or not, and why.
+  if (const json* v = at(t, "verdict"); v && v->is_object()) {
+    const json* deploy = at(*v, "deploy");
+    const bool ok = deploy && deploy->is_boolean() && deploy->get<bool>();
+    pg.open(prefix + "verdict", what + "Verdict and margins", code(rel) + " (" + code("verdict") + ", " + code("margins") + ")");
+    pg.body += "<p class=\"verdict\"><span class=\"" + std::string(ok ? "pass\">fit to deploy" : "fail\">not fit to deploy") +
+               "</span>: " + cell(at(*v, "text")) + "</p>\n";
+    if (const json* m = at(t, "margins"); m && m->is_object()) {
+      auto row = [&](const char* name, const std::string& value, const char* unit) {
+        pg.body += "<tr><td>" + std::string(name) + "</td><td>" + value + "</td><td>" + unit + "</td></tr>\n";
+      };
+      pg.body += "<table id=\"" + prefix + "margins-table\"><tr><th>margin</th><th>value</th><th>unit</th></tr>\n";
+      if (const json* d = at(*m, "deployed"); d && d->is_boolean() && d->get<bool>()) {
+        const auto ms = [&](const char* key) {
+          const auto x = number(at(*m, key));
+          return x ? fmt(1e3 * *x, "%.3g") : std::string("fails at its own latency");
+        };
+        row("latency of the deployment", ms("latency_s"), "ms");
+        row("delay margin (every latency up to it passes)", ms("delay_margin_s"), "ms");
+        const json* twice = at(*m, "passes_at_twice_latency");
+        row(("at twice the latency (" + ms("twice_latency_s") + " ms), the margin requirement").c_str(),
+            twice && twice->is_boolean() ? (twice->get<bool>() ? "passes" : "fails") : "-", "");
+        row("lowest passing rate (latency one period)", cell(at(*m, "lowest_passing_rate_hz")), "Hz");
+        row("fresh noise streams passing", cell(at(*m, "noise_seeds_passing")) + " of " + cell(at(*m, "noise_seeds")), "-");
+      }
+      row("all six gains scaled up to", cell(at(*m, "gain_margin_up")), "x");
+      row("all six gains scaled down to", cell(at(*m, "gain_margin_down")), "x");
+      pg.body += "</table>\n";
+    }
+    pg.close();
+  }
+
   pg.open(prefix + "requirements", what + "Requirements at the tuned gains", code(rel) + " (" + code("requirements") + ")");
   const json* pass = at(t, "requirements_pass");
   pg.body += "<p>Requirements: <span class=\"" +

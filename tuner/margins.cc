@@ -88,38 +88,31 @@ Margins deployment_margins(const TuningProblem& p, const std::vector<Requirement
   const double dt = smallest_dt(p);
 
   if (d && o.latency) {
+    // Every whole step from the deployment's latency up, to the first failure
+    // (at most 8 times the latency, at least one period, and 62 periods): the
+    // margin is a latency up to which every latency passes.
     m.latency_s = d->latency_s;
     const double period = 1.0 / d->rate_hz;
-    const double base = std::max(d->latency_s, period);
-    std::vector<double> grid = {d->latency_s};
-    for (double f : {1.5, 2.0, 3.0, 4.0, 6.0, 8.0}) {
-      const double L = std::round(f * base / dt) * dt;
-      if (L > grid.back() && L * d->rate_hz <= static_cast<double>(kMaxLatencyPeriods) + 1e-9) grid.push_back(L);
-    }
-    double last_pass = -1, first_fail = -1;
-    for (double L : grid) {
+    const long first = std::lround(d->latency_s / dt);
+    const long last = std::min(std::lround(8.0 * std::max(d->latency_s, period) / dt),
+                               std::lround(static_cast<double>(kMaxLatencyPeriods) * period / dt));
+    for (long k = first; k <= last; ++k) {
+      const double L = static_cast<double>(k) * dt;
       const auto q = with_latency(p, L);
-      const bool ok = q && (L == d->latency_s ? nominal : passes(*q, reqs, g));
+      if (!q) break;
+      const bool ok = k == first ? nominal : passes(*q, reqs, g);
       m.latencies.push_back({L, ok});
-      if (!ok) {
-        first_fail = L;
-        break;
-      }
-      last_pass = L;
+      if (!ok) break;
+      m.delay_margin_s = L;
     }
-    // Bisect in whole steps between the last pass and the first failure.
-    if (last_pass >= 0 && first_fail > last_pass) {
-      long lo = std::lround(last_pass / dt), hi = std::lround(first_fail / dt);
-      while (hi - lo > 1) {
-        const long mid = (lo + hi) / 2;
-        const auto q = with_latency(p, static_cast<double>(mid) * dt);
-        const bool ok = q && passes(*q, reqs, g);
-        m.latencies.push_back({static_cast<double>(mid) * dt, ok});
-        (ok ? lo : hi) = mid;
-      }
-      last_pass = static_cast<double>(lo) * dt;
+    // The margin requirement's own check: twice the latency (one period when there is none).
+    const double twice = std::round(kDelayMarginFactor * std::max(d->latency_s, 0.5 * period) / dt) * dt;
+    if (m.delay_margin_s && *m.delay_margin_s >= twice - 1e-12) {
+      m.passes_at_twice_latency = true;
+    } else if (const auto q = with_latency(p, twice)) {
+      m.passes_at_twice_latency = passes(*q, reqs, g);
     }
-    if (last_pass >= 0) m.delay_margin_s = last_pass;
+    m.twice_latency_s = twice;
   }
 
   if (d && o.rate) {
@@ -175,9 +168,7 @@ Margins deployment_margins(const TuningProblem& p, const std::vector<Requirement
 
 bool margins_pass(const Margins& m) {
   if (!m.deployed) return true;
-  if (m.noise_seeds_passing < m.noise_seeds) return false;
-  if (!m.delay_margin_s) return false;
-  return *m.delay_margin_s >= kDelayMarginFactor * m.latency_s - 1e-12;
+  return m.noise_seeds_passing == m.noise_seeds && m.passes_at_twice_latency;
 }
 
 nlohmann::ordered_json margins_to_json(const Margins& m) {
@@ -194,7 +185,8 @@ nlohmann::ordered_json margins_to_json(const Margins& m) {
   if (m.deployed) {
     j["latency_s"] = m.latency_s;
     j["delay_margin_s"] = opt(m.delay_margin_s);
-    j["delay_margin_required_s"] = kDelayMarginFactor * m.latency_s;
+    j["twice_latency_s"] = m.twice_latency_s;
+    j["passes_at_twice_latency"] = m.passes_at_twice_latency;
     j["latencies_checked"] = pairs(m.latencies, "latency_s");
     j["lowest_passing_rate_hz"] = opt(m.lowest_passing_rate_hz);
     j["rates_checked"] = pairs(m.rates, "rate_hz");
@@ -212,10 +204,13 @@ std::string describe_margins(const Margins& m) {
   std::string out;
   if (m.deployed) {
     if (m.delay_margin_s)
-      std::snprintf(buf, sizeof buf, "delay margin %g ms (%.3gx the %g ms latency; %g x required)", 1e3 * *m.delay_margin_s,
-                    m.latency_s > 0 ? *m.delay_margin_s / m.latency_s : INFINITY, 1e3 * m.latency_s, kDelayMarginFactor);
+      std::snprintf(buf, sizeof buf, "every latency up to %g ms passes (the deployment's: %g ms)", 1e3 * *m.delay_margin_s,
+                    1e3 * m.latency_s);
     else
       std::snprintf(buf, sizeof buf, "fails at its own %g ms latency", 1e3 * m.latency_s);
+    out += buf;
+    std::snprintf(buf, sizeof buf, ", %s at twice the latency (%g ms)", m.passes_at_twice_latency ? "passes" : "FAILS",
+                  1e3 * m.twice_latency_s);
     out += buf;
     if (m.lowest_passing_rate_hz)
       std::snprintf(buf, sizeof buf, ", passes down to %g Hz", *m.lowest_passing_rate_hz);

@@ -3,11 +3,12 @@
 // a time.
 //
 //  - delay margin: the largest latency L such that the requirements pass at
-//    every checked latency from the deployment's up to L (checked at 1, 1.5, 2,
-//    3, 4, 6 and 8 times the deployment's latency, at least one period, then
-//    bisected to a whole number of steps between the last pass and the first
-//    failure). So a larger latency never passes where a smaller one failed,
-//    among those checked.
+//    every whole number of steps from the deployment's latency up to L (checked
+//    step by step to the first failure, up to 8 times the latency or one
+//    period). So no latency below the margin fails. Under noise, pass and fail
+//    need not be monotone beyond it: a larger latency may pass again.
+//  - twice the latency: the requirements at 2 x the latency (one period if it
+//    is 0), the default margin requirement.
 //  - lowest passing rate: the lowest of the deployment's rate and 500, 200,
 //    100, 50, 20 and 10 Hz below it (those whose period is a whole number of
 //    steps) such that every checked rate from the deployment's down to it
@@ -45,7 +46,9 @@ struct Margins {
   bool deployed = false;                    ///< the problem has a deployment
   double latency_s = 0;                     ///< the deployment's latency
   std::optional<double> delay_margin_s;     ///< null: the deployment's own latency fails
-  std::vector<std::pair<double, bool>> latencies;  ///< (latency, pass) as checked
+  std::vector<std::pair<double, bool>> latencies;  ///< (latency, pass) as checked, ascending
+  double twice_latency_s = 0;               ///< 2 x the latency, in whole steps
+  bool passes_at_twice_latency = false;
   std::optional<double> lowest_passing_rate_hz;    ///< null: the highest checked rate fails
   std::vector<std::pair<double, bool>> rates;      ///< (rate, pass) as checked
   std::optional<double> gain_margin_up, gain_margin_down;  ///< null: the gains themselves fail
@@ -78,9 +81,9 @@ std::string describe_margins(const Margins& m);
 /// The default margin requirement: the requirements still pass at twice the
 /// deployment's latency (docs/TUNING.md says why).
 inline constexpr double kDelayMarginFactor = 2.0;
-/// Whether the margins meet the default margin requirements: every noise
-/// seed passes and the delay margin is at least kDelayMarginFactor latencies
-/// (at least one period).
+/// Whether the margins meet the default margin requirements: every fresh noise
+/// stream passes, and the requirements pass at kDelayMarginFactor times the
+/// latency. Without a deployment, true.
 bool margins_pass(const Margins& m);
 
 }  // namespace ddtune

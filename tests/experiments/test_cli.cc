@@ -96,6 +96,32 @@ TEST_CASE("cli config: an unknown key is a bad input at its pointer") {
   check_bad_input(r, "error: /robot/m_bodyy: ", out);
 }
 
+TEST_CASE("cli config: a bad deployment is a bad input at its pointer for simulate and tune, nothing written") {
+  TempDir tmp("cli_config_bad_deployment");
+  const std::vector<std::pair<json, std::string>> cases = {
+      {{{"deployment", {{"rate_hz", -1}}}}, "error: /deployment/rate_hz: "},
+      {{{"deployment", {{"latency_s", 0.0015}}}}, "error: /deployment/latency_s: "},
+      {{{"deployment", {{"rate_hz", 300}}}}, "error: /deployment/rate_hz: "},
+      {{{"deployment", {{"noise", {{"speed", -0.01}}}}}}, "error: /deployment/noise/speed: "},
+      {{{"deployment", {{"current_limit", 0}}}}, "error: /deployment/current_limit: "},
+      {{{"deployment", json::object()}, {"controller", {{"mode", "continuous"}}}}, "error: /controller/mode: "},
+  };
+  int i = 0;
+  for (const auto& c : cases) {
+    const std::string& expected = c.second;
+    CAPTURE(expected);
+    const fs::path cfg = tmp.write("cfg" + std::to_string(i) + ".json", paper_config_text(c.first));
+    for (const char* cmd : {"simulate", "tune"}) {
+      const fs::path out = tmp.path / ("out" + std::to_string(i++));
+      check_bad_input(run_ddtune(tmp, std::string(cmd) + " " + quoted(cfg) + " --out " + quoted(out)), expected, out);
+    }
+  }
+  const fs::path cfg = tmp.write("ok.json", paper_config_text(json::object()));
+  const fs::path out = tmp.path / "both";
+  check_bad_input(run_ddtune(tmp, "tune " + quoted(cfg) + " --ideal --rate 100 --out " + quoted(out)),
+                  "error: --rate: cannot be given with --ideal", out);
+}
+
 TEST_CASE("cli config: m_body = -1 is a bad input at /robot/m_body") {
   TempDir tmp("cli_config_negative_mass");
   const fs::path cfg = tmp.write("cfg.json", paper_config_text({{"robot", {{"m_body", -1}}}}));

@@ -793,3 +793,39 @@ TEST_CASE("config: load_config reports the file for a missing or malformed file,
   tmp.write("good.json", paper_doc().dump());
   CHECK(where_of_file(tmp.path / "good.json") == "(no error)");
 }
+
+TEST_CASE("config: a bad deployment is refused at its field, and must agree with controller.mode") {
+  const json doc = with(paper_doc(), "/deployment", json::object());
+  CHECK(where_of(doc) == "(no error)");
+  CHECK(where_of(with(doc, "/deployment/rate_hz", 0)) == "/deployment/rate_hz");
+  CHECK(where_of(with(doc, "/deployment/rate_hz", -50)) == "/deployment/rate_hz");
+  CHECK(where_of(with(doc, "/deployment/rate_hz", 300)) == "/deployment/rate_hz");  // 3.33 ms is not a whole number of 1 ms steps
+  CHECK(where_of(with(doc, "/deployment/rate_hz", "200")) == "/deployment/rate_hz");
+  CHECK(where_of(with(doc, "/deployment/latency_s", -0.001)) == "/deployment/latency_s");
+  CHECK(where_of(with(doc, "/deployment/latency_s", 0.0025)) == "/deployment/latency_s");  // not a whole number of steps
+  CHECK(where_of(with(doc, "/deployment/latency_s", 1.0)) == "/deployment/latency_s");     // 200 periods
+  CHECK(where_of(with(doc, "/deployment/latency_s", 0.007)) == "(no error)");              // 1.4 periods: fine
+  CHECK(where_of(with(doc, "/deployment/noise/position", -1e-3)) == "/deployment/noise/position");
+  CHECK(where_of(with(doc, "/deployment/noise/yaw_rate", -0.1)) == "/deployment/noise/yaw_rate");
+  CHECK(where_of(with(doc, "/deployment/noise/bogus", 0.1)) == "/deployment/noise/bogus");
+  CHECK(where_of(with(doc, "/deployment/current_limit", 0)) == "/deployment/current_limit");
+  CHECK(where_of(with(doc, "/deployment/current_limit", -3)) == "/deployment/current_limit");
+  CHECK(where_of(with(doc, "/deployment/current_limit", 5)) == "(no error)");
+  CHECK(where_of(with(doc, "/deployment/bogus", 1)) == "/deployment/bogus");
+  CHECK(where_of(with(paper_doc(), "/deployment", "real")) == "/deployment");
+  CHECK(where_of(with(paper_doc(), "/deployment", 3)) == "/deployment");
+  // The deployment samples the controller: controller.mode must not disagree.
+  CHECK(where_of(with(doc, "/controller/mode", "continuous")) == "/controller/mode");
+  CHECK(where_of(with(doc, "/controller/mode", "sampled")) == "(no error)");
+  CHECK(where_of(with(with(doc, "/controller/mode", "sampled"), "/controller/period", 0.01)) == "/controller/period");
+  CHECK(where_of(with(with(doc, "/controller/mode", "sampled"), "/controller/period", 0.005)) == "(no error)");
+  CHECK(where_of(with(with(paper_doc(), "/deployment", "ideal"), "/controller/mode", "sampled")) == "/controller/mode");
+  // The default deployment's period must fit dt: the error says where it came from.
+  CHECK(where_of(with(paper_doc(), "/simulation/dt", 0.002)) == "/simulation/dt");
+  CHECK(where_of(with(with(paper_doc(), "/simulation/dt", 0.002), "/deployment", "ideal")) == "(no error)");
+  // latency_s defaults to one period of the given rate.
+  const Config c50 = parse_config(resolve_base(with(doc, "/deployment/rate_hz", 50), "."));
+  REQUIRE(c50.scenario.deployment);
+  CHECK(c50.scenario.deployment->latency_s == doctest::Approx(0.02));
+  CHECK(c50.scenario.controller.period == doctest::Approx(0.02));
+}
