@@ -60,7 +60,8 @@ bool bits_equal(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0;
 TEST_CASE("latency: the voltage computed at t_k is applied from t_k + latency on, 0 before the first; the integrators are not delayed") {
   const Config cfg = ahead_target_config();
   // 1 kHz (every step) with 2 steps of latency, and 500 Hz (every 2 steps) with 3.
-  for (const auto& [rate, latency] : std::vector<std::pair<double, double>>{{1000.0, 0.002}, {500.0, 0.003}}) {
+  for (const auto& rl : std::vector<std::pair<double, double>>{{1000.0, 0.002}, {500.0, 0.003}}) {
+    const double rate = rl.first, latency = rl.second;  // not a structured binding: clang 14 cannot capture those in CAPTURE
     CAPTURE(rate);
     const long H = std::lround(1.0 / rate / 0.001), L = std::lround(latency / 0.001);
     const Scenario sc = deployed(cfg.scenario, quiet_deployment(rate, latency));
