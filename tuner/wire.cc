@@ -23,7 +23,11 @@ void put_scenario(Writer& w, const Scenario& s) {
         }
       },
       s.target);
+  w.put(static_cast<std::uint8_t>(s.deployment.has_value()));
+  if (s.deployment) w.put(*s.deployment);
 }
+
+static_assert(std::is_trivially_copyable_v<Deployment>);
 
 namespace {
 
@@ -55,6 +59,7 @@ Scenario get_scenario(Reader& r) {
   s.controller = r.get<ControllerOptions>();
   s.sim = r.get<SimOptions>();
   s.target = get_target(r, r.get<std::uint32_t>());
+  if (r.get<std::uint8_t>() != 0) s.deployment = r.get<Deployment>();
   return s;
 }
 

@@ -51,7 +51,14 @@ TEST_CASE("wire: every target kind, both motor models and a robust problem run t
   Scenario line = cfg.scenario;
   line.target = LineTarget{};
   line.motor.inductance = true;
-  for (const Scenario* s : {&zz, &circle, &sine, &line})
+  // Deployed (docs/MODEL.md section 6a): late, noisy, current-limited.
+  Deployment dep;
+  dep.latency_s = 0.007;
+  dep.current_limit = 7;
+  dep.seed = 42;
+  const Scenario deployed_line = deployed(line, dep);
+  const Scenario deployed_circle = deployed(circle, dep);
+  for (const Scenario* s : std::initializer_list<const Scenario*>{&zz, &circle, &sine, &line, &deployed_line, &deployed_circle})
     base.scenarios.push_back({"extra", *s, 0.5, base.scenarios[0].terms});
   const TuningProblem robust = robust_problem(base, default_uncertainty(), 3, 7);
   const TuningProblem back = round_trip(robust, wire::put_problem, wire::get_problem);
@@ -65,6 +72,7 @@ TEST_CASE("wire: every target kind, both motor models and a robust problem run t
     CHECK(back.scenarios[s].name == robust.scenarios[s].name);
     CHECK(back.scenarios[s].weight == robust.scenarios[s].weight);
     CHECK(back.scenarios[s].scenario.target.index() == robust.scenarios[s].scenario.target.index());
+    CHECK(back.scenarios[s].scenario.deployment == robust.scenarios[s].scenario.deployment);
   }
   const std::vector<Gains> gains = {cfg.gains, Gains{0.05, 4, 8, 0.2, 2, 0.5}};
   const auto a = evaluate_many(robust, gains);
