@@ -70,6 +70,29 @@ class StageProgress {
   InterruptScope scope_;
 };
 
+// A robot file tuned as `ddtune tune` does with no options: the default
+// problem, method, budget and deployment; its requirements and margins.
+struct DefaultTune {
+  Config cfg;
+  TuningSetup setup;
+  TuneSummary summary;
+  std::vector<RequirementResult> requirements;
+  Margins margins;
+};
+
+DefaultTune tune_with_defaults(const nlohmann::json& doc) {
+  DefaultTune r;
+  r.cfg = tuning_config_from(doc, ".");
+  r.setup = parse_tuning(r.cfg);
+  apply_overrides(r.setup, {});
+  r.summary = tune(r.setup.problem, r.setup.space, r.setup.options);
+  r.requirements = check_requirements(r.setup.problem, r.setup.requirements, r.summary.evaluation);
+  MarginOptions mo;
+  mo.seed = r.setup.options.seed;
+  r.margins = deployment_margins(r.setup.problem, r.setup.requirements, r.summary.gains, mo);
+  return r;
+}
+
 // The keys of `ddtune tune`'s tuning.json (docs/tuning.schema.json) but the
 // rate check and the measured times (wall_times.json holds those).
 ordered_json results_tuning_json(const Config& cfg, const TuningSetup& setup, const TuneSummary& t,
@@ -357,19 +380,19 @@ int run_reproduce(const ReproduceOptions& o) {
   std::string table_deployed;
   {
     progress("deployed: tune the paper robot for the default deployment (200 Hz, one period late, odometry noise)");
-    const Config dcfg = tuning_config_from(nlohmann::json{{"base", "paper"}}, ".");
-    TuningSetup ds = parse_tuning(dcfg);
-    apply_overrides(ds, {});
-    const TuneSummary d = tune(ds.problem, ds.space, ds.options);
+    const DefaultTune dt = tune_with_defaults({{"base", "paper"}});
+    const Config& dcfg = dt.cfg;
+    const TuningSetup& ds = dt.setup;
+    const TuneSummary& d = dt.summary;
+    const Margins& dm = dt.margins;
     MarginOptions mo;
     mo.seed = ds.options.seed;
-    const Margins dm = deployment_margins(ds.problem, ds.requirements, d.gains, mo);
     Gains ideal = tcfg.gains;
     for (const auto& m : cmp.at("methods"))
       if (m.at("method") == "auto")
         for (int i = 0; i < Gains::kSize; ++i) ideal[i] = m.at("gains").at(Gains::kNames[static_cast<std::size_t>(i)]).get<double>();
     const Margins im = deployment_margins(ds.problem, ds.requirements, ideal, mo);
-    const auto dreq = check_requirements(ds.problem, ds.requirements, d.evaluation);
+    const std::vector<RequirementResult>& dreq = dt.requirements;
     const Evaluation<double> ie = evaluate(ds.problem, ideal);
     const auto ireq = check_requirements(ds.problem, ds.requirements, ie);
     ordered_json j = results_tuning_json(dcfg, ds, d, dreq, dm);
@@ -416,15 +439,12 @@ int run_reproduce(const ReproduceOptions& o) {
   std::string table_own;
   {
     progress("own robot: tune (auto, default budget) the bundled example_heavy robot, robot and motor only");
-    const Config ocfg = tuning_config_from(nlohmann::json{{"base", "example_heavy"}}, ".");
-    TuningSetup os = parse_tuning(ocfg);
-    apply_overrides(os, {});
-    const TuneSummary t = tune(os.problem, os.space, os.options);
-    const auto req = check_requirements(os.problem, os.requirements, t.evaluation);
-    MarginOptions omo;
-    omo.seed = os.options.seed;
-    const Margins om = deployment_margins(os.problem, os.requirements, t.gains, omo);
-    const ordered_json j = results_tuning_json(ocfg, os, t, req, om);
+    const DefaultTune ot = tune_with_defaults({{"base", "example_heavy"}});
+    const Config& ocfg = ot.cfg;
+    const TuningSetup& os = ot.setup;
+    const TuneSummary& t = ot.summary;
+    const std::vector<RequirementResult>& req = ot.requirements;
+    const ordered_json j = results_tuning_json(ocfg, os, t, req, ot.margins);
     make_output_dir(out / "own_robot", "--out");
     write_file_atomic(out / "own_robot" / "tuning.json", j.dump(2) + "\n");
     const ordered_json tuned = tuned_config_json(ocfg, os.problem, t.gains);

@@ -63,6 +63,25 @@ double max_violation_of(const std::vector<double>& g) {
   return s;
 }
 
+// Appends a later search phase, started from `into`'s best point after
+// `before` evaluations and `wall` seconds, to `into`: the history points that
+// improve on it, its best point when better (better_point), and its evaluations.
+void adopt_phase(TuneSummary& into, const TuneSummary& later, long before, double wall) {
+  for (const HistoryPoint& h : later.history)
+    if (h.best_merit < into.history.back().best_merit || !(into.max_violation <= 0))
+      into.history.push_back({before + h.evaluations, h.best_merit, h.wall_s + wall});
+  if (better_point(later.merit, later.max_violation, into.merit, into.max_violation)) {
+    into.gains = later.gains;
+    into.evaluation = later.evaluation;
+    into.cost = later.cost;
+    into.merit = later.merit;
+    into.max_violation = later.max_violation;
+    into.evaluations_to_best = before + later.evaluations_to_best;
+    into.wall_to_best_s = wall + later.wall_to_best_s;
+  }
+  into.evaluations = before + later.evaluations;
+}
+
 bool deployed_problem(const TuningProblem& p) {
   return std::any_of(p.scenarios.begin(), p.scenarios.end(),
                      [](const CostScenario& cs) { return cs.scenario.deployment.has_value(); });
@@ -107,19 +126,7 @@ TuneSummary global_and_polish(const TuningProblem& p, const SearchSpace& space, 
     if (l2.budget >= l2.starts * (g.race_after + 1)) {
       const TuneSummary second = tune(p, local, l2);
       details["global_local_box"] = history_json(second);
-      const long before = global.evaluations;
-      for (const HistoryPoint& h : second.history)
-        if (h.best_merit < global.history.back().best_merit || !(global.max_violation <= 0))
-          global.history.push_back({before + h.evaluations, h.best_merit, h.wall_s + global.wall_time_s});
-      if (better_point(second.merit, second.max_violation, global.merit, global.max_violation)) {
-        global.gains = second.gains;
-        global.evaluation = second.evaluation;
-        global.cost = second.cost;
-        global.merit = second.merit;
-        global.max_violation = second.max_violation;
-        global.evaluations_to_best = before + second.evaluations_to_best;
-      }
-      global.evaluations = before + second.evaluations;
+      adopt_phase(global, second, global.evaluations, global.wall_time_s);
       global.wall_time_s += second.wall_time_s;
       for (const Gains& x : second.local_optima) global.local_optima.push_back(x);
     }
@@ -138,19 +145,7 @@ TuneSummary global_and_polish(const TuningProblem& p, const SearchSpace& space, 
     SearchSpace from = space;
     from.start = global.gains;
     polish = tune(p, from, l);
-    for (const HistoryPoint& h : polish.history)
-      if (h.best_merit < best.history.back().best_merit || !(best.max_violation <= 0))
-        best.history.push_back({global.evaluations + h.evaluations, h.best_merit, h.wall_s + global.wall_time_s});
-    if (better_point(polish.merit, polish.max_violation, global.merit, global.max_violation)) {
-      best.gains = polish.gains;
-      best.evaluation = polish.evaluation;
-      best.cost = polish.cost;
-      best.merit = polish.merit;
-      best.max_violation = polish.max_violation;
-      best.evaluations_to_best = global.evaluations + polish.evaluations_to_best;
-      best.wall_to_best_s = global.wall_time_s + polish.wall_to_best_s;
-    }
-    best.evaluations = global.evaluations + polish.evaluations;
+    adopt_phase(best, polish, global.evaluations, global.wall_time_s);
   }
   best.local_optima.clear();
   best.local_optima.push_back(best.gains);
