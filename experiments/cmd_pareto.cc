@@ -151,7 +151,7 @@ int run_pareto(const ParetoOpts& opt) {
   if (opt.generations) o.generations = *opt.generations;
   if (opt.algorithm) o.algorithm = *opt.algorithm;
   check_options(o, opt.population ? "--population" : "/pareto/population");
-  OutputSet out(opt.out, "--out");
+  OutputSet out(opt.out, "--out", {"pareto.json", "pareto_front.csv", "knee_tuned_config.json"});
   for (const std::string& w : setup.warnings) std::fprintf(stderr, "pareto: warning: %s\n", w.c_str());
   std::string names;
   for (const auto& ob : o.objectives) names += (names.empty() ? "" : ", ") + ob.name;

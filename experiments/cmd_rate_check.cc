@@ -20,7 +20,7 @@ int run_rate_check(const RateCheckOpts& o) {
   const Gains g = o.gains.empty() ? cfg.gains : gains_from_tuning_json(o.gains, cfg.gains);
   const std::vector<double> rates = parse_rates(o.rates, "--rates");
   for (double r : rates) sampled_problem(setup.problem, r, "--rates");  // bad rates before the folder is touched
-  OutputSet out(o.out, "--out");
+  OutputSet out(o.out, "--out", {"rate_check.json", "rate_check.csv"});
   std::fprintf(stderr, "rate-check: %zu scenarios, %zu requirements, %zu rates\n", setup.problem.scenarios.size(),
                setup.requirements.size(), rates.size());
   const RateCheck rc = rate_check(setup, g, rates, "--rates");

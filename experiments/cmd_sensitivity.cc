@@ -29,7 +29,7 @@ void register_sensitivity(CLI::App& app, Commands& cmds) {
         const TuningSetup setup = parse_tuning(cfg);
         const SensitivityOptions so = parse_sensitivity(cfg, setup.problem);
         const Gains g = o.gains.empty() ? cfg.gains : gains_from_tuning_json(o.gains, cfg.gains);
-        OutputSet out(o.out, "--out");
+        OutputSet out(o.out, "--out", {"sensitivity.json"});
         // The gains analysed (from --gains or the config) are part of the header.
         std::string extra = "gains";
         for (int i = 0; i < Gains::kSize; ++i) extra += " " + format_double(g[i]);

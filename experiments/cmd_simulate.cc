@@ -28,7 +28,7 @@ void register_simulate(CLI::App& app, Commands& cmds) {
           const Config tc = load_tuning_config(o.config);
           parse_sensitivity(tc, parse_tuning(tc).problem);
         }
-        OutputSet set(o.out, "--out");  // before computing: an unwritable or busy folder is found at once
+        OutputSet set(o.out, "--out", {"trajectory.csv", "metrics.json"});  // before computing: an unwritable or busy folder is found at once
         write_simulation(o.out, run_simulation(cfg), cfg);
         if (!o.no_plots)
           draw_figure(paper_figure_script("trajectory.csv", "trajectory",

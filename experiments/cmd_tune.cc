@@ -58,7 +58,7 @@ int run_tune(const TuneOpts& o) {
   const Config cfg = with_deployment(load_tuning_config(o.config), o.overrides.deployment);
   TuningSetup setup = parse_tuning(cfg);
   apply_overrides(setup, o.overrides);
-  OutputSet out(o.out, "--out");
+  OutputSet out(o.out, "--out", {"tuning.json", "tuned_config.json"});
   CommandJournal journal(o.out, "tune", cfg, setup, o.overrides.resume,
                          "robust " + std::to_string(o.robust) + " " + std::to_string(o.robust_samples) + " " +
                              o.robust_objective);

@@ -54,15 +54,65 @@ std::string read_all(const fs::path& p) {
   return ss.str();
 }
 
-// Creates the folders of `rel`'s parent below `dir`, refusing a symbolic link
-// among them (a planted link must not take the files elsewhere).
+// `text` with every control character written as \xHH, for a one-line message.
+std::string printable(const std::string& text) {
+  std::string r;
+  for (unsigned char c : text) {
+    if (c < 0x20 || c == 0x7f) {
+      char buf[5];
+      std::snprintf(buf, sizeof buf, "\\x%02x", c);
+      r += buf;
+    } else {
+      r += static_cast<char>(c);
+    }
+  }
+  return r;
+}
+
+}  // namespace
+
+bool safe_set_path(const fs::path& rel) {
+  if (rel.empty() || rel.is_absolute() || rel.has_root_name() || rel.has_root_directory()) return false;
+  for (const fs::path& part : rel) {
+    const std::string s = part.string();
+    if (s.empty() || s == "." || s == ".." || s.rfind(".ddtune-", 0) == 0) return false;
+  }
+  return true;
+}
+
+std::string publish_collision(const fs::path& dir, const fs::path& rel, bool folder) {
+  std::error_code ec;
+  fs::path at = dir;
+  for (const fs::path& part : rel.parent_path()) {
+    at /= part;
+    const fs::file_status st = fs::symlink_status(at, ec);
+    if (!fs::exists(st) || fs::is_symlink(st)) return {};  // created, or the link replaced, at publish
+    if (!fs::is_directory(st)) return at.string() + " is a file, where this output set needs a folder";
+  }
+  at = dir / rel;
+  const fs::file_status st = fs::symlink_status(at, ec);
+  if (!fs::exists(st) || fs::is_symlink(st)) return {};
+  if (folder && !fs::is_directory(st)) return at.string() + " is a file, where this output set needs a folder";
+  if (!folder && fs::is_directory(st)) return at.string() + " is a folder, where this output set writes a file";
+  return {};
+}
+
+namespace {
+
+// Creates the folders of `rel`'s parent below `dir`. A symbolic link where the
+// set needs a folder is replaced by a folder (the link is removed, never
+// followed: a planted link must not take the files elsewhere); a file there is
+// an error (check_publishable finds it before the commit point).
 void make_parents(const fs::path& dir, const fs::path& rel) {
   fs::path at = dir;
   for (const fs::path& part : rel.parent_path()) {
     at /= part;
     std::error_code ec;
-    const fs::file_status st = fs::symlink_status(at, ec);
-    if (fs::is_symlink(st)) throw std::runtime_error("cannot publish into " + at.string() + ": a symbolic link");
+    fs::file_status st = fs::symlink_status(at, ec);
+    if (fs::is_symlink(st)) {
+      if (!fs::remove(at, ec) || ec) throw std::runtime_error("cannot replace the symbolic link " + at.string());
+      st = fs::file_status(fs::file_type::not_found);
+    }
     if (!fs::exists(st)) {
       fs::create_directory(at, ec);
       if (ec) throw std::runtime_error("cannot create " + at.string() + ": " + ec.message());
@@ -76,6 +126,10 @@ void make_parents(const fs::path& dir, const fs::path& rel) {
 // A kill after the manifest has been moved (and before `from` is removed)
 // leaves `from` without one: then the set in `dir` is already complete, and
 // only `from` is removed; the manifest in `dir` is replaced only by a new one.
+// An entry whose path is not a safe name below `dir` (safe_set_path) or whose
+// file is not a regular file of `from` is skipped with a warning, and so is an
+// entry that cannot be moved; then the set is incomplete and no manifest is
+// published. `from` is always removed: a folder never stays stuck.
 void finish_publish(const fs::path& dir, const fs::path& from) {
   std::error_code ec;
   const fs::path manifest = from / OutputSet::kManifest;
@@ -83,14 +137,30 @@ void finish_publish(const fs::path& dir, const fs::path& from) {
   const nlohmann::json m = pending ? nlohmann::json::parse(read_all(manifest), nullptr, false) : nlohmann::json();
   if (m.is_object() && m.contains("files") && m["files"].is_array()) {
     fs::remove(dir / OutputSet::kManifest, ec);
+    bool complete = true;
     for (const auto& f : m["files"]) {
-      const fs::path rel = f.value("path", "");
-      if (rel.empty() || rel.is_absolute() || *rel.begin() == "..") continue;
-      if (!fs::exists(fs::symlink_status(from / rel, ec))) continue;  // moved before a kill
-      make_parents(dir, rel);
-      fs::rename(from / rel, dir / rel);  // replaces a file or a planted link, never follows it
+      const nlohmann::json* path = f.is_object() && f.contains("path") ? &f["path"] : nullptr;
+      const std::string name = path && path->is_string() ? path->get<std::string>() : std::string();
+      const fs::path rel(name);
+      if (!safe_set_path(rel)) {
+        std::fprintf(stderr, "ddtune: %s: refused the entry \"%s\" of an interrupted publish: not a name below the "
+                             "folder\n", dir.string().c_str(), printable(name).c_str());
+        complete = false;
+        continue;
+      }
+      const fs::file_status st = fs::symlink_status(from / rel, ec);
+      if (!fs::exists(st)) continue;  // moved before a kill
+      try {
+        if (!fs::is_regular_file(st)) throw std::runtime_error("not a regular file");
+        make_parents(dir, rel);
+        fs::rename(from / rel, dir / rel);  // replaces a file or a planted link, never follows it
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "ddtune: %s: could not finish publishing %s: %s; skipped\n", dir.string().c_str(),
+                     printable(rel.string()).c_str(), e.what());
+        complete = false;
+      }
     }
-    fs::rename(manifest, dir / OutputSet::kManifest);
+    if (complete) fs::rename(manifest, dir / OutputSet::kManifest, ec);
   }
   fs::remove_all(from, ec);
 }
@@ -120,7 +190,8 @@ void recover_output_dir(const fs::path& dir) {
   }
 }
 
-OutputSet::OutputSet(fs::path dir, std::string option) : option_(std::move(option)) {
+OutputSet::OutputSet(fs::path dir, std::string option, const std::vector<std::string>& names)
+    : option_(std::move(option)) {
   make_output_dir(dir, option_);
   dir_ = normal_absolute(dir);
   lock_fd_ = ::open(dir_.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
@@ -133,6 +204,14 @@ OutputSet::OutputSet(fs::path dir, std::string option) : option_(std::move(optio
   }
   try {
     recover_output_dir(dir_);
+    // The names the command will write, checked now rather than after the
+    // computing; commit() checks every staged name again before the commit point.
+    for (const std::string& n : names) {
+      const bool folder = !n.empty() && n.back() == '/';
+      const fs::path rel = folder ? n.substr(0, n.size() - 1) : n;
+      if (const std::string why = publish_collision(dir_, rel, folder); !why.empty())
+        throw ConfigError(option_, why + " (remove or rename it)");
+    }
     std::string tmpl = (dir_ / (std::string(kStagingPrefix) + "XXXXXX")).string();
     if (!::mkdtemp(tmpl.data()))
       throw std::runtime_error(option_ + ": cannot create a staging folder in " + dir.string() + ": " +
@@ -174,7 +253,7 @@ fs::path OutputSet::staged(const fs::path& p) {
 
 void OutputSet::write(const std::string& rel, const std::string& content) {
   const fs::path r(rel);
-  if (r.empty() || r.is_absolute() || r.lexically_normal().string().rfind("..", 0) == 0)
+  if (!safe_set_path(r))
     throw std::logic_error("OutputSet::write: not a relative path below the folder: " + rel);
   std::error_code ec;
   fs::create_directories((staging_ / r).parent_path(), ec);
@@ -190,6 +269,13 @@ void OutputSet::commit() {
     rels.push_back(e.path().lexically_relative(staging_));
   }
   std::sort(rels.begin(), rels.end());
+  // Before the commit point: a name that cannot be published fails the run
+  // here, with the folder's previous set unchanged and the folder usable.
+  for (const fs::path& rel : rels) {
+    if (!safe_set_path(rel)) throw std::logic_error("OutputSet::commit: a staged name is not safe: " + rel.string());
+    if (const std::string why = publish_collision(dir_, rel, false); !why.empty())
+      throw ConfigError(option_, why + "; nothing was published (remove or rename it and run again)");
+  }
   for (const fs::path& rel : rels) {
     const std::string text = read_all(staging_ / rel);
     files.push_back({{"path", rel.generic_string()}, {"size", text.size()}, {"fnv1a64", fnv1a64_hex(text)}});

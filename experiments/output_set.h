@@ -31,9 +31,11 @@ namespace ddtune {
 class OutputSet {
  public:
   /// make_output_dir(dir, option), then lock, roll forward, stage. Throws
-  /// ConfigError at `option` for a bad folder, std::runtime_error if another
-  /// run holds the lock.
-  OutputSet(std::filesystem::path dir, std::string option);
+  /// ConfigError at `option` for a bad folder or when one of `names` (the
+  /// files the command will write, relative; a folder ends in '/') is taken by
+  /// something publishing cannot replace (publish_collision), and
+  /// std::runtime_error if another run holds the lock.
+  OutputSet(std::filesystem::path dir, std::string option, const std::vector<std::string>& names = {});
   ~OutputSet();
   OutputSet(const OutputSet&) = delete;
   OutputSet& operator=(const OutputSet&) = delete;
@@ -60,6 +62,15 @@ class OutputSet {
   int lock_fd_ = -1;
   bool committed_ = false;
 };
+
+/// True if `rel` can name a file of an output set: relative, and no component
+/// empty, ".", ".." or starting with ".ddtune-" (the set's own reserved names).
+bool safe_set_path(const std::filesystem::path& rel);
+
+/// Why `rel` (a file, or a folder when `folder`) cannot be published into `dir`:
+/// a folder where a file goes, or a file where a folder goes; empty when it
+/// can (a missing name or a symbolic link, which publishing replaces).
+std::string publish_collision(const std::filesystem::path& dir, const std::filesystem::path& rel, bool folder);
 
 /// FNV-1a 64 of `s`, as 16 hex digits (the manifest's hash; not cryptographic).
 std::string fnv1a64_hex(const std::string& s);

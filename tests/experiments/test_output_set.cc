@@ -18,6 +18,7 @@
 #include <thread>
 #include <vector>
 
+#include "experiments/config.h"
 #include "experiments/output.h"
 #include "experiments/output_set.h"
 #include "tests/support/process.h"
@@ -324,4 +325,92 @@ TEST_CASE("output set: planted symbolic links are not followed") {
   write_file_atomic(tmp.path / "plain", "new\n");
   CHECK(slurp(victim) == "precious\n");
   CHECK(slurp(tmp.path / "plain") == "new\n");
+}
+
+TEST_CASE("output set: a planted manifest naming a path that leaves the folder writes nothing outside it") {
+  TempDir tmp("oset_escape");
+  const fs::path out = tmp.path / "a" / "out";
+  const fs::path victim = tmp.write("VICTIM", "precious\n");
+  fs::create_directories(out);
+  const fs::path pub = out / OutputSet::kPublish;
+  fs::create_directories(pub / "a");
+  std::ofstream(pub / "a" / "x") << "evil\n";
+  // Every spelling of a path that leaves --out, or names the set's own files.
+  const std::vector<std::string> bad = {"a/../../VICTIM", "../VICTIM", "a/./../../../VICTIM", "/tmp/VICTIM", "",
+                                        ".", "a/..", ".ddtune-manifest.json", "a/.ddtune-publish/x"};
+  json files = json::array();
+  for (const std::string& b : bad) files.push_back({{"path", b}, {"size", 5}, {"fnv1a64", fnv1a64_hex("evil\n")}});
+  files.push_back({{"path", 7}});  // not even a string
+  std::ofstream(pub / OutputSet::kManifest) << json{{"files", files}}.dump();
+  { OutputSet next(out, "--out"); }
+  CHECK(slurp(victim) == "precious\n");
+  CHECK_FALSE(fs::exists(pub));  // never stuck: the publish folder is gone
+  CHECK_FALSE(fs::exists(out / OutputSet::kManifest));  // the refused set is not published as complete
+  for (const std::string& b : bad) {
+    CAPTURE(b);
+    CHECK_FALSE(safe_set_path(b));
+  }
+  CHECK(safe_set_path("responses/line.csv"));
+  CHECK(safe_set_path("tuning.json"));
+}
+
+TEST_CASE("output set: a name taken by a folder is found before the computing, and the folder still works") {
+  TempDir tmp("oset_taken");
+  const fs::path cfg = tmp.write("c.json", sim_doc(1.0).dump());
+  const fs::path out = tmp.path / "out";
+  fs::create_directories(out / "metrics.json" / "inner");  // say, from an earlier --out out/metrics.json
+  const RunResult r = run_ddtune(tmp, "simulate " + quoted(cfg) + " --out " + quoted(out));
+  CHECK(r.status == 2);
+  CHECK(r.err.find("metrics.json is a folder") != std::string::npos);
+  CHECK(r.err.find("--out") != std::string::npos);
+  CHECK(no_leftovers(out));
+
+  // A name only found at commit (no declared names): the old set stays, the
+  // folder is not stuck, and the next set once the name is free publishes.
+  {
+    OutputSet s(out, "--out");
+    s.write("x.json", "old\n");
+    s.commit();
+  }
+  fs::create_directories(out / "y.json");
+  {
+    OutputSet s(out, "--out");
+    s.write("x.json", "new\n");
+    s.write("y.json", "new\n");
+    CHECK_THROWS_WITH_AS(s.commit(), doctest::Contains("y.json is a folder"), ConfigError);
+  }
+  CHECK(slurp(out / "x.json") == "old\n");
+  CHECK(manifest_matches(out));
+  CHECK(no_leftovers(out));
+  fs::remove_all(out / "y.json");
+  {
+    OutputSet s(out, "--out");
+    s.write("y.json", "new\n");
+    s.commit();
+  }
+  CHECK(manifest_matches(out));
+
+  // A file where the set needs a folder.
+  std::ofstream(out / "responses") << "a file\n";
+  CHECK(!publish_collision(out, "responses/line.csv", false).empty());
+  CHECK_THROWS_AS(OutputSet(out, "--out", {"responses/"}), ConfigError);
+}
+
+TEST_CASE("output set: a planted link where the set needs a folder is replaced, never followed") {
+  TempDir tmp("oset_linkdir");
+  const fs::path out = tmp.path / "out";
+  const fs::path elsewhere = tmp.path / "elsewhere";
+  fs::create_directories(elsewhere);
+  fs::create_directories(out);
+  fs::create_symlink(elsewhere, out / "responses");
+  CHECK(publish_collision(out, "responses/line.csv", false).empty());
+  for (int round = 0; round < 2; ++round) {  // and the folder keeps working
+    OutputSet s(out, "--out");
+    s.write("responses/line.csv", "t,x\n");
+    s.commit();
+  }
+  CHECK(fs::is_empty(elsewhere));
+  CHECK(fs::is_directory(fs::symlink_status(out / "responses")));
+  CHECK(slurp(out / "responses" / "line.csv") == "t,x\n");
+  CHECK(manifest_matches(out));
 }
