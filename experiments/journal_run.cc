@@ -38,8 +38,12 @@ CommandJournal::CommandJournal(const std::filesystem::path& out, const std::stri
 CommandJournal::~CommandJournal() {
   scope_.reset();
   if (journal_ && resume_)
-    std::fprintf(stderr, "%s: journal: %ld evaluations replayed, %ld new\n", command_.c_str(), journal_->hits(),
-                 journal_->appended());
+    std::fprintf(stderr, "%s: journal: %ld evaluations replayed, %ld new%s\n", command_.c_str(), journal_->hits(),
+                 journal_->appended(),
+                 journal_->refused() ? (", " + std::to_string(journal_->refused()) +
+                                        " records refused (not finite, impossible, or disagreeing with a re-evaluation)")
+                                           .c_str()
+                                     : "");
 }
 
 }  // namespace ddtune

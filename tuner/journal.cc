@@ -3,9 +3,12 @@
 #include <type_traits>
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -19,9 +22,13 @@ namespace ddtune {
 namespace {
 
 constexpr long kFlushRecords = 64;
+// 2: FNV-1a 64 with its real offset basis (format 1 had a digit missing).
+constexpr const char* kFormat = "2";
 constexpr double kFlushSeconds = 0.5;
 
-std::uint64_t fnv1a(const std::string& s, std::uint64_t h = 1469598103934665603ull) {
+// FNV-1a 64: offset basis 14695981039346656037 (0xcbf29ce484222325), prime 1099511628211.
+constexpr std::uint64_t kFnvBasis = 0xcbf29ce484222325ull;
+std::uint64_t fnv1a(const std::string& s, std::uint64_t h = kFnvBasis) {
   for (unsigned char c : s) {
     h ^= c;
     h *= 1099511628211ull;
@@ -82,7 +89,40 @@ std::string header_line(const std::string& header) {
   std::string text = header;
   for (char& c : text)
     if (c == '\n' || c == '\r') c = ' ';
-  return "ddtune-journal 1 " + hex16(fnv1a(header)) + " " + text + "\n";
+  return std::string("ddtune-journal ") + kFormat + " " + hex16(fnv1a(header)) + " " + text + "\n";
+}
+
+// The whole journal, read through a descriptor opened without following a link
+// and without blocking, and only if it is a regular file (a FIFO or a device
+// would hang or never end).
+std::string read_journal_file(const std::filesystem::path& file) {
+  const int fd = ::open(file.c_str(), O_RDONLY | O_NONBLOCK | O_NOFOLLOW | O_CLOEXEC);
+  if (fd < 0) {
+    if (errno == ENOENT)
+      throw JournalError("no journal " + file.string() + " to resume (run without --resume to start afresh)");
+    if (errno == ELOOP) throw JournalError(file.string() + " is a symbolic link, not a journal; remove it");
+    throw JournalError("cannot open the journal " + file.string() + ": " + std::strerror(errno));
+  }
+  struct stat st {};
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+    ::close(fd);
+    throw JournalError(file.string() + " is not a regular file, not a journal; remove it");
+  }
+  std::string text;
+  char buf[1 << 16];
+  for (;;) {
+    const ssize_t n = ::read(fd, buf, sizeof buf);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) {
+      const int err = errno;
+      ::close(fd);
+      throw JournalError("cannot read the journal " + file.string() + ": " + std::strerror(err));
+    }
+    if (n == 0) break;
+    text.append(buf, static_cast<std::size_t>(n));
+  }
+  ::close(fd);
+  return text;
 }
 
 std::atomic<Journal*> g_current{nullptr};  // see JournalScope; read by batch_map's threads
@@ -122,7 +162,7 @@ std::optional<JournalRecord> parse_journal_record(const std::string& line_in) {
 }
 
 std::size_t Journal::KeyHash::operator()(const std::array<std::uint64_t, 7>& k) const {
-  std::uint64_t h = 1469598103934665603ull;
+  std::uint64_t h = kFnvBasis;
   for (std::uint64_t v : k) h = (h ^ v) * 1099511628211ull;
   return static_cast<std::size_t>(h ^ (h >> 29));
 }
@@ -131,28 +171,32 @@ Journal::Journal(std::filesystem::path file, const std::string& header, bool res
     : file_(std::move(file)), last_flush_(std::chrono::steady_clock::now()) {
   const std::string head = header_line(header);
   if (resume) {
-    std::error_code ec;
-    if (std::filesystem::is_symlink(file_, ec))
-      throw JournalError(file_.string() + " is a symbolic link, not a journal; remove it");
-    std::ifstream in(file_, std::ios::binary);
-    if (!in) throw JournalError("no journal " + file_.string() + " to resume (run without --resume to start afresh)");
-    std::string line;
-    if (!std::getline(in, line) || line.rfind("ddtune-journal ", 0) != 0)
-      throw JournalError(file_.string() + " is not a ddtune journal");
-    if (line + "\n" != head) {
+    const std::string text = read_journal_file(file_);
+    const std::size_t eol = text.find('\n');
+    const std::string line = text.substr(0, eol);
+    if (line.rfind("ddtune-journal ", 0) != 0) throw JournalError(file_.string() + " is not a ddtune journal");
+    if (eol == std::string::npos || line + "\n" != head) {
       std::istringstream h(line);
       std::string magic, format, hash;
       h >> magic >> format >> hash;
+      std::uint64_t given = 0;
+      const std::string mine = hex16(fnv1a(header));
+      std::string why;
+      if (format != kFormat) why = "journal format " + format + ", this version writes " + kFormat;
+      else if (eol == std::string::npos || !parse_hex16(hash, given)) why = "its first line is damaged or cut short";
+      else if (hash != mine) why = "header " + hash + ", this run " + mine;
+      else why = "the header's text differs from this run's, with the same hash " + hash;
       throw JournalError("the journal " + file_.string() + " is from another config, command, options or version (" +
-                         (format != "1" ? "format " + format : "header " + hash) + ", this run " +
-                         hex16(fnv1a(header)) + "); run without --resume to start afresh");
+                         why + "); run without --resume to start afresh");
     }
     std::uintmax_t good = head.size();
-    std::uintmax_t pos = head.size();
-    while (std::getline(in, line)) {
-      const bool complete = !in.eof();  // a last line without its newline is torn
-      pos += line.size() + (complete ? 1 : 0);
-      const auto r = complete ? parse_journal_record(line) : std::nullopt;
+    std::size_t pos = head.size();
+    while (pos < text.size()) {
+      const std::size_t end = text.find('\n', pos);
+      const bool complete = end != std::string::npos;  // a last line without its newline is torn
+      const std::size_t next = complete ? end + 1 : text.size();
+      const auto r = complete ? parse_journal_record(text.substr(pos, end - pos)) : std::nullopt;
+      pos = next;
       if (!r) {
         ++ignored_;
         continue;
@@ -160,11 +204,10 @@ Journal::Journal(std::filesystem::path file, const std::string& header, bool res
       std::array<std::uint64_t, 7> k{};
       k[0] = r->problem;
       for (std::size_t i = 0; i < 6; ++i) k[i + 1] = r->gains[i];
-      map_[k] = r->values;
+      if (map_.emplace(k, r->values).second) order_.push_back(k);
       ++preloaded_;
       good = pos;
     }
-    in.close();
     // Cut a torn tail so that appended records start on a line of their own.
     std::filesystem::resize_file(file_, good);
     fd_ = ::open(file_.c_str(), O_WRONLY | O_APPEND | O_CLOEXEC | O_NOFOLLOW);
@@ -192,6 +235,12 @@ bool Journal::lookup(std::uint64_t problem, const Gains& g, std::vector<double>&
   std::lock_guard<std::mutex> lock(mu_);
   const auto it = map_.find(key_of(problem, g));
   if (it == map_.end()) return false;
+  for (double v : it->second)
+    if (!std::isfinite(v)) {
+      map_.erase(it);
+      ++refused_;
+      return false;
+    }
   values = it->second;
   ++hits_;
   return true;
@@ -211,6 +260,57 @@ void Journal::insert(std::uint64_t problem, const Gains& g, const std::vector<do
   const auto now = std::chrono::steady_clock::now();
   if (buffered_ >= kFlushRecords || std::chrono::duration<double>(now - last_flush_).count() >= kFlushSeconds)
     flush_locked();
+}
+
+void Journal::refuse(std::uint64_t problem, const Gains& g) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (map_.erase(key_of(problem, g))) ++refused_;
+}
+
+void Journal::verify_once(std::uint64_t problem, int count,
+                          const std::function<bool(const Gains&, const std::vector<double>&)>& agrees) {
+  std::lock_guard<std::mutex> verifying(verify_mu_);  // the others wait: nothing of `problem` is replayed before
+  if (std::find(verified_.begin(), verified_.end(), problem) != verified_.end()) return;
+  verified_.push_back(problem);
+  std::vector<std::pair<Gains, std::vector<double>>> sample;
+  long total = 0;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    std::vector<const std::array<std::uint64_t, 7>*> mine;
+    for (const auto& k : order_)
+      if (k[0] == problem && map_.count(k)) mine.push_back(&k);
+    total = static_cast<long>(mine.size());
+    const std::size_t n = std::min(mine.size(), static_cast<std::size_t>(std::max(count, 0)));
+    for (std::size_t i = 0; i < n; ++i) {  // evenly spread, the first and the last included
+      const auto& k = *mine[n == 1 ? 0 : i * (mine.size() - 1) / (n - 1)];
+      Gains g;
+      for (int j = 0; j < Gains::kSize; ++j) g[j] = from_bits(k[static_cast<std::size_t>(j) + 1]);
+      sample.emplace_back(g, map_.at(k));
+    }
+  }
+  long disagree = 0;
+  for (const auto& [g, values] : sample) disagree += agrees(g, values) ? 0 : 1;
+  if (!disagree) return;
+  long dropped = 0;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    for (auto it = map_.begin(); it != map_.end();)
+      if (it->first[0] == problem) {
+        it = map_.erase(it);
+        ++dropped;
+      } else {
+        ++it;
+      }
+    refused_ += dropped;
+  }
+  std::fprintf(stderr, "journal: %ld of %zu sampled records disagree with a re-evaluation (edited, or written by "
+                       "another build): none of its %ld records of this problem is replayed\n",
+               disagree, sample.size(), total);
+}
+
+long Journal::refused() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return refused_;
 }
 
 void Journal::flush() {
@@ -323,12 +423,52 @@ Evaluation<double> journaled_evaluate(const TuningProblem& p, const Gains& g) {
   return journaled_evaluate(p, problem_fingerprint(p), g);
 }
 
+namespace {
+
+// Records of evaluations re-evaluated before the first replay of a problem.
+constexpr int kVerifiedSample = 8;
+
+// An evaluation as a journal record: cost, diverged, scenario costs, constraints.
+std::vector<double> evaluation_record(const Evaluation<double>& e) {
+  std::vector<double> v;
+  v.push_back(e.cost);
+  v.push_back(e.diverged ? 1.0 : 0.0);
+  v.insert(v.end(), e.scenario_cost.begin(), e.scenario_cost.end());
+  v.insert(v.end(), e.constraints.begin(), e.constraints.end());
+  return v;
+}
+
+// What evaluate() can produce for p: the record's length, a cost and scenario
+// costs >= 0 (every term is a weight times a metric >= 0), diverged 0 or 1,
+// constraints metric / max - 1 >= -1; all finite (Journal::lookup).
+bool plausible_evaluation_record(const TuningProblem& p, const std::vector<double>& v) {
+  const std::size_t ns = p.scenarios.size();
+  if (v.size() != 2 + ns + constraint_count(p)) return false;
+  if (!(v[0] >= 0) || (v[1] != 0 && v[1] != 1)) return false;
+  for (std::size_t i = 2; i < 2 + ns; ++i)
+    if (!(v[i] >= 0)) return false;
+  for (std::size_t i = 2 + ns; i < v.size(); ++i)
+    if (!(v[i] >= -1)) return false;
+  return true;
+}
+
+}  // namespace
+
 std::optional<Evaluation<double>> journal_lookup_evaluation(const TuningProblem& p, std::uint64_t fingerprint,
                                                             const Gains& g) {
   Journal* j = current_journal();
+  if (!j) return std::nullopt;
+  j->verify_once(fingerprint, kVerifiedSample, [&](const Gains& at, const std::vector<double>& stored) {
+    const std::vector<double> now = evaluation_record(evaluate(p, at));
+    return now.size() == stored.size() && std::memcmp(now.data(), stored.data(), now.size() * sizeof(double)) == 0;
+  });
   std::vector<double> v;
   const std::size_t ns = p.scenarios.size();
-  if (!j || !j->lookup(fingerprint, g, v) || v.size() < 2 + ns) return std::nullopt;
+  if (!j->lookup(fingerprint, g, v)) return std::nullopt;
+  if (!plausible_evaluation_record(p, v)) {
+    j->refuse(fingerprint, g);
+    return std::nullopt;
+  }
   Evaluation<double> e;
   e.cost = v[0];
   e.diverged = v[1] != 0;
@@ -340,12 +480,7 @@ std::optional<Evaluation<double>> journal_lookup_evaluation(const TuningProblem&
 void journal_insert_evaluation(std::uint64_t fingerprint, const Gains& g, const Evaluation<double>& e) {
   Journal* j = current_journal();
   if (!j) return;
-  std::vector<double> v;
-  v.push_back(e.cost);
-  v.push_back(e.diverged ? 1.0 : 0.0);
-  v.insert(v.end(), e.scenario_cost.begin(), e.scenario_cost.end());
-  v.insert(v.end(), e.constraints.begin(), e.constraints.end());
-  j->insert(fingerprint, g, v);
+  j->insert(fingerprint, g, evaluation_record(e));
 }
 
 Evaluation<double> journaled_evaluate(const TuningProblem& p, std::uint64_t fingerprint, const Gains& g) {

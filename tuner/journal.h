@@ -7,9 +7,10 @@
 // continues computing, so the outputs are those of an uninterrupted run.
 //
 // File format (text, one record a line):
-//   ddtune-journal 1 <header hash, 16 hex> <header text>\n
+//   ddtune-journal 2 <header hash, 16 hex> <header text>\n
 //   r <problem, 16 hex> <6 gains as IEEE bit patterns, 16 hex each> <n> <n values, 16 hex each> <checksum>\n
-// The checksum is FNV-1a 64 of the line before " <checksum>". A line that does
+// The checksum is FNV-1a 64 (offset basis 0xcbf29ce484222325) of the line
+// before " <checksum>"; format 1 had a wrong basis. A line that does
 // not parse or whose checksum does not match (a torn last line of a killed run,
 // a damaged line) is ignored; on resume the file is cut after the last good
 // line before appending. Records are buffered and written + fsync'd at most
@@ -25,6 +26,7 @@
 #include <array>
 #include <chrono>
 #include <cstdint>
+#include <functional>
 #include <filesystem>
 #include <mutex>
 #include <optional>
@@ -65,13 +67,27 @@ class Journal {
   Journal(const Journal&) = delete;
   Journal& operator=(const Journal&) = delete;
 
-  /// Thread-safe.
+  /// Thread-safe. A record holding a value that is not finite is refused:
+  /// dropped, counted in refused(), and reported as a miss (so it is computed
+  /// again; nothing non-finite is replayed).
   bool lookup(std::uint64_t problem, const Gains& g, std::vector<double>& values);
   void insert(std::uint64_t problem, const Gains& g, const std::vector<double>& values);
   /// Writes and fsyncs the buffered records.
   void flush();
 
+  /// Drops the record of (problem, g), counted in refused() (a record whose
+  /// values a caller found impossible).
+  void refuse(std::uint64_t problem, const Gains& g);
+  /// Once per `problem`, before its first replayed record: `agrees(gains,
+  /// values)` re-evaluates a sample of up to `count` of its preloaded records,
+  /// spread over the file. If one disagrees, every record of `problem` is
+  /// dropped (counted in refused()) and the run says so on stderr: a journal
+  /// that was edited, or written by another build, is not replayed. Thread-safe.
+  void verify_once(std::uint64_t problem, int count,
+                   const std::function<bool(const Gains&, const std::vector<double>&)>& agrees);
+
   long preloaded() const { return preloaded_; }
+  long refused() const;
   long ignored() const { return ignored_; }
   long hits() const;
   long appended() const;
@@ -86,6 +102,10 @@ class Journal {
   int fd_ = -1;
   mutable std::mutex mu_;
   std::unordered_map<std::array<std::uint64_t, 7>, std::vector<double>, KeyHash> map_;
+  std::vector<std::array<std::uint64_t, 7>> order_;  ///< preloaded keys in file order
+  std::mutex verify_mu_;
+  std::vector<std::uint64_t> verified_;  ///< problems whose sample was checked
+  long refused_ = 0;
   std::string buffer_;
   long buffered_ = 0, preloaded_ = 0, ignored_ = 0, hits_ = 0, appended_ = 0;
   std::chrono::steady_clock::time_point last_flush_;

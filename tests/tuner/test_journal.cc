@@ -2,6 +2,9 @@
 // header check, and replays that give the same bits as the run they replay.
 #include <doctest/doctest.h>
 
+#include <sys/stat.h>
+
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -151,6 +154,9 @@ TEST_CASE("journal: problems with different scenarios, constraints or robust set
   q = p;
   q.scenarios[0].scenario.robot.m_body *= 1.01;
   CHECK(problem_fingerprint(q) != f);
+  q = p;
+  q.scenarios[0].scenario.controller.law = ControlLaw::kKanayama;
+  CHECK(problem_fingerprint(q) != f);
 }
 
 TEST_CASE("journal: a replay from a full or a cut journal gives the bits of the run, with no new evaluations") {
@@ -199,4 +205,106 @@ TEST_CASE("journal: a replay from a full or a cut journal gives the bits of the 
     check_same_summary(first, resumed);
   }
   CHECK(current_journal() == nullptr);
+}
+
+TEST_CASE("journal: the header hash is FNV-1a 64 with its published offset basis and test vectors") {
+  TempDir tmp("journal_fnv");
+  const auto file = tmp.path / Journal::kFileName;
+  // FNV-1a 64 of "" is the offset basis, of "a" af63dc4c8601ec8c, of "foobar"
+  // 85944171f73967e8 (the FNV reference test vectors).
+  for (const auto& [text, hash] : std::vector<std::pair<std::string, std::string>>{
+           {"", "cbf29ce484222325"}, {"a", "af63dc4c8601ec8c"}, {"foobar", "85944171f73967e8"}}) {
+    { Journal j(file, text, false); }
+    CHECK(lines_of(file).at(0) == "ddtune-journal 2 " + hash + " " + text + "\n");
+  }
+}
+
+TEST_CASE("journal: a header cut short, a FIFO and a link are refused with a message that says which") {
+  TempDir tmp("journal_hostile");
+  const auto file = tmp.path / Journal::kFileName;
+  { Journal j(file, "header A", false); }
+  const std::string head = lines_of(file).at(0);
+  write_text(file, head.substr(0, 25));  // inside the hash, no newline
+  try {
+    Journal j(file, "header A", true);
+    FAIL("a cut header was accepted");
+  } catch (const JournalError& e) {
+    const std::string what = e.what();
+    CHECK(what.find("cut short") != std::string::npos);
+  }
+  write_text(file, "ddtune-journal 1 0123456789abcdef header A\n");
+  CHECK_THROWS_WITH_AS(Journal(file, "header A", true), doctest::Contains("journal format 1"), JournalError);
+  std::filesystem::remove(file);
+  REQUIRE(::mkfifo(file.c_str(), 0600) == 0);  // would block a reader forever
+  CHECK_THROWS_WITH_AS(Journal(file, "header A", true), doctest::Contains("not a regular file"), JournalError);
+  std::filesystem::remove(file);
+  write_text(tmp.path / "other", head);
+  std::filesystem::create_symlink(tmp.path / "other", file);
+  CHECK_THROWS_WITH_AS(Journal(file, "header A", true), doctest::Contains("symbolic link"), JournalError);
+}
+
+TEST_CASE("journal: forged records (valid checksum) with impossible or wrong values are refused, not replayed") {
+  TempDir tmp("journal_forged");
+  const auto file = tmp.path / Journal::kFileName;
+  const Config cfg = journal_circle_config(1.0);
+  TuningProblem p = one_scenario(cfg.scenario, {{MetricId::kRmsError, 1, 1}});
+  p.constraints = {{MetricId::kPeakVoltage, 10.0, -1}};
+  const std::uint64_t fp = problem_fingerprint(p);
+  const Evaluation<double> truth = evaluate(p, cfg.gains);
+  Gains other = cfg.gains;
+  other.K3 *= 1.5;
+  const Evaluation<double> truth_other = evaluate(p, other);
+  auto record = [](const Evaluation<double>& e) {
+    std::vector<double> v{e.cost, e.diverged ? 1.0 : 0.0};
+    v.insert(v.end(), e.scenario_cost.begin(), e.scenario_cost.end());
+    v.insert(v.end(), e.constraints.begin(), e.constraints.end());
+    return v;
+  };
+  // Impossible values: each is refused on its own and computed again.
+  for (const double forged : std::initializer_list<double>{std::nan(""), INFINITY, -1e300, -0.5}) {
+    CAPTURE(forged);
+    {
+      Journal j(file, "h", false);
+      std::vector<double> v = record(truth);
+      v[0] = forged;
+      j.insert(fp, cfg.gains, v);
+      j.insert(fp, other, record(truth_other));
+    }
+    Journal j(file, "h", true);
+    JournalScope scope(&j);
+    const Evaluation<double> e = journaled_evaluate(p, fp, cfg.gains);
+    CHECK(bits_of(e.cost) == bits_of(truth.cost));
+    CHECK(j.refused() >= 1);
+    CHECK(bits_of(journaled_evaluate(p, fp, other).cost) == bits_of(truth_other.cost));
+  }
+  // A plausible but wrong value: the sample re-evaluated before the first
+  // replay finds it, and no record of the problem is replayed.
+  {
+    Journal j(file, "h", false);
+    std::vector<double> v = record(truth);
+    v[0] *= 0.5;
+    v[2] *= 0.5;
+    j.insert(fp, cfg.gains, v);
+    j.insert(fp, other, record(truth_other));
+  }
+  {
+    Journal j(file, "h", true);
+    JournalScope scope(&j);
+    CHECK(bits_of(journaled_evaluate(p, fp, other).cost) == bits_of(truth_other.cost));
+    CHECK(bits_of(journaled_evaluate(p, fp, cfg.gains).cost) == bits_of(truth.cost));
+    CHECK(j.refused() == 2);
+    CHECK(j.hits() == 0);
+  }
+  // An honest journal: everything replayed, nothing refused.
+  {
+    Journal j(file, "h", false);
+    j.insert(fp, cfg.gains, record(truth));
+    j.insert(fp, other, record(truth_other));
+  }
+  Journal j(file, "h", true);
+  JournalScope scope(&j);
+  CHECK(bits_of(journaled_evaluate(p, fp, cfg.gains).cost) == bits_of(truth.cost));
+  CHECK(bits_of(journaled_evaluate(p, fp, other).cost) == bits_of(truth_other.cost));
+  CHECK(j.refused() == 0);
+  CHECK(j.hits() == 2);
 }
