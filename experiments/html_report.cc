@@ -238,8 +238,19 @@ class Figures {
   }
 
  private:
+  // One pass, into a new string: linear in the size of `s` (replacing in place
+  // moved the tail at every match, quadratic for a figure of many points).
   static void replace_all(std::string& s, const std::string& from, const std::string& to) {
-    for (std::size_t pos = 0; (pos = s.find(from, pos)) != std::string::npos; pos += to.size()) s.replace(pos, from.size(), to);
+    std::string r;
+    r.reserve(s.size());
+    std::size_t done = 0;
+    for (std::size_t pos; (pos = s.find(from, done)) != std::string::npos; done = pos + from.size()) {
+      r.append(s, done, pos - done);
+      r += to;
+    }
+    if (done == 0) return;
+    r.append(s, done, std::string::npos);
+    s = std::move(r);
   }
 
   // gnuplot's svg made fit for inlining: the prolog dropped, hypertext labels
@@ -251,23 +262,41 @@ class Figures {
     svg.erase(0, start);
     const std::string ht = "<g onmousemove=\"gnuplot_svg.showHypertext(evt,'";
     const std::string ht_end = "')\" onmouseout=\"gnuplot_svg.hideHypertext()\"><title> </title>";
-    for (std::size_t pos; (pos = svg.find(ht)) != std::string::npos;) {
-      const std::size_t end = svg.find(ht_end, pos);
-      if (end == std::string::npos) return std::nullopt;
-      const std::string label = svg.substr(pos + ht.size(), end - pos - ht.size());
-      svg.replace(pos, end + ht_end.size() - pos, "<g><title>" + esc(hover_text(label)) + "</title>");
+    {
+      std::string r;
+      r.reserve(svg.size());
+      std::size_t done = 0;
+      for (std::size_t pos; (pos = svg.find(ht, done)) != std::string::npos;) {
+        const std::size_t end = svg.find(ht_end, pos);
+        if (end == std::string::npos) return std::nullopt;
+        r.append(svg, done, pos - done);
+        r += "<g><title>" + esc(hover_text(svg.substr(pos + ht.size(), end - pos - ht.size()))) + "</title>";
+        done = end + ht_end.size();
+      }
+      r.append(svg, done, std::string::npos);
+      svg = std::move(r);
     }
     replace_all(svg, "<title>Gnuplot</title>", "<title>" + esc(caption) + "</title>");
-    for (int i = 1; i < 100; ++i) replace_all(svg, "<title>gnuplot_plot_" + std::to_string(i) + "</title>", "");
-    // A plot without a key entry is titled with its command ('h.dat' using 1:2): no hover for that.
-    for (std::size_t pos = 0; (pos = svg.find("<title>'", pos)) != std::string::npos;) {
-      const std::size_t end = svg.find("</title>", pos);
-      if (end == std::string::npos) break;
-      const std::string t = svg.substr(pos, end - pos);
-      if (t.find(".dat' using") != std::string::npos || t.find(".csv' using") != std::string::npos)
-        svg.erase(pos, end + 8 - pos);
-      else
-        pos = end;
+    // gnuplot's own plot titles go, and so does a plot without a key entry,
+    // titled with its command ('h.dat' using 1:2): no hover for that. One pass.
+    {
+      std::string r;
+      r.reserve(svg.size());
+      std::size_t done = 0;
+      for (std::size_t pos; (pos = svg.find("<title>", done)) != std::string::npos;) {
+        const std::size_t end = svg.find("</title>", pos);
+        if (end == std::string::npos) break;
+        const std::string t = svg.substr(pos + 7, end - pos - 7);
+        const bool plot_title = t.rfind("gnuplot_plot_", 0) == 0 && t.size() > 13 &&
+                                t.find_first_not_of("0123456789", 13) == std::string::npos;
+        const bool command_title = !t.empty() && t[0] == '\'' &&
+                                   (t.find(".dat' using") != std::string::npos || t.find(".csv' using") != std::string::npos);
+        r.append(svg, done, pos - done);
+        if (!plot_title && !command_title) r.append(svg, pos, end + 8 - pos);
+        done = end + 8;
+      }
+      r.append(svg, done, std::string::npos);
+      svg = std::move(r);
     }
     const std::string p = id + "_";
     replace_all(svg, "id='", "id='" + p);
@@ -382,20 +411,30 @@ std::string verdict_cell(const json* pass) {
   return pass->get<bool>() ? "<td class=\"pass\">all pass</td>" : "<td class=\"fail\">some fail</td>";
 }
 
+// Most points of one history drawn: a longer one is thinned evenly (its first
+// and last points kept), so a figure's size does not grow with the input.
+constexpr std::size_t kMaxHistoryPoints = 1500;
+
 // A best-merit history [{evaluations, best_merit}] as gnuplot data rows.
 std::string history_rows(const json* h, const json* evaluations, std::vector<std::string>* hovers,
                          const std::string& who) {
   std::string s;
   double last = NAN;
+  std::vector<std::pair<double, double>> points;
   if (h && h->is_array())
     for (const json& p : *h) {
       const auto e = number(at(p, "evaluations"));
       const auto m = number(at(p, "best_merit"));
-      if (!e || !m || *e < 1) continue;
-      s += fmt(*e) + " " + fmt(*m, "%.10g") + "\n";
-      if (hovers) hovers->push_back(hover_text(who + ": " + fmt(*e, "%.0f") + " evaluations, best merit " + fmt(*m, "%.5g")));
-      last = *m;
+      if (!e || !m || *e < 1 || !std::isfinite(*e) || !std::isfinite(*m)) continue;
+      points.emplace_back(*e, *m);
     }
+  const std::size_t count = points.size(), keep = std::min(count, kMaxHistoryPoints);
+  for (std::size_t k = 0; k < keep; ++k) {
+    const auto [e, m] = points[keep == 1 ? 0 : k * (count - 1) / (keep - 1)];
+    s += fmt(e) + " " + fmt(m, "%.10g") + "\n";
+    if (hovers) hovers->push_back(hover_text(who + ": " + fmt(e, "%.0f") + " evaluations, best merit " + fmt(m, "%.5g")));
+    last = m;
+  }
   const auto n = number(evaluations);
   if (n && *n >= 1 && std::isfinite(last)) s += fmt(*n) + " " + fmt(last, "%.10g") + "\n";
   return s;

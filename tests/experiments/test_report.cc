@@ -417,3 +417,26 @@ TEST_CASE("report: an empty folder, a file or a missing path is exit 2 with one 
   CHECK(fs::exists(tmp.path / "broken" / "staircase.json"));
   CHECK_FALSE(fs::exists(tmp.path / "broken" / "report.html"));
 }
+
+TEST_CASE("report: a long history is thinned to a bounded figure, and the page's size does not grow with it") {
+  TempDir tmp("report_long_history");
+  std::size_t size_at[2] = {0, 0};
+  const int lengths[2] = {3000, 60000};
+  for (int k = 0; k < 2; ++k) {
+    const fs::path study = tmp.path / ("h" + std::to_string(k));
+    fs::create_directories(study);
+    nlohmann::json t = {{"method", "LN_BOBYQA"}, {"evaluations", lengths[k]}, {"history", nlohmann::json::array()}};
+    for (int e = 1; e <= lengths[k]; ++e) t["history"].push_back({{"evaluations", e}, {"best_merit", 1.0 / e}});
+    tmp.write("h" + std::to_string(k) + "/tuning.json", t.dump());
+    const auto r = run_ddtune(tmp, "report " + quoted(study));
+    REQUIRE_MESSAGE(r.status == 0, r.err);
+    const std::string html = slurp(study / "report.html");
+    size_at[k] = html.size();
+    if (ddtune::gnuplot_available()) {
+      CHECK(html.find("<figure id=\"fig-tuning-convergence\"><svg") != std::string::npos);
+      CHECK(count(html, " evaluations, best merit ") <= 1501);
+      CHECK(html.find("LN_BOBYQA: 1 evaluations, best merit 1<") != std::string::npos);  // the first point is kept
+    }
+  }
+  CHECK(size_at[1] < size_at[0] * 5 / 4);  // 20 times the points, about the same page
+}
