@@ -114,10 +114,14 @@ int run_tune(const TuneOpts& o) {
                                          "wider tuning.bounds or looser requirements");
 
   // Margins: how far the gains are from failing on the robot (tuner/margins.h).
+  // After a SIGINT the outputs are written at once: margins and rates are not checked.
   MarginOptions mo;
   mo.seed = setup.options.seed;
-  const Margins margins = deployment_margins(setup.problem, setup.requirements, s.gains, mo);
-  const bool deploy_ok = all_pass(req) && margins_pass(margins);
+  const Margins margins = s.interrupted ? Margins{} : deployment_margins(setup.problem, setup.requirements, s.gains, mo);
+  const bool deploy_ok = !s.interrupted && all_pass(req) && margins_pass(margins);
+  const std::string verdict = s.interrupted ? "not decided: the search was interrupted, so the margins and rates were "
+                                              "not checked (--resume continues it)"
+                                            : verdict_text(all_pass(req), margins, cfg);
   if (margins.deployed && !margins_pass(margins))
     warnings.push_back("the tuned gains have too little margin for the robot (" + describe_margins(margins) +
                        "): a larger --budget, or a deployment closer to the robot's");
@@ -126,6 +130,7 @@ int run_tune(const TuneOpts& o) {
   // problem, the latency in controller periods), as `ddtune rate-check` does.
   std::vector<double> rates;
   for (double r : kCheckRates) {
+    if (s.interrupted) break;
     try {
       (void)sampled_problem(setup.problem, r, "--rate");
       rates.push_back(r);
@@ -171,8 +176,8 @@ int run_tune(const TuneOpts& o) {
   j["margins"] = margins_to_json(margins);
   j["verdict"] = {{"deploy", deploy_ok},
                   {"requirements_pass", all_pass(req)},
-                  {"margins_pass", margins_pass(margins)},
-                  {"text", verdict_text(all_pass(req), margins, cfg)}};
+                  {"margins_pass", !s.interrupted && margins_pass(margins)},
+                  {"text", verdict}};
   j["problem"] = problem_to_json(setup.problem);
   j["provenance"] = provenance("tuning", &cfg, setup.options.seed);
   out.write("tuning.json", j.dump(2) + "\n");
@@ -205,7 +210,7 @@ int run_tune(const TuneOpts& o) {
                      : "requirements fail at every rate checked");
   if (margins.deployed || margins.gain_margin_up) std::fprintf(stderr, "tune: margins: %s\n", describe_margins(margins).c_str());
   for (const std::string& w : warnings) std::fprintf(stderr, "tune: warning: %s\n", w.c_str());
-  std::fprintf(stderr, "tune: verdict: %s\n", verdict_text(all_pass(req), margins, cfg).c_str());
+  std::fprintf(stderr, "tune: verdict: %s\n", verdict.c_str());
   return monitor.finish();
 }
 

@@ -4,12 +4,13 @@
 #include <cstdlib>
 #include <system_error>
 
+#include "experiments/interrupt.h"
 #include "experiments/output.h"
 #include "experiments/output_set.h"
 
 namespace ddtune {
 
-bool gnuplot_available() { return std::system("gnuplot --version >/dev/null 2>&1") == 0; }
+bool gnuplot_available() { return run_shell("gnuplot --version >/dev/null 2>&1") == 0; }
 
 bool render_gnuplot(const std::string& script, const std::filesystem::path& given_dir, const std::string& name) {
   const std::filesystem::path dir = OutputSet::staged(given_dir);  // drawn inside an open output set's staging folder
@@ -17,9 +18,10 @@ bool render_gnuplot(const std::string& script, const std::filesystem::path& give
   std::string run = script;
   const std::string target = gp_string(png);
   for (std::size_t pos; (pos = run.find(target)) != std::string::npos;) run.replace(pos, target.size(), gp_string(tmp_png));
+  const ExitCleanup gp_cleanup((dir / tmp_gp).string()), png_cleanup((dir / tmp_png).string());  // a forced exit
   write_file_atomic(dir / tmp_gp, run);
   const std::string cmd = "cd " + shell_quote(dir.string()) + " && gnuplot " + shell_quote(tmp_gp) + " 2>/dev/null";
-  const bool ok = std::system(cmd.c_str()) == 0 && std::filesystem::exists(dir / tmp_png);
+  const bool ok = run_shell(cmd) == 0 && std::filesystem::exists(dir / tmp_png);
   std::error_code ec;
   std::filesystem::remove(dir / tmp_gp, ec);
   if (!ok) {

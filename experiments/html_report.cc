@@ -1,4 +1,5 @@
 #include "experiments/html_report.h"
+#include "experiments/interrupt.h"
 
 #include <stdlib.h>
 #include <unistd.h>
@@ -322,6 +323,7 @@ class Figures {
     std::string templ = (fs::temp_directory_path() / "ddtune-report-XXXXXX").string();
     if (!::mkdtemp(templ.data())) return std::nullopt;
     const fs::path tmp = templ;
+    const ExitCleanup cleanup(tmp.string());  // a forced exit removes it too
     std::optional<std::string> result;
     try {
       for (const auto& [name, content] : data) std::ofstream(tmp / name, std::ios::binary) << content;
@@ -331,7 +333,7 @@ class Figures {
       s += body;
       std::ofstream(tmp / "figure.gp", std::ios::binary) << s;
       const std::string cmd = "cd " + shell_quote(tmp.string()) + " && gnuplot figure.gp >/dev/null 2>&1";
-      if (std::system(cmd.c_str()) == 0 && fs::exists(tmp / "figure.svg"))
+      if (run_shell(cmd) == 0 && fs::exists(tmp / "figure.svg"))
         result = clean(read_prefix(tmp / "figure.svg", std::size_t{64} << 20), id, caption);
     } catch (const std::exception&) {
       result.reset();

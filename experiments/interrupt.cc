@@ -1,40 +1,175 @@
 #include "experiments/interrupt.h"
 
 #include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <chrono>
-#include <csignal>
 #include <cstdio>
+#include <filesystem>
+#include <thread>
+#include <vector>
+
+#include "tuner/journal.h"
+
+extern char** environ;
 
 namespace ddtune {
 
 namespace {
 
-volatile std::sig_atomic_t g_interrupted = 0;
+std::atomic<bool> g_interrupted{false};
+std::atomic<int> g_cooperative{0};  // live InterruptScopes
 
-extern "C" void on_sigint(int) {
-  g_interrupted = 1;
-  std::signal(SIGINT, SIG_DFL);  // a second Ctrl-C kills at once
-  static const char msg[] = "\ninterrupt: stopping at the next safe point (Ctrl-C again to abort)\n";
-  (void)!::write(STDERR_FILENO, msg, sizeof msg - 1);
+// What a forced exit removes or kills; one mutex for both lists.
+struct ExitRegistry {
+  std::mutex mu;
+  std::vector<std::string> paths;
+  std::vector<pid_t> children;
+};
+ExitRegistry& exit_registry() {
+  static ExitRegistry* r = new ExitRegistry;  // never destroyed: the signal thread may use it during exit
+  return *r;
+}
+
+void say(const char* text) {
+  for (std::size_t done = 0, n = std::char_traits<char>::length(text); done < n;) {
+    const ssize_t w = ::write(STDERR_FILENO, text + done, n - done);
+    if (w <= 0 && errno != EINTR) return;
+    if (w > 0) done += static_cast<std::size_t>(w);
+  }
+}
+
+[[noreturn]] void forced_exit(int status, const char* why) {
+  say(why);
+  std::lock_guard<std::mutex> publishing(publish_mutex());  // a publish in progress completes first
+  if (Journal* j = current_journal()) {
+    try {
+      j->flush();
+    } catch (...) {
+    }
+  }
+  ExitRegistry& r = exit_registry();
+  std::lock_guard<std::mutex> g(r.mu);
+  for (pid_t pid : r.children) {
+    ::kill(pid, SIGKILL);
+    int st = 0;
+    while (::waitpid(pid, &st, 0) < 0 && errno == EINTR) {
+    }
+  }
+  for (const std::string& p : r.paths)
+    for (int attempt = 0; attempt < 3; ++attempt) {  // a file created while removing: once more
+      std::error_code ec;
+      std::filesystem::remove_all(p, ec);
+      if (!std::filesystem::exists(std::filesystem::symlink_status(p, ec))) break;
+    }
+  ::_exit(status);
+}
+
+sigset_t handled_signals() {
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGINT);
+  sigaddset(&set, SIGTERM);
+  sigaddset(&set, SIGHUP);
+  return set;
+}
+
+void signal_thread() {
+  const sigset_t set = handled_signals();
+  for (;;) {
+    int sig = 0;
+    if (::sigwait(&set, &sig) != 0) continue;
+    if (sig == SIGINT && g_cooperative.load() > 0 && !g_interrupted.exchange(true)) {
+      say("\ninterrupt: stopping at the next safe point (Ctrl-C again to abort)\n");
+      continue;
+    }
+    g_interrupted = true;
+    if (sig == SIGINT) forced_exit(kExitInterrupted, "\ninterrupted: stopped; nothing new is published\n");
+    if (sig == SIGTERM) forced_exit(kExitTerminated, "\nterminated (SIGTERM): stopped; nothing new is published\n");
+    forced_exit(kExitHangup, "\nhangup (SIGHUP): stopped; nothing new is published\n");
+  }
 }
 
 }  // namespace
 
-bool interrupt_requested() { return g_interrupted != 0; }
+bool interrupt_requested() { return g_interrupted.load(); }
+
+void install_signal_handling() {
+  const sigset_t set = handled_signals();
+  ::pthread_sigmask(SIG_BLOCK, &set, nullptr);
+  (void)exit_registry();
+  std::thread(signal_thread).detach();
+}
+
+std::mutex& publish_mutex() {
+  static std::mutex* m = new std::mutex;  // never destroyed (see registry())
+  return *m;
+}
+
+ExitCleanup::ExitCleanup(std::string path) { reset(std::move(path)); }
+ExitCleanup::~ExitCleanup() { release(); }
+
+void ExitCleanup::reset(std::string path) {
+  release();
+  ExitRegistry& r = exit_registry();
+  std::lock_guard<std::mutex> g(r.mu);
+  path_ = std::move(path);
+  r.paths.push_back(path_);
+}
+
+void ExitCleanup::release() {
+  if (path_.empty()) return;
+  ExitRegistry& r = exit_registry();
+  std::lock_guard<std::mutex> g(r.mu);
+  const auto it = std::find(r.paths.begin(), r.paths.end(), path_);
+  if (it != r.paths.end()) r.paths.erase(it);
+  path_.clear();
+}
+
+int run_shell(const std::string& command) {
+  posix_spawnattr_t attr;
+  if (::posix_spawnattr_init(&attr) != 0) return -1;
+  sigset_t none, defaults = handled_signals();
+  sigemptyset(&none);
+  sigaddset(&defaults, SIGPIPE);
+  ::posix_spawnattr_setsigmask(&attr, &none);
+  ::posix_spawnattr_setsigdefault(&attr, &defaults);
+  ::posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGMASK | POSIX_SPAWN_SETSIGDEF);
+  std::string sh = "sh", c = "-c", cmd = command;
+  char* argv[] = {sh.data(), c.data(), cmd.data(), nullptr};
+  pid_t pid = -1;
+  ExitRegistry& r = exit_registry();
+  {
+    std::lock_guard<std::mutex> g(r.mu);  // spawned and registered together: a forced exit kills it
+    const int rc = ::posix_spawn(&pid, "/bin/sh", nullptr, &attr, argv, environ);
+    ::posix_spawnattr_destroy(&attr);
+    if (rc != 0) return -1;
+    r.children.push_back(pid);
+  }
+  int status = 0;
+  pid_t w;
+  while ((w = ::waitpid(pid, &status, 0)) < 0 && errno == EINTR) {
+  }
+  std::lock_guard<std::mutex> g(r.mu);
+  r.children.erase(std::find(r.children.begin(), r.children.end(), pid));
+  return w == pid ? status : -1;
+}
 
 CallbackReturn CommandMonitor::StopOnInterrupt::operator()(const IterationSummary&) {
   return interrupt_requested() ? CallbackReturn::kStop : CallbackReturn::kContinue;
 }
 
 InterruptScope::InterruptScope() {
-  g_interrupted = 0;
-  std::signal(SIGINT, on_sigint);
+  g_interrupted = false;
+  ++g_cooperative;
 }
 
-InterruptScope::~InterruptScope() { std::signal(SIGINT, SIG_DFL); }
+InterruptScope::~InterruptScope() { --g_cooperative; }
 
 namespace {
 double now_s() {

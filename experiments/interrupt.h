@@ -1,9 +1,20 @@
-// Progress lines and Ctrl-C for the long commands (tune, compare, staircase,
-// sensitivity, reproduce). While a CommandMonitor lives, SIGINT does not kill
-// the program: it asks the running search to stop (tuner/progress.h), the
-// command writes what it has (the best point so far, marked "interrupted":
-// true), says so on stderr and exits with kExitInterrupted. A second SIGINT
-// kills at once (the default action is restored by the first).
+// Signals, progress lines and Ctrl-C (docs/INTERFACE.md, "Signals").
+//
+// main() calls install_signal_handling() before anything else: SIGINT, SIGTERM
+// and SIGHUP are then blocked in every thread and taken by one thread of their
+// own (sigwait), so nothing runs in a signal handler.
+// - While a CommandMonitor lives (tune, compare, staircase), the first SIGINT
+//   asks the running search to stop (tuner/progress.h); the command writes what
+//   it has (the best point so far, marked "interrupted": true), says so on
+//   stderr and exits with kExitInterrupted (130).
+// - Any other SIGINT (a second one, or one to a command that cannot publish a
+//   partial result: sensitivity, reproduce, pareto, simulate, ...), and every
+//   SIGTERM (143) or SIGHUP (129), is a forced exit at once: a publish in
+//   progress is let finish (OutputSet holds publish_mutex() for it), the
+//   journal is flushed, child processes (gnuplot) are killed, the staging
+//   folders and temporaries registered with ExitCleanup are removed, and the
+//   process ends with _exit. Nothing half-written and no temporary is left;
+//   the folder's previous set stays.
 //
 //   CommandMonitor m("tune", budget, quiet);
 //   options.monitor = m.monitor();
@@ -11,6 +22,7 @@
 //   return m.finish();   // 0, or 130 after a SIGINT
 #pragma once
 
+#include <mutex>
 #include <stdexcept>
 #include <string>
 
@@ -23,6 +35,39 @@ constexpr int kExitInterrupted = 130;
 
 /// True once SIGINT arrived while a CommandMonitor or an InterruptScope was alive.
 bool interrupt_requested();
+
+/// The exit statuses of a forced exit by SIGTERM and SIGHUP (128 + the signal).
+constexpr int kExitTerminated = 143;
+constexpr int kExitHangup = 129;
+
+/// Blocks SIGINT, SIGTERM and SIGHUP in the calling thread (and so in every
+/// thread it starts later) and starts the thread that handles them. Call once,
+/// first in main(), before any other thread exists.
+void install_signal_handling();
+
+/// Registers `path` (a file or folder) to be removed by a forced exit, for its
+/// lifetime; release() unregisters it early (say, once it has been renamed).
+class ExitCleanup {
+ public:
+  ExitCleanup() = default;
+  explicit ExitCleanup(std::string path);
+  ~ExitCleanup();
+  ExitCleanup(const ExitCleanup&) = delete;
+  ExitCleanup& operator=(const ExitCleanup&) = delete;
+  void reset(std::string path);
+  void release();
+
+ private:
+  std::string path_;
+};
+
+/// Held while an output set is being published; a forced exit waits for it.
+std::mutex& publish_mutex();
+
+/// Runs `command` with /bin/sh -c, as std::system does (returns the wait
+/// status, -1 if it could not start), with the child's signals at their
+/// defaults; a forced exit kills the child.
+int run_shell(const std::string& command);
 
 /// Thrown at a stage boundary of a command that cannot publish a partial
 /// result (sensitivity, reproduce): main() prints what() and exits with 130;
@@ -53,7 +98,6 @@ class StageLog {
   std::string label_;
   bool quiet_;
   double t0_;
-  InterruptScope scope_;
 };
 
 class CommandMonitor {

@@ -24,6 +24,7 @@ constexpr int kExitFailure = 1;
 
 int main(int argc, char** argv) {
   using namespace ddtune;
+  install_signal_handling();  // first: every thread started later inherits the blocked signals
 #ifdef DDTUNE_MPI
   // Under mpirun: rank 0 runs the command, the other ranks serve its batches
   // (tuner/mpi/mpi_runner.h). Without a launcher this does nothing.

@@ -1,5 +1,6 @@
 #include "experiments/output.h"
 
+#include "experiments/interrupt.h"
 #include "experiments/output_set.h"
 
 #include "cost/metric_table.h"
@@ -94,9 +95,13 @@ void write_files_atomic(const std::vector<std::pair<std::filesystem::path, std::
   std::vector<std::pair<std::filesystem::path, std::string>> files;
   for (const auto& [path, content] : given) files.emplace_back(OutputSet::staged(path), content);
   std::vector<std::filesystem::path> temps;
+  std::vector<ExitCleanup> cleanup(files.size());  // a forced exit removes the temporaries
   std::error_code ec;
   try {
-    for (const auto& [path, content] : files) temps.push_back(write_temp(path, content));
+    for (const auto& [path, content] : files) {
+      temps.push_back(write_temp(path, content));
+      cleanup[temps.size() - 1].reset(temps.back().string());
+    }
   } catch (...) {
     for (const auto& t : temps) std::filesystem::remove(t, ec);
     throw;

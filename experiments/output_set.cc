@@ -16,6 +16,7 @@
 #include <stdexcept>
 #include <system_error>
 
+#include "experiments/interrupt.h"
 #include "experiments/output.h"
 #include "experiments/simulate.h"
 
@@ -203,7 +204,10 @@ OutputSet::OutputSet(fs::path dir, std::string option, const std::vector<std::st
     throw std::runtime_error(option_ + ": cannot lock " + dir.string() + ": " + std::strerror(err));
   }
   try {
-    recover_output_dir(dir_);
+    {
+      std::lock_guard<std::mutex> publishing(publish_mutex());  // a forced exit waits for a roll-forward
+      recover_output_dir(dir_);
+    }
     // The names the command will write, checked now rather than after the
     // computing; commit() checks every staged name again before the commit point.
     for (const std::string& n : names) {
@@ -217,6 +221,7 @@ OutputSet::OutputSet(fs::path dir, std::string option, const std::vector<std::st
       throw std::runtime_error(option_ + ": cannot create a staging folder in " + dir.string() + ": " +
                                std::strerror(errno));
     staging_ = tmpl;
+    staging_cleanup_.reset(staging_.string());
   } catch (...) {
     ::close(lock_fd_);
     throw;
@@ -287,8 +292,10 @@ void OutputSet::commit() {
       {"files", files}};
   write_file_atomic(staging_ / kManifest, manifest.dump(2) + "\n");
   const fs::path publish = dir_ / kPublish;
+  std::lock_guard<std::mutex> publishing(publish_mutex());  // a forced exit waits: all published, or none
   fs::rename(staging_, publish);  // the commit point: from here a killed run is rolled forward
   committed_ = true;
+  staging_cleanup_.release();
   finish_publish(dir_, publish);
 }
 

@@ -23,8 +23,11 @@
 #pragma once
 
 #include <filesystem>
+#include <mutex>
 #include <string>
 #include <vector>
+
+#include "experiments/interrupt.h"
 
 namespace ddtune {
 
@@ -58,6 +61,7 @@ class OutputSet {
 
  private:
   std::filesystem::path dir_, staging_;
+  ExitCleanup staging_cleanup_;  ///< a forced exit removes the staging folder
   std::string option_;
   int lock_fd_ = -1;
   bool committed_ = false;

@@ -51,7 +51,7 @@ using nlohmann::ordered_json;
 class StageProgress {
  public:
   explicit StageProgress(bool quiet) : quiet_(quiet), t0_(std::chrono::steady_clock::now()) {}
-  // Each line is a stage boundary: after a SIGINT it throws Interrupted (nothing is published).
+  // SIGINT is a forced exit here (experiments/interrupt.h): nothing is published.
   void operator()(const char* fmt, ...) const {
     if (interrupt_requested()) throw Interrupted("reproduce: interrupted: nothing written");
     if (quiet_) return;
@@ -67,7 +67,6 @@ class StageProgress {
  private:
   bool quiet_;
   std::chrono::steady_clock::time_point t0_;
-  InterruptScope scope_;
 };
 
 // A robot file tuned as `ddtune tune` does with no options: the default

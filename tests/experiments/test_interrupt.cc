@@ -82,3 +82,71 @@ TEST_CASE("interrupt: SIGINT to tune writes the best point so far, says so and e
   CHECK(r.err.find("evaluations, best") == std::string::npos);  // --quiet: no progress lines
   CHECK(nlohmann::json::parse(slurp(tmp.path / "b" / "tuning.json")).at("interrupted") == false);
 }
+
+namespace {
+
+/// The names in `dir` that a stopped run must not leave: staging and publish
+/// folders, temporaries.
+std::vector<std::string> sig_leftovers(const fs::path& dir) {
+  std::vector<std::string> bad;
+  std::error_code ec;
+  for (const auto& e : fs::recursive_directory_iterator(dir, ec)) {
+    const std::string n = e.path().filename().string();
+    if (n.rfind(".ddtune-staging-", 0) == 0 || n == ".ddtune-publish" || n.find(".tmp") != std::string::npos)
+      bad.push_back(e.path().string());
+  }
+  return bad;
+}
+
+/// Starts `ddtune args...`, sends `sig` once `ready` holds or after `max_wait_s`,
+/// and returns (wait status, seconds from the signal to the exit).
+std::pair<int, double> run_and_signal(const std::vector<std::string>& args, int sig, const fs::path& err,
+                                      double delay_s) {
+  const pid_t pid = ddtune::test::spawn_ddtune(args, err.string());
+  std::this_thread::sleep_for(std::chrono::duration<double>(delay_s));
+  const auto t0 = std::chrono::steady_clock::now();
+  ::kill(pid, sig);
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0) {
+  }
+  return {status, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()};
+}
+
+}  // namespace
+
+TEST_CASE("interrupt: SIGTERM, SIGHUP and a SIGINT to a command that cannot publish a partial result stop at once") {
+  TempDir tmp("interrupt_term");
+  const fs::path cfg = tmp.write("c.json", ddtune::test::kLineTuningConfig);
+  const fs::path err = tmp.path / "err.txt";
+  struct Case {
+    std::vector<std::string> args;
+    int sig, exit;
+  };
+  const fs::path out = tmp.path / "o";
+  // An earlier complete set in the folder: a stopped run must leave it as it was.
+  REQUIRE(run_ddtune(tmp, "tune " + quoted(cfg) + " --method LN_SBPLX --budget 20 --quiet --no-plots --out " +
+                              quoted(out)).status == 0);
+  const std::string before = slurp(out / "tuning.json");
+  const std::vector<Case> cases = {
+      {{"tune", cfg.string(), "--method", "GN_ISRES", "--budget", "100000", "--quiet", "--out", out.string()}, SIGTERM,
+       143},
+      {{"tune", cfg.string(), "--method", "GN_ISRES", "--budget", "100000", "--quiet", "--out", out.string()}, SIGHUP,
+       129},
+      {{"sensitivity", cfg.string(), "--quiet", "--out", out.string()}, SIGINT, 130},
+      {{"sensitivity", cfg.string(), "--quiet", "--out", out.string()}, SIGTERM, 143},
+      {{"compare", cfg.string(), "--budget", "100000", "--quiet", "--out", out.string()}, SIGTERM, 143},
+  };
+  for (const Case& c : cases) {
+    CAPTURE(c.args[0]);
+    CAPTURE(c.sig);
+    const auto result = run_and_signal(c.args, c.sig, err, 1.0);
+    const std::string text = slurp(err);
+    INFO("stderr: " << text);
+    REQUIRE(WIFEXITED(result.first));
+    CHECK(WEXITSTATUS(result.first) == c.exit);
+    CHECK(result.second < 5.0);  // a hang would be minutes; the measured stop is milliseconds (README, Signals)
+    CHECK(text.find("nothing new is published") != std::string::npos);
+    CHECK(slurp(out / "tuning.json") == before);
+    CHECK(sig_leftovers(out).empty());
+  }
+}
