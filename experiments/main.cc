@@ -52,6 +52,7 @@ int main(int argc, char** argv) {
     return kExitBadInput;
   }
   try {
+    (void)source_date_epoch();  // a bad value is named before any work
     return cmds.run();
   } catch (const ConfigError& e) {
     std::fprintf(stderr, "error: %s: %s\n", e.where().c_str(), e.message().c_str());

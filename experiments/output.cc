@@ -1,5 +1,6 @@
 #include "experiments/output.h"
 
+#include "experiments/config.h"
 #include "experiments/interrupt.h"
 #include "experiments/output_set.h"
 
@@ -24,16 +25,43 @@
 
 namespace ddtune {
 
+namespace {
+// `s` with control characters as \xHH (for a one-line message).
+std::string printable_text(const std::string& s) {
+  std::string r;
+  for (unsigned char c : s) {
+    if (c < 0x20 || c == 0x7f) {
+      char buf[5];
+      std::snprintf(buf, sizeof buf, "\\x%02x", c);
+      r += buf;
+    } else {
+      r += static_cast<char>(c);
+    }
+  }
+  return r;
+}
+}  // namespace
+
 const char* const kTrajectoryColumns =
     "t,x,y,phi,v,omega,x_T,y_T,e_r,e_phi,V_r,V_l,V_r_cmd,V_l_cmd,tau_r,tau_l,i_r,i_l,z_r,z_l";
 
+std::optional<long long> source_date_epoch() {
+  const char* e = std::getenv("SOURCE_DATE_EPOCH");
+  if (!e) return std::nullopt;
+  const std::string s = e;
+  // Decimal digits only (no sign, no spaces), at most 9999-12-31T23:59:59Z.
+  const bool digits = !s.empty() && s.size() <= 12 && s.find_first_not_of("0123456789") == std::string::npos;
+  const long long v = digits ? std::stoll(s) : -1;
+  if (v < 0 || v > kMaxSourceDateEpoch)
+    throw ConfigError("SOURCE_DATE_EPOCH", "must be whole seconds since 1970 up to " +
+                                               std::to_string(kMaxSourceDateEpoch) + " (the year 9999), not \"" +
+                                               printable_text(s.substr(0, 40)) + "\"");
+  return v;
+}
+
 std::string utc_now(const char* format) {
   std::time_t t = std::time(nullptr);
-  if (const char* e = std::getenv("SOURCE_DATE_EPOCH")) {
-    char* end = nullptr;
-    const long long v = std::strtoll(e, &end, 10);
-    if (end != e && *end == '\0' && v >= 0) t = static_cast<std::time_t>(v);
-  }
+  if (const auto v = source_date_epoch()) t = static_cast<std::time_t>(*v);
   std::tm tm{};
   gmtime_r(&t, &tm);
   char buf[64];

@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -22,6 +23,12 @@ std::string format_double(double x);
 /// so that dated outputs can be the same bytes on every run
 /// (reproducible-builds.org's convention).
 std::string utc_now(const char* format);
+
+/// 9999-12-31T23:59:59Z in seconds since 1970.
+inline constexpr long long kMaxSourceDateEpoch = 253402300799LL;
+/// SOURCE_DATE_EPOCH if set; ConfigError at "SOURCE_DATE_EPOCH" unless it is
+/// decimal seconds in [0, kMaxSourceDateEpoch]. main() checks it first.
+std::optional<long long> source_date_epoch();
 
 /// metrics.json: every key of docs/MODEL.md section 9, null where a metric does not
 /// apply or is not finite.

@@ -440,3 +440,20 @@ TEST_CASE("report: a long history is thinned to a bounded figure, and the page's
   }
   CHECK(size_at[1] < size_at[0] * 5 / 4);  // 20 times the points, about the same page
 }
+
+TEST_CASE("report: SOURCE_DATE_EPOCH outside whole seconds from 1970 to the year 9999 is exit 2, naming it") {
+  TempDir tmp("report_epoch");
+  const fs::path study = tmp.path / "s";
+  fs::create_directories(study);
+  tmp.write("s/tuning.json", R"({"method": "LN_BOBYQA", "evaluations": 3, "history": []})");
+  for (const char* bad : {"-1", "253402300800", "99999999999999999999", "1e9", "' 5'", "abc", "''"}) {
+    CAPTURE(bad);
+    const auto r = run_ddtune(tmp, std::string("SOURCE_DATE_EPOCH=") + bad, "report --no-plots " + quoted(study));
+    CHECK(r.status == 2);
+    CHECK(r.err.rfind("error: SOURCE_DATE_EPOCH: must be whole seconds since 1970", 0) == 0);
+    CHECK(count(r.err, "\n") == 1);
+  }
+  const auto r = run_ddtune(tmp, "SOURCE_DATE_EPOCH=253402300799", "report --no-plots " + quoted(study));
+  REQUIRE_MESSAGE(r.status == 0, r.err);
+  CHECK(slurp(study / "report.html").find("9999-12-31") != std::string::npos);
+}
