@@ -16,16 +16,16 @@ template <>
 const FieldTable<RobotParams>& field_table<RobotParams>() {
   using R = RobotParams;
   static const FieldTable<R> t = {{{"robot"},
-      {number<&R::m_body>("m_body", "kg", Range::kPositive, kRequired, "m_d, platform mass", true),
-       number<&R::m_wheel>("m_wheel", "kg", Range::kPositive, kRequired, "m_w, mass of one driven wheel with its motor rotor", true),
+      {number<&R::m_body>("m_body", "kg", Range::kPositive, kRequired, "m_d, platform mass; at least 1e-4 kg", true),
+       number<&R::m_wheel>("m_wheel", "kg", Range::kPositive, kRequired, "m_w, mass of one driven wheel with its motor rotor; at least 1e-6 kg", true),
        number<&R::I_body>("I_body", "kg m^2", Range::kNonNegative, kRequired, "I_d, platform yaw inertia about its centre of gravity", true),
        number<&R::I_wheel>("I_wheel", "kg m^2", Range::kNonNegative, kRequired, "I_w, one wheel's inertia about its axle", true),
        number<&R::I_wheel_diam>("I_wheel_diam", "kg m^2", Range::kNonNegative, kRequired,
                                 "I_m, one wheel's inertia about a diameter"),
        number<&R::cg_offset>("cg_offset", "m", Range::kNonNegative, kRequired, "d, distance from the axle midpoint forward to the centre of gravity (the paper's b)", true),
-       number<&R::wheel_radius>("wheel_radius", "m", Range::kPositive, kRequired, "R", true),
-       number<&R::half_track>("half_track", "m", Range::kPositive, kRequired, "L, half the distance between the wheels (the paper's alpha)", true),
-       number<&R::gear_ratio>("gear_ratio", "-", Range::kPositive, kRequired, "N, motor turns per wheel turn"),
+       number<&R::wheel_radius>("wheel_radius", "m", Range::kPositive, kRequired, "R; at least 1e-4 m", true),
+       number<&R::half_track>("half_track", "m", Range::kPositive, kRequired, "L, half the distance between the wheels (the paper's alpha); at least 1e-4 m", true),
+       number<&R::gear_ratio>("gear_ratio", "-", Range::kPositive, kRequired, "N, motor turns per wheel turn; at least 0.01"),
        number<&R::viscous_friction>("viscous_friction", "N m s/rad", Range::kNonNegative, kOptional,
                                     "b_v per wheel; subtracts b_v w from each wheel torque")}}};
   return t;
@@ -35,12 +35,12 @@ template <>
 const FieldTable<MotorParams>& field_table<MotorParams>() {
   using M = MotorParams;
   static const FieldTable<M> t = {{{"motor"},
-      {number<&M::R_a>("R_a", "ohm", Range::kPositive, kRequired, "armature resistance", true),
+      {number<&M::R_a>("R_a", "ohm", Range::kPositive, kRequired, "armature resistance; at least 1e-4 ohm", true),
        number<&M::L_a>("L_a", "H", Range::kNonNegative, kRequired,
                        "armature inductance (used only with `inductance`; then it must be > 0)", true),
-       number<&M::K_b>("K_b", "V s/rad", Range::kPositive, kRequired, "back-emf constant", true),
-       number<&M::K_t>("K_t", "N m/A", Range::kPositive, kRequired, "torque constant", true),
-       number<&M::V_max>("V_max", "V", Range::kPositive, kRequired, "supply voltage, the limiter's bound", true),
+       number<&M::K_b>("K_b", "V s/rad", Range::kPositive, kRequired, "back-emf constant; at least 1e-6 V s/rad", true),
+       number<&M::K_t>("K_t", "N m/A", Range::kPositive, kRequired, "torque constant; at least 1e-6 N m/A", true),
+       number<&M::V_max>("V_max", "V", Range::kPositive, kRequired, "supply voltage, the limiter's bound; at least 1e-3 V", true),
        boolean<&M::back_emf_through_gear>("back_emf_through_gear",
                                           "back emf e = K_b N w_wheel (`true`, the physical gearbox) or K_b w_wheel (`false`, the paper's Eq. 19; the paper profile sets it)"),
        boolean<&M::inductance>("inductance", "`false`: quasi-static current i = (V - e)/R_a, 7 states; `true`: L_a i' = V - R_a i - e, 9 states"),
@@ -96,8 +96,8 @@ const FieldTable<SimOptions>& field_table<SimOptions>() {
   using S = SimOptions;
   static const FieldTable<S> t = {
       {{"simulation"},
-       {number<&S::dt>("dt", "s", Range::kPositive, kOptional, "the RK4 step; samples, metrics and trajectory rows are on this grid"),
-        number<&S::duration>("duration", "s", Range::kPositive, kRequired, "T; the run is n = round(duration / dt) steps, t_k = k dt, 1 <= n <= 1e9"),
+       {number<&S::dt>("dt", "s", Range::kPositive, kOptional, "the RK4 step; samples, metrics and trajectory rows are on this grid; at most `duration` / 10"),
+        number<&S::duration>("duration", "s", Range::kPositive, kRequired, "T; the run is n = round(duration / dt) steps, t_k = k dt, 10 <= n <= 1e9 (`dt` at most duration / 10)"),
         number<&S::arrival_radius>("arrival_radius", "m", Range::kPositive, kOptional,
                                    "the distance of `arrival_time` and `settling_time`"),
         integer<&S::output_every>("output_every", 1, 1000000000L, "write every n-th step to `trajectory.csv`: rows k = 0, n, 2n, ... up to the last step"),
@@ -105,7 +105,7 @@ const FieldTable<SimOptions>& field_table<SimOptions>() {
                                          "RK4 sub-steps per dt; 0 = automatic: 1 for the quasi-static motor, ceil(10 dt R_a / L_a) with the inductive motor (12 for the paper's motor at dt = 1 ms)")}},
       {{"metrics"},
        {number<&S::metrics_from>("from", "s", Range::kNonNegative, kOptional,
-                                 "t0: the RMS metrics use only samples with t >= t0; must be < `simulation.duration`")}}};
+                                 "t0: the RMS metrics use only samples with t >= t0; at most `simulation.duration` - 10 `simulation.dt`, so that the window holds at least 10 steps")}}};
   return t;
 }
 
@@ -157,10 +157,44 @@ long SimOptions::steps() const { return std::lround(duration / dt); }
 
 double automatic_substeps(const MotorParams& m, double dt) { return std::ceil(dt * m.R_a / m.L_a / 0.1); }
 
-std::optional<FieldError> validate(const RobotParams& r) { return validate_fields(r); }
+namespace {
+
+// The smallest values of the positive robot and motor parameters (their table
+// descriptions say so). Below them the model's constants (1 / R_a,
+// R V_max / (K_b N), 1 / (m + 2 I_w / R^2), ...) overflow or underflow into
+// inf, 0 or NaN limits and costs; no real robot is near them.
+struct Minimum {
+  const char* name;
+  double min;
+  const char* text;  ///< the bound as messages write it
+};
+constexpr Minimum kRobotMinimums[] = {{"m_body", 1e-4, "1e-4 kg"},     {"m_wheel", 1e-6, "1e-6 kg"},
+                                      {"wheel_radius", 1e-4, "1e-4 m"}, {"half_track", 1e-4, "1e-4 m"},
+                                      {"gear_ratio", 0.01, "0.01"}};
+constexpr Minimum kMotorMinimums[] = {
+    {"R_a", 1e-4, "1e-4 ohm"}, {"K_b", 1e-6, "1e-6 V s/rad"}, {"K_t", 1e-6, "1e-6 N m/A"}, {"V_max", 1e-3, "1e-3 V"}};
+
+template <typename S, std::size_t N>
+std::optional<FieldError> check_minimums(const S& s, const Minimum (&mins)[N], const char* section) {
+  for (const Minimum& m : mins) {
+    const Field<S>* f = find_field<S>(m.name);
+    if (f && !(f->get(s) >= m.min))
+      return FieldError{{section, m.name}, std::string("must be at least ") + m.text +
+                                               " (a smaller value is no real robot's and makes the model degenerate)"};
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
+std::optional<FieldError> validate(const RobotParams& r) {
+  if (auto err = validate_fields(r)) return err;
+  return check_minimums(r, kRobotMinimums, "robot");
+}
 
 std::optional<FieldError> validate(const MotorParams& m) {
   if (auto err = validate_fields(m)) return err;
+  if (auto err = check_minimums(m, kMotorMinimums, "motor")) return err;
   if (m.inductance && !(m.L_a > 0)) return FieldError{{"motor", "L_a"}, "must be > 0 when inductance is true"};
   return std::nullopt;
 }
@@ -170,10 +204,16 @@ std::optional<FieldError> validate(const Gains& g) { return validate_fields(g); 
 std::optional<FieldError> validate(const SimOptions& s) {
   if (auto err = validate_fields(s)) return err;
   if (auto err = validate_fields(s.initial_state)) return err;
-  const double n = std::round(s.duration / s.dt);
-  if (n < 1) return FieldError{{"simulation", "duration"}, "must be at least one step dt"};
+  const double ratio = s.duration / s.dt;
+  const double n = std::round(ratio);
   if (n > kMaxSteps) return FieldError{{"simulation", "duration"}, "round(duration / dt) must be at most 1e9 steps"};
-  if (s.metrics_from >= s.duration) return FieldError{{"metrics", "from"}, "must be < simulation.duration"};
+  // A run of at least kMinSteps steps (relative tolerance 1e-9: 0.01 / 0.001 is 10).
+  if (!(ratio >= kMinSteps * (1 - 1e-9)))
+    return FieldError{{"simulation", "dt"}, "must be at most simulation.duration / 10 (a run of at least 10 steps)"};
+  // The metrics window, from metrics.from to the last step n dt, holds at least kMinMetricsSteps steps.
+  if (!(n - s.metrics_from / s.dt >= kMinMetricsSteps * (1 - 1e-9)))
+    return FieldError{{"metrics", "from"}, "must be at most simulation.duration - 10 simulation.dt (the metrics "
+                                           "window must hold at least 10 steps)"};
   return std::nullopt;
 }
 

@@ -169,6 +169,10 @@ template <> const FieldTable<Deployment>& field_table<Deployment>();
 inline constexpr double kMaxSteps = 1e9;   ///< round(duration / dt)
 inline constexpr int kMaxSubsteps = 1000;  ///< RK4 sub-steps per dt, given or automatic
 inline constexpr long kMaxLatencyPeriods = 62;  ///< deployment.latency_s in controller periods
+/// Fewest steps of a run: dt <= duration / kMinSteps (a larger dt would step past the duration).
+inline constexpr double kMinSteps = 10;
+/// Fewest steps in the metrics window: metrics.from <= duration - kMinMetricsSteps dt.
+inline constexpr double kMinMetricsSteps = 10;
 
 /// The automatic RK4 sub-step count of the inductive motor, ceil(10 dt R_a / L_a)
 /// (see core/rollout.h), as a double: it may be huge or not finite for bad input.

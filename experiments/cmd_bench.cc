@@ -17,13 +17,19 @@
 #include "experiments/commands.h"
 #include "experiments/config.h"
 #include "experiments/provenance.h"
+#include "experiments/run_limits.h"
 #include "experiments/tuning_config.h"
 
 namespace ddtune {
 namespace {
 
+// --config's run, within the run limits of the other commands (experiments/run_limits.h).
 Config bench_config(const std::string& path) {
-  if (!path.empty()) return load_run_config(path);
+  if (!path.empty()) {
+    Config cfg = load_run_config(path);
+    check_bench_steps(cfg.scenario.sim);
+    return cfg;
+  }
   const nlohmann::json doc = {{"base", "paper"},
                               {"simulation", {{"dt", 0.001}, {"duration", 20.0}}},
                               {"target", {{"type", "stationary"}, {"position", {5.0, 5.0}}}}};
@@ -225,7 +231,8 @@ int run_bench(const BenchOpts& o) {
   // The same run with the inductive (9-state) motor, RK4 sub-stepped.
   Scenario ind = cfg.scenario;
   ind.motor.inductance = true;
-  const bool has_inductive = !cfg.scenario.motor.inductance && ind.motor.L_a > 0;
+  // Only if the inductive run is itself valid (its automatic sub-steps within kMaxSubsteps).
+  const bool has_inductive = !cfg.scenario.motor.inductance && ind.motor.L_a > 0 && !validate(ind);
   const BenchRows inductive = has_inductive ? bench_rows(ind, cfg.gains, threads, o.seconds) : base;
   const std::string name = o.config.empty() ? "paper fixed target, 20 s, dt 1 ms" : o.config;
   std::optional<MultistartBench> ms;

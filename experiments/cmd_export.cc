@@ -7,6 +7,8 @@
 #include <cstdlib>
 #include <ctime>
 #include <optional>
+#include <stdexcept>
+#include <string>
 
 #include "core/rollout.h"
 #include "experiments/c_export.h"
@@ -16,6 +18,7 @@
 #include "experiments/provenance.h"
 #include "experiments/rate_check.h"
 #include "experiments/reports.h"
+#include "experiments/safe_text.h"
 #include "experiments/sensitivity_report.h"
 
 namespace ddtune {
@@ -29,18 +32,35 @@ struct ExportOpts : CommonOptions {
   std::optional<double> rate;  // none: the config's
 };
 
+// A calendar date YYYY-MM-DD of the Gregorian calendar in the years 1970..9999:
+// the month's own length, 29 February only in leap years.
 bool is_date(const std::string& d) {
   if (d.size() != 10 || d[4] != '-' || d[7] != '-') return false;
   for (std::size_t i : {0, 1, 2, 3, 5, 6, 8, 9})
     if (d[i] < '0' || d[i] > '9') return false;
-  const int month = std::stoi(d.substr(5, 2)), day = std::stoi(d.substr(8, 2));
-  return month >= 1 && month <= 12 && day >= 1 && day <= 31;
+  const int year = std::stoi(d.substr(0, 4)), month = std::stoi(d.substr(5, 2)), day = std::stoi(d.substr(8, 2));
+  if (year < 1970 || month < 1 || month > 12 || day < 1) return false;
+  const bool leap = (year % 4 == 0 && year % 100 != 0) || year % 400 == 0;
+  constexpr int kDays[12] = {31, 28, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31};
+  return day <= kDays[month - 1] + (month == 2 && leap ? 1 : 0);
+}
+
+// A number export writes (in a comment, the report or on stderr) must be
+// finite: a NaN or inf there means a degenerate problem that validation did
+// not catch. Refused before anything is published (exit 1).
+double finite_or_fail(double x, const std::string& what) {
+  if (!std::isfinite(x))
+    throw std::runtime_error("export: " + what + " is not a finite number (" + std::string(std::isnan(x) ? "NaN" : "infinite") +
+                             "); nothing written");
+  return x;
 }
 
 // --date, else the UTC date of SOURCE_DATE_EPOCH (reproducible builds), else today's.
 std::string export_date(const std::string& given) {
   if (!given.empty()) {
-    if (!is_date(given)) throw ConfigError("--date", "must be a date YYYY-MM-DD, not \"" + given + "\"");
+    if (!is_date(given))
+      throw ConfigError("--date", "must be a date YYYY-MM-DD, a calendar date in the years 1970 to 9999, not \"" +
+                                      printable(given) + "\"");
     return given;
   }
   return utc_now("%Y-%m-%d");
@@ -53,7 +73,7 @@ int run_export(const ExportOpts& o) {
   const TuningSetup setup = parse_tuning(cfg);
   const Gains g = o.gains.empty() ? cfg.gains : gains_from_tuning_json(o.gains, cfg.gains);
   if (!is_c_prefix(o.prefix) || o.prefix[0] == '_')
-    throw ConfigError("--prefix", "must match [a-z][a-z0-9_]{0,39}, not \"" + o.prefix + "\"");
+    throw ConfigError("--prefix", "must match [a-z][a-z0-9_]{0,39}, not \"" + printable(o.prefix) + "\"");
   // The export's own files, and the C standard library's headers (a generated
   // math.h beside the code would shadow <math.h> on the include path).
   for (const char* taken : {"export_report", "rate_check", "assert", "complex", "ctype", "errno", "fenv", "float",
@@ -67,7 +87,7 @@ int run_export(const ExportOpts& o) {
                                              : "it is a C standard header's name"));
   if (!is_ros_node_name(o.node_name))
     throw ConfigError("--node-name", "must be a ROS 2 node name ([A-Za-z_][A-Za-z0-9_]*, optionally /namespace/ "
-                                     "before it) or /**, not \"" + o.node_name + "\"");
+                                     "before it) or /**, not \"" + printable(o.node_name) + "\"");
   const std::string date = export_date(o.date);
   const Scenario& first = setup.problem.scenarios.front().scenario;
   double rate = o.rate.value_or(0);
@@ -86,7 +106,8 @@ int run_export(const ExportOpts& o) {
   sampled_problem(setup.problem, rate, "--rate");  // the requested rate's error names --rate
   if (std::find(rates.begin(), rates.end(), rate) == rates.end()) rates.push_back(rate);
   for (double r : rates) sampled_problem(setup.problem, r, "--rates");
-  OutputSet out(o.out, "--out");
+  OutputSet out(o.out, "--out",
+                {o.prefix + ".h", o.prefix + ".c", o.prefix + ".yaml", o.prefix + ".json", "export_report.json"});
 
   std::fprintf(stderr, "export: %g Hz, %zu scenarios and %zu requirements for the rate check at %zu rates\n", rate,
                setup.problem.scenarios.size(), setup.requirements.size(), rates.size());
@@ -114,11 +135,18 @@ int run_export(const ExportOpts& o) {
             format_double(rb.half_track) + " m, V_max " + format_double(first.motor.V_max) + " V";
   char cost[200];
   std::snprintf(cost, sizeof cost, "tuning-problem cost %.6g as configured, %.6g sampled at %g Hz (%zu scenarios)",
-                rc.configured.eval.cost, at->eval.cost, rate, setup.problem.scenarios.size());
+                finite_or_fail(rc.configured.eval.cost, "the tuning-problem cost as configured"),
+                finite_or_fail(at->eval.cost, "the tuning-problem cost at " + format_double(rate) + " Hz"), rate,
+                setup.problem.scenarios.size());
+  finite_or_fail(e.V_max, "V_max");
   e.cost = cost;
   e.deployment = describe_deployment(cfg);
 
-  const double sat = worst_saturation(*at);
+  const double sat = finite_or_fail(worst_saturation(*at), "the saturated fraction");
+  for (const RatePoint& p : rc.rates)
+    finite_or_fail(p.eval.cost, "a tuning-problem cost of the rate check");
+  const ordered_json peak = rate_point_to_json(*at, setup.problem)["peak_command"];
+  if (!peak.is_null()) finite_or_fail(peak.get<double>(), "the peak command");
   if (sat > 0.5) {
     char w[200];
     std::snprintf(w, sizeof w, "the gains saturate the motors most of the time at %g Hz (%.0f %% of a run)", rate,

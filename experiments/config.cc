@@ -1,7 +1,9 @@
 #include "experiments/config.h"
 
 #include "core/controllers.h"
+#include "core/limits.h"
 #include "core/target_fields.h"
+#include "experiments/safe_text.h"
 
 #include <algorithm>
 #include <cmath>
@@ -13,6 +15,23 @@ namespace ddtune {
 using nlohmann::json;
 
 namespace {
+
+// The robot's limits (core/limits.h) scale the robot-relative tuning problem
+// and its requirements: they must be finite and > 0. Each parameter has its
+// minimum (core/params.cc); this catches the combinations of extreme values
+// (a huge wheel radius with a tiny mass, ...) that still overflow.
+void check_robot_limits(const Scenario& sc) {
+  const RobotLimits l = robot_limits(sc.robot, sc.motor);
+  for (double x : {l.v_max, l.v_no_load, l.omega_max, l.a_max, l.tau_m})
+    if (!(std::isfinite(x) && x > 0)) {
+      char buf[240];
+      std::snprintf(buf, sizeof buf,
+                    "with this motor gives a top speed of %g m/s, a top acceleration of %g m/s^2 and a spin rate of "
+                    "%g rad/s: these limits must be finite and > 0 (extreme parameter values)",
+                    l.v_max, l.a_max, l.omega_max);
+      throw ConfigError("/robot", buf);
+    }
+}
 
 std::string type_name(const json& v) {
   if (v.is_number()) return "a number";
@@ -85,7 +104,7 @@ std::string parse_deployment(const StrictObject& top, const json& resolved, Scen
   const json& d = resolved.at("deployment");
   if (d.is_string()) {
     if (d.get<std::string>() != "ideal")
-      throw ConfigError("/deployment", "must be an object or \"ideal\", not \"" + d.get<std::string>() + "\"");
+      throw ConfigError("/deployment", "must be an object or \"ideal\", not \"" + printable(d.get<std::string>()) + "\"");
     if (sc.controller.mode == ControllerMode::kSampled)
       throw ConfigError("/controller/mode", "\"sampled\" disagrees with \"deployment\": \"ideal\" (the continuous controller)");
     sc = idealised(sc);
@@ -177,7 +196,8 @@ template void read_fields(const StrictObject&, ZigzagSpec&);
 
 // ---------------------------------------------------------------- StrictObject
 
-StrictObject::StrictObject(const json& j, std::string pointer) : j_(j), ptr_(std::move(pointer)) {
+// The pointer is kept printable (a parent's pointer(key) holds the raw key; printable is idempotent).
+StrictObject::StrictObject(const json& j, std::string pointer) : j_(j), ptr_(printable(pointer)) {
   if (!j_.is_object()) throw ConfigError(ptr_.empty() ? "/" : ptr_, "must be an object, not " + type_name(j_));
 }
 
@@ -239,7 +259,7 @@ int StrictObject::choice(const std::string& key, const std::vector<std::string>&
     if (it == allowed.end()) {
       std::string list;
       for (const auto& a : allowed) list += (list.empty() ? "\"" : ", \"") + a + "\"";
-      throw ConfigError(pointer(key), "must be one of " + list + ", not \"" + s + "\"");
+      throw ConfigError(pointer(key), "must be one of " + list + ", not \"" + printable(s) + "\"");
     }
     return static_cast<int>(it - allowed.begin());
   }
@@ -309,7 +329,7 @@ json resolve_base_depth(json doc, const std::filesystem::path& dir, int depth) {
     if (it == profiles.end()) {
       std::string list;
       for (const auto& pr : profiles) list += (list.empty() ? "\"" : ", \"") + pr.first + "\"";
-      throw ConfigError("/base", "unknown profile \"" + name + "\" (bundled: " + list + "; or a path ending in .json)");
+      throw ConfigError("/base", "unknown profile \"" + printable(name) + "\" (bundled: " + list + "; or a path ending in .json)");
     }
     base = parse_json_text(it->second, "bundled profile " + name);
   }
@@ -376,6 +396,7 @@ Config parse_config(const json& resolved) {
                                           "; give a deployment.rate_hz that fits, another dt, or \"deployment\": \"ideal\"");
     throw config_error(*e);
   }
+  check_robot_limits(cfg.scenario);
   return cfg;
 }
 
@@ -508,12 +529,12 @@ void reject_ddtune_output(const json& doc, const std::string& where) {
     for (const char* key : k.keys) all = all && doc.contains(key);
     if (kind == k.kind || (kind.empty() && all && !doc.contains("robot"))) throw ConfigError(where, k.advice);
   }
-  if (!kind.empty()) throw ConfigError(where, "this is a ddtune " + kind + " output, not a configuration");
+  if (!kind.empty()) throw ConfigError(where, "this is a ddtune " + printable(kind) + " output, not a configuration");
 }
 
 json read_config_file(const std::filesystem::path& path) {
   json doc = read_json_file(path);
-  reject_ddtune_output(doc, path.string());
+  reject_ddtune_output(doc, printable(path.string()));
   return doc;
 }
 

@@ -22,14 +22,19 @@
 
 #include "core/scenario.h"
 #include "experiments/json_input.h"
+#include "experiments/safe_text.h"
 
 namespace ddtune {
 
 /// A bad input: `where` is a JSON pointer (or a file or option name).
 class ConfigError : public std::runtime_error {
  public:
+  /// Both parts are kept printable (safe_text.h): a key, a value or a file
+  /// name holding ESC or a newline never reaches the one-line message raw.
   ConfigError(std::string where, std::string what)
-      : std::runtime_error(where + ": " + what), where_(std::move(where)), what_(std::move(what)) {}
+      : std::runtime_error(printable(where) + ": " + printable(what)),
+        where_(printable(where)),
+        what_(printable(what)) {}
   const std::string& where() const { return where_; }
   const std::string& message() const { return what_; }
 

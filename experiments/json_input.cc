@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "experiments/config.h"
+#include "experiments/safe_text.h"
 
 namespace ddtune {
 
@@ -23,12 +24,21 @@ std::string escape_pointer_token(const std::string& key) {
     else if (c == '/') out += "~1";
     else out += c;
   }
-  return out;
+  return printable(out);  // a token is shown in messages: no control character leaves raw
 }
 
 namespace {
 
 std::string mib(std::size_t bytes) { return std::to_string(bytes >> 20) + " MiB"; }
+
+// "line L, column C" of byte `position` of `text` (lines from 1, columns from 0 as nlohmann counts them).
+std::string line_column(const std::string& text, std::size_t position) {
+  const std::size_t end = std::min(position, text.size());
+  const auto lines = std::count(text.begin(), text.begin() + static_cast<std::ptrdiff_t>(end), '\n');
+  const std::size_t line_start = text.rfind('\n', end == 0 ? 0 : end - 1);
+  const std::size_t column = line_start == std::string::npos || line_start >= end ? end : end - line_start - 1;
+  return "line " + std::to_string(lines + 1) + ", column " + std::to_string(column);
+}
 
 // The kind and size checks, for stat before opening and fstat after.
 void check_input_file(const struct stat& st, const std::string& where) {
@@ -39,12 +49,13 @@ void check_input_file(const struct stat& st, const std::string& where) {
 }
 
 std::string read_input_file(const std::filesystem::path& path) {
-  const std::string where = path.string();
+  const std::string where = printable(path.string());  // the name as messages show it
+  const std::string name = path.string();                // the name opened
   auto fail = [&where](const char* what) { return ConfigError(where, std::string(what) + ": " + std::strerror(errno)); };
   struct stat st {};
-  if (::stat(where.c_str(), &st) != 0) throw fail("cannot open file");
+  if (::stat(name.c_str(), &st) != 0) throw fail("cannot open file");
   check_input_file(st, where);
-  const int fd = ::open(where.c_str(), O_RDONLY | O_NONBLOCK | O_NOCTTY | O_CLOEXEC);
+  const int fd = ::open(name.c_str(), O_RDONLY | O_NONBLOCK | O_NOCTTY | O_CLOEXEC);
   if (fd < 0) throw fail("cannot open file");
   struct Closer {
     int fd;
@@ -72,8 +83,9 @@ std::string read_input_file(const std::filesystem::path& path) {
 // an object) under which the next value goes.
 class StrictBuilder {
  public:
-  StrictBuilder(json& root, const std::string& text, const std::string& source)
-      : root_(root), text_(text), source_(source) {}
+  /// `end`: where the parsed text ends, before the whole `text` if a NUL byte stands there.
+  StrictBuilder(json& root, const std::string& text, const std::string& source, std::size_t end)
+      : root_(root), text_(text), source_(source), end_(end) {}
 
   bool null() { return put(nullptr); }
   bool boolean(bool v) { return put(v); }
@@ -96,11 +108,18 @@ class StrictBuilder {
   }
 
   bool parse_error(std::size_t position, const std::string&, const json::exception& ex) {
-    if (ex.id == 406) throw ConfigError(source_, "number out of range at " + line_column(position));
+    if (end_ < text_.size() && position > end_) throw nul_error(false);  // cut short by the NUL (read past it)
+    if (ex.id == 406) throw ConfigError(source_, "number out of range at " + line_column(text_, position));
     std::string msg = ex.what();
     const auto pos = msg.find("parse error");
     if (pos != std::string::npos) msg = msg.substr(pos);
-    throw ConfigError(source_, "malformed JSON: " + msg);
+    throw ConfigError(source_, "malformed JSON: " + printable(msg));
+  }
+
+  /// The error of the NUL byte at the end of the parsed text; `after_document`: a whole document came before it.
+  ConfigError nul_error(bool after_document) const {
+    return ConfigError(source_, std::string(after_document ? "trailing content after the JSON document: " : "") +
+                                    "a NUL byte at " + line_column(text_, end_) + " (JSON text holds none)");
   }
 
  private:
@@ -148,27 +167,30 @@ class StrictBuilder {
     return p;
   }
 
-  std::string line_column(std::size_t position) const {
-    const std::size_t end = std::min(position, text_.size());
-    const auto lines = std::count(text_.begin(), text_.begin() + static_cast<std::ptrdiff_t>(end), '\n');
-    const std::size_t line_start = text_.rfind('\n', end == 0 ? 0 : end - 1);
-    const std::size_t column = line_start == std::string::npos || line_start >= end ? end : end - line_start - 1;
-    return "line " + std::to_string(lines + 1) + ", column " + std::to_string(column);
-  }
-
   json& root_;
   const std::string& text_;
   const std::string& source_;
+  std::size_t end_;
   std::vector<Open> stack_;
   json* slot_ = nullptr;
 };
 
 }  // namespace
 
-json parse_json_text(const std::string& text, const std::string& source) {
+json parse_json_text(const std::string& text, const std::string& source_name) {
+  const std::string source = printable(source_name);
+  // nlohmann's lexer takes a NUL byte for the end of the input, so that
+  // `{} NUL garbage` would parse as `{}`. JSON text holds no raw NUL (inside a
+  // string it is written \u0000): the text up to the first NUL is parsed, and
+  // the NUL is then an error at its place; so is an error there that only the
+  // NUL caused (the document cut short by it). Anything else after the
+  // document, other than whitespace, is a syntax error (strict parsing).
+  const std::size_t nul = std::min(text.find('\0'), text.size());
   json root;
-  StrictBuilder builder(root, text, source);
-  json::sax_parse(text, &builder);
+  StrictBuilder builder(root, text, source, nul);
+  json::sax_parse(text.begin(), text.begin() + static_cast<std::ptrdiff_t>(nul), &builder, json::input_format_t::json,
+                  true);
+  if (nul < text.size()) throw builder.nul_error(true);
   return root;
 }
 

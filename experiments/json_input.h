@@ -13,6 +13,12 @@
 //   with the object's own map, so n keys cost n log n).
 // - A number literal too large for a double (1e999) is "number out of range at
 //   line L, column C"; other syntax errors keep nlohmann's line and column.
+// - Nothing but whitespace may follow the document. A NUL byte anywhere (which
+//   nlohmann's lexer would take for the end of the input) is "a NUL byte at
+//   line L, column C", after a whole document "trailing content after the JSON
+//   document: a NUL byte at ...".
+// - Text from the input quoted in a message (keys in pointers, the file name)
+//   is made printable (experiments/safe_text.h): control characters are escaped.
 #pragma once
 
 #include <cstddef>
@@ -32,7 +38,8 @@ nlohmann::json read_json_file(const std::filesystem::path& path);
 /// (a duplicate key: at its JSON pointer).
 nlohmann::json parse_json_text(const std::string& text, const std::string& source);
 
-/// A key as a JSON pointer token (RFC 6901: ~ is ~0, / is ~1).
+/// A key as a JSON pointer token for messages (RFC 6901: ~ is ~0, / is ~1),
+/// made printable (a newline is \n, an ESC \u001b; experiments/safe_text.h).
 std::string escape_pointer_token(const std::string& key);
 
 }  // namespace ddtune

@@ -23,6 +23,13 @@ void check_tuning_steps(const SimOptions& s, const std::string& pointer) {
                       "evaluation (this one has " + std::to_string(s.steps()) + ")");
 }
 
+void check_bench_steps(const SimOptions& s) {
+  if (s.steps() > kMaxTuningSteps)
+    throw ConfigError("/simulation/duration",
+                      "round(duration / dt) must be at most 1e7 steps in a scenario that bench runs over and over "
+                      "(this one has " + std::to_string(s.steps()) + ")");
+}
+
 void check_staircase_steps(const SimOptions& s) {
   SimOptions longest = s;
   longest.duration = kStaircaseLongestStep;

@@ -26,6 +26,11 @@ void check_trajectory_rows(const SimOptions& s);
 /// tuning runs repeatedly has more than kMaxTuningSteps steps.
 void check_tuning_steps(const SimOptions& s, const std::string& pointer);
 
+/// Throws ConfigError at /simulation/duration if `bench --config`'s scenario,
+/// which bench runs over and over, has more than kMaxTuningSteps steps (the
+/// limit of a scenario run once per cost evaluation).
+void check_bench_steps(const SimOptions& s);
+
 /// Throws ConfigError at /simulation/dt if the staircase's step scenarios (up
 /// to kStaircaseLongestStep s at the config's dt) would exceed kMaxTuningSteps.
 void check_staircase_steps(const SimOptions& s);

@@ -10,6 +10,10 @@
 // - A name the user chooses that becomes part of a file name (a tuning
 //   scenario's `name`) must match [A-Za-z0-9_.-]{1,64} and not start with '.'
 //   (docs/TUNING.md); check_name() refuses anything else as a ConfigError.
+// - Text the user wrote that an error message quotes (a key, a JSON pointer
+//   built from keys, a string value, a file name) goes through printable(), so
+//   that a message stays one line of plain text: a newline or an ESC in a key
+//   cannot end the line or drive the terminal.
 #pragma once
 
 #include <cstddef>
@@ -30,6 +34,15 @@ std::string shell_quote(std::string_view text);
 
 /// True if `name` matches [A-Za-z0-9_.-]{1,64} and does not start with '.'.
 bool is_safe_name(std::string_view name);
+
+/// `text` with everything that is not printable escaped, for error messages:
+/// a newline, carriage return and tab as \n, \r, \t; other C0 controls, DEL
+/// and the C1 controls U+0080..U+009F as \u00XX; the bidirectional-text
+/// controls U+200E, U+200F, U+202A..U+202E and U+2066..U+2069 as \uXXXX; bytes
+/// that are not UTF-8 as \xXX. Printable ASCII (the backslash included) and
+/// other valid UTF-8 pass unchanged, so printable(printable(s)) == printable(s):
+/// text may pass through it at more than one layer.
+std::string printable(std::string_view text);
 
 /// Throws ConfigError(where, ...) unless is_safe_name(name).
 void check_name(const std::string& name, const std::string& where);

@@ -387,19 +387,22 @@ TEST_CASE("config: L_a = 0 is an error with inductance true, allowed without") {
   CHECK(where_of(with(paper_doc(), "/motor/inductance", true)) == "(no error)");
 }
 
-TEST_CASE("config: the step count round(duration / dt) is at most 1e9 and at least 1") {
+TEST_CASE("config: the step count round(duration / dt) is at most 1e9 and at least 10") {
   json doc = with(paper_doc(), "/simulation/dt", 1e-3);
   CHECK(where_of(with(doc, "/simulation/duration", 1e6)) == "(no error)");  // exactly 1e9 steps
   CHECK(where_of(with(doc, "/simulation/duration", 1e6 + 1.0)) == "/simulation/duration");
   CHECK(where_of(with(doc, "/simulation/duration", 1e7)) == "/simulation/duration");
   CHECK(where_of(with(with(doc, "/simulation/dt", 1e-9), "/simulation/duration", 2.0)) == "/simulation/duration");
-  // Fewer than one step.
-  CHECK(where_of(with(doc, "/simulation/duration", 4e-4)) == "/simulation/duration");
-  // One step: too short for the default deployment's 5 ms period, a run of the idealised controller.
+  // Fewer than ten steps (issue 23: a dt longer than the duration ran past it): dt at most duration / 10.
+  CHECK(where_of(with(doc, "/simulation/duration", 4e-4)) == "/simulation/dt");
   CHECK(where_of(with(doc, "/simulation/duration", 1e-3)) == "/simulation/dt");
   json ideal = doc;
   ideal["deployment"] = "ideal";
-  CHECK(where_of(with(ideal, "/simulation/duration", 1e-3)) == "(no error)");
+  CHECK(where_of(with(ideal, "/simulation/duration", 1e-3)) == "/simulation/dt");
+  CHECK(where_of(with(ideal, "/simulation/duration", 9e-3)) == "/simulation/dt");
+  // Ten steps; 10 ms also holds two periods of the default deployment.
+  CHECK(where_of(with(ideal, "/simulation/duration", 1e-2)) == "(no error)");
+  CHECK(where_of(with(doc, "/simulation/duration", 1e-2)) == "(no error)");
 }
 
 TEST_CASE("config: output_every must be a whole number >= 1") {

@@ -327,7 +327,7 @@ TEST_CASE("export: generated code and parameter files are well formed") {
   CHECK(code.source.find("malloc") == std::string::npos);
   CHECK(code.source.find("static double") != std::string::npos);
   const std::string y = ros2_params_yaml(e, "/robot1/tracker");
-  CHECK(y.find("/robot1/tracker:\n  ros__parameters:\n    rate_hz: 1000.0\n") != std::string::npos);
+  CHECK(y.find("\n\"/robot1/tracker\":\n  ros__parameters:\n    rate_hz: 1000.0\n") != std::string::npos);  // a quoted key
   CHECK(y.find("      K2: -2.0\n") != std::string::npos);
   CHECK(y.find("      KI_tau: 0.0\n") != std::string::npos);
   CHECK(y.find("    anti_windup: \"back_calculation\"\n") != std::string::npos);
@@ -376,7 +376,7 @@ TEST_CASE("export: the command writes code, parameter files and the report") {
                         "rate_check.json", "rate_check.csv"})
     CHECK(std::filesystem::exists(tmp.path / "a" / f));
   const std::string yaml = slurp(tmp.path / "a" / "tracker.yaml");
-  CHECK(yaml.find("/robot1/tracker:\n  ros__parameters:\n    rate_hz: 500.0\n    period_s: 0.002\n") != std::string::npos);
+  CHECK(yaml.find("\n\"/robot1/tracker\":\n  ros__parameters:\n    rate_hz: 500.0\n    period_s: 0.002\n") != std::string::npos);
   CHECK(yaml.find("      K1: 0.5\n") != std::string::npos);
   CHECK(yaml.find("on 2026-01-02") != std::string::npos);
   const std::string h = slurp(tmp.path / "a" / "tracker.h");

@@ -10,13 +10,18 @@
 
 #include <sys/stat.h>
 
+#include <chrono>
+#include <cmath>
 #include <filesystem>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "experiments/c_export.h"
 #include "experiments/config.h"
+#include "experiments/run_limits.h"
 #include "experiments/safe_text.h"
 #include "experiments/tuning_config.h"
 #include "tests/support/process.h"
@@ -259,4 +264,261 @@ TEST_CASE("cli: errors inside a --gains file name the file") {
   const fs::path none = tmp.write("none.json", R"({"cost": 1})");
   check_bad_input(run_ddtune(tmp, "sensitivity " + quoted(good) + " --gains " + quoted(none) + " --out " + quoted(out)),
                   "error: " + none.string() + ": /gains: required key is missing\n", out);
+}
+
+// ------------------------------------------------------------------ issue 23: degenerate values accepted
+
+namespace {
+
+/// A paper run of 2 s at dt 1 ms with `patch` merged over it (RFC 7386).
+json degenerate_doc(const json& patch = json::object()) {
+  json doc = {{"base", "paper"},
+              {"simulation", {{"dt", 0.001}, {"duration", 2.0}}},
+              {"target", {{"type", "stationary"}, {"position", {1.0, 1.0}}}}};
+  doc.merge_patch(patch);
+  return doc;
+}
+
+/// "where: message" of parse_config on `doc`, or "accepted".
+std::string degenerate_error_of(const json& doc) {
+  try {
+    (void)parse_config(resolve_base(doc, "."));
+  } catch (const ConfigError& e) {
+    return e.where() + ": " + e.message();
+  }
+  return "accepted";
+}
+
+/// The pointer of degenerate_error_of, or "accepted".
+std::string degenerate_where_of(const json& doc) {
+  const std::string e = degenerate_error_of(doc);
+  return e == "accepted" ? e : e.substr(0, e.find(": "));
+}
+
+struct DegenerateMinimum {
+  const char* section;
+  const char* name;
+  double min;
+};
+
+// The minimums of core/params.cc (their field descriptions say so).
+const DegenerateMinimum kDegenerateMinimums[] = {
+    {"robot", "m_body", 1e-4}, {"robot", "m_wheel", 1e-6}, {"robot", "wheel_radius", 1e-4},
+    {"robot", "half_track", 1e-4}, {"robot", "gear_ratio", 0.01}, {"motor", "R_a", 1e-4},
+    {"motor", "K_b", 1e-6}, {"motor", "K_t", 1e-6}, {"motor", "V_max", 1e-3}};
+
+}  // namespace
+
+TEST_CASE("issue 23: tiny positive robot and motor parameters are refused at their field") {
+  for (const DegenerateMinimum& m : kDegenerateMinimums) {
+    const std::string pointer = std::string("/") + m.section + "/" + m.name;
+    CAPTURE(pointer);
+    for (double x : {5e-324, 1e-300, m.min * (1 - 1e-12)}) {
+      CAPTURE(x);
+      const std::string err = degenerate_error_of(degenerate_doc({{m.section, {{m.name, x}}}}));
+      CHECK(err.rfind(pointer + ": must be at least ", 0) == 0);
+      CHECK(err.find("makes the model degenerate") != std::string::npos);
+    }
+    CHECK(degenerate_error_of(degenerate_doc({{m.section, {{m.name, m.min}}}})) == "accepted");
+  }
+  CHECK(degenerate_error_of(degenerate_doc({{"motor", {{"V_max", 5e-324}}}})) ==
+        "/motor/V_max: must be at least 1e-3 V (a smaller value is no real robot's and makes the model degenerate)");
+  // Extreme values whose combination still overflows the robot's limits: refused at /robot.
+  CHECK(degenerate_where_of(degenerate_doc({{"robot", {{"wheel_radius", 1e300}}}})) == "/robot");
+}
+
+TEST_CASE("cli: a denormal V_max is refused by tune, simulate and export, nothing written") {
+  TempDir tmp("degenerate_vmax");
+  json doc = small_tuning_doc();
+  doc["motor"] = {{"V_max", 5e-324}};
+  const fs::path cfg = tmp.write("cfg.json", doc.dump());
+  const fs::path out = tmp.path / "out";
+  for (const char* cmd : {"tune", "simulate", "export"}) {
+    CAPTURE(cmd);
+    check_bad_input(run_ddtune(tmp, std::string(cmd) + " " + quoted(cfg) + " --no-plots --out " + quoted(out)),
+                    "error: /motor/V_max: must be at least 1e-3 V", out);
+  }
+}
+
+TEST_CASE("export: no code or parameter file holds a non-finite number") {
+  ControllerExport e;
+  e.gains = {0.5, 2, 0.8, 0.3, 6, 1.5};
+  e.version = "0.1.0";
+  e.date = "2026-01-02";
+  CHECK_NOTHROW(generate_c_controller(e));
+  const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+  for (double bad : {nan, inf, -inf}) {
+    CAPTURE(bad);
+    ControllerExport v = e;
+    v.V_max = bad;
+    std::string what;
+    try {
+      (void)generate_c_controller(v);
+    } catch (const std::invalid_argument& ex) {
+      what = ex.what();
+    }
+    CHECK(what == "export: V_max is not a finite number; no code or parameter file is written");
+    CHECK_THROWS_AS(ros2_params_yaml(v, "node"), std::invalid_argument);
+    ControllerExport g = e;
+    g.gains.KI_tau = bad;
+    CHECK_THROWS_AS(generate_c_controller(g), std::invalid_argument);
+    CHECK_THROWS_AS(ros2_params_yaml(g, "node"), std::invalid_argument);
+  }
+  ControllerExport big = e;  // finite gains whose product K1 K2 overflows
+  big.gains.K1 = 1e200;
+  big.gains.K2 = 1e200;
+  CHECK_THROWS_AS(generate_c_controller(big), std::invalid_argument);
+}
+
+TEST_CASE("issue 23: the metrics window holds at least 10 steps") {
+  // duration 2 s, dt 1 ms: metrics.from at most 1.99 s.
+  for (double from : {2.0 - 0.0005, 2.0 - 0.001, 2.0 - 0.009, 2.0, 3.0}) {
+    CAPTURE(from);
+    CHECK(degenerate_error_of(degenerate_doc({{"metrics", {{"from", from}}}})) ==
+          "/metrics/from: must be at most simulation.duration - 10 simulation.dt (the metrics window must hold at "
+          "least 10 steps)");
+  }
+  for (double from : {0.0, 1.0, 1.99})
+    CHECK(degenerate_error_of(degenerate_doc({{"metrics", {{"from", from}}}})) == "accepted");
+  TempDir tmp("degenerate_metrics_from");
+  const fs::path cfg = tmp.write("cfg.json", degenerate_doc({{"metrics", {{"from", 1.9995}}}}).dump());
+  const fs::path out = tmp.path / "out";
+  check_bad_input(run_ddtune(tmp, "simulate " + quoted(cfg) + " --no-plots --out " + quoted(out)),
+                  "error: /metrics/from: must be at most simulation.duration - 10 simulation.dt", out);
+}
+
+TEST_CASE("issue 23: dt is at most duration / 10, whatever the rounding") {
+  const auto ideal = [](double dt, double duration) {
+    return degenerate_doc({{"deployment", "ideal"}, {"simulation", {{"dt", dt}, {"duration", duration}}}});
+  };
+  CHECK(degenerate_where_of(ideal(0.1, 1.0)) == "accepted");
+  CHECK(degenerate_where_of(ideal(0.001, 0.01)) == "accepted");  // 0.01 / 0.001 is 10 within rounding
+  // Longer than the duration / 10 (formerly 1.4 s ran one 1.4 s step, 2.1 s was refused): all refused alike.
+  for (double dt : {0.1001, 0.11, 0.5, 1.0, 1.4, 1.6, 2.1, 1e300}) {
+    CAPTURE(dt);
+    CHECK(degenerate_error_of(ideal(dt, 1.0)) ==
+          "/simulation/dt: must be at most simulation.duration / 10 (a run of at least 10 steps)");
+  }
+  TempDir tmp("degenerate_dt");
+  const fs::path cfg = tmp.write("cfg.json", ideal(1.4, 1.0).dump());
+  const fs::path out = tmp.path / "out";
+  check_bad_input(run_ddtune(tmp, "simulate " + quoted(cfg) + " --no-plots --out " + quoted(out)),
+                  "error: /simulation/dt: must be at most simulation.duration / 10", out);
+}
+
+TEST_CASE("json input: nothing but whitespace after the document, and no NUL byte anywhere") {
+  CHECK(error_of_text("{} \n\t\r ") == "accepted");
+  CHECK(error_of_text(std::string("{}\0garbage", 10)) ==
+        "t.json: trailing content after the JSON document: a NUL byte at line 1, column 2 (JSON text holds none)");
+  CHECK(error_of_text(std::string("{\"a\": 1}\n\0", 10)) ==
+        "t.json: trailing content after the JSON document: a NUL byte at line 2, column 0 (JSON text holds none)");
+  CHECK(error_of_text(std::string("{\"a\": 1\0}", 9)) == "t.json: a NUL byte at line 1, column 7 (JSON text holds none)");
+  CHECK(error_of_text(std::string("{\"a\0\": 1}", 9)) == "t.json: a NUL byte at line 1, column 3 (JSON text holds none)");
+  CHECK(error_of_text("{} x").rfind("t.json: malformed JSON: parse error at line 1, column 4: ", 0) == 0);
+  CHECK(error_of_text("{} {}").rfind("t.json: malformed JSON: parse error at line 1, column 4: ", 0) == 0);
+  TempDir tmp("hostile_nul");
+  const fs::path cfg = tmp.write("cfg.json", small_tuning_doc().dump() + std::string("\0\0rm -rf", 9));
+  const fs::path out = tmp.path / "out";
+  check_bad_input(run_ddtune(tmp, "simulate " + quoted(cfg) + " --out " + quoted(out)),
+                  "error: " + cfg.string() + ": trailing content after the JSON document: a NUL byte at line 1, column ",
+                  out);
+  check_bad_input(run_ddtune(tmp, "bench --config " + quoted(cfg)), "error: " + cfg.string() + ": trailing content", out);
+}
+
+TEST_CASE("safe text: printable escapes control characters and is idempotent") {
+  CHECK(printable("plain /robot/m_body ~0 \\ caf\xc3\xa9") == "plain /robot/m_body ~0 \\ caf\xc3\xa9");
+  CHECK(printable("a\nb\rc\td") == "a\\nb\\rc\\td");
+  CHECK(printable("\x1b[31mred") == "\\u001b[31mred");
+  CHECK(printable(std::string("a\0b\x7f", 4)) == "a\\u0000b\\u007f");
+  CHECK(printable("\xc2\x9b" "2J") == "\\u009b2J");          // C1 CSI
+  CHECK(printable("x\xe2\x80\xaey") == "x\\u202ey");         // right-to-left override
+  CHECK(printable("\xff\xc3") == "\\xff\\xc3");              // not UTF-8
+  CHECK(printable("\xed\xa0\x80") == "\\xed\\xa0\\x80");     // a surrogate is not UTF-8
+  for (const std::string& t : {std::string("\x1b\n\\u001b"), std::string("\xff\xc2\x9b")})
+    CHECK(printable(printable(t)) == printable(t));
+}
+
+TEST_CASE("cli: keys, values and file names with control characters are quoted printable, on one line") {
+  // A key holding ESC and a newline: unknown, written twice, or a nested object under it.
+  json bad_key = degenerate_doc();
+  bad_key["robot"] = {{"\x1b[2J\x1b[31mowned\nerror: fake", 1}};
+  CHECK(degenerate_error_of(bad_key) == "/robot/\\u001b[2J\\u001b[31mowned\\nerror: fake: unknown key");
+  CHECK(error_of_text("{\"a\\n\": 1, \"a\\n\": 2}") == "/a\\n: key written twice in one object");
+  json bad_value = degenerate_doc();
+  bad_value["target"]["type"] = "\x1b]0;title\x07";
+  const std::string value_err = degenerate_error_of(bad_value);
+  CHECK(value_err.find("not \"\\u001b]0;title\\u0007\"") != std::string::npos);
+  json bad_base = {{"base", "pa\nper\x1b"}};
+  CHECK(degenerate_error_of(bad_base).rfind("/base: unknown profile \"pa\\nper\\u001b\"", 0) == 0);
+
+  TempDir tmp("hostile_control_keys");
+  const fs::path out = tmp.path / "out";
+  json doc = small_tuning_doc();
+  doc["controller"] = {{"\x1b[31mK9\n", 1.0}};
+  const fs::path cfg = tmp.write("cfg.json", doc.dump());
+  for (const char* cmd : {"simulate", "tune"}) {
+    CAPTURE(cmd);
+    const RunResult r = run_ddtune(tmp, std::string(cmd) + " " + quoted(cfg) + " --out " + quoted(out));
+    check_bad_input(r, "error: /controller/\\u001b[31mK9\\n: unknown key\n", out);
+    CHECK(r.err.find('\x1b') == std::string::npos);
+  }
+  // A file name with a newline and an ESC, as a base file that does not exist.
+  const fs::path with_base = tmp.write("with_base.json", json{{"base", "mis\nsing\x1b.json"}}.dump());
+  const RunResult r = run_ddtune(tmp, "simulate " + quoted(with_base) + " --out " + quoted(out));
+  check_bad_input(r, "error: " + tmp.path.string() + "/mis\\nsing\\u001b.json: cannot open file", out);
+  CHECK(r.err.find('\x1b') == std::string::npos);
+}
+
+TEST_CASE("cli: export --date must be a calendar date; --node-name is always a quoted YAML key") {
+  TempDir tmp("hostile_export_text");
+  const fs::path cfg = tmp.write("robot.json", json{{"base", "paper"}}.dump());
+  const fs::path out = tmp.path / "out";
+  const std::string c = quoted(cfg);
+  for (const char* date : {"2026-02-31", "2026-02-29", "2100-02-29", "2026-04-31", "2026-06-31", "2026-09-31",
+                           "2026-11-31", "2026-01-32", "2026-00-10", "2026-13-01", "1969-12-31", "0000-01-01",
+                           "2026-1-01", "2026/01/01"}) {
+    CAPTURE(date);
+    check_bad_input(run_ddtune(tmp, "export " + c + " --date " + date + " --no-plots --out " + quoted(out)),
+                    std::string("error: --date: must be a date YYYY-MM-DD, a calendar date in the years 1970 to 9999, not \"") +
+                        date + "\"",
+                    out);
+  }
+  check_bad_input(run_ddtune(tmp, "export " + c + " --date '2026-01-0\x1b' --no-plots --out " + quoted(out)),
+                  "error: --date: must be a date YYYY-MM-DD, a calendar date in the years 1970 to 9999, not \"2026-01-0\\u001b\"",
+                  out);
+
+  // A leap day and node names that YAML would read as null or a boolean unquoted.
+  ControllerExport e;
+  e.gains = {0.5, 2, 0.8, 0.3, 6, 1.5};
+  for (const char* name : {"null", "Null", "NULL", "true", "True", "false", "FALSE", "yes", "Yes", "no", "No", "on",
+                           "On", "Off", "OFF", "y", "n", "ddtune_controller", "/robot1/tracker", "/**"}) {
+    CAPTURE(name);
+    const std::string y = ros2_params_yaml(e, name);
+    CHECK(y.find("\n\"" + std::string(name) + "\":\n  ros__parameters:\n") != std::string::npos);
+  }
+  const RunResult r = run_ddtune(tmp, "export " + c + " --date 2024-02-29 --node-name null --rate 1000 --rates 1000 "
+                                      "--no-plots --out " + quoted(out));
+  INFO("stderr was: " << r.err);
+  REQUIRE(r.status == 0);
+  const std::string yaml = ddtune::test::slurp(out / "ddtune_controller.yaml");
+  CHECK(yaml.find("\n\"null\":\n  ros__parameters:\n") != std::string::npos);
+  CHECK(yaml.find("on 2024-02-29") != std::string::npos);
+}
+
+TEST_CASE("cli: bench --config keeps the run limits") {
+  TempDir tmp("hostile_bench_limits");
+  const fs::path out = tmp.path / "out";
+  json doc = degenerate_doc();
+  doc["simulation"]["duration"] = 1e6;  // 1e9 steps: a valid run, too long to run over and over
+  const fs::path cfg = tmp.write("long.json", doc.dump());
+  const auto t0 = std::chrono::steady_clock::now();
+  check_bad_input(run_ddtune(tmp, "timeout 60", "bench --seconds 0.05 --config " + quoted(cfg)),
+                  "error: /simulation/duration: round(duration / dt) must be at most 1e7 steps in a scenario that "
+                  "bench runs over and over (this one has 1000000000)\n",
+                  out);
+  CHECK(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < 10.0);
+  doc["simulation"]["duration"] = 1e4;  // 1e7 steps: within the limit
+  CHECK_NOTHROW(check_bench_steps(parse_config(resolve_base(doc, ".")).scenario.sim));
+  doc["simulation"]["duration"] = 1e4 + 0.001;
+  CHECK_THROWS_AS(check_bench_steps(parse_config(resolve_base(doc, ".")).scenario.sim), ConfigError);
 }
