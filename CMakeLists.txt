@@ -226,7 +226,7 @@ endif()
 
 # libFuzzer harnesses (tests/fuzz/run.sh builds and runs them).
 if(DDTUNE_FUZZ)
-  foreach(fuzzer fuzz_config fuzz_tuning)
+  foreach(fuzzer fuzz_config fuzz_tuning fuzz_journal fuzz_report)
     add_executable(${fuzzer} tests/fuzz/${fuzzer}.cc)
     target_link_libraries(${fuzzer} PRIVATE ddtune_experiments)
     target_compile_definitions(${fuzzer} PRIVATE
@@ -246,6 +246,10 @@ if(DDTUNE_FUZZ)
   foreach(fuzzer fuzz_config fuzz_tuning)
     file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/${fuzzer}.seeds "${DDTUNE_FUZZ_SEEDS_LINES}\n")
   endforeach()
+  # The journal reader's seeds: record lines of a real run (tests/fuzz/seeds_journal);
+  # the report's: pruned results/ files, each behind the byte that picks its name.
+  file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/fuzz_journal.seeds "${CMAKE_CURRENT_SOURCE_DIR}/tests/fuzz/seeds_journal\n")
+  file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/fuzz_report.seeds "${CMAKE_CURRENT_SOURCE_DIR}/tests/fuzz/seeds_report\n")
 endif()
 
 # CI only: the fuzzers and the ASan/UBSan test suite as two CTest entries,

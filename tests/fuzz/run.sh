@@ -7,7 +7,7 @@
 # Run from anywhere; README, "Fuzzing and sanitizers".
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-seconds="${DDTUNE_FUZZ_SECONDS:-60}"
+seconds="${DDTUNE_FUZZ_SECONDS:-30}"
 cxx="${DDTUNE_FUZZ_CXX:-clang++}"
 command -v "$cxx" >/dev/null || { echo "fuzz: $cxx not found (apt-get install clang)" >&2; exit 1; }
 
@@ -19,11 +19,11 @@ cmake "${generator[@]}" -S . -B build-fuzz -DCMAKE_CXX_COMPILER="$cxx" -DCMAKE_B
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only" \
   -DDDTUNE_FUZZ=ON -DDDTUNE_SANITIZE=ON -DDDTUNE_CI_EXTRA=OFF >/dev/null
 start=$(date +%s)
-cmake --build build-fuzz -j2 --target fuzz_config fuzz_tuning
+cmake --build build-fuzz -j2 --target fuzz_config fuzz_tuning fuzz_journal fuzz_report
 echo "fuzz: build took $(( $(date +%s) - start )) s"
 
 mkdir -p build-fuzz/artifacts
-for fuzzer in fuzz_config fuzz_tuning; do
+for fuzzer in fuzz_config fuzz_tuning fuzz_journal fuzz_report; do
   corpus="build-fuzz/corpus/$fuzzer"  # first folder: libFuzzer writes new inputs here
   mkdir -p "$corpus"
   mapfile -t seeds < "build-fuzz/$fuzzer.seeds"
