@@ -152,7 +152,12 @@ TuneSummary global_and_polish(const TuningProblem& p, const SearchSpace& space, 
   for (const Gains& x : global.local_optima)
     if (!(x == best.gains)) best.local_optima.push_back(x);
   details["global"] = history_json(global);
-  if (!polish.method.empty()) details["polish"] = history_json(polish);
+  details["global"]["budget"] = g.budget;
+  if (!polish.method.empty()) {
+    details["polish"] = history_json(polish);
+    details["polish"]["xtol_rel"] = l.xtol_rel;
+    details["polish"]["initial_step_decades"] = l.initial_step;
+  }
   return best;
 }
 

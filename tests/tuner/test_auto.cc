@@ -10,6 +10,7 @@
 #include "experiments/sensitivity_report.h"
 #include "experiments/tuning_config.h"
 #include "tests/support/fixtures.h"
+#include "tests/support/problems.h"
 #include "tuner/auto_tuner.h"
 #include "tuner/sensitivity.h"
 
@@ -204,4 +205,42 @@ TEST_CASE("warm-started robust auto: from the nominal local optima, a smaller bu
   const TuneSummary one = on_threads(1, [&] { return run_auto_robust(setup.problem, rp, setup.space, setup.options); });
   CHECK(one.gains == s.gains);
   CHECK(one.cost == s.cost);
+}
+
+TEST_CASE("auto: its racing, polish and gauge settings are the documented ones (tuner/auto_tuner.h)") {
+  // A quick problem, with a budget large enough for more starts than the race keeps.
+  Config cfg = test::paper_config({{"simulation", {{"dt", 0.0025}, {"duration", 2.0}}},
+                                   {"target", {{"type", "stationary"}, {"position", {1.0, 0.5}}}}});
+  TuningProblem p = test::one_scenario(cfg.scenario, {{MetricId::kRmsError, 1, 1}, {MetricId::kControlEffort, 0.01, 1}});
+  SearchSpace space = make_search_space(cfg.gains, {0, 1, 2, 3, 4, 5});
+  TunerOptions o;
+  o.method = "auto";
+  o.budget = 600;
+  o.seed = 3;
+  const TuneSummary s = tune(p, space, o);
+  const nlohmann::json& d = s.details;
+  REQUIRE(d.contains("global"));
+  const nlohmann::json& global = d.at("global");
+  // 70 % of the budget to the global multistart, 40 evaluations a start, at least 2 and at most 64 starts.
+  const long global_budget = o.budget * 7 / 10;
+  CHECK(global.at("budget") == global_budget);
+  CHECK(global.at("evaluations").get<long>() <= global_budget);
+  const long starts = std::clamp(global_budget / 40, 2L, 64L);
+  CHECK(global.at("details").at("starts") == starts);
+  CHECK(global.at("details").at("evaluations_per_start") == global_budget / starts);
+  CHECK(global.at("details").at("local") == "LN_BOBYQA");
+  // The race: after BOBYQA's initial design plus two model steps (2 dim + 3), the 8 best starts go on.
+  REQUIRE(starts > 8);
+  CHECK(s.space.dim() == 5);  // the gauge: K3 held, five gains searched
+  CHECK(s.gains.K3 == cfg.gains.K3);
+  CHECK(global.at("details").at("race").at("after") == 2 * 5 + 3);
+  CHECK(global.at("details").at("race").at("kept").size() == 8);
+  // The polish: LN_BOBYQA from the best point with the rest, first steps 0.02 decades, xtol 1e-5.
+  REQUIRE(d.contains("polish"));
+  CHECK(d.at("polish").at("method") == "LN_BOBYQA");
+  CHECK(d.at("polish").at("xtol_rel") == 1e-5);
+  CHECK(d.at("polish").at("initial_step_decades") == 0.02);
+  CHECK(s.evaluations <= o.budget);
+  CHECK(s.evaluations == global.at("evaluations").get<long>() + d.at("polish").at("evaluations").get<long>());
+  CHECK(d.at("gauge").get<std::string>().rfind("K3 held at", 0) == 0);
 }

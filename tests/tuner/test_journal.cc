@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -307,4 +308,88 @@ TEST_CASE("journal: forged records (valid checksum) with impossible or wrong val
   CHECK(bits_of(journaled_evaluate(p, fp, other).cost) == bits_of(truth_other.cost));
   CHECK(j.refused() == 0);
   CHECK(j.hits() == 2);
+}
+
+namespace {
+
+// Every stored field of every parameter struct of `x`, changed in turn: `check`
+// gets the struct with one field changed and the field's name.
+template <typename S, typename Check>
+int each_field_changed(const S& x, Check check) {
+  int n = 0;
+  for (const FieldGroup<S>& g : field_table<S>())
+    for (const Field<S>& f : g.fields) {
+      if (!f.stored()) continue;
+      S y = x;
+      if (f.get_list) {
+        std::vector<double> v = f.get_list(y);
+        if (v.empty()) v.push_back(0.5);
+        else v[0] = v[0] * 1.5 + 0.25;
+        f.set_list(y, v);
+      } else if (f.get_seed) {
+        f.set_seed(y, f.get_seed(y) + 1);
+      } else if (f.kind == FieldKind::kBoolean) {
+        f.set(y, f.get(y) != 0 ? 0.0 : 1.0);
+      } else if (f.kind == FieldKind::kChoice) {
+        f.set(y, f.get(y) == 1 ? 2.0 : 1.0);
+      } else {
+        f.set(y, f.get(y) == 0 ? 1.0 : f.get(y) * 1.5 + 1.0);
+      }
+      check(y, std::string(f.name));
+      ++n;
+    }
+  return n;
+}
+
+}  // namespace
+
+TEST_CASE("journal: the fingerprint changes with every field of the field tables and every part of the problem") {
+  Config cfg = journal_circle_config(2.0);
+  cfg.scenario = deployed(cfg.scenario, Deployment{});
+  TuningProblem p = one_scenario(cfg.scenario, {{MetricId::kRmsError, 1, 1}});
+  p.constraints = {{MetricId::kPeakVoltage, 10.0, -1}};
+  const std::uint64_t f = problem_fingerprint(p);
+  int fields = 0;
+  auto scenario_field = [&](auto member) {
+    return [&, member](const auto& changed, const std::string& name) {
+      TuningProblem q = p;
+      member(q.scenarios[0].scenario) = changed;
+      CAPTURE(name);
+      CHECK(problem_fingerprint(q) != f);
+    };
+  };
+  const Scenario& sc = p.scenarios[0].scenario;
+  fields += each_field_changed(sc.robot, scenario_field([](Scenario& s) -> RobotParams& { return s.robot; }));
+  fields += each_field_changed(sc.motor, scenario_field([](Scenario& s) -> MotorParams& { return s.motor; }));
+  fields += each_field_changed(sc.controller, scenario_field([](Scenario& s) -> ControllerOptions& { return s.controller; }));
+  fields += each_field_changed(sc.sim, scenario_field([](Scenario& s) -> SimOptions& { return s.sim; }));
+  fields += each_field_changed(sc.sim.initial_state,
+                               scenario_field([](Scenario& s) -> InitialState& { return s.sim.initial_state; }));
+  fields += each_field_changed(*sc.deployment, scenario_field([](Scenario& s) -> Deployment& { return *s.deployment; }));
+  CHECK(fields >= 40);  // 43 when written: the tables are walked, not listed
+  // The rest of the problem, part by part.
+  std::vector<std::pair<std::string, std::function<void(TuningProblem&)>>> parts = {
+      {"no deployment", [](TuningProblem& q) { q.scenarios[0].scenario = idealised(q.scenarios[0].scenario); }},
+      {"target", [](TuningProblem& q) { q.scenarios[0].scenario.target = StationaryTarget{{1.0, 2.0}}; }},
+      {"scenario name", [](TuningProblem& q) { q.scenarios[0].name = "other"; }},
+      {"scenario weight", [](TuningProblem& q) { q.scenarios[0].weight = 2; }},
+      {"term metric", [](TuningProblem& q) { q.scenarios[0].terms[0].metric = MetricId::kControlEffort; }},
+      {"term weight", [](TuningProblem& q) { q.scenarios[0].terms[0].weight = 2; }},
+      {"term scale", [](TuningProblem& q) { q.scenarios[0].terms[0].scale = 2; }},
+      {"constraint metric", [](TuningProblem& q) { q.constraints[0].metric = MetricId::kRmsError; }},
+      {"constraint max", [](TuningProblem& q) { q.constraints[0].max = 11; }},
+      {"constraint scenario", [](TuningProblem& q) { q.constraints[0].scenario = 0; }},
+      {"divergence_penalty", [](TuningProblem& q) { q.divergence_penalty = 7; }},
+      {"residual_period", [](TuningProblem& q) { q.residual_period = 0.2; }},
+      {"sample_of", [](TuningProblem& q) { q.sample_of = {0}; }},
+      {"samples", [](TuningProblem& q) { q.samples = 2; }},
+      {"robust kind", [](TuningProblem& q) { q.robust.kind = RobustObjective::kCvar; }},
+      {"robust alpha", [](TuningProblem& q) { q.robust.alpha += 0.05; }},
+  };
+  for (const auto& part : parts) {
+    CAPTURE(part.first);
+    TuningProblem q = p;
+    part.second(q);
+    CHECK(problem_fingerprint(q) != f);
+  }
 }
