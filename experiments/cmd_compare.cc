@@ -80,7 +80,7 @@ int run_compare(const CompareOpts& o) {
                  m.at("method").get<std::string>().c_str(), m.at("cost").get<double>(),
                  m.at("evaluations").get<long>(), m.at("wall_time_s").get<double>(),
                  m.at("requirements_pass").get<bool>() ? "pass" : "FAIL");
-  return monitor.finish();
+  return monitor.finish(j.value("interrupted", false));
 }
 
 int run_staircase_command(const StaircaseOpts& o) {
@@ -124,7 +124,7 @@ int run_staircase_command(const StaircaseOpts& o) {
   std::fprintf(stderr, "staircase: combined cost %.6g at the start gains, %.6g at the final gains\n",
                j.at("start_cost").get<double>(), j.at("final_cost").get<double>());
   print_outcome("staircase", j);
-  return monitor.finish();
+  return monitor.finish(j.value("interrupted", false), j.value("evaluations", -1L));
 }
 
 }  // namespace

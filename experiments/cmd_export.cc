@@ -242,7 +242,9 @@ void register_export(CLI::App& app, Commands& cmds) {
   sub->add_option("--prefix", o->prefix, "file name stem and C identifier prefix, [a-z][a-z0-9_]{0,39}, not a C standard header's name")
       ->capture_default_str();
   sub->add_option("--date", o->date,
-                  "date YYYY-MM-DD written into the files (default: SOURCE_DATE_EPOCH's UTC date, else today's)");
+                  "date YYYY-MM-DD written into the files (default: SOURCE_DATE_EPOCH's UTC date, else today's)")
+      ->check(CLI::Validator([](std::string& s) { return s.empty() ? std::string("--date: must be a date YYYY-MM-DD, not empty") : std::string(); },
+                             "YYYY-MM-DD"));
 }
 
 }  // namespace ddtune

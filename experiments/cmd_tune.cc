@@ -211,7 +211,7 @@ int run_tune(const TuneOpts& o) {
   if (margins.deployed || margins.gain_margin_up) std::fprintf(stderr, "tune: margins: %s\n", describe_margins(margins).c_str());
   for (const std::string& w : warnings) std::fprintf(stderr, "tune: warning: %s\n", w.c_str());
   std::fprintf(stderr, "tune: verdict: %s\n", verdict.c_str());
-  return monitor.finish();
+  return monitor.finish(s.interrupted, s.evaluations);
 }
 
 }  // namespace

@@ -56,6 +56,7 @@ void say(const char* text) {
   ExitRegistry& r = exit_registry();
   std::lock_guard<std::mutex> g(r.mu);
   for (pid_t pid : r.children) {
+    ::kill(-pid, SIGKILL);  // the child's whole process group (run_shell)
     ::kill(pid, SIGKILL);
     int st = 0;
     while (::waitpid(pid, &st, 0) < 0 && errno == EINTR) {
@@ -139,7 +140,8 @@ int run_shell(const std::string& command) {
   sigaddset(&defaults, SIGPIPE);
   ::posix_spawnattr_setsigmask(&attr, &none);
   ::posix_spawnattr_setsigdefault(&attr, &defaults);
-  ::posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGMASK | POSIX_SPAWN_SETSIGDEF);
+  ::posix_spawnattr_setpgroup(&attr, 0);  // a group of its own: a forced exit kills gnuplot too, not only the shell
+  ::posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGMASK | POSIX_SPAWN_SETSIGDEF | POSIX_SPAWN_SETPGROUP);
   std::string sh = "sh", c = "-c", cmd = command;
   char* argv[] = {sh.data(), c.data(), cmd.data(), nullptr};
   pid_t pid = -1;
@@ -194,13 +196,19 @@ CommandMonitor::CommandMonitor(std::string label, long budget, bool quiet, bool 
 
 void CommandMonitor::end_search() { progress_.flush(monitor_.summary()); }
 
-int CommandMonitor::finish() {
+int CommandMonitor::finish(bool outputs_interrupted, long evaluations) {
   end_search();
   const IterationSummary s = monitor_.summary();
   if (!interrupted()) return 0;
+  if (!outputs_interrupted) {
+    std::fprintf(stderr, "%s: Ctrl-C came after the search had ended: the outputs are complete (not interrupted)\n",
+                 label_.c_str());
+    return 0;
+  }
   std::fprintf(stderr, "%s: interrupted after %ld evaluations: the outputs hold the best point found so far "
                        "(marked \"interrupted\": true)%s\n",
-               label_.c_str(), s.evaluations, journaled_ ? "; --resume continues from the journal" : "");
+               label_.c_str(), evaluations >= 0 ? evaluations : s.evaluations,
+               journaled_ ? "; --resume continues from the journal" : "");
   return kExitInterrupted;
 }
 

@@ -113,9 +113,12 @@ class CommandMonitor {
   /// The last progress line now, if anything is new since the last one (call
   /// when the search is done, before the command's summary).
   void end_search();
-  /// end_search(); after a SIGINT a line saying the
-  /// outputs hold the best point so far. Returns the exit status: 0 or 130.
-  int finish();
+  /// end_search(); after a SIGINT a line saying the outputs hold the best
+  /// point so far. Returns the exit status: 130 when the outputs written are
+  /// marked interrupted (`outputs_interrupted`), else 0 (a SIGINT after the
+  /// search had ended changed nothing: stderr says so). `evaluations`: the
+  /// count to report, -1 for the monitor's.
+  int finish(bool outputs_interrupted, long evaluations = -1);
 
  private:
   struct StopOnInterrupt final : IterationCallback {

@@ -26,7 +26,7 @@ CommandJournal::CommandJournal(const std::filesystem::path& out, const std::stri
   try {
     journal_ = std::make_unique<Journal>(out / Journal::kFileName, journal_header(command, cfg, setup, extra), resume);
   } catch (const JournalError& e) {
-    throw ConfigError("--resume", e.what());
+    throw ConfigError(resume ? "--resume" : "--out", e.what());
   }
   if (resume)
     std::fprintf(stderr, "%s: resuming from %ld journaled evaluations%s\n", command.c_str(), journal_->preloaded(),

@@ -19,6 +19,7 @@
 #include "experiments/interrupt.h"
 #include "experiments/output.h"
 #include "experiments/simulate.h"
+#include "tuner/journal.h"
 
 namespace ddtune {
 
@@ -153,6 +154,14 @@ void finish_publish(const fs::path& dir, const fs::path& from) {
       if (!fs::exists(st)) continue;  // moved before a kill
       try {
         if (!fs::is_regular_file(st)) throw std::runtime_error("not a regular file");
+        // The source too is below the publish folder itself: no component may be a
+        // link (a planted `.ddtune-publish/sub -> elsewhere` would take a file from there).
+        fs::path at = from;
+        for (const fs::path& part : rel.parent_path()) {
+          at /= part;
+          if (!fs::is_directory(fs::symlink_status(at, ec)))
+            throw std::runtime_error("a component of its path in the publish folder is not a folder");
+        }
         make_parents(dir, rel);
         fs::rename(from / rel, dir / rel);  // replaces a file or a planted link, never follows it
       } catch (const std::exception& e) {
@@ -210,7 +219,9 @@ OutputSet::OutputSet(fs::path dir, std::string option, const std::vector<std::st
     }
     // The names the command will write, checked now rather than after the
     // computing; commit() checks every staged name again before the commit point.
-    for (const std::string& n : names) {
+    std::vector<std::string> all = names;
+    all.push_back(kManifest);  // the set's own manifest name, too
+    for (const std::string& n : all) {
       const bool folder = !n.empty() && n.back() == '/';
       const fs::path rel = folder ? n.substr(0, n.size() - 1) : n;
       if (const std::string why = publish_collision(dir_, rel, folder); !why.empty())
@@ -276,6 +287,12 @@ void OutputSet::commit() {
   std::sort(rels.begin(), rels.end());
   // Before the commit point: a name that cannot be published fails the run
   // here, with the folder's previous set unchanged and the folder usable.
+  if (const Journal* j = current_journal(); j && j->tampered())
+    throw ConfigError("--resume", "a record of the journal " + j->file().string() +
+                                      " disagrees with its re-evaluation (edited, or written by another build): "
+                                      "nothing was published; run without --resume to start afresh");
+  if (const std::string why = publish_collision(dir_, kManifest, false); !why.empty())
+    throw ConfigError(option_, why + "; nothing was published (remove or rename it and run again)");
   for (const fs::path& rel : rels) {
     if (!safe_set_path(rel)) throw std::logic_error("OutputSet::commit: a staged name is not safe: " + rel.string());
     if (const std::string why = publish_collision(dir_, rel, false); !why.empty())

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <random>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -22,6 +23,9 @@ namespace ddtune {
 namespace {
 
 constexpr long kFlushRecords = 64;
+// A journal is read whole on resume: at most this many bytes (about 2 million
+// records of a six-scenario problem).
+constexpr long long kMaxJournalBytes = 512LL << 20;
 // 2: FNV-1a 64 with its real offset basis (format 1 had a digit missing).
 constexpr const char* kFormat = "2";
 constexpr double kFlushSeconds = 0.5;
@@ -107,6 +111,15 @@ std::string read_journal_file(const std::filesystem::path& file) {
   if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
     ::close(fd);
     throw JournalError(file.string() + " is not a regular file, not a journal; remove it");
+  }
+  if (st.st_nlink != 1) {  // a hard link: resuming would append to (and cut) another name's file
+    ::close(fd);
+    throw JournalError(file.string() + " has other hard links, so it is not this folder's own journal; remove it");
+  }
+  if (st.st_size > kMaxJournalBytes) {
+    ::close(fd);
+    throw JournalError(file.string() + " is larger than " + std::to_string(kMaxJournalBytes >> 20) +
+                       " MiB, the limit of a journal; run without --resume to start afresh");
   }
   std::string text;
   char buf[1 << 16];
@@ -212,6 +225,9 @@ Journal::Journal(std::filesystem::path file, const std::string& header, bool res
     std::filesystem::resize_file(file_, good);
     fd_ = ::open(file_.c_str(), O_WRONLY | O_APPEND | O_CLOEXEC | O_NOFOLLOW);
   } else {
+    std::error_code ec;
+    if (std::filesystem::is_directory(std::filesystem::symlink_status(file_, ec)))
+      throw JournalError(file_.string() + " is a folder, where the journal goes; remove or rename it");
     ::unlink(file_.c_str());  // a new file, never through a planted link
     fd_ = ::open(file_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC | O_NOFOLLOW, 0644);
     if (fd_ >= 0) {
@@ -306,6 +322,29 @@ void Journal::verify_once(std::uint64_t problem, int count,
   std::fprintf(stderr, "journal: %ld of %zu sampled records disagree with a re-evaluation (edited, or written by "
                        "another build): none of its %ld records of this problem is replayed\n",
                disagree, sample.size(), total);
+}
+
+bool Journal::should_verify(std::uint64_t problem, double cost, double violation) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (random_state_ == 0) random_state_ = (static_cast<std::uint64_t>(std::random_device{}()) << 32 | std::random_device{}()) | 1;
+  auto [it, first] = lowest_.try_emplace(problem, cost, violation);
+  bool low = first;
+  if (cost < it->second.first) it->second.first = cost, low = true;
+  if (violation < it->second.second) it->second.second = violation, low = true;
+  random_state_ ^= random_state_ << 13;  // xorshift64: unpredictable from the seed, not from the file
+  random_state_ ^= random_state_ >> 7;
+  random_state_ ^= random_state_ << 17;
+  return low || random_state_ % kRandomCheck == 0;
+}
+
+void Journal::mark_tampered() {
+  std::lock_guard<std::mutex> lock(mu_);
+  tampered_ = true;
+}
+
+bool Journal::tampered() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return tampered_;
 }
 
 long Journal::refused() const {
@@ -468,6 +507,17 @@ std::optional<Evaluation<double>> journal_lookup_evaluation(const TuningProblem&
   if (!plausible_evaluation_record(p, v)) {
     j->refuse(fingerprint, g);
     return std::nullopt;
+  }
+  double violation = -1;
+  for (std::size_t i = 2 + ns; i < v.size(); ++i) violation = std::max(violation, v[i]);
+  if (j->should_verify(fingerprint, v[0], violation)) {
+    Evaluation<double> now = evaluate(p, g);
+    const std::vector<double> r = evaluation_record(now);
+    if (r.size() != v.size() || std::memcmp(r.data(), v.data(), r.size() * sizeof(double)) != 0) {
+      j->mark_tampered();
+      j->refuse(fingerprint, g);
+      return now;  // the search goes on with the true value; the outputs are not published
+    }
   }
   Evaluation<double> e;
   e.cost = v[0];

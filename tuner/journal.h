@@ -86,6 +86,19 @@ class Journal {
   void verify_once(std::uint64_t problem, int count,
                    const std::function<bool(const Gains&, const std::vector<double>&)>& agrees);
 
+  /// Whether a record about to be replayed is re-evaluated first: one whose
+  /// cost or largest constraint is below every earlier replayed record's of
+  /// `problem` (a forged low would steer the search), and a random 1 in
+  /// kRandomCheck of the others (the draws come from std::random_device, so a
+  /// forger cannot know which; an honest journal gives the same bits either way).
+  bool should_verify(std::uint64_t problem, double cost, double violation);
+  /// A replayed record disagreed with its re-evaluation: the run's outputs
+  /// must not be published (OutputSet::commit refuses them).
+  void mark_tampered();
+  bool tampered() const;
+
+  static constexpr int kRandomCheck = 16;
+
   long preloaded() const { return preloaded_; }
   long refused() const;
   long ignored() const { return ignored_; }
@@ -106,6 +119,9 @@ class Journal {
   std::mutex verify_mu_;
   std::vector<std::uint64_t> verified_;  ///< problems whose sample was checked
   long refused_ = 0;
+  bool tampered_ = false;
+  std::unordered_map<std::uint64_t, std::pair<double, double>> lowest_;  ///< per problem: cost, violation replayed
+  std::uint64_t random_state_ = 0;
   std::string buffer_;
   long buffered_ = 0, preloaded_ = 0, ignored_ = 0, hits_ = 0, appended_ = 0;
   std::chrono::steady_clock::time_point last_flush_;

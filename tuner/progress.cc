@@ -21,6 +21,14 @@ void SearchMonitor::record(long evaluations, double merit, bool feasible) {
     if ((*c)(s_) == CallbackReturn::kStop) stopped_.store(true);
 }
 
+bool SearchMonitor::poll() {
+  std::lock_guard<std::mutex> lock(mu_);
+  s_.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
+  for (IterationCallback* c : callbacks_)
+    if ((*c)(s_) == CallbackReturn::kStop) stopped_.store(true);
+  return stopped_.load();
+}
+
 IterationSummary SearchMonitor::summary() const {
   std::lock_guard<std::mutex> lock(mu_);
   IterationSummary s = s_;

@@ -54,6 +54,10 @@ class SearchMonitor {
   /// Asks every search sharing the monitor to stop (thread-safe).
   void request_stop() { stopped_.store(true); }
   bool stopped() const { return stopped_.load(); }
+  /// Runs the callbacks on the summary as it is, with no new evaluation: for a
+  /// caller that records nothing here but must learn of a stop (say, Ctrl-C).
+  /// Returns stopped().
+  bool poll();
   IterationSummary summary() const;
 
  private:

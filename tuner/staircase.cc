@@ -354,11 +354,13 @@ SearchResult all_gains_step(const TuningProblem& p, const Gains& g, const Stairc
   to.seed = o.seed;
   // A monitor of its own that stops when the staircase's does: its merits are
   // of this step's criterion, which the caller's progress lines must not mix in.
+  // The parent records nothing of the staircase's, so it is polled: its own
+  // callbacks (Ctrl-C) decide whether it stops.
   struct ForwardStop final : IterationCallback {
-    const SearchMonitor* parent;
-    explicit ForwardStop(const SearchMonitor* m) : parent(m) {}
+    SearchMonitor* parent;
+    explicit ForwardStop(SearchMonitor* m) : parent(m) {}
     CallbackReturn operator()(const IterationSummary&) override {
-      return parent && parent->stopped() ? CallbackReturn::kStop : CallbackReturn::kContinue;
+      return parent && parent->poll() ? CallbackReturn::kStop : CallbackReturn::kContinue;
     }
   } forward(o.monitor);
   SearchMonitor step_monitor;
@@ -457,7 +459,7 @@ StaircaseResult run_staircase(const Scenario& base, const Gains& start, const St
     bool improved = false;
     for (std::size_t k = 0; k < plan.size(); ++k) {
       if (o.budget > 0 && out.evaluations >= o.budget) break;
-      if (o.monitor && o.monitor->stopped()) break;
+      if (o.monitor && o.monitor->poll()) break;
       const TuningProblem p = guarded(plan, k, ref, o);
       StaircaseStep s = make_step(plan[k], sweep, g);
       SearchResult r;

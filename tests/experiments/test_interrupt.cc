@@ -150,3 +150,20 @@ TEST_CASE("interrupt: SIGTERM, SIGHUP and a SIGINT to a command that cannot publ
     CHECK(sig_leftovers(out).empty());
   }
 }
+
+TEST_CASE("interrupt: SIGINT to staircase stops it between steps, marked, exit 130") {
+  TempDir tmp("interrupt_staircase");
+  const fs::path cfg = tmp.write("c.json", ddtune::test::kLineTuningConfig);
+  const fs::path a = tmp.path / "a", err = tmp.path / "err.txt";
+  const int status = run_and_interrupt({"staircase", cfg.string(), "--budget-per-step", "400", "--max-sweeps", "5",
+                                        "--no-plots", "--out", a.string()},
+                                       a / ".ddtune-journal", err, 20);
+  const std::string text = slurp(err);
+  INFO("stderr: " << text);
+  REQUIRE(WIFEXITED(status));
+  CHECK(WEXITSTATUS(status) == 130);
+  REQUIRE(fs::exists(a / "staircase.json"));
+  const auto j = nlohmann::json::parse(slurp(a / "staircase.json"));
+  CHECK(j.at("interrupted") == true);
+  CHECK(text.find("staircase: interrupted after 0 evaluations") == std::string::npos);
+}

@@ -22,6 +22,7 @@
 #include "experiments/output.h"
 #include "experiments/output_set.h"
 #include "tests/support/process.h"
+#include "tuner/journal.h"
 
 namespace {
 
@@ -413,4 +414,57 @@ TEST_CASE("output set: a planted link where the set needs a folder is replaced, 
   CHECK(fs::is_directory(fs::symlink_status(out / "responses")));
   CHECK(slurp(out / "responses" / "line.csv") == "t,x\n");
   CHECK(manifest_matches(out));
+}
+
+TEST_CASE("output set: a link inside a planted publish folder never takes a file from outside --out") {
+  TempDir tmp("oset_publish_link");
+  const fs::path out = tmp.path / "out";
+  const fs::path victim = tmp.path / "victim";
+  fs::create_directories(victim / "deeper");
+  std::ofstream(victim / "secret") << "SECRET\n";
+  std::ofstream(victim / "deeper" / "secret") << "SECRET\n";
+  const fs::path pub = out / OutputSet::kPublish;
+  fs::create_directories(pub / "a");
+  fs::create_symlink(victim, pub / "sub");           // a link at the first component
+  fs::create_symlink(victim / "deeper", pub / "a" / "b");  // and at a deeper one
+  const json manifest = {{"files",
+                          {{{"path", "sub/secret"}, {"size", 7}, {"fnv1a64", fnv1a64_hex("SECRET\n")}},
+                           {{"path", "a/b/secret"}, {"size", 7}, {"fnv1a64", fnv1a64_hex("SECRET\n")}}}}};
+  std::ofstream(pub / OutputSet::kManifest) << manifest.dump();
+  { OutputSet next(out, "--out"); }
+  CHECK(slurp(victim / "secret") == "SECRET\n");
+  CHECK(slurp(victim / "deeper" / "secret") == "SECRET\n");
+  CHECK_FALSE(fs::exists(out / "sub" / "secret"));
+  CHECK_FALSE(fs::exists(out / "a" / "b" / "secret"));
+  CHECK_FALSE(fs::exists(pub));
+}
+
+TEST_CASE("output set: the manifest's own name taken by a folder is found before the computing") {
+  TempDir tmp("oset_manifest_taken");
+  const fs::path cfg = tmp.write("c.json", sim_doc(1.0).dump());
+  const fs::path out = tmp.path / "out";
+  fs::create_directories(out / OutputSet::kManifest / "inner");
+  const RunResult r = run_ddtune(tmp, "simulate " + quoted(cfg) + " --out " + quoted(out));
+  CHECK(r.status == 2);
+  CHECK(r.err.find(".ddtune-manifest.json is a folder") != std::string::npos);
+  fs::remove_all(out / OutputSet::kManifest);
+  CHECK(run_ddtune(tmp, "simulate " + quoted(cfg) + " --out " + quoted(out)).status == 0);
+  CHECK(manifest_matches(out));
+}
+
+TEST_CASE("output set: a run whose journal was found tampered publishes nothing (exit 2 at --resume)") {
+  TempDir tmp("oset_tampered");
+  const fs::path out = tmp.path / "out";
+  {
+    OutputSet s(out, "--out");
+    s.write("x.json", "old\n");
+    s.commit();
+  }
+  ddtune::Journal j(out / ddtune::Journal::kFileName, "h", false);
+  ddtune::JournalScope scope(&j);
+  j.mark_tampered();
+  OutputSet s(out, "--out");
+  s.write("x.json", "new\n");
+  CHECK_THROWS_WITH_AS(s.commit(), doctest::Contains("disagrees with its re-evaluation"), ConfigError);
+  CHECK(slurp(out / "x.json") == "old\n");
 }

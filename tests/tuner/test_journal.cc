@@ -393,3 +393,72 @@ TEST_CASE("journal: the fingerprint changes with every field of the field tables
     CHECK(problem_fingerprint(q) != f);
   }
 }
+
+TEST_CASE("journal: a plausible forged record the search would follow is re-evaluated, and the run is marked") {
+  // A forged low cost at a point the initial sample does not check: replaying
+  // it would steer the search. Every record that is the lowest replayed so far
+  // is re-evaluated before it is used, so the forgery is found.
+  TempDir tmp("journal_forged_low");
+  const auto file = tmp.path / Journal::kFileName;
+  const Config cfg = journal_circle_config(1.0);
+  TuningProblem p = one_scenario(cfg.scenario, {{MetricId::kRmsError, 1, 1}});
+  const std::uint64_t fp = problem_fingerprint(p);
+  std::vector<Gains> points;
+  for (int k = 0; k < 40; ++k) {
+    Gains g = cfg.gains;
+    g.K1 *= 1.0 + 0.01 * k;
+    points.push_back(g);
+  }
+  auto record = [&](const Gains& g) {
+    const Evaluation<double> e = evaluate(p, g);
+    std::vector<double> v{e.cost, e.diverged ? 1.0 : 0.0};
+    v.insert(v.end(), e.scenario_cost.begin(), e.scenario_cost.end());
+    return v;
+  };
+  {
+    Journal j(file, "h", false);
+    for (int k = 0; k < 40; ++k) {
+      std::vector<double> v = record(points[static_cast<std::size_t>(k)]);
+      if (k == 1) {  // not among the 8 spread over the file (0, 5, 11, ...)
+        v[0] = 1e-3;
+        v[2] = 1e-3;
+      }
+      j.insert(fp, points[static_cast<std::size_t>(k)], v);
+    }
+  }
+  Journal j(file, "h", true);
+  JournalScope scope(&j);
+  for (const Gains& g : points) {
+    const Evaluation<double> e = journaled_evaluate(p, fp, g);
+    CHECK(e.cost > 1e-2);  // the forged value is never returned
+  }
+  CHECK(j.tampered());
+  CHECK(j.refused() >= 1);
+  // An honest journal is never marked, whatever the random checks draw.
+  {
+    Journal h(file, "h", false);
+    for (const Gains& g : points) h.insert(fp, g, record(g));
+  }
+  Journal h(file, "h", true);
+  JournalScope scope2(&h);
+  for (const Gains& g : points) (void)journaled_evaluate(p, fp, g);
+  CHECK_FALSE(h.tampered());
+  CHECK(h.refused() == 0);
+  CHECK(h.hits() == 40);
+}
+
+TEST_CASE("journal: a hard link, an oversized file or a folder where the journal goes are refused") {
+  TempDir tmp("journal_links");
+  const auto file = tmp.path / Journal::kFileName;
+  { Journal j(file, "h", false); }
+  const auto other = tmp.path / "other";
+  std::filesystem::create_hard_link(file, other);
+  CHECK_THROWS_WITH_AS(Journal(file, "h", true), doctest::Contains("hard links"), JournalError);
+  std::filesystem::remove(other);
+  { Journal j(file, "h", true); }  // its own again
+  std::filesystem::resize_file(file, (512ull << 20) + 1);  // sparse
+  CHECK_THROWS_WITH_AS(Journal(file, "h", true), doctest::Contains("larger than 512 MiB"), JournalError);
+  std::filesystem::remove(file);
+  std::filesystem::create_directories(file / "inner");
+  CHECK_THROWS_WITH_AS(Journal(file, "h", false), doctest::Contains("is a folder"), JournalError);
+}
