@@ -4,6 +4,7 @@
 // list is updated with it (tests/mutation/README.md).
 #include <doctest/doctest.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -33,6 +34,9 @@ std::size_t occurrences(const std::string& text, const std::string& what) {
 }  // namespace
 
 TEST_CASE("mutation list: every mutant's text occurs exactly once in its file, across core, cost, tuner and experiments") {
+  // Inside a mutation run the tree is mutated on purpose: this check would
+  // "kill" every mutant (tests/mutation/run.py sets the variable).
+  if (std::getenv("DDTUNE_MUTATION_RUN")) return;
   const std::filesystem::path root = DDTUNE_SOURCE_DIR;
   const nlohmann::json list = nlohmann::json::parse(mutation_slurp(root / "tests/mutation/mutants.json"));
   const nlohmann::json& mutants = list.at("mutants");

@@ -44,8 +44,10 @@ def check(mutants, root):
 
 
 def run(cmd, cwd, timeout=None):
+    # DDTUNE_MUTATION_RUN: the test of the list itself steps aside (the tree is mutated on purpose).
+    env = dict(os.environ, DDTUNE_MUTATION_RUN="1")
     return subprocess.run(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                          timeout=timeout)
+                          timeout=timeout, env=env)
 
 
 def failing_test(build):
@@ -83,8 +85,9 @@ def main():
         print(f"mutation: {len(mutants)} mutants, each text found exactly once")
         return 0
     if a.only:
-        wanted = set(a.only.split(","))
-        mutants = [m for m in mutants if m["id"] in wanted]
+        order = a.only.split(",")
+        wanted = set(order)
+        mutants = sorted((m for m in mutants if m["id"] in wanted), key=lambda m: order.index(m["id"]))
         missing = wanted - {m["id"] for m in mutants}
         if missing:
             print("mutation: no mutant " + ", ".join(sorted(missing)), file=sys.stderr)
