@@ -113,3 +113,17 @@ TEST_CASE("the deployed problem gives the same bits on 1 and 2 threads, and in b
     }
   }
 }
+
+TEST_CASE("margins: the verdict needs every fresh noise stream and the check at twice the latency") {
+  Margins m;
+  m.deployed = true;
+  m.noise_seeds = 8;
+  m.noise_seeds_passing = 8;
+  m.passes_at_twice_latency = true;
+  CHECK(margins_pass(m));
+  m.passes_at_twice_latency = false;  // every stream passes, the doubled latency does not
+  CHECK_FALSE(margins_pass(m));
+  m.passes_at_twice_latency = true;
+  m.noise_seeds_passing = 7;  // the doubled latency passes, one stream does not
+  CHECK_FALSE(margins_pass(m));
+}
