@@ -105,7 +105,7 @@ def main():
         os.makedirs(os.path.dirname(dst), exist_ok=True)
         s = os.path.join(ROOT, rel)
         if not os.path.exists(dst) or open(s, "rb").read() != open(dst, "rb").read():
-            shutil.copy2(s, dst)
+            shutil.copy(s, dst)  # a new mtime: the incremental build must see the change
     gen = ["-G", "Ninja"] if shutil.which("ninja") and not os.path.exists(os.path.join(build, "CMakeCache.txt")) else []
     r = run(["cmake", *gen, "-S", src, "-B", build, "-DCMAKE_BUILD_TYPE=Release"], ROOT)
     if r.returncode:
