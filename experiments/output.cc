@@ -3,6 +3,7 @@
 #include "experiments/config.h"
 #include "experiments/interrupt.h"
 #include "experiments/output_set.h"
+#include "experiments/safe_text.h"
 
 #include "cost/metric_table.h"
 
@@ -25,22 +26,6 @@
 
 namespace ddtune {
 
-namespace {
-// `s` with control characters as \xHH (for a one-line message).
-std::string printable_text(const std::string& s) {
-  std::string r;
-  for (unsigned char c : s) {
-    if (c < 0x20 || c == 0x7f) {
-      char buf[5];
-      std::snprintf(buf, sizeof buf, "\\x%02x", c);
-      r += buf;
-    } else {
-      r += static_cast<char>(c);
-    }
-  }
-  return r;
-}
-}  // namespace
 
 const char* const kTrajectoryColumns =
     "t,x,y,phi,v,omega,x_T,y_T,e_r,e_phi,V_r,V_l,V_r_cmd,V_l_cmd,tau_r,tau_l,i_r,i_l,z_r,z_l";
@@ -55,7 +40,7 @@ std::optional<long long> source_date_epoch() {
   if (v < 0 || v > kMaxSourceDateEpoch)
     throw ConfigError("SOURCE_DATE_EPOCH", "must be whole seconds since 1970 up to " +
                                                std::to_string(kMaxSourceDateEpoch) + " (the year 9999), not \"" +
-                                               printable_text(s.substr(0, 40)) + "\"");
+                                               printable(s.substr(0, 40)) + "\"");
   return v;
 }
 

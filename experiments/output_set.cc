@@ -18,6 +18,7 @@
 
 #include "experiments/interrupt.h"
 #include "experiments/output.h"
+#include "experiments/safe_text.h"
 #include "experiments/simulate.h"
 #include "tuner/journal.h"
 
@@ -54,21 +55,6 @@ std::string read_all(const fs::path& p) {
   std::ostringstream ss;
   ss << in.rdbuf();
   return ss.str();
-}
-
-// `text` with every control character written as \xHH, for a one-line message.
-std::string printable(const std::string& text) {
-  std::string r;
-  for (unsigned char c : text) {
-    if (c < 0x20 || c == 0x7f) {
-      char buf[5];
-      std::snprintf(buf, sizeof buf, "\\x%02x", c);
-      r += buf;
-    } else {
-      r += static_cast<char>(c);
-    }
-  }
-  return r;
 }
 
 }  // namespace
