@@ -13,6 +13,7 @@
 #include "core/model.h"
 #include "core/rollout.h"
 #include "cost/requirements.h"
+#include "cost/robot_problem.h"
 #include "tests/support/fixtures.h"
 
 using nlohmann::json;
@@ -182,4 +183,50 @@ TEST_CASE("every term: with friction the energy balances, input = copper + frict
   CHECK(e2 / e1 > 0.15);
   CHECK(e3 / e2 < 0.35);
   CHECK(e3 / e2 > 0.15);
+}
+
+TEST_CASE("every term: the steady-circle rate limit puts one motor exactly at V_max, the CG offset's torques included") {
+  const ddtune::RobotParams r = every_term_robot();
+  for (const bool through_gear : {true, false}) {
+    CAPTURE(through_gear);
+    const ddtune::MotorParams m = every_term_motor(through_gear);
+    const ddtune::RobotLimits l = ddtune::robot_limits(r, m);
+    const double v = 0.5 * l.v_max, g = through_gear ? r.gear_ratio : 1.0, md = r.m_body * r.cg_offset;
+    // The largest motor voltage a steady circle at (v, W) needs, written out from docs/MODEL.md 4-5.
+    auto worst_voltage = [&](double W) {
+      const double sum = -md * W * W * r.wheel_radius, diff = md * W * v * r.wheel_radius / r.half_track;
+      double worst = 0;
+      for (const double side : {1.0, -1.0}) {
+        const double tau = (sum + side * diff) / 2, w = (v + side * r.half_track * W) / r.wheel_radius;
+        worst = std::max(worst, std::abs(m.R_a * (tau + r.viscous_friction * w) / (r.gear_ratio * m.K_t) + m.K_b * g * w));
+      }
+      return worst;
+    };
+    REQUIRE(l.circle_rate > 0);
+    REQUIRE(l.circle_rate < l.omega_max);
+    CHECK(worst_voltage(l.circle_rate) == doctest::Approx(m.V_max).epsilon(1e-9));
+    CHECK(worst_voltage(0.999 * l.circle_rate) < m.V_max);
+  }
+}
+
+TEST_CASE("every term: the robot-relative step scenarios settle within 2 t_full + 2 s and run 1.25 times that") {
+  ddtune::Scenario base;
+  base.robot = every_term_robot();
+  base.motor = every_term_motor(true);
+  const ddtune::RobotLimits l = ddtune::robot_limits(base.robot, base.motor);
+  const ddtune::TuningProblem p = ddtune::robot_relative_problem(base);
+  int steps = 0;
+  for (const ddtune::CostScenario& cs : p.scenarios) {
+    const auto* t = std::get_if<ddtune::StationaryTarget>(&cs.scenario.target);
+    if (!t) continue;
+    CAPTURE(cs.name);
+    const double t_full = std::hypot(t->position[0], t->position[1]) / l.v_max;
+    for (const ddtune::CostTerm& term : cs.terms)
+      if (term.metric == ddtune::MetricId::kSettlingTime) {
+        CHECK(term.scale == doctest::Approx(2 * t_full + 2).epsilon(1e-12));
+        CHECK(cs.scenario.sim.duration == doctest::Approx(1.25 * (2 * t_full + 2)).epsilon(1e-12));
+        ++steps;
+      }
+  }
+  CHECK(steps >= 2);
 }
