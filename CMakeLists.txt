@@ -15,7 +15,7 @@ set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 # `ddtune export`, tests/experiments/test_export.cc); x86-64 without -march has
 # no FMA anyway, so this changes no result there.
 # -Wno-psabi: GCC and clang note that a function passing a 32- or 64-byte vector
-# by value would have another ABI under AVX; the lane types of core/simd.h are
+# by value would have another ABI under AVX; the lane types of core/base/simd.h are
 # only used in always-inlined functions (see core/batch_rollout.cc).
 add_compile_options(-Wall -Wextra -Wno-psabi -fno-math-errno -ffp-contract=off)
 # GCC 12 at -O3 reports -Warray-bounds and -Wrestrict inside libstdc++'s
@@ -52,7 +52,7 @@ find_package(Ceres REQUIRED)
 find_package(OpenMP REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 REQUIRED)
-# pagmo2 (Debian libpagmo-dev): the multi-objective search of `ddtune pareto` (tuner/pareto.cc).
+# pagmo2 (Debian libpagmo-dev): the multi-objective search of `ddtune pareto` (tuner/search/pareto.cc).
 find_package(Pagmo REQUIRED)
 
 # BUILD_TESTING=OFF builds the libraries and the tool without doctest.
@@ -64,9 +64,9 @@ include(GNUInstallDirs)
 
 # core/: the simulation, Eigen only.
 add_library(ddtune_core
-  core/batch_rollout.cc core/controllers.cc core/observed.cc core/observed_lanes.cc core/limits.cc core/params.cc core/rng.cc core/scenario.cc core/target.cc)
+  core/batch_rollout.cc core/controllers.cc core/observed.cc core/observed_lanes.cc core/limits.cc core/params.cc core/base/rng.cc core/scenario.cc core/target.cc)
 # Installed, the headers are under include/ddtune/ (core/, cost/, tuner/,
-# experiments/): `#include <ddtune/tuner/tuner.h>`, and their own includes
+# experiments/): `#include <ddtune/tuner/search/tuner.h>`, and their own includes
 # ("core/params.h") resolve through include/ddtune.
 target_include_directories(ddtune_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
                                               $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/ddtune>
@@ -81,7 +81,13 @@ add_library(ddtune_cost cost/problem.cc cost/requirements.cc cost/robot_problem.
 target_link_libraries(ddtune_cost PUBLIC ddtune_core OpenMP::OpenMP_CXX)
 
 # tuner/: search spaces, NLopt and Ceres adapters, the staircase, comparisons.
-file(GLOB DDTUNE_TUNER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tuner/*.cc)
+#   eval/      the evaluation seam: search spaces, batches, the journal, lockstep lanes, Jets, progress
+#   analysis/  sensitivity (local and global) and stability margins
+#   search/    the tuner registry and its methods: NLopt, Ceres, auto, the staircase, comparisons, Pareto
+#   mpi/       the wire format (in this library) and the MPI backend (ddtune_mpi, below)
+file(GLOB DDTUNE_TUNER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tuner/eval/*.cc
+     ${CMAKE_CURRENT_SOURCE_DIR}/tuner/analysis/*.cc ${CMAKE_CURRENT_SOURCE_DIR}/tuner/search/*.cc)
+list(APPEND DDTUNE_TUNER_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/tuner/mpi/wire.cc)
 add_library(ddtune_tuner ${DDTUNE_TUNER_SOURCES})
 target_link_libraries(ddtune_tuner PUBLIC ddtune_cost NLopt::nlopt Ceres::ceres OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json
                       PRIVATE Pagmo::pagmo)
@@ -100,21 +106,38 @@ add_custom_command(
   DEPENDS ${DDTUNE_PROFILES} ${CMAKE_CURRENT_SOURCE_DIR}/experiments/embed_profiles.cmake
   COMMENT "Embedding bundled robot profiles" VERBATIM)
 
-# experiments/: configuration files, output files, the command line.
-add_library(ddtune_experiments
-  experiments/config.cc experiments/output.cc experiments/simulate.cc experiments/commands.cc
-  experiments/cmd_simulate.cc experiments/cmd_bench.cc experiments/bench_multistart.cc experiments/cmd_reproduce.cc
-  experiments/figures.cc experiments/reproduce.cc experiments/reports.cc experiments/tuning_config.cc
-  experiments/cmd_tune.cc experiments/cmd_compare.cc experiments/comparison.cc experiments/calibration.cc
-  experiments/sensitivity_report.cc experiments/cmd_sensitivity.cc experiments/safe_text.cc experiments/json_input.cc experiments/run_limits.cc experiments/output_set.cc
-  experiments/journal_run.cc experiments/interrupt.cc experiments/c_export.cc experiments/rate_check.cc experiments/cmd_rate_check.cc
-  experiments/cmd_export.cc experiments/html_report.cc experiments/cmd_report.cc experiments/cmd_pareto.cc
-  experiments/controller_compare.cc experiments/config_schema.cc experiments/cmd_schema.cc experiments/provenance.cc
+# experiments/: one library a folder, each linking only the ones below it
+# (config <- io <- report <- deploy <- studies <- the program's cli/):
+#   config/   the configuration: JSON input, field tables to parsed structs, the schema, run limits
+#   io/       output sets and atomic files, output content, provenance, journals, signals
+#   report/   the reports' JSON, figures (gnuplot), the HTML report
+#   deploy/   the generated C controller, the sampled-rate check
+#   studies/  simulate, reproduce, comparisons, sensitivity, calibration, benchmarks
+#   cli/      main and one thin file a command (CLI11 stays private to the program)
+add_library(ddtune_config
+  experiments/config/config.cc experiments/config/config_schema.cc experiments/config/json_input.cc
+  experiments/config/run_limits.cc experiments/config/safe_text.cc experiments/config/tuning_config.cc
   ${DDTUNE_PROFILES_CC})
+target_link_libraries(ddtune_config PUBLIC ddtune_tuner nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX)
+add_library(ddtune_io
+  experiments/io/interrupt.cc experiments/io/journal_run.cc experiments/io/output.cc experiments/io/output_set.cc
+  experiments/io/provenance.cc)
+target_link_libraries(ddtune_io PUBLIC ddtune_config)
+add_library(ddtune_report
+  experiments/report/figures.cc experiments/report/html_report.cc experiments/report/reports.cc)
+target_link_libraries(ddtune_report PUBLIC ddtune_io)
+add_library(ddtune_deploy experiments/deploy/c_export.cc experiments/deploy/rate_check.cc)
+target_link_libraries(ddtune_deploy PUBLIC ddtune_report)
+add_library(ddtune_studies
+  experiments/studies/bench_multistart.cc experiments/studies/calibration.cc experiments/studies/comparison.cc
+  experiments/studies/controller_compare.cc experiments/studies/reproduce.cc experiments/studies/sensitivity_report.cc
+  experiments/studies/simulate.cc)
+target_link_libraries(ddtune_studies PUBLIC ddtune_deploy)
+set(DDTUNE_EXPERIMENTS_LIBS ddtune_config ddtune_io ddtune_report ddtune_deploy ddtune_studies)
 # (For the whole target, not per file: a file with its own definitions would
 # leave the unity build's batches below.)
-target_compile_definitions(ddtune_experiments PRIVATE DDTUNE_VERSION="${PROJECT_VERSION}")
-target_link_libraries(ddtune_experiments PUBLIC ddtune_tuner nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX CLI11::CLI11)
+target_compile_definitions(ddtune_io PRIVATE DDTUNE_VERSION="${PROJECT_VERSION}")
+target_compile_definitions(ddtune_report PRIVATE DDTUNE_VERSION="${PROJECT_VERSION}")
 
 
 # Unity build (build time): the libraries' and the tests' sources compile in
@@ -126,10 +149,10 @@ target_link_libraries(ddtune_experiments PUBLIC ddtune_tuner nlohmann_json::nloh
 # editing one file).
 option(DDTUNE_UNITY_BUILD "Compile each target's sources in batches (faster clean build)" ON)
 set(DDTUNE_UNITY_BATCH 8)
-set_target_properties(ddtune_core ddtune_cost ddtune_tuner ddtune_experiments PROPERTIES
+set_target_properties(ddtune_core ddtune_cost ddtune_tuner ${DDTUNE_EXPERIMENTS_LIBS} PROPERTIES
                       UNITY_BUILD ${DDTUNE_UNITY_BUILD} UNITY_BUILD_BATCH_SIZE ${DDTUNE_UNITY_BATCH})
-set_source_files_properties(core/batch_rollout.cc core/observed.cc core/observed_lanes.cc tuner/jet.cc tuner/jet_residuals.cc
-                            tuner/sensitivity.cc cost/problem.cc ${DDTUNE_PROFILES_CC}
+set_source_files_properties(core/batch_rollout.cc core/observed.cc core/observed_lanes.cc tuner/eval/jet.cc tuner/eval/jet_residuals.cc
+                            tuner/analysis/sensitivity.cc cost/problem.cc ${DDTUNE_PROFILES_CC}
                             PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 # The command line, configuration, output and report layer (experiments/) and
 # the tests compile at -O1 in Release: none of their code is on a hot path
@@ -137,10 +160,14 @@ set_source_files_properties(core/batch_rollout.cc core/observed.cc core/observed
 # -O1 halves their compile time. The bits are the same at every level: IEEE
 # operations only, no fast-math, no FMA contraction.
 set(DDTUNE_LIGHT_OPT $<$<CONFIG:Release>:-O1>)
-target_compile_options(ddtune_experiments PRIVATE ${DDTUNE_LIGHT_OPT})
+foreach(lib ${DDTUNE_EXPERIMENTS_LIBS})
+  target_compile_options(${lib} PRIVATE ${DDTUNE_LIGHT_OPT})
+endforeach()
 
-add_executable(ddtune experiments/main.cc)
-target_link_libraries(ddtune PRIVATE ddtune_experiments)
+file(GLOB DDTUNE_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/experiments/cli/*.cc)
+add_executable(ddtune ${DDTUNE_CLI_SOURCES})
+target_link_libraries(ddtune PRIVATE ddtune_studies)
+set_target_properties(ddtune PROPERTIES UNITY_BUILD ${DDTUNE_UNITY_BUILD} UNITY_BUILD_BATCH_SIZE ${DDTUNE_UNITY_BATCH})
 target_compile_options(ddtune PRIVATE ${DDTUNE_LIGHT_OPT})
 
 # The distributed backend (tuner/mpi/): `mpirun -np N ddtune ...` spreads the
@@ -161,18 +188,18 @@ target_link_libraries(ddtune PRIVATE CLI11::CLI11)
 # layer of experiments/, with the bundled profiles compiled in).
 add_library(ddtune_all INTERFACE)
 set_target_properties(ddtune_all PROPERTIES EXPORT_NAME ddtune)
-target_link_libraries(ddtune_all INTERFACE ddtune_experiments)
+target_link_libraries(ddtune_all INTERFACE ddtune_studies)
 add_library(ddtune::ddtune ALIAS ddtune_all)
-foreach(lib core cost tuner experiments)
+foreach(lib core cost tuner config io report deploy studies)
   set_target_properties(ddtune_${lib} PROPERTIES EXPORT_NAME ${lib})
 endforeach()
 
 # `cmake --install build --prefix P`: P/include/ddtune/, P/lib/, P/bin/ddtune,
 # P/share/ddtune/ (the bundled profiles), P/lib/cmake/ddtune/ (find_package(ddtune)).
-install(TARGETS ddtune_core ddtune_cost ddtune_tuner ddtune_experiments ddtune_all EXPORT ddtuneTargets
+install(TARGETS ddtune_core ddtune_cost ddtune_tuner ${DDTUNE_EXPERIMENTS_LIBS} ddtune_all EXPORT ddtuneTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(TARGETS ddtune RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-foreach(dir core cost tuner experiments)
+foreach(dir core cost tuner experiments/config experiments/io experiments/report experiments/deploy experiments/studies)
   install(DIRECTORY ${dir}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/ddtune/${dir} FILES_MATCHING PATTERN "*.h")
 endforeach()
 foreach(dir robots paper tuning)
@@ -194,7 +221,7 @@ file(GLOB_RECURSE DDTUNE_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_D
 # tests/fuzz holds the libFuzzer harnesses (each has its own entry point).
 list(FILTER DDTUNE_TEST_SOURCES EXCLUDE REGEX "/tests/fuzz/")
 add_executable(ddtune_tests ${DDTUNE_TEST_SOURCES})
-target_link_libraries(ddtune_tests PRIVATE ddtune_experiments Ceres::ceres doctest::doctest)
+target_link_libraries(ddtune_tests PRIVATE ddtune_studies Ceres::ceres doctest::doctest)
 target_include_directories(ddtune_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(ddtune_tests PRIVATE DDTUNE_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
                                                 DDTUNE_EXE="$<TARGET_FILE:ddtune>")
@@ -228,7 +255,7 @@ endif()
 if(DDTUNE_FUZZ)
   foreach(fuzzer fuzz_config fuzz_tuning fuzz_journal fuzz_report)
     add_executable(${fuzzer} tests/fuzz/${fuzzer}.cc)
-    target_link_libraries(${fuzzer} PRIVATE ddtune_experiments)
+    target_link_libraries(${fuzzer} PRIVATE ddtune_studies)
     target_compile_definitions(${fuzzer} PRIVATE
       DDTUNE_FUZZ_BASE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/experiments/robots")
     target_compile_options(${fuzzer} PRIVATE -fsanitize=fuzzer)

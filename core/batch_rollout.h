@@ -1,5 +1,5 @@
 // Batched rollouts: up to W runs in one pass of the loop, one per lane of a
-// Vd<W> (core/simd.h), each with its own gains, robot and
+// Vd<W> (core/base/simd.h), each with its own gains, robot and
 // motor parameters and initial state.
 //
 // The loop is core/rollout.h's rollout_impl, instantiated with T = P = Vd<W>:
@@ -25,7 +25,7 @@
 
 #include "core/metrics.h"
 #include "core/rollout.h"
-#include "core/simd.h"
+#include "core/base/simd.h"
 
 namespace ddtune {
 

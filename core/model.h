@@ -28,9 +28,9 @@
 #include <array>
 #include <cmath>
 
+#include "core/base/detmath.h"
 #include "core/params.h"
-#include "core/detmath.h"
-#include "core/scalar.h"
+#include "core/base/scalar.h"
 #include "core/target.h"
 
 namespace ddtune {

@@ -2,7 +2,7 @@
 //
 // Every struct is a plain value; units are given per field. Each struct's
 // fields (name, unit, range, default, doc) are listed once, in its table
-// (core/fields.h, defined in params.cc); `validate()` checks the table's ranges
+// (core/base/fields.h, defined in params.cc); `validate()` checks the table's ranges
 // and the rules between fields and names the offending field by its field path
 // ({"robot", "m_body"}), which the I/O layer renders as "/robot/m_body".
 #pragma once
@@ -12,8 +12,8 @@
 #include <string>
 #include <utility>
 
-#include "core/enum_names.h"
-#include "core/fields.h"
+#include "core/base/enum_names.h"
+#include "core/base/fields.h"
 
 namespace ddtune {
 
@@ -78,7 +78,7 @@ enum class ControllerMode { kInvalid, kContinuous, kSampled };
 /// The tracking law (core/controllers.h, docs/CONTROLLERS.md); the paper's NL-PID by default.
 enum class ControlLaw { kInvalid, kNlpid, kKanayama, kSamson, kFblin };
 
-// Names in declaration order (core/enum_names.h).
+// Names in declaration order (core/base/enum_names.h).
 template <>
 struct EnumNames<IntegratorInit> {
   static constexpr std::array<std::pair<IntegratorInit, const char*>, 2> kEntries = {
@@ -156,7 +156,7 @@ struct SimOptions {
   bool operator==(const SimOptions&) const = default;
 };
 
-// The field tables (core/fields.h).
+// The field tables (core/base/fields.h).
 template <> const FieldTable<RobotParams>& field_table<RobotParams>();
 template <> const FieldTable<MotorParams>& field_table<MotorParams>();
 template <> const FieldTable<Gains>& field_table<Gains>();

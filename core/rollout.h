@@ -26,10 +26,10 @@
 #include <variant>
 
 #include "core/controllers.h"
-#include "core/function_ref.h"
+#include "core/base/function_ref.h"
 #include "core/metrics.h"
 #include "core/model.h"
-#include "core/noise.h"
+#include "core/base/noise.h"
 #include "core/scenario.h"
 
 namespace ddtune {
@@ -137,7 +137,7 @@ struct LaneState {
 };
 
 /// The controller's readings of a deployed run (docs/MODEL.md section 6a): the
-/// state plus the noise of core/noise.h, one draw per controller sample. A
+/// state plus the noise of core/base/noise.h, one draw per controller sample. A
 /// batch has a stream per lane, or one for all when the lanes share a seed
 /// (the common case: one scenario, many gains), which gives the same bits.
 template <typename T, typename P, bool kBatch>
@@ -417,7 +417,7 @@ RolloutStatus rollout_any_target(const Scenario& sc, const GainsT<T>& g, Observe
 /// For double the loop is compiled once per target type (the target inlined:
 /// the hot path). Other scalar types (Jets: the metrics rollout and the
 /// residuals) dispatch on the target's type at each evaluation instead, so
-/// their loop is compiled once (build time: tuner/jet_residuals.cc 78 -> 26
+/// their loop is compiled once (build time: tuner/eval/jet_residuals.cc 78 -> 26
 /// CPU s); the values are the same, and a Jet evaluation measured as fast
 /// either way (within 2 %, the same binary otherwise).
 template <typename T, typename Observer>

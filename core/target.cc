@@ -5,8 +5,8 @@
 #include <algorithm>
 #include <cmath>
 
-#include "core/detmath.h"
-#include "core/rng.h"
+#include "core/base/detmath.h"
+#include "core/base/rng.h"
 
 namespace ddtune {
 

@@ -1,6 +1,6 @@
 // The target types of a configuration's `target` section and their parameter
-// tables (core/fields.h): one table per parameter struct, from which the
-// parser (experiments/config.cc), validation, docs/CONFIG.md's target table
+// tables (core/base/fields.h): one table per parameter struct, from which the
+// parser (experiments/config/config.cc), validation, docs/CONFIG.md's target table
 // and the target part of docs/config.schema.json are derived. Adding a target
 // type is a struct, its table (core/target.cc), a make_target overload and a
 // row in for_each_target_type.
@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "core/fields.h"
+#include "core/base/fields.h"
 #include "core/target.h"
 
 namespace ddtune {

@@ -4,7 +4,7 @@
 // unit, whether it is a time (null times count as the duration in costs, see
 // metric_value), and a one-line definition. From it come the MetricId enum,
 // the names accepted in configuration files, metric_value(), metrics.json
-// (experiments/output.cc) and docs/metrics.schema.json; adding a metric is a
+// (experiments/io/output.cc) and docs/metrics.schema.json; adding a metric is a
 // member of MetricsT (core/metrics.h) that the accumulator fills and a row here.
 #pragma once
 

@@ -32,10 +32,10 @@
 
 #include "core/batch_rollout.h"
 #include "core/metrics.h"
-#include "cost/metric_table.h"
 #include "core/rollout.h"
-#include "core/scalar.h"
+#include "core/base/scalar.h"
 #include "core/scenario.h"
+#include "cost/metric_table.h"
 
 namespace ddtune {
 
@@ -215,7 +215,7 @@ Evaluation<T> evaluate(const TuningProblem& p, const GainsT<T>& g) {
 /// samples of a robust problem) run as lanes of batched rollouts
 /// (core/batch_rollout.h) and the batches on OpenMP threads unless the caller
 /// is parallel already: the same bits. Many gain sets at once go through
-/// evaluate_many (tuner/batch.h).
+/// evaluate_many (tuner/eval/batch.h).
 Evaluation<double> evaluate(const TuningProblem& p, const Gains& g);
 
 /// Number of constraint values evaluate() produces.
@@ -242,7 +242,7 @@ void residuals(const TuningProblem& p, const GainsT<T>& g, std::vector<T>& out, 
 namespace ddtune {
 
 // Instantiated once, in cost/problem.cc (build time); the Jet instantiations
-// are in tuner/jet.cc.
+// are in tuner/eval/jet.cc.
 extern template Evaluation<double> evaluate<double>(const TuningProblem&, const GainsT<double>&);
 extern template void residuals<double>(const TuningProblem&, const GainsT<double>&, std::vector<double>&, double*);
 

@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "core/detmath.h"
+#include "core/base/detmath.h"
 
 #include "cost/requirements.h"
 

@@ -2,7 +2,7 @@
 # profile experiments/robots/NAME.json is keyed "NAME" (for "base": "NAME"); any
 # other bundled file experiments/DIR/NAME.json is keyed "DIR/NAME".
 # Run by CMakeLists.txt with -DOUT=... -DFILES=...
-set(body "// Generated from experiments/*/*.json; do not edit.\n#include \"experiments/config.h\"\n\nnamespace ddtune {\nconst std::vector<std::pair<std::string, std::string>>& bundled_profiles() {\n  static const std::vector<std::pair<std::string, std::string>> profiles = {\n")
+set(body "// Generated from experiments/*/*.json; do not edit.\n#include \"experiments/config/config.h\"\n\nnamespace ddtune {\nconst std::vector<std::pair<std::string, std::string>>& bundled_profiles() {\n  static const std::vector<std::pair<std::string, std::string>> profiles = {\n")
 string(REPLACE "|" ";" FILES "${FILES}")
 foreach(f ${FILES})
   get_filename_component(name ${f} NAME_WE)

@@ -6,9 +6,9 @@
 //
 // Build against an installed package: see CMakeLists.txt next to this file.
 #include <cstdio>
-#include <ddtune/experiments/json_input.h>
-#include <ddtune/experiments/tuning_config.h>
-#include <ddtune/tuner/tuner.h>
+#include <ddtune/experiments/config/json_input.h>
+#include <ddtune/experiments/config/tuning_config.h>
+#include <ddtune/tuner/search/tuner.h>
 #include <string>
 
 int main(int argc, char** argv) {

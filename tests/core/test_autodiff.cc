@@ -9,7 +9,7 @@
 
 #include "core/rollout.h"
 #include "tests/support/fixtures.h"
-#include "tuner/jet.h"
+#include "tuner/eval/jet.h"
 
 using namespace ddtune;
 using nlohmann::json;

@@ -1,7 +1,7 @@
 // Batched rollouts (core/batch_rollout.h) against the scalar rollout: lane i of
 // a batch is the scalar run of lane i's scenario and gains, bit for bit, for
 // every option, every target, lanes with their own robots, and lanes that
-// diverge while others go on; and the evaluation seam (tuner/batch.h) against
+// diverge while others go on; and the evaluation seam (tuner/eval/batch.h) against
 // evaluate() for any thread count.
 #include <doctest/doctest.h>
 
@@ -16,8 +16,8 @@
 #include "core/batch_rollout.h"
 #include "cost/problem.h"
 #include "tests/support/fixtures.h"
-#include "tuner/batch.h"
-#include "tuner/global_sensitivity.h"
+#include "tuner/eval/batch.h"
+#include "tuner/analysis/global_sensitivity.h"
 
 using namespace ddtune;
 using nlohmann::json;

@@ -6,7 +6,7 @@
 #include <cmath>
 #include <vector>
 
-#include "core/rng.h"
+#include "core/base/rng.h"
 #include "core/rollout.h"
 #include "tests/support/fixtures.h"
 

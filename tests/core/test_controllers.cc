@@ -12,7 +12,7 @@
 #include "core/controllers.h"
 #include "core/rollout.h"
 #include "tests/support/fixtures.h"
-#include "tuner/jet.h"  // the Jet rollout is compiled in the library, not here
+#include "tuner/eval/jet.h"  // the Jet rollout is compiled in the library, not here
 
 using namespace ddtune;
 using nlohmann::json;

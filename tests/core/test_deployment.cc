@@ -8,7 +8,7 @@
 #include <cstring>
 #include <vector>
 
-#include "core/noise.h"
+#include "core/base/noise.h"
 #include "core/rollout.h"
 #include "tests/support/fixtures.h"
 

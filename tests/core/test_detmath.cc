@@ -1,4 +1,4 @@
-// The deterministic elementary functions (core/detmath.h): error against libm
+// The deterministic elementary functions (core/base/detmath.h): error against libm
 // over dense sweeps and at the awkward points, the special values, lanes equal
 // to the scalar bit for bit, and the Jet derivatives.
 #include <doctest/doctest.h>
@@ -11,8 +11,8 @@
 #include <limits>
 #include <vector>
 
-#include "core/detmath.h"
-#include "core/rng.h"
+#include "core/base/detmath.h"
+#include "core/base/rng.h"
 
 using namespace ddtune;
 

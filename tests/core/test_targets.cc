@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "core/rng.h"
+#include "core/base/rng.h"
 #include "core/target.h"
 #include "tests/support/fixtures.h"
 
@@ -168,7 +168,7 @@ TEST_CASE("the zigzag is a deterministic function of its seed") {
     const std::vector<Vec2> pinned = {
         {0x0p+0, 0x0p+0},
         {0x1.6104d9866d114p+1, 0x0p+0},                    // 2.7579605013253374, 0
-        // x moved by one ulp (from ...33cp+2) when cos/sin became core/detmath.h's instead of libm's
+        // x moved by one ulp (from ...33cp+2) when cos/sin became core/base/detmath.h's instead of libm's
         {0x1.3a8c8e02033c1p+2, -0x1.981c71ebf495dp+1},     // 4.914828779187645, -3.1883680727125197
         {0x1.0bd9f756940fep+3, -0x1.3605ed518bd59p+1},     // 8.3703571978553519, -2.4220558784651698
     };

@@ -24,8 +24,8 @@
 #include "cost/problem.h"
 #include "tests/support/fixtures.h"
 #include "tests/support/problems.h"
-#include "tuner/jet.h"
-#include "tuner/tuner.h"
+#include "tuner/eval/jet.h"
+#include "tuner/search/tuner.h"
 
 using namespace ddtune;
 using nlohmann::json;

@@ -19,8 +19,8 @@
 #include <vector>
 
 #include "core/params.h"
-#include "experiments/config.h"
-#include "experiments/tuning_config.h"
+#include "experiments/config/config.h"
+#include "experiments/config/tuning_config.h"
 #include "tests/support/fixtures.h"
 #include "tests/support/process.h"
 

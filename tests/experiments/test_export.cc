@@ -26,7 +26,7 @@
 #include <vector>
 
 #include "core/rollout.h"
-#include "experiments/c_export.h"
+#include "experiments/deploy/c_export.h"
 #include "tests/support/fixtures.h"
 #include "tests/support/process.h"
 

@@ -19,11 +19,11 @@
 #include <string>
 #include <vector>
 
-#include "experiments/c_export.h"
-#include "experiments/config.h"
-#include "experiments/run_limits.h"
-#include "experiments/safe_text.h"
-#include "experiments/tuning_config.h"
+#include "experiments/config/config.h"
+#include "experiments/config/run_limits.h"
+#include "experiments/config/safe_text.h"
+#include "experiments/config/tuning_config.h"
+#include "experiments/deploy/c_export.h"
 #include "tests/support/process.h"
 
 namespace {

@@ -14,8 +14,8 @@
 #include <string>
 
 #include "core/rollout.h"
-#include "experiments/config.h"
-#include "experiments/output.h"
+#include "experiments/config/config.h"
+#include "experiments/io/output.h"
 #include "tests/support/process.h"
 
 namespace {

@@ -5,8 +5,9 @@
 #endif
 #include <doctest/doctest.h>
 
-#include "experiments/config.h"
-#include "experiments/output.h"
+#include "experiments/config/config.h"
+#include "experiments/io/output.h"
+#include "experiments/io/output_set.h"
 #include "tests/support/process.h"
 
 using namespace ddtune;

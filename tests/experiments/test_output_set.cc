@@ -18,11 +18,11 @@
 #include <thread>
 #include <vector>
 
-#include "experiments/config.h"
-#include "experiments/output.h"
-#include "experiments/output_set.h"
+#include "experiments/config/config.h"
+#include "experiments/io/output.h"
+#include "experiments/io/output_set.h"
 #include "tests/support/process.h"
-#include "tuner/journal.h"
+#include "tuner/eval/journal.h"
 
 namespace {
 

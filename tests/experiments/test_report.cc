@@ -14,8 +14,8 @@
 #include <string>
 #include <vector>
 
-#include "experiments/figures.h"
-#include "experiments/html_report.h"
+#include "experiments/report/figures.h"
+#include "experiments/report/html_report.h"
 #include "tests/support/process.h"
 
 using ddtune::test::count_lines;

@@ -12,10 +12,10 @@
 #include <string>
 
 #include "core/rollout.h"
-#include "experiments/config.h"
-#include "experiments/run_limits.h"
+#include "experiments/config/config.h"
+#include "experiments/config/run_limits.h"
 #include "tests/support/process.h"
-#include "tuner/staircase.h"
+#include "tuner/search/staircase.h"
 
 namespace {
 

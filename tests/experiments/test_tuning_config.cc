@@ -1,4 +1,4 @@
-// The `tuning` section (experiments/tuning_config.h): what parse_tuning reads,
+// The `tuning` section (experiments/config/tuning_config.h): what parse_tuning reads,
 // every bad input rejected with the JSON pointer of the field, and the `tune`
 // and `compare` commands run as a user would (DDTUNE_EXE).
 #if defined(__GNUC__) && !defined(__clang__)
@@ -16,7 +16,7 @@
 #include <unistd.h>
 #include <vector>
 
-#include "experiments/tuning_config.h"
+#include "experiments/config/tuning_config.h"
 #include "tests/support/fixtures.h"
 #include "tests/support/process.h"
 

@@ -11,8 +11,8 @@
 #include <string>
 
 #include "core/scenario.h"
-#include "experiments/config.h"
-#include "experiments/json_input.h"
+#include "experiments/config/config.h"
+#include "experiments/config/json_input.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);

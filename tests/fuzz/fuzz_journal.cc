@@ -1,4 +1,4 @@
-// libFuzzer harness for the journal reader (tuner/journal.h): every line of
+// libFuzzer harness for the journal reader (tuner/eval/journal.h): every line of
 // the input through parse_journal_record (a record it accepts must format back
 // to a line that parses to the same bits), then the input as a journal file
 // resumed by Journal (behind a valid header unless the input brings its own),
@@ -19,7 +19,7 @@
 #include <sstream>
 #include <string>
 
-#include "tuner/journal.h"
+#include "tuner/eval/journal.h"
 
 namespace {
 

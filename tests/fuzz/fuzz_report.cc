@@ -1,4 +1,4 @@
-// libFuzzer harness for the report's JSON input (experiments/html_report.h):
+// libFuzzer harness for the report's JSON input (experiments/report/html_report.h):
 // the input becomes one of the files a study folder holds (the first byte
 // chooses which: tuning.json, comparison.json, staircase.json,
 // sensitivity.json, pareto.json, tuned_config.json, export_report.json,
@@ -19,8 +19,8 @@
 #include <fstream>
 #include <string>
 
-#include "experiments/config.h"
-#include "experiments/html_report.h"
+#include "experiments/config/config.h"
+#include "experiments/report/html_report.h"
 
 namespace {
 

@@ -12,10 +12,10 @@
 #include <cstdint>
 #include <string>
 
-#include "experiments/config.h"
-#include "experiments/json_input.h"
-#include "experiments/sensitivity_report.h"
-#include "experiments/tuning_config.h"
+#include "experiments/config/config.h"
+#include "experiments/config/json_input.h"
+#include "experiments/config/tuning_config.h"
+#include "experiments/studies/sensitivity_report.h"
 
 namespace {
 

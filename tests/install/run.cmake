@@ -17,15 +17,15 @@ run("cmake --install" ${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${prefix}
 file(GLOB_RECURSE config ${prefix}/*/ddtuneConfig.cmake)
 file(GLOB_RECURSE version ${prefix}/*/ddtuneConfigVersion.cmake)
 file(GLOB_RECURSE libs ${prefix}/*/libddtune_*.a)
-foreach(f include/ddtune/core/params.h include/ddtune/tuner/tuner.h include/ddtune/experiments/tuning_config.h
+foreach(f include/ddtune/core/params.h include/ddtune/tuner/search/tuner.h include/ddtune/experiments/config/tuning_config.h
           bin/ddtune share/ddtune/robots/paper.json share/ddtune/tuning/default.json)
   if(NOT EXISTS ${prefix}/${f})
     message(FATAL_ERROR "install test: ${prefix}/${f} was not installed")
   endif()
 endforeach()
 list(LENGTH libs nlibs)
-if(NOT config OR NOT version OR NOT nlibs EQUAL 4)
-  message(FATAL_ERROR "install test: want ddtuneConfig.cmake, its version file and 4 libraries; got "
+if(NOT config OR NOT version OR NOT nlibs EQUAL 8)
+  message(FATAL_ERROR "install test: want ddtuneConfig.cmake, its version file and 8 libraries; got "
                       "'${config}' '${version}' '${libs}'")
 endif()
 run("installed ddtune --version" ${prefix}/bin/ddtune --version)

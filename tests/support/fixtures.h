@@ -4,7 +4,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "experiments/config.h"
+#include "experiments/config/config.h"
 
 namespace ddtune::test {
 

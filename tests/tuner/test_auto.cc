@@ -6,13 +6,13 @@
 
 #include <algorithm>
 
-#include "experiments/reports.h"
-#include "experiments/sensitivity_report.h"
-#include "experiments/tuning_config.h"
+#include "experiments/config/tuning_config.h"
+#include "experiments/report/reports.h"
+#include "experiments/studies/sensitivity_report.h"
 #include "tests/support/fixtures.h"
 #include "tests/support/problems.h"
-#include "tuner/auto_tuner.h"
-#include "tuner/sensitivity.h"
+#include "tuner/search/auto_tuner.h"
+#include "tuner/analysis/sensitivity.h"
 
 using namespace ddtune;
 
@@ -207,7 +207,7 @@ TEST_CASE("warm-started robust auto: from the nominal local optima, a smaller bu
   CHECK(one.cost == s.cost);
 }
 
-TEST_CASE("auto: its racing, polish and gauge settings are the documented ones (tuner/auto_tuner.h)") {
+TEST_CASE("auto: its racing, polish and gauge settings are the documented ones (tuner/search/auto_tuner.h)") {
   // A quick problem, with a budget large enough for more starts than the race keeps.
   Config cfg = test::paper_config({{"simulation", {{"dt", 0.0025}, {"duration", 2.0}}},
                                    {"target", {{"type", "stationary"}, {"position", {1.0, 0.5}}}}});

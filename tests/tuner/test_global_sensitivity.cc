@@ -1,4 +1,4 @@
-// Sobol' indices and Morris elementary effects (tuner/global_sensitivity.h).
+// Sobol' indices and Morris elementary effects (tuner/analysis/global_sensitivity.h).
 #include <doctest/doctest.h>
 #include <omp.h>
 
@@ -8,7 +8,7 @@
 #include <stdexcept>
 #include <vector>
 
-#include "tuner/global_sensitivity.h"
+#include "tuner/analysis/global_sensitivity.h"
 
 using namespace ddtune;
 

@@ -1,4 +1,4 @@
-// The memo journal (tuner/journal.h): record format, torn and bad lines, the
+// The memo journal (tuner/eval/journal.h): record format, torn and bad lines, the
 // header check, and replays that give the same bits as the run they replay.
 #include <doctest/doctest.h>
 
@@ -17,8 +17,8 @@
 #include "tests/support/fixtures.h"
 #include "tests/support/problems.h"
 #include "tests/support/process.h"
-#include "tuner/journal.h"
-#include "tuner/tuner.h"
+#include "tuner/eval/journal.h"
+#include "tuner/search/tuner.h"
 
 using namespace ddtune;
 using ddtune::test::one_scenario;

@@ -1,4 +1,4 @@
-// Lock-step searches (tuner/lockstep.h): searches whose evaluations are
+// Lock-step searches (tuner/eval/lockstep.h): searches whose evaluations are
 // answered in shared rounds take exactly the paths they take alone, the
 // multistart gives the same bits in lock step as one start after another (for
 // 1 and 2 threads), rounds are as many as the longest search's evaluations,
@@ -14,8 +14,8 @@
 #include "cost/problem.h"
 #include "tests/support/fixtures.h"
 #include "tests/support/problems.h"
-#include "tuner/lockstep.h"
-#include "tuner/tuner.h"
+#include "tuner/eval/lockstep.h"
+#include "tuner/search/tuner.h"
 
 using namespace ddtune;
 

@@ -1,4 +1,4 @@
-// Margins of tuned gains on the deployed problem (tuner/margins.h), and the
+// Margins of tuned gains on the deployed problem (tuner/analysis/margins.h), and the
 // deployed problem's determinism: the same bits for any thread count and in
 // batch lanes.
 #include <doctest/doctest.h>
@@ -6,10 +6,10 @@
 
 #include <cstring>
 
-#include "experiments/tuning_config.h"
+#include "experiments/config/tuning_config.h"
 #include "tests/support/fixtures.h"
-#include "tuner/batch.h"
-#include "tuner/margins.h"
+#include "tuner/eval/batch.h"
+#include "tuner/analysis/margins.h"
 
 using namespace ddtune;
 

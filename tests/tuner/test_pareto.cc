@@ -1,4 +1,4 @@
-// The multi-objective search (tuner/pareto.h): dominance, the known front of two
+// The multi-objective search (tuner/search/pareto.h): dominance, the known front of two
 // quadratic objectives, a never-decreasing hypervolume, thread-count-independent
 // results, and the robot problem.
 #include <doctest/doctest.h>
@@ -8,7 +8,7 @@
 
 #include "tests/support/fixtures.h"
 #include "tests/support/problems.h"
-#include "tuner/pareto.h"
+#include "tuner/search/pareto.h"
 
 using namespace ddtune;
 

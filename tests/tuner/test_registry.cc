@@ -8,7 +8,7 @@
 #include "cost/problem.h"
 #include "tests/support/fixtures.h"
 #include "tests/support/problems.h"
-#include "tuner/tuner.h"
+#include "tuner/search/tuner.h"
 
 using namespace ddtune;
 

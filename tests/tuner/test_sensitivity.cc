@@ -1,4 +1,4 @@
-// Sensitivity and robustness (tuner/sensitivity.h, experiments/sensitivity_report.h):
+// Sensitivity and robustness (tuner/analysis/sensitivity.h, experiments/studies/sensitivity_report.h):
 // sensitivity.json against docs/sensitivity.schema.json, Jet derivatives against
 // central differences, the Gauss-Newton covariance against repeated fits, the
 // seeded Monte Carlo (determinism for any thread count), the factor
@@ -21,15 +21,15 @@
 #include <string>
 #include <vector>
 
-#include "core/rng.h"
+#include "core/base/rng.h"
 #include "cost/problem.h"
 #include "cost/robot_problem.h"
-#include "experiments/sensitivity_report.h"
-#include "experiments/tuning_config.h"
+#include "experiments/config/tuning_config.h"
+#include "experiments/studies/sensitivity_report.h"
 #include "tests/support/fixtures.h"
 #include "tests/support/process.h"
 #include "tests/support/schema.h"
-#include "tuner/sensitivity.h"
+#include "tuner/analysis/sensitivity.h"
 
 using namespace ddtune;
 using ddtune::test::SchemaValidator;
@@ -570,7 +570,7 @@ TEST_CASE("sensitivity: robust_problem's cost is the mean over samples") {
   }
 }
 
-// The Gauss-Newton block is documented (tuner/sensitivity.h, sensitivity.json's
+// The Gauss-Newton block is documented (tuner/analysis/sensitivity.h, sensitivity.json's
 // "coordinates") as being in log10-gain coordinates at the analysed gains.
 
 TEST_CASE("sensitivity: Gauss-Newton standard errors are of log10 k whatever the search scale") {

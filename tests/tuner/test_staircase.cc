@@ -1,4 +1,4 @@
-// The automated six-step procedure (tuner/staircase.h, docs/MODEL.md section 10).
+// The automated six-step procedure (tuner/search/staircase.h, docs/MODEL.md section 10).
 #include <doctest/doctest.h>
 #include <omp.h>
 
@@ -7,9 +7,10 @@
 #include <vector>
 
 #include "core/model.h"
+#include "experiments/config/tuning_config.h"
 #include "tests/support/fixtures.h"
-#include "experiments/tuning_config.h"
-#include "tuner/staircase.h"
+#include "tuner/eval/target_json.h"
+#include "tuner/search/staircase.h"
 
 using namespace ddtune;
 

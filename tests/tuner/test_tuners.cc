@@ -1,4 +1,4 @@
-// Tuners (tuner/tuner.h, tuner/compare.h): recovery of a known optimum,
+// Tuners (tuner/search/tuner.h, tuner/search/compare.h): recovery of a known optimum,
 // constraints, every method on a tiny problem, and bit-identical comparisons
 // for any thread count.
 #if defined(__GNUC__) && !defined(__clang__)
@@ -16,9 +16,9 @@
 #include "cost/problem.h"
 #include "tests/support/fixtures.h"
 #include "tests/support/problems.h"
-#include "tuner/batch.h"
-#include "tuner/compare.h"
-#include "tuner/tuner.h"
+#include "tuner/eval/batch.h"
+#include "tuner/search/compare.h"
+#include "tuner/search/tuner.h"
 
 using namespace ddtune;
 using nlohmann::json;

@@ -1,4 +1,4 @@
-// tuner/wire.h: what another process decodes runs exactly as the original.
+// tuner/mpi/wire.h: what another process decodes runs exactly as the original.
 #include <doctest/doctest.h>
 
 #include <cstring>
@@ -8,10 +8,10 @@
 #include "cost/robot_problem.h"
 #include "tests/support/fixtures.h"
 #include "tests/support/problems.h"
-#include "tuner/batch.h"
-#include "tuner/sensitivity.h"
-#include "tuner/tuner.h"
-#include "tuner/wire.h"
+#include "tuner/eval/batch.h"
+#include "tuner/analysis/sensitivity.h"
+#include "tuner/search/tuner.h"
+#include "tuner/mpi/wire.h"
 
 using namespace ddtune;
 

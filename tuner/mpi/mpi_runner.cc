@@ -15,10 +15,10 @@
 
 #include "core/batch_rollout.h"
 #include "core/scenario.h"
-#include "tuner/batch.h"
-#include "tuner/compare.h"
-#include "tuner/tuner.h"
-#include "tuner/wire.h"
+#include "tuner/eval/batch.h"
+#include "tuner/search/compare.h"
+#include "tuner/search/tuner.h"
+#include "tuner/mpi/wire.h"
 
 namespace ddtune::mpi {
 namespace {
@@ -247,7 +247,7 @@ std::vector<std::pair<std::size_t, TuneSummary>> take_tasks(std::size_t n, const
   return done;
 }
 
-/// Rank 0's comparisons (tuner/compare.h): the optimiser methods are tasks
+/// Rank 0's comparisons (tuner/search/compare.h): the optimiser methods are tasks
 /// for every rank; the others (the start gains, the staircase: closures over
 /// the configuration) run here first, then rank 0 takes tasks too.
 bool run_methods(const TuningProblem& problem, const SearchSpace& space, const TunerOptions& options,

@@ -1,0 +1,311 @@
+// `ddtune pareto CONFIG --out DIR`: the non-dominated set of gains for several
+// objectives (tuner/search/pareto.h, docs/PARETO.md), with the configured gains and
+// the single-objective optimum of the tuning problem placed among them.
+#include <cstdio>
+#include <optional>
+#include <stdexcept>
+#include <vector>
+
+#include "cost/requirements.h"
+#include "experiments/cli/commands.h"
+#include "experiments/config/safe_text.h"
+#include "experiments/config/tuning_config.h"
+#include "experiments/io/output.h"
+#include "experiments/io/output_set.h"
+#include "experiments/io/provenance.h"
+#include "experiments/report/figures.h"
+#include "experiments/report/reports.h"
+#include "tuner/search/pareto.h"
+#include "tuner/eval/progress.h"
+
+namespace ddtune {
+
+namespace {
+
+using nlohmann::ordered_json;
+
+struct ParetoOpts : CommonOptions {
+  TuneOverrides overrides;
+  std::optional<long> population, generations;
+  std::optional<std::string> algorithm;
+  bool no_single = false;
+};
+
+/// The `pareto` section (docs/PARETO.md); errors name their JSON pointer.
+ParetoOptions parse_pareto(const Config& cfg, const TuningSetup& setup) {
+  ParetoOptions o;
+  o.seed = setup.options.seed;
+  if (cfg.pareto.is_null()) return o;
+  const StrictObject p(cfg.pareto, "/pareto");
+  if (p.has("objectives")) {
+    const nlohmann::json& a = p.raw("objectives");
+    if (!a.is_array() || a.size() < 2 || a.size() > 6)
+      throw ConfigError(p.pointer("objectives"), "must be an array of 2 to 6 objectives");
+    o.objectives.clear();
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      const StrictObject ob(a[i], p.pointer("objectives") + "/" + std::to_string(i));
+      ParetoObjective x;
+      const std::string metric = ob.string("metric");
+      x.metric = metric_from_name(metric);
+      if (x.metric == MetricId::kInvalid) {
+        std::string list;
+        for (const auto& n : metric_names()) list += (list.empty() ? "" : ", ") + n;
+        throw ConfigError(ob.pointer("metric"), "unknown metric \"" + metric + "\" (one of " + list + ")");
+      }
+      x.name = ob.string("name", metric);
+      check_name(x.name, ob.pointer("name"));
+      for (const ParetoObjective& y : o.objectives)
+        if (y.name == x.name) throw ConfigError(ob.pointer("name"), "objective \"" + x.name + "\" named twice");
+      x.aggregate = ob.choice("aggregate", {"mean", "max"}, 0) == 0 ? ParetoObjective::kMean : ParetoObjective::kMax;
+      ob.finish();
+      o.objectives.push_back(x);
+    }
+  }
+  o.algorithm = pareto_algorithms()[static_cast<std::size_t>(p.choice("algorithm", pareto_algorithms(), 0))];
+  o.population = p.integer("population", o.population, 8, 10000);
+  o.generations = p.integer("generations", o.generations, 1, 100000);
+  if (p.has("seed")) o.seed = static_cast<std::uint64_t>(p.integer("seed", 1, 0, 4294967295L));
+  o.constraints = p.boolean("constraints", false);
+  if (p.has("weights")) {
+    o.weights = p.numbers("weights", o.objectives.size(), o.objectives.size());
+    for (double w : o.weights)
+      if (!(w >= 0)) throw ConfigError(p.pointer("weights"), "every weight must be >= 0");
+  }
+  if (p.has("reference")) o.reference = p.numbers("reference", o.objectives.size(), o.objectives.size());
+  p.finish();
+  return o;
+}
+
+void check_options(const ParetoOptions& o, const std::string& where) {
+  if (o.algorithm == "nsga2" && o.population % 4 != 0)
+    throw ConfigError(where, "population must be a multiple of 4 for nsga2 (got " + std::to_string(o.population) + ")");
+}
+
+struct Marked {
+  std::string label;
+  Gains gains;
+  std::vector<double> f;
+  Evaluation<double> eval;
+};
+
+ordered_json point_json(const ParetoOptions& o, const std::vector<double>& f, const Gains& g,
+                        const Evaluation<double>& e, const TuningSetup& setup) {
+  ordered_json j;
+  for (std::size_t i = 0; i < o.objectives.size(); ++i) j[o.objectives[i].name] = f[i];
+  j["cost"] = e.cost;
+  double viol = 0;
+  for (double c : e.constraints) viol = std::max(viol, c);
+  j["max_violation"] = viol;
+  const auto req = check_requirements(setup.problem, setup.requirements, e);
+  j["requirements_pass"] = all_pass(req);
+  j["diverged"] = e.diverged;
+  for (int k = 0; k < Gains::kSize; ++k) j[Gains::kNames[static_cast<std::size_t>(k)]] = g[k];
+  j["requirements"] = requirements_to_json(req);
+  j["per_scenario"] = evaluation_to_json(e, setup.problem);
+  return j;
+}
+
+std::string csv_row(const std::vector<double>& f) {
+  std::string s;
+  for (double x : f) s += (s.empty() ? "" : ",") + format_double(x);
+  return s + "\n";
+}
+
+std::string fronts_script(const ParetoOptions& o, const std::vector<std::string>& marks) {
+  const std::size_t m = o.objectives.size();
+  std::vector<std::pair<std::size_t, std::size_t>> pairs;
+  for (std::size_t a = 0; a < m; ++a)
+    for (std::size_t b = a + 1; b < m; ++b) pairs.push_back({a, b});
+  const std::size_t cols = pairs.size() < 3 ? pairs.size() : 3;
+  const std::size_t rows = (pairs.size() + cols - 1) / cols;
+  std::string s = "# Generated by ddtune; redraw from this folder with: gnuplot pareto_fronts.gp\n";
+  s += "set terminal pngcairo size " + std::to_string(520 * cols) + "," + std::to_string(460 * rows + 40) +
+       " font 'Sans,10'\nset output 'pareto_fronts.png'\nset termoption noenhanced\nset datafile separator ','\n";
+  s += "set grid\nset key outside bottom center horizontal\n";
+  s += "set multiplot layout " + std::to_string(rows) + "," + std::to_string(cols) +
+       " title 'Pareto front (non-dominated set, projected pairwise)'\n";
+  const char* styles[] = {"pt 5 ps 2 lc rgb '#1f77b4'", "pt 9 ps 2 lc rgb '#2ca02c'", "pt 6 ps 2.8 lw 2 lc rgb '#d62728'",
+                          "pt 13 ps 2 lc rgb '#9467bd'"};
+  for (const auto& [a, b] : pairs) {
+    s += "set xlabel " + gp_string(o.objectives[a].name) + "\nset ylabel " + gp_string(o.objectives[b].name) + "\n";
+    const std::string ua = std::to_string(a + 1), ub = std::to_string(b + 1);
+    s += "plot 'pareto_front.csv' every ::1 using " + ua + ":" + ub +
+         " with points pt 6 ps 0.8 lc rgb '#7f7f7f' title 'front'";
+    for (std::size_t k = 0; k < marks.size(); ++k)
+      s += ", \\\n  " + gp_string("pareto_mark_" + marks[k] + ".csv") + " using " + ua + ":" + ub +
+           " with points " + styles[k % 4] + " title " + gp_string(marks[k]);
+    s += "\n";
+  }
+  s += "unset multiplot\n";
+  return s;
+}
+
+int run_pareto(const ParetoOpts& opt) {
+  if (opt.overrides.resume) throw ConfigError("--resume", "pareto keeps no journal; run it again instead");
+  const Config cfg = load_tuning_config(opt.config);
+  TuningSetup setup = parse_tuning(cfg);
+  apply_overrides(setup, opt.overrides);
+  ParetoOptions o = parse_pareto(cfg, setup);
+  if (opt.overrides.seed) o.seed = static_cast<std::uint64_t>(*opt.overrides.seed);
+  if (opt.population) o.population = *opt.population;
+  if (opt.generations) o.generations = *opt.generations;
+  if (opt.algorithm) o.algorithm = *opt.algorithm;
+  check_options(o, opt.population ? "--population" : "/pareto/population");
+  OutputSet out(opt.out, "--out", {"pareto.json", "pareto_front.csv", "knee_tuned_config.json"});
+  for (const std::string& w : setup.warnings) std::fprintf(stderr, "pareto: warning: %s\n", w.c_str());
+  std::string names;
+  for (const auto& ob : o.objectives) names += (names.empty() ? "" : ", ") + ob.name;
+  std::fprintf(stderr, "pareto: %s, population %ld, %ld generations, objectives %s, %zu scenarios, %d free gains\n",
+               o.algorithm.c_str(), o.population, o.generations, names.c_str(), setup.problem.scenarios.size(),
+               setup.space.dim());
+
+  const ParetoResult r = pareto_search(setup.problem, setup.space, o);
+
+  // The marked points: the configured (paper's) gains, the knee, the weighted
+  // point and the single-objective optimum of the tuning problem.
+  auto mark = [&](const std::string& label, const Gains& g) {
+    Marked m{label, g, {}, evaluate(setup.problem, g)};
+    m.f = pareto_objectives(setup.problem, o, m.eval);
+    return m;
+  };
+  std::vector<Marked> marks;
+  // The weighted point: by the section's weights over the normalised
+  // objectives, or else the front point the tuning cost J (the user's weights
+  // of the tuning section) likes best.
+  std::vector<Evaluation<double>> front_eval;
+  for (const ParetoPoint& q : r.front) front_eval.push_back(evaluate(setup.problem, setup.space.gains(q.x)));
+  std::size_t weighted = r.weighted;
+  if (o.weights.empty()) {
+    weighted = 0;
+    for (std::size_t i = 1; i < r.front.size(); ++i)
+      if (front_eval[i].cost < front_eval[weighted].cost) weighted = i;
+  }
+  marks.push_back(mark("configured", setup.space.start));
+  marks.push_back(mark("knee", setup.space.gains(r.front[r.knee].x)));
+  marks.push_back(mark("weighted", setup.space.gains(r.front[weighted].x)));
+  std::optional<TuneSummary> single;
+  if (!opt.no_single) {
+    if (!opt.quiet)
+      std::fprintf(stderr, "pareto: single-objective optimum of the tuning cost with %s, budget %ld\n",
+                   setup.options.method.c_str(), setup.options.budget);
+    // Progress lines only: pareto keeps no journal, so SIGINT ends it as before.
+    SearchMonitor monitor;
+    Progress lines("pareto", setup.options.budget, opt.quiet ? nullptr : stderr);
+    monitor.add(&lines);
+    TunerOptions to = setup.options;
+    to.monitor = &monitor;
+    single = tune(setup.problem, setup.space, to);
+    lines.flush(monitor.summary());
+    marks.push_back(mark("single_objective", single->gains));
+  }
+
+  ordered_json j;
+  ordered_json obj = ordered_json::array();
+  for (const auto& ob : o.objectives)
+    obj.push_back({{"name", ob.name}, {"metric", metric_name(ob.metric)},
+                   {"aggregate", ob.aggregate == ParetoObjective::kMean ? "mean" : "max"}});
+  // "front" first: `ddtune report` shows its first two numbers as the scatter.
+  ordered_json front = ordered_json::array();
+  std::string csv;
+  for (std::size_t i = 0; i < o.objectives.size(); ++i) csv += (i ? "," : "") + o.objectives[i].name;
+  csv += ",cost";
+  for (int k = 0; k < Gains::kSize; ++k) csv += std::string(",") + Gains::kNames[static_cast<std::size_t>(k)];
+  csv += "\n";
+  for (std::size_t i = 0; i < r.front.size(); ++i) {
+    const Gains g = setup.space.gains(r.front[i].x);
+    const Evaluation<double>& e = front_eval[i];
+    front.push_back(point_json(o, r.front[i].f, g, e, setup));
+    std::vector<double> row = r.front[i].f;
+    row.push_back(e.cost);
+    for (int k = 0; k < Gains::kSize; ++k) row.push_back(g[k]);
+    csv += csv_row(row);
+    char name[64];
+    std::snprintf(name, sizeof name, "front/%03zu_tuned_config.json", i);
+    out.write(name, tuned_config_json(cfg, setup.problem, g).dump(2) + "\n");
+  }
+  j["front"] = front;
+  j["objectives"] = obj;
+  j["algorithm"] = o.algorithm;
+  j["population"] = o.population;
+  j["generations"] = o.generations;
+  j["seed"] = o.seed;
+  j["constraints"] = o.constraints;
+  j["evaluations"] = r.evaluations;
+  j["reference_point"] = r.reference;
+  ordered_json hv = ordered_json::array();
+  std::string hv_csv = "generation,evaluations,hypervolume,front_size\n";
+  for (const ParetoGeneration& g : r.history) {
+    hv.push_back({{"generation", g.generation}, {"evaluations", g.evaluations}, {"hypervolume", g.hypervolume},
+                  {"front_size", g.front_size}});
+    hv_csv += std::to_string(g.generation) + "," + std::to_string(g.evaluations) + "," + format_double(g.hypervolume) +
+              "," + std::to_string(g.front_size) + "\n";
+  }
+  j["hypervolume"] = hv;
+  j["knee"] = {{"index", r.knee}, {"file", "knee_tuned_config.json"}};
+  j["weighted"] = {{"index", weighted},
+                   {"by", o.weights.empty() ? "the tuning cost J (tuning section's weights)" : "pareto.weights"},
+                   {"weights", o.weights.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(o.weights)},
+                   {"file", "weighted_tuned_config.json"}};
+  ordered_json mj;
+  for (const Marked& m : marks) mj[m.label] = point_json(o, m.f, m.gains, m.eval, setup);
+  if (single) mj["single_objective"]["method"] = single->method;
+  j["marked"] = mj;
+  j["problem"] = problem_to_json(setup.problem);
+  j["provenance"] = provenance("pareto", &cfg, o.seed);
+  out.write("pareto.json", j.dump(2) + "\n");
+  out.write("pareto_front.csv", csv);
+  out.write("pareto_hypervolume.csv", hv_csv);
+  out.write("knee_tuned_config.json", tuned_config_json(cfg, setup.problem, marks[1].gains).dump(2) + "\n");
+  out.write("weighted_tuned_config.json", tuned_config_json(cfg, setup.problem, marks[2].gains).dump(2) + "\n");
+  std::vector<std::string> labels;
+  for (const Marked& m : marks) {
+    out.write("pareto_mark_" + m.label + ".csv", csv_row(m.f));
+    labels.push_back(m.label);
+  }
+  if (!opt.no_plots) {
+    render_gnuplot(fronts_script(o, labels), opt.out, "pareto_fronts");
+    std::string s = "# Generated by ddtune; redraw from this folder with: gnuplot pareto_hypervolume.gp\n";
+    s += "set terminal pngcairo size 800,480 font 'Sans,11'\nset output 'pareto_hypervolume.png'\n"
+         "set termoption noenhanced\nset datafile separator ','\nset grid\nset key off\n"
+         "set xlabel 'generation'\nset ylabel 'hypervolume of the archive (fixed reference point)'\n"
+         "set title 'Convergence of the Pareto search'\n"
+         "plot 'pareto_hypervolume.csv' every ::1 using 1:3 with linespoints pt 7 lc rgb '#1f77b4'\n";
+    render_gnuplot(s, opt.out, "pareto_hypervolume");
+  }
+  if (opt.report) write_run_report(opt.out, "pareto", !opt.no_plots);
+  out.commit();
+
+  std::fprintf(stderr, "pareto: %ld evaluations, %zu non-dominated points, hypervolume %.6g -> %.6g\n", r.evaluations,
+               r.front.size(), r.history.front().hypervolume, r.history.back().hypervolume);
+  for (const Marked& m : marks) {
+    std::string fs;
+    for (std::size_t i = 0; i < m.f.size(); ++i) fs += " " + o.objectives[i].name + " " + format_double(m.f[i]);
+    std::fprintf(stderr, "pareto: %-16s%s cost %.6g\n", m.label.c_str(), fs.c_str(), m.eval.cost);
+  }
+  return 0;
+}
+
+}  // namespace
+
+void register_pareto(CLI::App& app, Commands& cmds) {
+  auto o = std::make_shared<ParetoOpts>();
+  auto* sub = register_tuning_command(
+      app, cmds, "pareto",
+      "Multi-objective tuning (docs/PARETO.md): the non-dominated set of gains for the `pareto` section's objectives "
+      "(default tracking RMS, control effort, saturation) with pagmo2's NSGA-II; write pareto.json, the hypervolume per "
+      "generation, a knee and a weighted point as tuned configs, and pairwise front figures",
+      {}, o, run_pareto, true);
+  sub->add_option_function<long>("--population", [o](const long& v) { o->population = v; },
+                                 "population size (overrides pareto.population; a multiple of 4 for nsga2)")
+      ->check(CLI::Range(8L, 10000L));
+  sub->add_option_function<long>("--generations", [o](const long& v) { o->generations = v; },
+                                 "generations (overrides pareto.generations)")
+      ->check(CLI::Range(1L, 100000L));
+  sub->add_option_function<std::string>("--algorithm", [o](const std::string& v) { o->algorithm = v; },
+                                        "nsga2 or nspso (overrides pareto.algorithm)")
+      ->check(CLI::IsMember(pareto_algorithms()));
+  sub->add_flag("--no-single", o->no_single,
+                "skip the single-objective tuning run (with --method and --budget) whose optimum is marked");
+}
+
+}  // namespace ddtune

@@ -1,0 +1,240 @@
+// `ddtune tune CONFIG.json --method M`: tune the gains for the configured robot.
+#include <cmath>
+#include <cstdio>
+#include <optional>
+#include <vector>
+
+#include "experiments/cli/commands.h"
+#include "experiments/config/tuning_config.h"
+#include "experiments/deploy/rate_check.h"
+#include "experiments/io/interrupt.h"
+#include "experiments/io/journal_run.h"
+#include "experiments/io/output.h"
+#include "experiments/io/output_set.h"
+#include "experiments/io/provenance.h"
+#include "experiments/report/reports.h"
+#include "experiments/studies/comparison.h"
+#include "experiments/studies/sensitivity_report.h"
+#include "experiments/studies/simulate.h"
+#include "tuner/analysis/margins.h"
+
+namespace ddtune {
+
+namespace {
+
+struct TuneOpts : CommonOptions {
+  TuneOverrides overrides;
+  bool robust = false;
+  long robust_samples = 8;
+  std::string robust_objective = "mean";
+};
+
+/// The controller rates `tune` checks its gains at after tuning (as `ddtune
+/// rate-check` does); rates whose period does not fit a scenario's dt are skipped.
+const std::vector<double> kCheckRates = {1000, 500, 200, 100, 50};
+
+/// The verdict line: fit to deploy or not, and why (docs/TUNING.md, "Verdict").
+std::string verdict_text(bool requirements_pass, const Margins& m, const Config& cfg) {
+  if (!requirements_pass) return "NOT fit to deploy: some requirements fail (table above)";
+  if (!m.deployed)
+    return "requirements pass for " + describe_deployment(cfg) +
+           "; no deployment was checked (leave out --ideal, or give \"deployment\", to tune for the robot)";
+  if (!margins_pass(m)) return "NOT fit to deploy: the requirements pass, but " + describe_margins(m);
+  return "fit to deploy at " + describe_deployment(cfg) + ": every requirement passes, " + describe_margins(m);
+}
+
+void print_gains(const char* label, const Gains& g) {
+  std::fprintf(stderr, "tune: %s K1 %.4g K2 %.4g K3 %.4g K4 %.4g KP_tau %.4g KI_tau %.4g\n", label, g.K1, g.K2, g.K3,
+               g.K4, g.KP_tau, g.KI_tau);
+}
+
+nlohmann::ordered_json robust_stats(const Robustness& r) {
+  return {{"nominal_cost", r.nominal}, {"mean", r.mean},   {"stddev", r.stddev},
+          {"worst", r.worst},          {"cvar", r.cvar},   {"diverged_fraction", r.diverged_fraction},
+          {"median", r.quantiles[2].second}};
+}
+
+int run_tune(const TuneOpts& o) {
+  const Config cfg = with_deployment(load_tuning_config(o.config), o.overrides.deployment);
+  TuningSetup setup = parse_tuning(cfg);
+  apply_overrides(setup, o.overrides);
+  OutputSet out(o.out, "--out", {"tuning.json", "tuned_config.json"});
+  CommandJournal journal(o.out, "tune", cfg, setup, o.overrides.resume,
+                         "robust " + std::to_string(o.robust) + " " + std::to_string(o.robust_samples) + " " +
+                             o.robust_objective);
+  std::fprintf(stderr, "tune: controller %s\n", describe_deployment(cfg).c_str());
+  for (const std::string& w : setup.warnings) std::fprintf(stderr, "tune: warning: %s\n", w.c_str());
+  std::fprintf(stderr, "tune: %s, budget %ld evaluations, %zu scenarios%s, %d free gains, %zu requirements\n",
+               setup.options.method.c_str(), setup.options.budget, setup.problem.scenarios.size(),
+               setup.from_default ? " (robot-relative defaults)" : "", setup.space.dim(), setup.requirements.size());
+  CommandMonitor monitor("tune", setup.options.budget * (o.robust ? 2 : 1), o.quiet);
+  setup.options.monitor = monitor.monitor();
+
+  TuneSummary s;
+  nlohmann::ordered_json robust_report;
+  const SensitivityOptions so = parse_sensitivity(cfg, setup.problem);
+  RobustObjective objective;
+  objective.kind = o.robust_objective == "cvar" ? RobustObjective::kCvar
+                   : o.robust_objective == "worst" ? RobustObjective::kWorst
+                                                   : RobustObjective::kMean;
+  objective.alpha = so.cvar_alpha;
+  // The robust cost's samples use seed + 1, so the comparison below runs on fresh ones.
+  const TuningProblem rp = o.robust ? robust_problem(setup.problem, so.uncertain, o.robust_samples, so.seed + 1, objective)
+                                    : TuningProblem{};
+  if (o.robust) {
+    std::fprintf(stderr, "tune: robust cost = %s over %ld robot samples (%zu scenario runs per evaluation)\n",
+                 describe(objective).c_str(), o.robust_samples, rp.scenarios.size());
+    const TuneSummary nominal = tune(setup.problem, setup.space, setup.options);
+    s = tune(rp, setup.space, setup.options);
+    // Both on the same fresh samples (the sensitivity seed, not the ones tuned on).
+    const Robustness rn = robustness(setup.problem, nominal.gains, so);
+    const Robustness rr = robustness(setup.problem, s.gains, so);
+    robust_report = {{"robust_samples", o.robust_samples},
+                     {"evaluation_samples", so.samples},
+                     {"objective", describe(objective) + " over the robust samples"},
+                     {"nominal_gains", gains_to_json(nominal.gains)},
+                     {"robust_gains", gains_to_json(s.gains)},
+                     {"nominal_gains_on_samples", robust_stats(rn)},
+                     {"robust_gains_on_samples", robust_stats(rr)}};
+    std::fprintf(stderr, "tune: on %ld fresh samples: nominal gains mean %.4g cvar %.4g worst %.4g; robust gains mean %.4g cvar %.4g worst %.4g\n",
+                 so.samples, rn.mean, rn.cvar, rn.worst, rr.mean, rr.cvar, rr.worst);
+  } else {
+    s = tune(setup.problem, setup.space, setup.options);
+  }
+  s.interrupted = s.interrupted || monitor.interrupted();
+  monitor.end_search();
+
+  // The outcome on the nominal robot: start against tuned, and the requirements.
+  const Evaluation<double> start = evaluate(setup.problem, setup.space.start);
+  const Evaluation<double> tuned = evaluate(setup.problem, s.gains);
+  const std::vector<RequirementResult> req = check_requirements(setup.problem, setup.requirements, tuned);
+  std::vector<std::string> warnings = setup.warnings;
+  for (const std::string& w : s.warnings) warnings.push_back(w);
+  if (!all_pass(req)) warnings.push_back("the tuned gains fail some requirements (table above); try a larger --budget, "
+                                         "wider tuning.bounds or looser requirements");
+
+  // Margins: how far the gains are from failing on the robot (tuner/analysis/margins.h).
+  // After a SIGINT the outputs are written at once: margins and rates are not checked.
+  MarginOptions mo;
+  mo.seed = setup.options.seed;
+  const Margins margins = s.interrupted ? Margins{} : deployment_margins(setup.problem, setup.requirements, s.gains, mo);
+  const bool deploy_ok = !s.interrupted && all_pass(req) && margins_pass(margins);
+  const std::string verdict = s.interrupted ? "not decided: the search was interrupted, so the margins and rates were "
+                                              "not checked (--resume continues it)"
+                                            : verdict_text(all_pass(req), margins, cfg);
+  if (margins.deployed && !margins_pass(margins))
+    warnings.push_back("the tuned gains have too little margin for the robot (" + describe_margins(margins) +
+                       "): a larger --budget, or a deployment closer to the robot's");
+
+  // Rates: the same requirements at common firmware rates (for a deployed
+  // problem, the latency in controller periods), as `ddtune rate-check` does.
+  std::vector<double> rates;
+  for (double r : kCheckRates) {
+    if (s.interrupted) break;
+    try {
+      (void)sampled_problem(setup.problem, r, "--rate");
+      rates.push_back(r);
+    } catch (const ConfigError&) {
+      // the period is not a whole multiple of some scenario's dt: not checked
+    }
+  }
+  const RateCheck rc = rate_check(setup, s.gains, rates, "--rate");
+  nlohmann::ordered_json rate_json;
+  const Scenario& first = setup.problem.scenarios.front().scenario;
+  rate_json["tuned_for"] = first.deployment ? nlohmann::ordered_json(first.deployment->rate_hz)
+                           : first.controller.mode == ControllerMode::kSampled
+                               ? nlohmann::ordered_json(1.0 / (first.controller.period > 0 ? first.controller.period : first.sim.dt))
+                               : nlohmann::ordered_json("continuous");
+  nlohmann::ordered_json per = nlohmann::ordered_json::array();
+  for (const RatePoint& p : rc.rates)
+    per.push_back({{"rate_hz", *p.rate_hz}, {"cost", p.eval.cost}, {"requirements_pass", p.pass},
+                   {"worst_saturation_fraction", worst_saturation(p)}});
+  rate_json["rates"] = per;
+  rate_json["lowest_passing_rate_hz"] =
+      rc.lowest_passing_rate_hz ? nlohmann::ordered_json(*rc.lowest_passing_rate_hz) : nlohmann::ordered_json(nullptr);
+  if (all_pass(req) && !rates.empty() && !rc.lowest_passing_rate_hz && !margins.deployed)
+    warnings.push_back("the tuned gains fail the requirements with the controller sampled at " +
+                       format_double(rates.front()) + " Hz and every lower rate checked: tune for your robot's "
+                       "deployment (leave out --ideal, or give deployment.rate_hz; docs/DEPLOY.md)");
+
+  auto j = summary_to_json(s, o.robust ? rp : setup.problem);
+  if (o.robust) {
+    j["robust"] = robust_report;
+    j["nominal_cost"] = tuned.cost;
+  }
+  j["start_gains"] = gains_to_json(setup.space.start);
+  j["start_cost"] = start.cost;
+  j["requirements"] = requirements_to_json(req);
+  j["requirements_pass"] = all_pass(req);
+  j["requirement_margin"] = setup.requirement_margin;
+  j["warnings"] = warnings;
+  j["seed"] = setup.options.seed;
+  j["budget"] = setup.options.budget;
+  j["rate_check"] = rate_json;
+  j["deployment"] = deployment_to_json(cfg.scenario);
+  j["deployment_source"] = cfg.deployment_source;
+  j["margins"] = margins_to_json(margins);
+  j["verdict"] = {{"deploy", deploy_ok},
+                  {"requirements_pass", all_pass(req)},
+                  {"margins_pass", !s.interrupted && margins_pass(margins)},
+                  {"text", verdict}};
+  j["problem"] = problem_to_json(setup.problem);
+  j["provenance"] = provenance("tuning", &cfg, setup.options.seed);
+  out.write("tuning.json", j.dump(2) + "\n");
+  out.write("tuned_config.json", tuned_config_json(cfg, setup.problem, s.gains).dump(2) + "\n");
+  if (!o.no_plots) write_tune_figure(cfg, setup.problem, setup.space.start, s.gains, o.out);
+  if (o.report) write_run_report(o.out, "tune", true);
+  out.commit();
+
+  std::fprintf(stderr, "tune: %ld evaluations in %.1f s\n", s.evaluations, s.wall_time_s);
+  print_gains("start", setup.space.start);
+  print_gains("tuned", s.gains);
+  const auto passed = [&](const Evaluation<double>& e) {
+    long n = 0;
+    for (const RequirementResult& r : check_requirements(setup.problem, setup.requirements, e)) n += r.pass;
+    return n;
+  };
+  std::fprintf(stderr, "tune: start gains: cost %.6g, %ld of %zu requirements pass; tuned: cost %.6g, %ld pass\n",
+               start.cost, passed(start), req.size(), tuned.cost, passed(tuned));
+  std::fprintf(stderr, "tune: requirements (%s):\n%s", all_pass(req) ? "all pass" : "SOME FAIL",
+               requirements_table(req).c_str());
+  if (!rates.empty())
+    std::fprintf(stderr, "tune: with the controller sampled (%s Hz checked): %s\n",
+                 [&] {
+                   std::string t;
+                   for (double r : rates) t += (t.empty() ? "" : ", ") + format_double(r);
+                   return t;
+                 }().c_str(),
+                 rc.lowest_passing_rate_hz
+                     ? ("requirements pass down to " + format_double(*rc.lowest_passing_rate_hz) + " Hz").c_str()
+                     : "requirements fail at every rate checked");
+  if (margins.deployed || margins.gain_margin_up) std::fprintf(stderr, "tune: margins: %s\n", describe_margins(margins).c_str());
+  for (const std::string& w : warnings) std::fprintf(stderr, "tune: warning: %s\n", w.c_str());
+  std::fprintf(stderr, "tune: verdict: %s\n", verdict.c_str());
+  return monitor.finish(s.interrupted, s.evaluations);
+}
+
+}  // namespace
+
+void register_tune(CLI::App& app, Commands& cmds) {
+  auto o = std::make_shared<TuneOpts>();
+  auto* sub = register_tuning_command(
+      app, cmds, "tune",
+      "Tune the gains for the configured robot on the tuning problem (the config's `tuning` section, or scenarios "
+      "derived from the robot's own limits), check the requirements; write tuning.json and tuned_config.json (ready "
+      "for `simulate`)",
+      {.no_plots = "skip the figure tuning_responses.png (start against tuned gains)"}, o, run_tune, true);
+  sub->add_flag("--robust", o->robust,
+                "minimise a robust cost over seeded samples of the uncertain robot parameters (the config's "
+                "sensitivity.uncertain, else 10 % on masses, inertias, geometry and motor constants); also tunes the "
+                "nominal robot and compares both on sensitivity.samples fresh samples");
+  sub->add_option("--robust-samples", o->robust_samples, "robot-parameter samples in the robust cost")
+      ->capture_default_str()
+      ->check(CLI::Range(1L, 1000L));
+  sub->add_option("--robust-objective", o->robust_objective,
+                  "mean, cvar (the mean of the worst (1 - sensitivity.cvar_alpha) fraction of samples) or worst")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"mean", "cvar", "worst"}));
+}
+
+}  // namespace ddtune

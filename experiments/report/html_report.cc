@@ -1,0 +1,1206 @@
+#include "experiments/report/html_report.h"
+#include "experiments/io/interrupt.h"
+
+#include <stdlib.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <ctime>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <sstream>
+
+#include "experiments/config/config.h"
+#include "experiments/config/json_input.h"
+#include "experiments/config/safe_text.h"
+#include "experiments/io/output.h"
+#include "experiments/io/output_set.h"
+#include "experiments/report/figures.h"
+
+#ifndef DDTUNE_VERSION
+#error "DDTUNE_VERSION is set by CMakeLists.txt for this file"
+#endif
+
+namespace ddtune {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+std::string html_escape(std::string_view text) {
+  std::string out;
+  out.reserve(text.size() + text.size() / 8);
+  for (char c : text) {
+    const auto u = static_cast<unsigned char>(c);
+    switch (c) {
+      case '&': out += "&amp;"; break;
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '"': out += "&quot;"; break;
+      case '\'': out += "&#39;"; break;
+      default:
+        if ((u < 0x20 && c != '\t' && c != '\n') || u == 0x7f)
+          out += "\xEF\xBF\xBD";  // U+FFFD
+        else
+          out += c;
+    }
+  }
+  return out;
+}
+
+namespace {
+
+const char* const kGainNames[] = {"K1", "K2", "K3", "K4", "KP_tau", "KI_tau"};
+constexpr std::size_t kMaxCsvBytes = std::size_t{16} << 20;
+
+std::string esc(const std::string& s) { return html_escape(s); }
+
+// A JSON value as table text: numbers with `f`, null as "-", strings escaped.
+std::string cell(const json* v, const char* f = "%.4g") {
+  if (!v || v->is_null()) return "-";
+  if (v->is_boolean()) return v->get<bool>() ? "yes" : "no";
+  if (v->is_number()) {
+    const double x = v->get<double>();
+    if (!std::isfinite(x)) return "-";
+    if (v->is_number_integer() || v->is_number_unsigned()) return esc(v->dump());
+    char buf[64];
+    std::snprintf(buf, sizeof buf, f, x);
+    return buf;
+  }
+  if (v->is_string()) return esc(v->get<std::string>());
+  std::string d = v->dump();
+  if (d.size() > 300) d = d.substr(0, 300) + "...";
+  return esc(d);
+}
+
+const json* at(const json* j, const std::string& key) {
+  if (!j || !j->is_object()) return nullptr;
+  const auto it = j->find(key);
+  return it == j->end() ? nullptr : &*it;
+}
+const json* at(const json& j, const std::string& key) { return at(&j, key); }
+
+std::optional<double> number(const json* v) {
+  if (!v || !v->is_number()) return std::nullopt;
+  const double x = v->get<double>();
+  if (!std::isfinite(x)) return std::nullopt;
+  return x;
+}
+
+std::string text(const json* v) {
+  if (!v) return "";
+  if (v->is_string()) return v->get<std::string>();
+  return v->is_null() ? "" : v->dump();
+}
+
+// A label for a gnuplot script: control characters become '?' (gp_string
+// refuses them), at most 80 characters.
+std::string gp_label(std::string s) {
+  if (s.size() > 80) s = s.substr(0, 80);
+  for (char& c : s)
+    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) c = '?';
+  return gp_string(s);
+}
+
+// Hover text for a figure point: only characters that need no escaping anywhere.
+std::string hover_text(std::string s) {
+  for (char& c : s) {
+    const bool ok = (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') ||
+                    std::string_view(" _.,:=+-()%").find(c) != std::string_view::npos;
+    if (!ok) c = '?';
+  }
+  return s;
+}
+
+std::string fmt(double x, const char* f = "%.6g") {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, f, x);
+  return buf;
+}
+
+// At most `max` bytes of file `p`.
+std::string read_prefix(const fs::path& p, std::size_t max) {
+  std::ifstream in(p, std::ios::binary);
+  std::string s;
+  char buf[65536];
+  while (s.size() < max) {
+    in.read(buf, static_cast<std::streamsize>(std::min(sizeof buf, max - s.size())));
+    if (in.gcount() <= 0) break;
+    s.append(buf, static_cast<std::size_t>(in.gcount()));
+  }
+  return s;
+}
+
+// A hover text (hover_text: no quotes) as a double-quoted data column.
+std::string dat_label_long(const std::string& s) { return "\"" + hover_text(s) + "\""; }
+
+// A string column of a gnuplot data file: double-quoted, with nothing in it
+// that could end the quote or the line.
+std::string dat_label(std::string s) {
+  if (s.size() > 40) s = s.substr(0, 40);
+  for (char& c : s)
+    if (static_cast<unsigned char>(c) <= 0x20 || c == '"' || c == '\\' || c == 0x7f) c = '_';
+  return "\"" + s + "\"";
+}
+
+// The folder being reported on; files of an open output set are read from its
+// staging folder first. Remembers every file read, for the provenance.
+class Folder {
+ public:
+  explicit Folder(fs::path dir) : dir_(std::move(dir)) {}
+  fs::path path(const std::string& rel) const {
+    const fs::path staged = OutputSet::staged(dir_ / rel);
+    std::error_code ec;
+    if (fs::is_regular_file(staged, ec)) return staged;
+    return dir_ / rel;
+  }
+  // True for a regular file (or a link to one); absent is false; anything else
+  // of that name (a folder, a FIFO, a device, a dangling or looping link) is an
+  // error naming it, not a section silently left out.
+  bool has(const std::string& rel) const {
+    std::error_code ec;
+    const fs::path p = path(rel);
+    if (fs::is_regular_file(p, ec)) return true;
+    std::error_code el;
+    const fs::file_status link = fs::symlink_status(p, el);
+    if (el || link.type() == fs::file_type::not_found) return false;
+    throw ConfigError(p.string(), link.type() == fs::file_type::symlink
+                                      ? "a symbolic link that does not lead to a regular file"
+                                      : "not a regular file");
+  }
+  std::optional<json> read(const std::string& rel) {
+    if (!has(rel)) return std::nullopt;
+    json j = read_json_file(path(rel));
+    note(rel);
+    return j;
+  }
+  // Raw text (a CSV or the journal), at most `max` bytes; nullopt if absent or larger.
+  std::optional<std::string> raw(const std::string& rel, std::size_t max) {
+    if (!has(rel)) return std::nullopt;
+    std::error_code ec;
+    const auto size = fs::file_size(path(rel), ec);
+    if (ec || size > max) return std::nullopt;
+    std::string s = read_prefix(path(rel), max);
+    read_.push_back({rel, s.size(), fnv1a64_hex(s)});
+    return s;
+  }
+  // The first line of a file (at most 4 KiB), recorded with the file's size and no hash.
+  std::optional<std::string> first_line(const std::string& rel) {
+    if (!has(rel)) return std::nullopt;
+    std::error_code ec;
+    const auto size = fs::file_size(path(rel), ec);
+    std::string s = read_prefix(path(rel), 4096);
+    s = s.substr(0, s.find('\n'));
+    read_.push_back({rel, ec ? 0 : static_cast<std::size_t>(size), "(first line only)"});
+    return s;
+  }
+  struct Read {
+    std::string rel;
+    std::size_t size;
+    std::string hash;
+  };
+  const std::vector<Read>& files_read() const { return read_; }
+  const fs::path& dir() const { return dir_; }
+
+ private:
+  void note(const std::string& rel) {
+    const std::string s = read_prefix(path(rel), kMaxInputBytes);
+    read_.push_back({rel, s.size(), fnv1a64_hex(s)});
+  }
+  fs::path dir_;
+  std::vector<Read> read_;
+};
+
+// Figures drawn by gnuplot's svg terminal in a private temporary folder.
+class Figures {
+ public:
+  explicit Figures(bool enabled) : enabled_(enabled && gnuplot_available()) {}
+  bool enabled() const { return enabled_; }
+  int drawn = 0, missing = 0;
+
+  /// `body` plots from the files `data` (name, content) in the current folder;
+  /// returns a <figure> with the inline SVG, or a note that it is missing.
+  std::string draw(const std::string& id, const std::string& caption, int w, int h, const std::string& body,
+                   const std::vector<std::pair<std::string, std::string>>& data) {
+    std::optional<std::string> svg;
+    if (enabled_) svg = render(w, h, body, data, id, caption);
+    if (!svg) {
+      ++missing;
+      return "<p class=\"missing\" data-figure=\"" + esc(id) + "\">Figure missing (" + esc(caption) + "): " +
+             (enabled_ ? "gnuplot failed to draw it" : "gnuplot is not installed") + ".</p>\n";
+    }
+    ++drawn;
+    return "<figure id=\"" + esc(id) + "\">" + *svg + "<figcaption>" + esc(caption) + "</figcaption></figure>\n";
+  }
+
+ private:
+  // One pass, into a new string: linear in the size of `s` (replacing in place
+  // moved the tail at every match, quadratic for a figure of many points).
+  static void replace_all(std::string& s, const std::string& from, const std::string& to) {
+    std::string r;
+    r.reserve(s.size());
+    std::size_t done = 0;
+    for (std::size_t pos; (pos = s.find(from, done)) != std::string::npos; done = pos + from.size()) {
+      r.append(s, done, pos - done);
+      r += to;
+    }
+    if (done == 0) return;
+    r.append(s, done, std::string::npos);
+    s = std::move(r);
+  }
+
+  // gnuplot's svg made fit for inlining: the prolog dropped, hypertext labels
+  // as plain <title> hovers (gnuplot wires them to a script the page does not
+  // have), ids made unique to the figure. nullopt if anything active remains.
+  static std::optional<std::string> clean(std::string svg, const std::string& id, const std::string& caption) {
+    const std::size_t start = svg.find("<svg");
+    if (start == std::string::npos) return std::nullopt;
+    svg.erase(0, start);
+    const std::string ht = "<g onmousemove=\"gnuplot_svg.showHypertext(evt,'";
+    const std::string ht_end = "')\" onmouseout=\"gnuplot_svg.hideHypertext()\"><title> </title>";
+    {
+      std::string r;
+      r.reserve(svg.size());
+      std::size_t done = 0;
+      for (std::size_t pos; (pos = svg.find(ht, done)) != std::string::npos;) {
+        const std::size_t end = svg.find(ht_end, pos);
+        if (end == std::string::npos) return std::nullopt;
+        r.append(svg, done, pos - done);
+        r += "<g><title>" + esc(hover_text(svg.substr(pos + ht.size(), end - pos - ht.size()))) + "</title>";
+        done = end + ht_end.size();
+      }
+      r.append(svg, done, std::string::npos);
+      svg = std::move(r);
+    }
+    replace_all(svg, "<title>Gnuplot</title>", "<title>" + esc(caption) + "</title>");
+    // gnuplot's own plot titles go, and so does a plot without a key entry,
+    // titled with its command ('h.dat' using 1:2): no hover for that. One pass.
+    {
+      std::string r;
+      r.reserve(svg.size());
+      std::size_t done = 0;
+      for (std::size_t pos; (pos = svg.find("<title>", done)) != std::string::npos;) {
+        const std::size_t end = svg.find("</title>", pos);
+        if (end == std::string::npos) break;
+        const std::string t = svg.substr(pos + 7, end - pos - 7);
+        const bool plot_title = t.rfind("gnuplot_plot_", 0) == 0 && t.size() > 13 &&
+                                t.find_first_not_of("0123456789", 13) == std::string::npos;
+        const bool command_title = !t.empty() && t[0] == '\'' &&
+                                   (t.find(".dat' using") != std::string::npos || t.find(".csv' using") != std::string::npos);
+        r.append(svg, done, pos - done);
+        if (!plot_title && !command_title) r.append(svg, pos, end + 8 - pos);
+        done = end + 8;
+      }
+      r.append(svg, done, std::string::npos);
+      svg = std::move(r);
+    }
+    const std::string p = id + "_";
+    replace_all(svg, "id='", "id='" + p);
+    replace_all(svg, "id=\"", "id=\"" + p);
+    replace_all(svg, "href='#", "href='#" + p);
+    replace_all(svg, "href=\"#", "href=\"#" + p);
+    replace_all(svg, "url(#", "url(#" + p);
+    std::string lower = svg;
+    std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    for (const char* bad : {"<script", "javascript:", "<foreignobject", "<image", "href='http", "href=\"http", "@import"})
+      if (lower.find(bad) != std::string::npos) return std::nullopt;
+    for (std::size_t pos = 0; (pos = lower.find(" on", pos)) != std::string::npos; ++pos) {
+      std::size_t k = pos + 3;
+      while (k < lower.size() && lower[k] >= 'a' && lower[k] <= 'z') ++k;
+      if (k > pos + 3 && k < lower.size() && lower[k] == '=') return std::nullopt;  // an event handler
+    }
+    return svg;
+  }
+
+  std::optional<std::string> render(int w, int h, const std::string& body,
+                                    const std::vector<std::pair<std::string, std::string>>& data, const std::string& id,
+                                    const std::string& caption) {
+    std::string templ = (fs::temp_directory_path() / "ddtune-report-XXXXXX").string();
+    if (!::mkdtemp(templ.data())) return std::nullopt;
+    const fs::path tmp = templ;
+    const ExitCleanup cleanup(tmp.string());  // a forced exit removes it too
+    std::optional<std::string> result;
+    try {
+      for (const auto& [name, content] : data) std::ofstream(tmp / name, std::ios::binary) << content;
+      std::string s = "set terminal svg size " + std::to_string(w) + "," + std::to_string(h) +
+                      " font 'Sans,11' background '#ffffff'\nset output 'figure.svg'\nset termoption noenhanced\n"
+                      "set grid\n";
+      s += body;
+      std::ofstream(tmp / "figure.gp", std::ios::binary) << s;
+      const std::string cmd = "cd " + shell_quote(tmp.string()) + " && gnuplot figure.gp >/dev/null 2>&1";
+      if (run_shell(cmd) == 0 && fs::exists(tmp / "figure.svg"))
+        result = clean(read_prefix(tmp / "figure.svg", std::size_t{64} << 20), id, caption);
+    } catch (const std::exception&) {
+      result.reset();
+    }
+    std::error_code ec;
+    fs::remove_all(tmp, ec);
+    return result;
+  }
+
+  bool enabled_;
+};
+
+class Page {
+ public:
+  Page(Folder& f, Figures& g) : folder(f), figures(g) {}
+  Folder& folder;
+  Figures& figures;
+  std::string body;
+  std::vector<std::pair<std::string, std::string>> toc;  // id, title
+
+  void open(const std::string& id, const std::string& title, const std::string& sources) {
+    toc.push_back({id, title});
+    body += "<section id=\"" + id + "\">\n<h2>" + esc(title) + "</h2>\n<p class=\"source\">From " + sources +
+            ".</p>\n";
+  }
+  void close() { body += "</section>\n"; }
+};
+
+std::string code(const std::string& s) { return "<code>" + esc(s) + "</code>"; }
+
+// Rows of an object of objects (key -> {scalar fields}) as a table.
+std::string object_table(const json& obj, const std::string& first, const std::vector<std::string>& cols) {
+  std::string s = "<table><tr><th>" + esc(first) + "</th>";
+  for (const auto& c : cols) s += "<th>" + esc(c) + "</th>";
+  s += "</tr>\n";
+  for (auto it = obj.begin(); it != obj.end(); ++it) {
+    s += "<tr><td>" + esc(it.key()) + "</td>";
+    for (const auto& c : cols) s += "<td>" + cell(at(it.value(), c)) + "</td>";
+    s += "</tr>\n";
+  }
+  return s + "</table>\n";
+}
+
+std::string gains_row(const std::string& label, const json* g) {
+  std::string s = "<tr><td>" + esc(label) + "</td>";
+  for (const char* n : kGainNames) s += "<td>" + cell(at(g, n)) + "</td>";
+  return s + "</tr>\n";
+}
+
+std::string gains_header(const std::string& first) {
+  std::string s = "<tr><th>" + esc(first) + "</th>";
+  for (const char* n : kGainNames) s += "<th>" + std::string(n) + "</th>";
+  return s + "</tr>\n";
+}
+
+// The requirements (docs/INTERFACE.md: metric, scenario, limit, value, margin, pass).
+std::string requirements_html(const json* reqs, const std::string& table_id) {
+  if (!reqs || !reqs->is_array() || reqs->empty()) return "<p>No requirements.</p>\n";
+  std::string s = "<table id=\"" + table_id + "\" class=\"requirements\"><tr><th>metric</th><th>scenario</th>"
+                  "<th>limit</th><th>value</th><th>margin</th><th>verdict</th></tr>\n";
+  for (const json& r : *reqs) {
+    const json* p = at(r, "pass");
+    const std::string verdict = p && p->is_boolean() ? (p->get<bool>() ? "pass" : "fail") : "unknown";
+    // margin: (limit - value) / limit, the fraction of the limit to spare; limit - value for a zero limit.
+    std::string margin = "-";
+    if (const auto m = number(at(r, "margin")))
+      margin = number(at(r, "limit")).value_or(0) == 0 ? fmt(*m, "%+.3g") : fmt(100 * *m, "%+.3g") + " %";
+    s += "<tr class=\"req " + verdict + "\"><td>" + cell(at(r, "metric")) + "</td><td>" + cell(at(r, "scenario")) +
+         "</td><td>" + cell(at(r, "limit")) + "</td><td>" + cell(at(r, "value")) + "</td><td>" + margin +
+         "</td><td class=\"verdict\">" + verdict + "</td></tr>\n";
+  }
+  return s + "</table>\n";
+}
+
+std::string verdict_cell(const json* pass) {
+  if (!pass || !pass->is_boolean()) return "<td>-</td>";
+  return pass->get<bool>() ? "<td class=\"pass\">all pass</td>" : "<td class=\"fail\">some fail</td>";
+}
+
+// Most points of one history drawn: a longer one is thinned evenly (its first
+// and last points kept), so a figure's size does not grow with the input.
+constexpr std::size_t kMaxHistoryPoints = 1500;
+
+// A best-merit history [{evaluations, best_merit}] as gnuplot data rows.
+std::string history_rows(const json* h, const json* evaluations, std::vector<std::string>* hovers,
+                         const std::string& who) {
+  std::string s;
+  double last = NAN;
+  std::vector<std::pair<double, double>> points;
+  if (h && h->is_array())
+    for (const json& p : *h) {
+      const auto e = number(at(p, "evaluations"));
+      const auto m = number(at(p, "best_merit"));
+      if (!e || !m || *e < 1 || !std::isfinite(*e) || !std::isfinite(*m)) continue;
+      points.emplace_back(*e, *m);
+    }
+  const std::size_t count = points.size(), keep = std::min(count, kMaxHistoryPoints);
+  for (std::size_t k = 0; k < keep; ++k) {
+    const auto [e, m] = points[keep == 1 ? 0 : k * (count - 1) / (keep - 1)];
+    s += fmt(e) + " " + fmt(m, "%.10g") + "\n";
+    if (hovers) hovers->push_back(hover_text(who + ": " + fmt(e, "%.0f") + " evaluations, best merit " + fmt(m, "%.5g")));
+    last = m;
+  }
+  const auto n = number(evaluations);
+  if (n && *n >= 1 && std::isfinite(last)) s += fmt(*n) + " " + fmt(last, "%.10g") + "\n";
+  return s;
+}
+
+// True if every second column of the rows of `dat` is > 0 (a log y axis fits).
+bool all_positive(const std::string& dat) {
+  std::istringstream in(dat);
+  std::string line;
+  bool any = false;
+  while (std::getline(in, line)) {
+    if (line.empty()) continue;
+    std::istringstream l(line);
+    double x = 0, y = 0;
+    if (!(l >> x >> y) || !(y > 0)) return false;
+    any = true;
+  }
+  return any;
+}
+
+const char* const kColors = "'#1f77b4 #ff7f0e #2ca02c #d62728 #9467bd #8c564b #e377c2 #7f7f7f #bcbd22 #17becf'";
+
+// ---------------------------------------------------------------- sections
+
+void problem_section(Page& pg, const json* tuned_config, const std::string& robot_source, const json* problem,
+                     const std::string& source) {
+  std::string sources;
+  if (tuned_config) sources = robot_source;
+  if (problem) sources += (sources.empty() ? "" : " and ") + code(source) + " (" + code("problem") + ")";
+  pg.open("problem", "Robot and problem", sources);
+  if (tuned_config) {
+    if (const json* d = at(tuned_config, "description")) pg.body += "<p>" + cell(d) + "</p>\n";
+    for (const char* part : {"robot", "motor"}) {
+      const json* r = at(tuned_config, part);
+      if (!r || !r->is_object()) continue;
+      pg.body += "<h3>" + std::string(part) + "</h3>\n<table class=\"kv\">";
+      for (auto it = r->begin(); it != r->end(); ++it)
+        pg.body += "<tr><td>" + esc(it.key()) + "</td><td>" + cell(&it.value(), "%.6g") + "</td></tr>";
+      pg.body += "</table>\n";
+    }
+  }
+  if (problem) {
+    pg.body += "<h3>Scenarios of the tuning problem</h3>\n<table><tr><th>scenario</th><th>weight</th>"
+               "<th>duration [s]</th><th>dt [s]</th><th>cost terms (weight, scale)</th></tr>\n";
+    if (const json* sc = at(problem, "scenarios"); sc && sc->is_array())
+      for (const json& s : *sc) {
+        std::string terms;
+        if (const json* t = at(s, "terms"); t && t->is_object())
+          for (auto it = t->begin(); it != t->end(); ++it)
+            terms += (terms.empty() ? "" : ", ") + esc(it.key()) + " (" + cell(at(it.value(), "weight")) + ", " +
+                     cell(at(it.value(), "scale")) + ")";
+        pg.body += "<tr><td>" + cell(at(s, "name")) + "</td><td>" + cell(at(s, "weight")) + "</td><td>" +
+                   cell(at(s, "duration")) + "</td><td>" + cell(at(s, "dt")) + "</td><td>" + terms + "</td></tr>\n";
+      }
+    pg.body += "</table>\n";
+    if (const json* c = at(problem, "constraints"); c && c->is_array() && !c->empty()) {
+      pg.body += "<h3>Constraints</h3>\n<table><tr><th>metric</th><th>scenario</th><th>max</th></tr>\n";
+      for (const json& x : *c)
+        pg.body += "<tr><td>" + cell(at(x, "metric")) + "</td><td>" + cell(at(x, "scenario")) + "</td><td>" +
+                   cell(at(x, "max")) + "</td></tr>\n";
+      pg.body += "</table>\n";
+    }
+    pg.body += "<p>Divergence penalty: " + cell(at(problem, "divergence_penalty")) + ".</p>\n";
+  }
+  pg.close();
+}
+
+// tuning.json (of `tune`, or own_robot/ of `reproduce`): gains, requirements, convergence.
+void tuning_sections(Page& pg, const json& t, const std::string& rel, const std::string& prefix,
+                     const std::string& what) {
+  pg.open(prefix + "gains", what + "Tuned gains", code(rel));
+  pg.body += "<p>Method " + cell(at(t, "method")) + ", " + cell(at(t, "evaluations")) +
+             " evaluations (budget " + cell(at(t, "budget")) + ", seed " + cell(at(t, "seed")) +
+             "); combined cost " + cell(at(t, "start_cost")) + " at the start gains, " + cell(at(t, "cost")) +
+             " at the tuned gains.</p>\n";
+  pg.body += "<table id=\"" + prefix + "gains-table\">" + gains_header("gains");
+  if (const json* s = at(t, "start_gains")) pg.body += gains_row("start", s);
+  pg.body += gains_row("tuned", at(t, "gains"));
+  // The auto method's identifiability: relative standard errors of the fitted gains.
+  const json* id = at(at(at(t, "details"), "identifiability"), "relative_standard_error");
+  const json* names = at(at(at(t, "details"), "identifiability"), "gains");
+  if (id && names && id->is_array() && names->is_array() && id->size() == names->size()) {
+    std::string s = "<tr><td>relative standard error</td>";
+    for (const char* n : kGainNames) {
+      std::string v = "-";
+      for (std::size_t i = 0; i < names->size(); ++i)
+        if ((*names)[i].is_string() && (*names)[i].get<std::string>() == n)
+          if (const auto x = number(&(*id)[i])) v = fmt(100 * *x, "%.3g") + " %";
+      s += "<td>" + v + "</td>";
+    }
+    pg.body += s + "</tr>\n";
+  }
+  pg.body += "</table>\n";
+  if (!id)
+    pg.body += "<p>No standard errors in " + code(rel) +
+               " (the auto method records them in details.identifiability).</p>\n";
+  if (const json* w = at(t, "warnings"); w && w->is_array() && !w->empty()) {
+    pg.body += "<ul class=\"warnings\">";
+    for (const json& x : *w) pg.body += "<li>" + cell(&x) + "</li>";
+    pg.body += "</ul>\n";
+  }
+  pg.close();
+
+  // The verdict and the margins (tuner/analysis/margins.h): fit to deploy or not, and why.
+  if (const json* v = at(t, "verdict"); v && v->is_object()) {
+    const json* deploy = at(*v, "deploy");
+    const bool ok = deploy && deploy->is_boolean() && deploy->get<bool>();
+    pg.open(prefix + "verdict", what + "Verdict and margins", code(rel) + " (" + code("verdict") + ", " + code("margins") + ")");
+    pg.body += "<p class=\"verdict\"><span class=\"" + std::string(ok ? "pass\">fit to deploy" : "fail\">not fit to deploy") +
+               "</span>: " + cell(at(*v, "text")) + "</p>\n";
+    if (const json* m = at(t, "margins"); m && m->is_object()) {
+      auto row = [&](const char* name, const std::string& value, const char* unit) {
+        pg.body += "<tr><td>" + std::string(name) + "</td><td>" + value + "</td><td>" + unit + "</td></tr>\n";
+      };
+      pg.body += "<table id=\"" + prefix + "margins-table\"><tr><th>margin</th><th>value</th><th>unit</th></tr>\n";
+      if (const json* d = at(*m, "deployed"); d && d->is_boolean() && d->get<bool>()) {
+        const auto ms = [&](const char* key) {
+          const auto x = number(at(*m, key));
+          return x ? fmt(1e3 * *x, "%.3g") : std::string("fails at its own latency");
+        };
+        row("latency of the deployment", ms("latency_s"), "ms");
+        row("delay margin (every latency up to it passes)", ms("delay_margin_s"), "ms");
+        const json* twice = at(*m, "passes_at_twice_latency");
+        row(("at twice the latency (" + ms("twice_latency_s") + " ms), the margin requirement").c_str(),
+            twice && twice->is_boolean() ? (twice->get<bool>() ? "passes" : "fails") : "-", "");
+        row("lowest passing rate (latency one period)", cell(at(*m, "lowest_passing_rate_hz")), "Hz");
+        row("fresh noise streams passing", cell(at(*m, "noise_seeds_passing")) + " of " + cell(at(*m, "noise_seeds")), "-");
+      }
+      row("all six gains scaled up to", cell(at(*m, "gain_margin_up")), "x");
+      row("all six gains scaled down to", cell(at(*m, "gain_margin_down")), "x");
+      pg.body += "</table>\n";
+    }
+    pg.close();
+  }
+
+  pg.open(prefix + "requirements", what + "Requirements at the tuned gains", code(rel) + " (" + code("requirements") + ")");
+  const json* pass = at(t, "requirements_pass");
+  pg.body += "<p>Requirements: <span class=\"" +
+             std::string(pass && pass->is_boolean() && pass->get<bool>() ? "pass\">all pass" : "fail\">not all pass") +
+             "</span>; the margin is the fraction of the limit to spare, (limit - value) / limit (limit - value for a zero "
+             "limit), negative when the requirement fails.</p>\n";
+  pg.body += requirements_html(at(t, "requirements"), prefix + "requirements-table");
+  pg.close();
+
+  // The tuned gains with the controller sampled at firmware rates (tune's rate_check).
+  if (const json* rc = at(t, "rate_check"); rc && rc->is_object()) {
+    pg.open(prefix + "rate-check", what + "Controller rate check", code(rel) + " (" + code("rate_check") + ")");
+    const json* tuned_for = at(*rc, "tuned_for");
+    const auto lowest = number(at(*rc, "lowest_passing_rate_hz"));
+    pg.body += "<p>Tuned for " + (number(tuned_for) ? "a controller sampled at " + cell(tuned_for) + " Hz" : std::string("the continuous controller")) +
+               ". The same requirements with the controller sampled (zero-order hold) at each rate: " +
+               (lowest ? "<span class=\"pass\">they pass down to " + fmt(*lowest) + " Hz</span>"
+                       : std::string("<span class=\"fail\">they fail at every rate checked</span>")) +
+               " (docs/DEPLOY.md).</p>\n";
+    pg.body += "<table id=\"" + prefix + "rate-check-table\"><tr><th>rate [Hz]</th><th>combined cost</th>"
+               "<th>requirements</th><th>worst saturated fraction</th></tr>\n";
+    if (const json* rates = at(*rc, "rates"); rates && rates->is_array())
+      for (const json& r : *rates)
+        pg.body += "<tr><td>" + cell(at(r, "rate_hz")) + "</td><td>" + cell(at(r, "cost")) + "</td>" +
+                   verdict_cell(at(r, "requirements_pass")) + "<td>" + cell(at(r, "worst_saturation_fraction")) +
+                   "</td></tr>\n";
+    pg.body += "</table>\n";
+    pg.close();
+  }
+
+  pg.open(prefix + "tuning-convergence", what + "Convergence of the tuning", code(rel) + " (" + code("history") + ")");
+  std::vector<std::string> hovers;
+  const std::string rows = history_rows(at(t, "history"), at(t, "evaluations"), &hovers, text(at(t, "method")));
+  if (rows.empty()) {
+    pg.body += "<p>No history recorded.</p>\n";
+  } else {
+    std::string hv;
+    std::istringstream in(rows);
+    std::string line;
+    for (std::size_t i = 0; i < hovers.size() && std::getline(in, line); ++i) hv += line + " " + dat_label_long(hovers[i]) + "\n";
+    std::string s = "set logscale x\nset xlabel 'cost evaluations'\nset ylabel 'best merit so far'\nset key off\n";
+    if (all_positive(rows)) s += "set logscale y\n";
+    s += "plot 'h.dat' using 1:2 with steps lw 2 lc rgb '#1f77b4', "
+         "'hv.dat' using 1:2:3 with labels hypertext point pt 7 ps 0.7 lc rgb '#1f77b4'\n";
+    pg.body += pg.figures.draw(prefix + "fig-tuning-convergence", "Best merit against cost evaluations (hover a point for its values)",
+                               900, 420, s, {{"h.dat", rows}, {"hv.dat", hv}});
+  }
+  pg.close();
+}
+
+void comparison_sections(Page& pg, const json& c) {
+  const json* methods = at(c, "methods");
+  pg.open("comparison", "Comparison of methods", code("comparison.json"));
+  pg.body += "<p>Every method on the same problem and budget (" + cell(at(c, "budget")) + " evaluations, seed " +
+             cell(at(c, "seed")) + "); best: <strong>" + cell(at(c, "best_method")) + "</strong>.</p>\n";
+  pg.body += "<table id=\"comparison-table\"><tr><th>method</th><th>combined cost</th><th>merit</th>"
+             "<th>evaluations</th><th>evaluations to within 1 % of the best</th><th>requirements</th>";
+  for (const char* n : kGainNames) pg.body += "<th>" + std::string(n) + "</th>";
+  pg.body += "</tr>\n";
+  std::vector<std::string> names;
+  if (methods && methods->is_array())
+    for (const json& m : *methods) {
+      names.push_back(text(at(m, "method")));
+      pg.body += "<tr><td>" + cell(at(m, "method")) + "</td><td>" + cell(at(m, "cost")) + "</td><td>" +
+                 cell(at(m, "merit")) + "</td><td>" + cell(at(m, "evaluations")) + "</td><td>" +
+                 (number(at(m, "evaluations_to_within_1pct")).value_or(-1) < 0 ? std::string("never")
+                                                                                : cell(at(m, "evaluations_to_within_1pct"))) +
+                 "</td>" + verdict_cell(at(m, "requirements_pass"));
+      for (const char* n : kGainNames) pg.body += "<td>" + cell(at(at(m, "gains"), n)) + "</td>";
+      pg.body += "</tr>\n";
+    }
+  pg.body += "</table>\n";
+
+  // Convergence: every method's best merit against evaluations, values as hovers.
+  std::string dat, hv, titles;
+  double lo = INFINITY, start = NAN;
+  int blocks = 0;
+  if (methods && methods->is_array())
+    for (const json& m : *methods) {
+      const std::string name = text(at(m, "method"));
+      std::vector<std::string> hovers;
+      const std::string rows = history_rows(at(m, "history"), at(m, "evaluations"), &hovers, name);
+      if (rows.empty()) continue;
+      if (const auto x = number(at(m, "merit"))) {
+        lo = std::min(lo, *x);
+        if (blocks == 0) start = *x;
+      }
+      dat += rows + "\n\n";
+      std::istringstream in(rows);
+      std::string line;
+      for (std::size_t i = 0; i < hovers.size() && std::getline(in, line); ++i) hv += line + " " + dat_label_long(hovers[i]) + "\n";
+      hv += "\n\n";
+      titles += (titles.empty() ? "" : ", ") + gp_label(name);
+      ++blocks;
+    }
+  if (blocks > 0) {
+    std::string s = "set logscale x\nset key outside right\nset xlabel 'cost evaluations'\n"
+                    "set ylabel 'best merit (combined cost) so far'\n";
+    if (all_positive(dat))
+      s += "set logscale y\n";
+    else if (std::isfinite(lo) && std::isfinite(start) && lo > 0 && start > lo)
+      s += "set yrange [" + fmt(0.95 * lo) + ":" + fmt(1.5 * start) + "]\n";
+    s += "array names[" + std::to_string(blocks) + "] = [" + titles + "]\ncolors = " + kColors + "\n";
+    s += "plot for [i=0:" + std::to_string(blocks - 1) +
+         "] 'c.dat' index i using 1:2 with steps lw 2 lc rgb word(colors, i % 10 + 1) title names[i+1], \\\n"
+         "     for [i=0:" + std::to_string(blocks - 1) +
+         "] 'hv.dat' index i using 1:2:3 with labels hypertext point pt 7 ps 0.6 lc rgb word(colors, i % 10 + 1) "
+         "notitle\n";
+    pg.body += pg.figures.draw("fig-comparison-convergence",
+                               "Convergence: best combined cost against evaluations, every method (hover a point for its values)",
+                               1000, 480, s, {{"c.dat", dat}, {"hv.dat", hv}});
+    // The race: evaluations each method needed to come within 1 % of its best.
+    std::string race;
+    int k = 0;
+    for (const json& m : *methods)
+      if (const auto e = number(at(m, "evaluations_to_within_1pct")); e && *e >= 1)
+        race += std::to_string(k++) + " " + fmt(*e) + " " + dat_label(text(at(m, "method"))) + "\n";
+    if (k > 0) {
+      std::string r = "set style fill solid 0.7\nset boxwidth 0.6\nset logscale y\nset key off\n"
+                      "set ylabel 'evaluations to within 1 % of the best'\nset xrange [-0.6:" +
+                      fmt(k - 0.4) + "]\nset xtics rotate by -30\n";
+      r += "plot 'r.dat' using 1:2:xtic(3) with boxes lc rgb '#2ca02c'\n";
+      pg.body += pg.figures.draw("fig-comparison-race", "Race: evaluations each method needed to come within 1 % of the best cost of all (methods that never did are left out)",
+                                 1000, 380, r, {{"r.dat", race}});
+    }
+  }
+  pg.close();
+
+  // Tuned responses against the start gains, from responses/METHOD_SCENARIO.csv.
+  std::vector<std::string> scen;
+  if (const json* sc = at(at(c, "problem"), "scenarios"); sc && sc->is_array())
+    for (const json& s : *sc) scen.push_back(text(at(s, "name")));
+  std::vector<std::pair<std::string, std::string>> files;
+  std::string plots;
+  int panels = 0;
+  for (const std::string& sn : scen) {
+    if (!is_safe_name(sn)) continue;
+    std::string plot;
+    bool target = false;
+    for (std::size_t mi = 0; mi < names.size(); ++mi) {
+      if (!is_safe_name(names[mi])) continue;
+      const auto csv = pg.folder.raw("responses/" + names[mi] + "_" + sn + ".csv", kMaxCsvBytes);
+      if (!csv) continue;
+      const std::string f = "r" + std::to_string(files.size()) + ".csv";
+      files.push_back({f, *csv});
+      if (!target) {
+        plot += gp_string(f) + " using 'x_T':'y_T' with lines dt 2 lw 2 lc rgb 'black' title 'target'";
+        target = true;
+      }
+      plot += ", \\\n  " + gp_string(f) + " using 'x':'y' with lines lw " + (mi == 0 ? "2.5 dt 3" : "1.5") +
+              " lc rgb word(colors, " + std::to_string(mi % 10 + 1) + ") title " + gp_label(names[mi]);
+    }
+    if (!target) continue;
+    plots += "set title " + gp_label(sn) + "\nplot " + plot + "\n";
+    ++panels;
+  }
+  if (panels > 0) {
+    pg.open("responses", "Tuned responses against the start gains",
+            code("comparison.json") + " and " + code("responses/METHOD_SCENARIO.csv"));
+    pg.body += "<p>Path of the robot under each method's gains on each scenario; the first method (" +
+               esc(names.empty() ? "" : names[0]) + ", dotted) holds the start gains.</p>\n";
+    const int cols = std::min(panels, 3), rows = (panels + cols - 1) / cols;
+    std::string s = "set datafile separator ','\nset key bottom right font 'Sans,8'\n"
+                    "set xlabel 'x [m]'\nset ylabel 'y [m]'\ncolors = " + std::string(kColors) + "\n";
+    s += "set multiplot layout " + std::to_string(rows) + "," + std::to_string(cols) + "\n" + plots + "unset multiplot\n";
+    pg.body += pg.figures.draw("fig-responses", "Tuned responses (dashed: target)", 1200, 420 * rows, s, files);
+    pg.close();
+  }
+}
+
+void staircase_section(Page& pg, const json& st) {
+  pg.open("staircase", "Automated staircase", code("staircase.json"));
+  pg.body += "<p>" + std::string(at(st, "literal") && at(st, "literal")->is_boolean() && at(st, "literal")->get<bool>()
+                                     ? "The paper's one pass (literal)"
+                                     : "Guarded sweeps") +
+             "; " + cell(at(st, "evaluations")) + " evaluations; combined cost " + cell(at(st, "start_cost")) +
+             " at the start gains, " + cell(at(st, "final_cost")) + " at the final gains.</p>\n";
+  pg.body += "<table id=\"staircase-table\"><tr><th>sweep.step</th><th>title</th><th>gains tuned</th>"
+             "<th>criterion</th><th>accepted</th><th>cost before</th><th>cost after</th><th>evaluations</th></tr>\n";
+  std::string dat;
+  int k = 0;
+  if (const json* steps = at(st, "steps"); steps && steps->is_array())
+    for (const json& s : *steps) {
+      std::string gains;
+      if (const json* g = at(s, "gains_tuned"); g && g->is_array())
+        for (const json& x : *g) gains += (gains.empty() ? "" : ", ") + cell(&x);
+      const std::string label = cell(at(s, "sweep")) + "." + cell(at(s, "step"));
+      pg.body += "<tr><td>" + label + "</td><td>" + cell(at(s, "title")) + "</td><td>" + gains + "</td><td>" +
+                 cell(at(s, "criterion")) + "</td><td>" + cell(at(s, "accepted")) + "</td><td>" +
+                 cell(at(s, "cost_before")) + "</td><td>" + cell(at(s, "cost_after")) + "</td><td>" +
+                 cell(at(s, "evaluations")) + "</td></tr>\n";
+      ++k;
+      const auto b = number(at(s, "cost_before")), a = number(at(s, "cost_after"));
+      if (b && a && *b > 0 && *a > 0)
+        dat += std::to_string(k) + " " + dat_label(text(at(s, "sweep")) + "." + text(at(s, "step"))) + " " + fmt(*b, "%.10g") +
+               " " + fmt(*a, "%.10g") + "\n";
+    }
+  pg.body += "</table>\n";
+  pg.body += "<table>" + gains_header("gains") + gains_row("start", at(st, "start_gains")) +
+             gains_row("final", at(st, "final_gains")) + "</table>\n";
+  if (!dat.empty()) {
+    std::string s = "set logscale y\nset style fill solid 0.6\nset boxwidth 0.35\nset key top right\n"
+                    "set xlabel 'sweep.step'\nset ylabel 'cost of the step''s own criterion'\n"
+                    "set xrange [0.5:" + std::to_string(k) + ".5]\n";
+    s += "plot 's.dat' using ($1-0.18):3:xtic(2) with boxes title 'before', 's.dat' using ($1+0.18):4 with boxes "
+         "title 'after'\n";
+    pg.body += pg.figures.draw("fig-staircase", "Each step's criterion before and after its search", 1000, 420, s,
+                               {{"s.dat", dat}});
+  }
+  pg.body += "<h3>Requirements at the final gains</h3>\n" + requirements_html(at(st, "requirements"), "staircase-requirements-table");
+  pg.close();
+}
+
+void sensitivity_section(Page& pg, const json& sj) {
+  pg.open("sensitivity", "Sensitivity", code("sensitivity.json"));
+  pg.body += "<table>" + gains_header("gains") + gains_row("analysed", at(sj, "gains")) + "</table>\n";
+  const json* local = at(sj, "local");
+  // Local elasticities.
+  if (const json* el = at(local, "elasticity"); el && el->is_object()) {
+    pg.body += "<p>Combined cost " + cell(at(local, "cost")) + " at these gains.</p>\n";
+    std::string dat;
+    int k = 0;
+    for (const char* n : kGainNames)
+      if (const auto x = number(at(el, n))) dat += std::to_string(k++) + " " + fmt(*x, "%.10g") + " " + dat_label(n) + "\n";
+    if (k > 0) {
+      std::string s = "set style fill solid 0.7\nset boxwidth 0.6\nset key off\nset xrange [-0.6:" + fmt(k - 0.4) +
+                      "]\nset ylabel 'elasticity d ln J / d ln k'\nset xzeroaxis lt -1\n";
+      s += "plot 'e.dat' using 1:2:xtic(3) with boxes lc rgb '#1f77b4'\n";
+      pg.body += pg.figures.draw("fig-elasticity", "Local elasticity of the combined cost to each gain", 800, 360, s, {{"e.dat", dat}});
+    }
+  }
+  // Gauss-Newton standard errors.
+  const json* gn = at(local, "gauss_newton");
+  if (const json* rse = at(gn, "relative_standard_error"); rse && rse->is_array()) {
+    const json* g = at(gn, "gains");
+    pg.body += "<h3>Identifiability (Gauss-Newton)</h3>\n<table><tr><th>gain</th><th>relative standard error</th></tr>\n";
+    for (std::size_t i = 0; i < rse->size(); ++i) {
+      const auto x = number(&(*rse)[i]);
+      pg.body += "<tr><td>" + (g && g->is_array() && i < g->size() ? cell(&(*g)[i]) : std::to_string(i)) + "</td><td>" +
+                 (x ? fmt(100 * *x, "%.3g") + " %" : "-") + "</td></tr>\n";
+    }
+    pg.body += "</table>\n<p>Condition number " + cell(at(gn, "condition_number")) + ".</p>\n";
+  }
+  // One-at-a-time sweeps.
+  if (const json* sw = at(sj, "sweeps"); sw && sw->is_array() && !sw->empty()) {
+    std::string dat, titles;
+    int blocks = 0;
+    for (const json& s : *sw) {
+      const json* f = at(s, "factor");
+      const json* c = at(s, "cost");
+      if (!f || !c || !f->is_array() || !c->is_array() || f->size() != c->size()) continue;
+      std::string rows;
+      for (std::size_t i = 0; i < f->size(); ++i) {
+        const auto x = number(&(*f)[i]), y = number(&(*c)[i]);
+        if (x && y && *x > 0 && *y > 0) rows += fmt(*x, "%.10g") + " " + fmt(*y, "%.10g") + "\n";
+      }
+      if (rows.empty()) continue;
+      dat += rows + "\n\n";
+      titles += (titles.empty() ? "" : ", ") + gp_label(text(at(s, "gain")));
+      ++blocks;
+    }
+    if (blocks > 0) {
+      std::string s = "set logscale xy\nset key outside right\nset xlabel 'gain / analysed gain'\n"
+                      "set ylabel 'combined cost'\narray names[" + std::to_string(blocks) + "] = [" + titles + "]\n";
+      s += "plot for [i=0:" + std::to_string(blocks - 1) + "] 'w.dat' index i using 1:2 with linespoints lw 2 pt 7 ps 0.5 "
+           "title names[i+1]\n";
+      pg.body += pg.figures.draw("fig-sweeps", "One-at-a-time sweeps: combined cost against each gain's factor", 900, 420, s,
+                                 {{"w.dat", dat}});
+    }
+  }
+  // Sobol indices with their bootstrap intervals, and Morris.
+  const json* global = at(sj, "global");
+  if (const json* ind = at(at(global, "sobol"), "indices"); ind && ind->is_object()) {
+    pg.body += "<h3>Sobol indices</h3>\n<p>Output " + cell(at(global, "output")) + " on scenario " +
+               cell(at(global, "scenario")) + "; sampling " + cell(at(global, "sampling")) + ".</p>\n";
+    pg.body += "<table id=\"sobol-table\"><tr><th>gain</th><th>first order</th><th>interval</th><th>total</th><th>interval</th></tr>\n";
+    std::string dat;
+    int k = 0;
+    for (auto it = ind->begin(); it != ind->end(); ++it) {
+      const json& v = it.value();
+      const json* fi = at(v, "first_interval");
+      const json* ti = at(v, "total_interval");
+      pg.body += "<tr><td>" + esc(it.key()) + "</td><td>" + cell(at(v, "first"), "%.3g") + "</td><td>" + cell(fi, "%.3g") +
+                 "</td><td>" + cell(at(v, "total"), "%.3g") + "</td><td>" + cell(ti, "%.3g") + "</td></tr>\n";
+      const auto f = number(at(v, "first")), t = number(at(v, "total"));
+      const auto lohi = [](const json* iv, double x) {
+        if (iv && iv->is_array() && iv->size() == 2) {
+          const auto a = number(&(*iv)[0]), b = number(&(*iv)[1]);
+          if (a && b) return fmt(*a, "%.6g") + " " + fmt(*b, "%.6g");
+        }
+        return fmt(x, "%.6g") + " " + fmt(x, "%.6g");
+      };
+      if (f && t)
+        dat += std::to_string(k++) + " " + fmt(*f, "%.6g") + " " + lohi(fi, *f) + " " + fmt(*t, "%.6g") + " " + lohi(ti, *t) +
+               " " + dat_label(it.key()) + "\n";
+    }
+    pg.body += "</table>\n";
+    if (k > 0) {
+      std::string s = "set style fill solid 0.6\nset boxwidth 0.35\nset key top right\nset xrange [-0.6:" +
+                      fmt(k - 0.4) + "]\nset ylabel 'Sobol index'\nset xzeroaxis lt -1\n";
+      s += "plot 'b.dat' using ($1-0.18):2:xtic(9) with boxes lc rgb '#1f77b4' title 'first order', \\\n"
+           "     'b.dat' using ($1-0.18):2:3:4 with yerrorbars lc rgb 'black' pt 0 notitle, \\\n"
+           "     'b.dat' using ($1+0.18):5 with boxes lc rgb '#ff7f0e' title 'total', \\\n"
+           "     'b.dat' using ($1+0.18):5:6:7 with yerrorbars lc rgb 'black' pt 0 notitle\n";
+      pg.body += pg.figures.draw("fig-sobol", "Sobol first-order and total indices with bootstrap intervals", 900, 400, s,
+                                 {{"b.dat", dat}});
+    }
+  }
+  if (const json* mo = at(at(global, "morris"), "effects"); mo && mo->is_object()) {
+    std::vector<std::string> cols;
+    for (auto it = mo->begin(); it != mo->end(); ++it)
+      if (it.value().is_object())
+        for (auto f = it.value().begin(); f != it.value().end(); ++f)
+          if (std::find(cols.begin(), cols.end(), f.key()) == cols.end()) cols.push_back(f.key());
+    pg.body += "<h3>Morris elementary effects</h3>\n" + object_table(*mo, "gain", cols);
+  }
+  // Robustness over robot-parameter samples.
+  if (const json* r = at(sj, "robustness"); r && r->is_object()) {
+    pg.body += "<h3>Robustness over " + cell(at(r, "samples")) + " robot-parameter samples</h3>\n<table class=\"kv\">";
+    for (const char* k : {"nominal_cost", "mean", "stddev", "worst", "cvar_alpha", "cvar", "diverged_fraction",
+                          "missed_arrival_fraction", "main_driver"})
+      if (const json* v = at(r, k)) pg.body += "<tr><td>" + std::string(k) + "</td><td>" + cell(v) + "</td></tr>";
+    if (const json* q = at(r, "quantiles"); q && q->is_object()) {
+      std::vector<std::pair<double, std::string>> keys;  // p5, p25, ... in numeric order
+      for (auto it = q->begin(); it != q->end(); ++it)
+        keys.push_back({std::strtod(it.key().c_str() + (it.key().empty() ? 0 : 1), nullptr), it.key()});
+      std::sort(keys.begin(), keys.end());
+      for (const auto& [n, k] : keys)
+        pg.body += "<tr><td>quantile " + esc(k) + "</td><td>" + cell(at(q, k)) + "</td></tr>";
+    }
+    pg.body += "</table>\n";
+    std::vector<double> costs;
+    if (const json* cs = at(r, "cost_samples"); cs && cs->is_array())
+      for (const json& c : *cs)
+        if (const auto x = number(&c)) costs.push_back(*x);
+    if (costs.size() >= 2) {
+      const auto [lo, hi] = std::minmax_element(costs.begin(), costs.end());
+      const double w = *hi > *lo ? (*hi - *lo) / 20 : 1;
+      std::string dat;
+      for (double c : costs) dat += fmt(c, "%.10g") + "\n";
+      std::string s = "set style fill solid 0.6\nset key off\nset xlabel 'combined cost'\nset ylabel 'samples'\n";
+      s += "w = " + fmt(w, "%.10g") + "\nlo = " + fmt(*lo, "%.10g") + "\nbin(x) = lo + w * (floor((x - lo) / w) + 0.5)\n";
+      s += "set boxwidth w * 0.9\nplot 'r.dat' using (bin($1)):(1.0) smooth frequency with boxes lc rgb '#9467bd'\n";
+      pg.body += pg.figures.draw("fig-robustness", "Combined cost over the robot-parameter samples", 800, 360, s,
+                                 {{"r.dat", dat}});
+    }
+  }
+  pg.close();
+}
+
+void pareto_section(Page& pg, const json& p) {
+  pg.open("pareto", "Pareto front", code("pareto.json"));
+  const json* front = at(p, "front");
+  if (!front || !front->is_array() || front->empty() || !(*front)[0].is_object()) {
+    pg.body += "<p>" + code("pareto.json") + " holds no " + code("front") +
+               " array of points that this version of the report can show.</p>\n";
+    pg.close();
+    return;
+  }
+  std::vector<std::string> cols, numeric;
+  for (auto it = (*front)[0].begin(); it != (*front)[0].end(); ++it) {
+    if (it.value().is_object() || it.value().is_array()) continue;
+    cols.push_back(it.key());
+    if (it.value().is_number()) numeric.push_back(it.key());
+  }
+  std::string s = "<table id=\"pareto-table\"><tr>";
+  for (const auto& c : cols) s += "<th>" + esc(c) + "</th>";
+  s += "</tr>\n";
+  std::string dat, hv;
+  std::size_t n = 0;
+  for (const json& pt : *front) {
+    if (++n > 500) break;
+    s += "<tr>";
+    for (const auto& c : cols) s += "<td>" + cell(at(pt, c)) + "</td>";
+    s += "</tr>\n";
+    if (numeric.size() >= 2) {
+      const auto x = number(at(pt, numeric[0])), y = number(at(pt, numeric[1]));
+      if (x && y) hv += fmt(*x, "%.10g") + " " + fmt(*y, "%.10g") + " " +
+                        dat_label_long(hover_text(numeric[0] + " " + fmt(*x, "%.5g") + ", " + numeric[1] + " " + fmt(*y, "%.5g"))) + "\n";
+    }
+  }
+  pg.body += s + "</table>\n";
+  if (!hv.empty()) {
+    std::string g = "set key off\nset xlabel " + gp_label(numeric[0]) + "\nset ylabel " + gp_label(numeric[1]) + "\n";
+    g += "plot 'p.dat' using 1:2:3 with labels hypertext point pt 7 ps 1 lc rgb '#d62728'\n";
+    pg.body += pg.figures.draw("fig-pareto", "Pareto front (hover a point for its values)", 800, 500, g, {{"p.dat", hv}});
+  }
+  pg.close();
+}
+
+void paper_section(Page& pg, const std::optional<json>& pe, const std::optional<json>& cal) {
+  std::string sources;
+  if (pe) sources = code("paper_experiments.json") + " (and " + code("NAME/trajectory.csv") + " for the paths)";
+  if (cal) sources += (sources.empty() ? "" : " and ") + code("calibration.json");
+  pg.open("paper", "The paper's experiments", sources);
+  if (pe) {
+    if (const json* all = at(*pe, "paper_experiments"); all && all->is_object()) {
+      pg.body += "<table id=\"paper-table\"><tr><th>experiment</th><th>description</th><th>arrival [s]</th>"
+                 "<th>final error [m]</th><th>RMS error [m]</th><th>peak v [m/s]</th><th>peak omega [rad/s]</th>"
+                 "<th>peak torque [N m]</th><th>saturated fraction</th></tr>\n";
+      for (auto it = all->begin(); it != all->end(); ++it) {
+        const json* m = at(it.value(), "metrics");
+        pg.body += "<tr><td>" + esc(it.key()) + "</td><td>" + cell(at(it.value(), "description")) + "</td>";
+        for (const char* k : {"arrival_time", "final_error", "rms_error", "peak_speed", "peak_yaw_rate", "peak_torque",
+                              "saturation_fraction"})
+          pg.body += "<td>" + cell(at(m, k), "%.3g") + "</td>";
+        pg.body += "</tr>\n";
+      }
+      pg.body += "</table>\n";
+    }
+    if (const json* ic = at(*pe, "integrator_init_check"); ic && ic->is_object()) {
+      pg.body += "<p>" + cell(at(ic, "description")) + "</p>\n<table><tr><th>integrator_init</th><th>pairs that arrive</th>"
+                 "<th>best final error [m]</th></tr>\n";
+      for (const char* k : {"zero", "derivative_consistent"})
+        if (const json* v = at(ic, k))
+          pg.body += "<tr><td>" + std::string(k) + "</td><td>" + cell(at(v, "arrived")) + "</td><td>" +
+                     cell(at(v, "best_final_error"), "%.3g") + "</td></tr>\n";
+      pg.body += "</table>\n";
+    }
+  }
+  // Paths of the three experiments, from NAME/trajectory.csv.
+  if (const json* all = pe ? at(*pe, "paper_experiments") : nullptr; all && all->is_object()) {
+    std::vector<std::pair<std::string, std::string>> files;
+    std::string plots;
+    for (auto it = all->begin(); it != all->end(); ++it) {
+      if (!is_safe_name(it.key())) continue;
+      const auto csv = pg.folder.raw(it.key() + "/trajectory.csv", kMaxCsvBytes);
+      if (!csv) continue;
+      const std::string f = "p" + std::to_string(files.size()) + ".csv";
+      files.push_back({f, *csv});
+      plots += "set title " + gp_label(it.key()) + "\nplot " + gp_string(f) +
+               " using 'x_T':'y_T' with lines dt 2 lw 2 lc rgb '#d62728' title 'target', " + gp_string(f) +
+               " using 'x':'y' with lines lw 2 lc rgb '#1f77b4' title 'robot'\n";
+    }
+    if (!files.empty()) {
+      std::string s = "set datafile separator ','\nset key bottom right\nset xlabel 'x [m]'\nset ylabel 'y [m]'\n"
+                      "set multiplot layout 1," + std::to_string(files.size()) + "\n" + plots + "unset multiplot\n";
+      pg.body += pg.figures.draw("fig-paper-paths", "Paths of the paper's experiments (from NAME/trajectory.csv)",
+                                 1200, 420, s, files);
+    }
+  }
+  if (cal && cal->is_object()) {
+    // One row per integrator_init fitted, and the paper's reported values.
+    json rows = json::object();
+    for (auto it = cal->begin(); it != cal->end(); ++it)
+      if (it.value().is_object() && (at(it.value(), "KP_tau") || it.key() == "targets"))
+        rows[it.key() == "targets" ? std::string("paper's report (targets)") : it.key()] = it.value();
+    if (!rows.empty())
+      pg.body += "<h3>Calibration of KP_tau, KI_tau against the paper's report</h3>\n" +
+                 object_table(rows, "integrator_init",
+                              {"KP_tau", "KI_tau", "arrival_time", "final_error", "peak_speed", "peak_yaw_rate",
+                               "peak_torque", "misfit"});
+    if (const json* n = at(*cal, "notes"); n && n->is_string()) pg.body += "<p>" + cell(n) + "</p>\n";
+  }
+  pg.close();
+}
+
+void provenance_section(Page& pg, const std::string& date, bool in_set, const std::vector<const json*>& runs) {
+  Folder& f = pg.folder;
+  pg.open("provenance", "Provenance",
+          code(".ddtune-journal") + " (its header line), " + code(OutputSet::kManifest) + " and the files listed below");
+  pg.body += "<table class=\"kv\"><tr><td>report written by</td><td>ddtune " + esc(DDTUNE_VERSION) +
+             "</td></tr><tr><td>report generated</td><td>" + esc(date) + "</td></tr>";
+  pg.body += "<tr><td>figures</td><td>" +
+             (pg.figures.enabled() ? std::to_string(pg.figures.drawn) + " drawn by gnuplot (svg terminal)" +
+                                         (pg.figures.missing ? ", " + std::to_string(pg.figures.missing) + " failed" : "")
+                                   : std::string("missing: gnuplot is not installed")) +
+             "</td></tr>";
+  for (const json* r : runs) {
+    for (const char* k : {"method", "budget", "seed", "evaluations", "wall_time_s"})
+      if (const json* v = at(r, k))
+        pg.body += "<tr><td>" + esc(text(at(r, "_source"))) + ": " + k + "</td><td>" + cell(v) + "</td></tr>";
+  }
+  pg.body += "</table>\n";
+  if (const auto line = f.first_line(".ddtune-journal")) {
+    pg.body += "<p>Journal header (ddtune version, command, config hash, method, budget, seed, problem fingerprint):</p>"
+               "<pre>" + esc(*line) + "</pre>\n";
+  }
+  if (in_set) {
+    pg.body += "<p>This page is part of the output set it reports on; " + code(OutputSet::kManifest) +
+               " lists it with the other files.</p>\n";
+  } else if (f.has(OutputSet::kManifest)) {
+    std::optional<json> m;
+    try {
+      m = read_json_file(f.path(OutputSet::kManifest));
+    } catch (const ConfigError&) {
+    }
+    const json* files = m ? at(*m, "files") : nullptr;
+    if (files && files->is_array()) {
+      std::vector<std::string> changed;
+      for (const json& e : *files) {
+        const std::string rel = text(at(e, "path"));
+        if (rel == "report.html") continue;  // this page replaces it
+        std::error_code ec;
+        const fs::path p = f.dir() / rel;
+        std::string hash;
+        if (fs::is_regular_file(p, ec) && fs::file_size(p, ec) <= kMaxInputBytes * 4) hash = fnv1a64_hex(read_prefix(p, kMaxInputBytes * 4));
+        if (hash.empty() || hash != text(at(e, "fnv1a64"))) changed.push_back(rel);
+      }
+      pg.body += "<p>Output set of the last run in this folder: " + std::to_string(files->size()) + " files listed in " +
+                 code(OutputSet::kManifest) + "; ";
+      if (changed.empty()) {
+        pg.body += "<span class=\"pass\">every one matches its size and hash</span>.</p>\n";
+      } else {
+        pg.body += "<span class=\"fail\">" + std::to_string(changed.size()) +
+                   " missing or changed since the run</span>:";
+        for (std::size_t i = 0; i < changed.size() && i < 50; ++i) pg.body += " " + code(changed[i]);
+        pg.body += "</p>\n";
+      }
+    }
+  }
+  pg.body += "<h3>Files this page comes from</h3>\n<table><tr><th>file</th><th>bytes</th><th>FNV-1a 64</th></tr>\n";
+  for (const auto& r : f.files_read())
+    pg.body += "<tr><td>" + code(r.rel) + "</td><td>" + std::to_string(r.size) + "</td><td><code>" + esc(r.hash) +
+               "</code></td></tr>\n";
+  pg.body += "</table>\n";
+  pg.close();
+}
+
+const char* const kStyle = R"(body{font-family:sans-serif;max-width:1250px;margin:1em auto;padding:0 1em;color:#222}
+h1{font-size:1.6em}h2{border-bottom:2px solid #ccc;padding-bottom:.2em;margin-top:1.6em}
+table{border-collapse:collapse;margin:.6em 0;font-size:.9em}td,th{border:1px solid #ccc;padding:.2em .5em;text-align:left}
+th{background:#f0f0f0}.pass{background:#d7f5d7;color:#0a5a0a}.fail{background:#f8d4d4;color:#8a0d0d}
+tr.req.pass td,tr.req.fail td{background:inherit}.source{color:#666;font-size:.85em}.missing{color:#8a5a00;font-style:italic}
+figure{margin:1em 0}svg{max-width:100%;height:auto}figcaption{color:#555;font-size:.9em}
+nav a{margin-right:.8em}pre{white-space:pre-wrap;background:#f6f6f6;padding:.4em}
+)";
+
+// Now, or SOURCE_DATE_EPOCH (seconds since 1970) when set, for a page that is
+// the same bytes on every run (reproducible-builds.org's convention).
+std::string now_utc() { return utc_now("%Y-%m-%d %H:%M:%S UTC"); }
+
+}  // namespace
+
+ReportResult build_report(const fs::path& dir, const std::string& option, const ReportOptions& o) {
+  std::error_code ec;
+  const fs::path staged = OutputSet::staged(dir);
+  const bool in_set = staged != dir;
+  if (!fs::is_directory(dir, ec) && !fs::is_directory(staged, ec))
+    throw ConfigError(option, "not a folder (or does not exist)");
+  Folder folder(dir);
+  const std::vector<std::string> known = {"tuning.json",      "comparison.json",        "staircase.json",
+                                          "sensitivity.json", "pareto.json",            "paper_experiments.json",
+                                          "calibration.json", "own_robot/tuning.json",  "tuned_config.json"};
+  if (std::none_of(known.begin(), known.end(), [&](const std::string& k) { return folder.has(k); }))
+    throw ConfigError(option, "holds none of tuning.json, comparison.json, staircase.json, sensitivity.json, pareto.json, "
+                              "paper_experiments.json: nothing to report");
+
+  Figures figures(o.figures);
+  Page pg(folder, figures);
+  const std::optional<json> tuning = folder.read("tuning.json");
+  const std::optional<json> comparison = folder.read("comparison.json");
+  const std::optional<json> staircase = folder.read("staircase.json");
+  const std::optional<json> sensitivity = folder.read("sensitivity.json");
+  const std::optional<json> pareto = folder.read("pareto.json");
+  const std::optional<json> paper = folder.read("paper_experiments.json");
+  const std::optional<json> calibration = folder.read("calibration.json");
+  const std::optional<json> own = folder.read("own_robot/tuning.json");
+  const std::optional<json> tuned_config = folder.read("tuned_config.json");
+
+  const json* problem = nullptr;
+  std::string problem_source;
+  for (const auto& [j, name] : {std::pair{&tuning, "tuning.json"}, std::pair{&comparison, "comparison.json"},
+                                std::pair{&sensitivity, "sensitivity.json"}})
+    if (!problem && *j && at(**j, "problem") && at(**j, "problem")->is_object()) {
+      problem = at(**j, "problem");
+      problem_source = name;
+    }
+  // The robot: tuned_config.json, else (a reproduce folder) the paper experiments' config.
+  const json* robot = tuned_config ? &*tuned_config : nullptr;
+  std::string robot_source = code("tuned_config.json");
+  if (!robot && paper)
+    if (const json* c = at(at(at(*paper, "paper_experiments"), "fixed_target"), "config"); c && c->is_object()) {
+      robot = c;
+      robot_source = code("paper_experiments.json") + " (" + code("paper_experiments.fixed_target.config") + ")";
+    }
+  if (robot || problem) problem_section(pg, robot, robot_source, problem, problem_source);
+  if (tuning) tuning_sections(pg, *tuning, "tuning.json", "", "");
+  if (comparison) comparison_sections(pg, *comparison);
+  if (staircase) staircase_section(pg, *staircase);
+  if (sensitivity) sensitivity_section(pg, *sensitivity);
+  if (pareto) pareto_section(pg, *pareto);
+  if (paper || calibration) paper_section(pg, paper, calibration);
+  if (own) tuning_sections(pg, *own, "own_robot/tuning.json", "own-robot-", "Own robot: ");
+
+  std::vector<json> runs;
+  for (const auto& [j, name] : {std::pair{&tuning, "tuning.json"}, std::pair{&comparison, "comparison.json"}}) {
+    if (!*j || !(*j)->is_object()) continue;
+    json r = json::object();
+    for (const char* k : {"method", "budget", "seed", "evaluations", "wall_time_s"})
+      if (const json* v = at(**j, k)) r[k] = *v;
+    r["_source"] = name;
+    runs.push_back(r);
+  }
+  std::vector<const json*> run_ptrs;
+  for (const json& r : runs) run_ptrs.push_back(&r);
+  const std::string date = o.date.empty() ? now_utc() : o.date;
+  provenance_section(pg, date, in_set, run_ptrs);
+
+  ReportResult res;
+  fs::path abs = fs::absolute(dir).lexically_normal();
+  if (abs.filename().empty()) abs = abs.parent_path();  // "study/"
+  const std::string name = abs.filename().string();
+  std::string h = "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
+                  "<meta http-equiv=\"Content-Security-Policy\" content=\"default-src 'none'; style-src 'unsafe-inline'; "
+                  "img-src data:\">\n<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
+                  "<title>ddtune report: " + esc(name) + "</title>\n<style>\n" + kStyle + "</style>\n</head>\n<body>\n";
+  h += "<header><h1>ddtune report: " + esc(name) + "</h1>\n<p class=\"source\">Written by ddtune " + esc(DDTUNE_VERSION) +
+       " on " + esc(date) + " from the files of this folder; every section names the file it comes from. "
+       "A self-contained page: no scripts, nothing loaded from elsewhere.</p>\n";
+  if (!figures.enabled())
+    h += "<p class=\"missing\" id=\"figures-missing\">Figures are missing: gnuplot is not installed (or figures were "
+         "turned off); the tables are complete.</p>\n";
+  h += "<nav>";
+  for (const auto& [id, title] : pg.toc) {
+    h += "<a href=\"#" + id + "\">" + esc(title) + "</a>";
+    res.sections.push_back(id);
+  }
+  h += "</nav></header>\n<main>\n" + pg.body + "</main>\n</body>\n</html>\n";
+  res.html = std::move(h);
+  res.figures = figures.drawn;
+  res.figures_missing = figures.missing;
+  return res;
+}
+
+ReportResult write_report(const fs::path& dir, const std::string& option, const ReportOptions& o) {
+  ReportResult r = build_report(dir, option, o);
+  write_file_atomic(dir / "report.html", r.html);
+  return r;
+}
+
+}  // namespace ddtune

@@ -1,0 +1,38 @@
+// JSON renderings of tuner results (tuning.json, comparison.json). Keys whose
+// names contain "wall" are measured times: the only values that differ between
+// two runs of the same configuration.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include <string>
+#include <vector>
+
+#include "cost/problem.h"
+#include "cost/requirements.h"
+#include "experiments/config/config.h"
+#include "tuner/search/tuner.h"
+
+namespace ddtune {
+
+nlohmann::ordered_json gains_to_json(const Gains& g);
+nlohmann::ordered_json evaluation_to_json(const Evaluation<double>& e, const TuningProblem& p);
+nlohmann::ordered_json summary_to_json(const TuneSummary& s, const TuningProblem& p);
+/// The problem itself (scenarios, terms, constraints), for the record.
+nlohmann::ordered_json problem_to_json(const TuningProblem& p);
+/// The configuration document with `gains` filled in (ready for `simulate`).
+nlohmann::json config_with_gains(const nlohmann::json& resolved, const Gains& g);
+
+/// The requirement results as docs/INTERFACE.md fixes them: {metric, scenario, limit, value, margin, pass}.
+nlohmann::ordered_json requirements_to_json(const std::vector<RequirementResult>& r);
+/// The same as an aligned text table, one requirement a line, for stderr.
+std::string requirements_table(const std::vector<RequirementResult>& r);
+std::string requirements_table(const nlohmann::ordered_json& requirements);
+
+/// A configuration for `simulate` from a tuning run: the config's document in
+/// the usual section order (gains first, in K1..KI_tau order), `tuning` left
+/// out, with the gains given; when the file had no target of its own, the
+/// target and simulation of `problem`'s first scenario replace the default ones.
+nlohmann::ordered_json tuned_config_json(const Config& cfg, const TuningProblem& problem, const Gains& g);
+
+}  // namespace ddtune

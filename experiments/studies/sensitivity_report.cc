@@ -1,0 +1,329 @@
+#include "experiments/studies/sensitivity_report.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <cstdio>
+
+#include "experiments/io/output.h"
+#include "experiments/io/output_set.h"
+#include "experiments/io/provenance.h"
+#include "experiments/report/figures.h"
+#include "experiments/report/reports.h"
+
+namespace ddtune {
+
+using nlohmann::json;
+using nlohmann::ordered_json;
+
+SensitivityOptions parse_sensitivity(const Config& cfg, const TuningProblem& problem) {
+  SensitivityOptions o;
+  o.uncertain = default_uncertainty();
+  if (cfg.sensitivity.is_null()) return o;
+  const StrictObject s(cfg.sensitivity, "/sensitivity");
+  if (s.has("uncertain")) {
+    const StrictObject u = s.object("uncertain");
+    o.uncertain.clear();
+    const json& raw = u.raw_object();
+    for (auto it = raw.begin(); it != raw.end(); ++it) {
+      const auto& names = uncertain_parameter_names();
+      if (std::find(names.begin(), names.end(), it.key()) == names.end()) {
+        std::string list;
+        for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
+        throw ConfigError(u.pointer(it.key()), "unknown parameter (one of " + list + ")");
+      }
+      const StrictObject p = u.object(it.key());
+      UncertainParameter up;
+      up.name = it.key();
+      up.spread = p.number("spread");
+      if (!(up.spread >= 0 && up.spread <= 0.9)) throw ConfigError(p.pointer("spread"), "must be in [0, 0.9]");
+      up.distribution = static_cast<Distribution>(1 + p.choice("distribution", enum_names<Distribution>(), 0));
+      p.finish();
+      o.uncertain.push_back(up);
+    }
+    if (o.uncertain.empty()) throw ConfigError("/sensitivity/uncertain", "must name at least one parameter");
+  }
+  o.samples = s.integer("samples", o.samples, 2, 1000000);
+  o.seed = static_cast<std::uint64_t>(s.integer("seed", 1, 0, 1L << 53));
+  o.cvar_alpha = s.number("cvar_alpha", o.cvar_alpha);
+  if (!(o.cvar_alpha >= 0 && o.cvar_alpha < 1)) throw ConfigError("/sensitivity/cvar_alpha", "must be in [0, 1)");
+  if (s.has("sweep")) {
+    const StrictObject w = s.object("sweep");
+    o.sweep_points = static_cast<int>(w.integer("points", o.sweep_points, 2, 1001));
+    o.sweep_decades = w.number("decades", o.sweep_decades);
+    if (!(o.sweep_decades > 0 && o.sweep_decades <= 4)) throw ConfigError(w.pointer("decades"), "must be in (0, 4]");
+    w.finish();
+  }
+  if (s.has("sobol")) {
+    const StrictObject w = s.object("sobol");
+    o.sobol.base_samples = w.integer("base_samples", o.sobol.base_samples, 2, 1L << 22);
+    o.sobol.bootstrap = w.integer("bootstrap", o.sobol.bootstrap, 0, 100000);
+    o.sobol.confidence = w.number("confidence", o.sobol.confidence);
+    if (!(o.sobol.confidence > 0 && o.sobol.confidence < 1)) throw ConfigError(w.pointer("confidence"), "must be in (0, 1)");
+    if (w.has("scenario")) {
+      const std::string name = w.string("scenario");
+      const auto& sc = problem.scenarios;
+      const auto it = std::find_if(sc.begin(), sc.end(), [&](const CostScenario& c) { return c.name == name; });
+      if (it == sc.end()) throw ConfigError(w.pointer("scenario"), "no tuning scenario named \"" + name + "\"");
+      o.global_scenario = static_cast<int>(it - sc.begin());
+    }
+    w.finish();
+  }
+  if (s.has("morris")) {
+    const StrictObject w = s.object("morris");
+    o.morris.trajectories = static_cast<int>(w.integer("trajectories", o.morris.trajectories, 2, 100000));
+    o.morris.levels = static_cast<int>(w.integer("levels", o.morris.levels, 2, 100));
+    if (o.morris.levels % 2) throw ConfigError(w.pointer("levels"), "must be even");
+    w.finish();
+  }
+  o.sobol.seed = o.seed;
+  o.morris.seed = o.seed;
+  s.finish();
+  return o;
+}
+
+Gains gains_from_tuning_json(const std::filesystem::path& path, const Gains& fallback) {
+  const json j = read_json_file(path);
+  // Errors inside the file name the file as well as the pointer.
+  try {
+    if (!j.is_object() || !j.contains("gains")) throw ConfigError("/gains", "required key is missing");
+    const StrictObject g(j.at("gains"), "/gains");
+    Gains out = fallback;
+    for (int i = 0; i < Gains::kSize; ++i) out[i] = g.number(Gains::kNames[static_cast<std::size_t>(i)]);
+    g.finish();
+    return out;
+  } catch (const ConfigError& e) {
+    throw ConfigError(path.string() + ": " + e.where(), e.message());
+  }
+}
+
+namespace {
+
+ordered_json by_gain(const std::vector<double>& v) {
+  ordered_json j;
+  for (std::size_t i = 0; i < v.size(); ++i) j[Gains::kNames[i]] = v[i];
+  return j;
+}
+
+void plots(const ordered_json& j, const std::filesystem::path& out) {
+  // Tornado of elasticities.
+  // Sorted by magnitude, the largest at the top.
+  std::vector<std::pair<std::string, double>> el;
+  for (auto it = j.at("local").at("elasticity").begin(); it != j.at("local").at("elasticity").end(); ++it)
+    el.emplace_back(it.key(), it.value().get<double>());
+  std::stable_sort(el.begin(), el.end(),
+                   [](const auto& a, const auto& b) { return std::abs(a.second) < std::abs(b.second); });
+  std::string dat;
+  int row = 0;
+  for (const auto& e : el) dat += std::to_string(row++) + " " + e.first + " " + format_double(e.second) + "\n";
+  write_file_atomic(out / "sensitivity_elasticity.dat", dat);
+  std::string s = "set terminal pngcairo size 800,500 font 'Sans,11'\nset output 'sensitivity_tornado.png'\n"
+                  "set termoption noenhanced\nset grid x\nset style fill solid 0.7\nunset key\n"
+                  "set title 'Local elasticities d ln J / d ln k at the analysed gains (by magnitude)'\n"
+                  "set xlabel 'elasticity'\nset ytics nomirror\nset yrange [-0.7:5.7]\n"
+                  "plot 'sensitivity_elasticity.dat' using (0.5*$3):1:(0.5*abs($3)):(0.35):ytic(2) with boxxyerror lc rgb '#1f77b4'\n";
+  draw_figure(s, out, "sensitivity_tornado", "sensitivity");
+  // Sweeps.
+  std::string sw;
+  for (const auto& g : j.at("sweeps")) {
+    sw += "# " + g.at("gain").get<std::string>() + "\n";
+    for (std::size_t k = 0; k < g.at("factor").size(); ++k)
+      sw += format_double(g.at("factor")[k].get<double>()) + " " + format_double(g.at("cost")[k].get<double>()) + "\n";
+    sw += "\n\n";
+  }
+  write_file_atomic(out / "sensitivity_sweeps.dat", sw);
+  s = "set terminal pngcairo size 900,550 font 'Sans,11'\nset output 'sensitivity_sweeps.png'\nset termoption noenhanced\n"
+      "set grid\nset logscale xy\nset key outside right\nset xlabel 'gain / analysed value'\nset ylabel 'cost J'\n"
+      "set title 'One-at-a-time sweeps (the others fixed)'\nnames = 'K1 K2 K3 K4 KP_tau KI_tau'\n"
+      "plot for [i=0:5] 'sensitivity_sweeps.dat' index i using 1:2 with linespoints pt 7 ps 0.5 lw 2 title word(names, i+1)\n";
+  draw_figure(s, out, "sensitivity_sweeps", "sensitivity");
+  // Sobol bars with intervals.
+  std::string sb;
+  row = 0;
+  double ylo = -0.1, yhi = 1.1;  // the y range holds every interval (bootstrap ends can pass 0 and 1)
+  for (auto it = j.at("global").at("sobol").at("indices").begin(); it != j.at("global").at("sobol").at("indices").end();
+       ++it, ++row) {
+    const auto& v = it.value();
+    sb += std::to_string(row) + " " + it.key() + " " + format_double(v.at("first").get<double>()) + " " +
+          format_double(v.at("first_interval")[0].get<double>()) + " " +
+          format_double(v.at("first_interval")[1].get<double>()) + " " + format_double(v.at("total").get<double>()) +
+          " " + format_double(v.at("total_interval")[0].get<double>()) + " " +
+          format_double(v.at("total_interval")[1].get<double>()) + "\n";
+    for (const char* k : {"first_interval", "total_interval"})
+      for (const auto& e : v.at(k))
+        if (e.is_number()) {
+          ylo = std::min(ylo, e.get<double>() - 0.05);
+          yhi = std::max(yhi, e.get<double>() + 0.05);
+        }
+  }
+  write_file_atomic(out / "sensitivity_sobol.dat", sb);
+  s = "set terminal pngcairo size 900,500 font 'Sans,11'\nset output 'sensitivity_sobol.png'\nset termoption noenhanced\n"
+      "set grid y\nset style fill solid 0.6\nset boxwidth 0.35\nset key outside top center horizontal\n"
+      "set yrange [" + format_double(ylo) + ":" + format_double(yhi) + "]\n"
+      "set ylabel 'Sobol index of ln J (share of its variance)'\nset xlabel 'gain'\n"
+      "set title 'Sobol indices of ln J over the gain bounds (bars: bootstrap intervals)'\n"
+      "set xrange [-0.6:5.6]\n"
+      "plot 'sensitivity_sobol.dat' using ($1-0.18):3:xtic(2) with boxes title 'first order', \\\n"
+      "     '' using ($1-0.18):3:4:5 with yerrorbars lc rgb 'black' pt 0 notitle, \\\n"
+      "     '' using ($1+0.18):6 with boxes title 'total', \\\n"
+      "     '' using ($1+0.18):6:7:8 with yerrorbars lc rgb 'black' pt 0 notitle\n";
+  draw_figure(s, out, "sensitivity_sobol", "sensitivity");
+  // Histogram of the robustness cost.
+  std::string hc;
+  for (const auto& c : j.at("robustness").at("cost_samples")) hc += format_double(c.get<double>()) + "\n";
+  write_file_atomic(out / "sensitivity_robustness.dat", hc);
+  s = "set terminal pngcairo size 800,500 font 'Sans,11'\nset output 'sensitivity_robustness.png'\n"
+      "set termoption noenhanced\nset grid\nset style fill solid 0.6\nunset key\n"
+      "stats 'sensitivity_robustness.dat' using 1 nooutput\nbw = (STATS_max - STATS_min) / 30.0 + 1e-12\n"
+      "bin(x) = bw * floor(x / bw) + bw / 2\nset boxwidth bw\nset xlabel 'cost J'\nset ylabel 'samples'\n"
+      "set title sprintf('Cost over %d robot-parameter samples (nominal %.4g)', STATS_records, " +
+      format_double(j.at("robustness").at("nominal_cost").get<double>()) +
+      ")\nplot 'sensitivity_robustness.dat' using (bin($1)):(1.0) smooth frequency with boxes\n";
+  draw_figure(s, out, "sensitivity_robustness", "sensitivity");
+}
+
+}  // namespace
+
+ordered_json run_sensitivity(const TuningSetup& setup, const SensitivityOptions& o, const Gains& gains,
+                             const std::filesystem::path& out, bool with_plots, const Config* cfg,
+                             const std::function<void(const std::string&)>& stage) {
+  const auto done = [&stage](const std::string& what) {
+    if (stage) stage(what);
+  };
+  const TuningProblem& p = setup.problem;
+  ordered_json j;
+  j["gains"] = gains_to_json(gains);
+  j["problem"] = problem_to_json(p);
+
+  const LocalSensitivity L = local_sensitivity(p, setup.space, gains);
+  ordered_json local;
+  local["cost"] = L.cost;
+  local["gradient"] = by_gain(L.gradient);
+  local["elasticity"] = by_gain(L.elasticity);
+  ordered_json terms = ordered_json::array();
+  for (const auto& t : L.terms)
+    terms.push_back({{"scenario", t.scenario}, {"metric", t.metric}, {"value", t.value},
+                     {"gradient", by_gain(t.gradient)}, {"elasticity", by_gain(t.elasticity)}});
+  local["terms"] = terms;
+  const DerivativeCheck D = check_derivatives(p, gains, L);
+  ordered_json dc;
+  dc["rel_step"] = D.rel_step;
+  dc["finite_difference"] = by_gain(D.finite_difference);
+  ordered_json agrees = ordered_json::object();
+  for (int i = 0; i < Gains::kSize; ++i)
+    agrees[Gains::kNames[static_cast<std::size_t>(i)]] = static_cast<bool>(D.agrees[static_cast<std::size_t>(i)]);
+  dc["agrees"] = agrees;
+  dc["all_agree"] = D.all_agree();
+  dc["warnings"] = D.warnings;
+  local["derivative_check"] = dc;
+  for (const std::string& w : D.warnings) std::fprintf(stderr, "sensitivity: warning: %s\n", w.c_str());
+  ordered_json gn;
+  gn["gains"] = L.fit_gains;
+  gn["coordinates"] = "log10 of each gain";
+  gn["residual_variance"] = L.residual_variance;
+  gn["standard_error_log10"] = L.standard_error_log10;
+  gn["relative_standard_error"] = L.relative_standard_error;
+  gn["correlation"] = L.correlation;
+  gn["eigenvalues"] = L.eigenvalues;
+  gn["eigenvectors"] = L.eigenvectors;
+  gn["condition_number"] = std::isfinite(L.condition_number) ? ordered_json(L.condition_number) : ordered_json(nullptr);
+  gn["warnings"] = L.warnings;
+  local["gauss_newton"] = gn;
+  j["local"] = local;
+  done("local derivatives, derivative check and Gauss-Newton done");
+
+  ordered_json sweeps = ordered_json::array();
+  for (const Sweep& s : one_at_a_time(p, gains, o)) {
+    ordered_json w;
+    w["gain"] = s.gain;
+    w["factor"] = s.factor;
+    w["value"] = s.value;
+    w["cost"] = s.cost;
+    ordered_json metrics = ordered_json::object();
+    for (std::size_t sc = 0; sc < p.scenarios.size(); ++sc) {
+      ordered_json per = ordered_json::object();
+      for (const std::string& name : metric_names()) {
+        ordered_json col = ordered_json::array();
+        for (const auto& e : s.evaluations) {
+          const auto v = metric_value(e.metrics[sc], metric_from_name(name), 0.0);
+          const bool null_time = (name == "arrival_time" && !e.metrics[sc].arrival_time) ||
+                                 (name == "settling_time" && !e.metrics[sc].settling_time);
+          col.push_back(v && !null_time ? ordered_json(*v) : ordered_json(nullptr));
+        }
+        per[name] = col;
+      }
+      metrics[p.scenarios[sc].name] = per;
+    }
+    w["metrics"] = metrics;
+    sweeps.push_back(w);
+  }
+  j["sweeps"] = sweeps;
+  done("one-at-a-time sweeps done");
+
+  const Robustness R = robustness(p, gains, o);
+  ordered_json rob;
+  ordered_json params = ordered_json::array();
+  for (std::size_t k = 0; k < o.uncertain.size(); ++k)
+    params.push_back({{"name", o.uncertain[k].name}, {"spread", o.uncertain[k].spread},
+                      {"distribution", enum_name(o.uncertain[k].distribution)},
+                      {"spearman_with_cost", R.spearman[k]}});
+  rob["parameters"] = params;
+  rob["samples"] = o.samples;
+  rob["seed"] = o.seed;
+  rob["nominal_cost"] = R.nominal;
+  rob["mean"] = R.mean;
+  rob["stddev"] = R.stddev;
+  ordered_json q = ordered_json::object();
+  for (const auto& [pq, v] : R.quantiles) q["p" + std::to_string(static_cast<int>(std::lround(pq * 100)))] = v;
+  rob["quantiles"] = q;
+  rob["worst"] = R.worst;
+  rob["cvar_alpha"] = o.cvar_alpha;
+  rob["cvar"] = R.cvar;
+  rob["diverged_fraction"] = R.diverged_fraction;
+  rob["missed_arrival_fraction"] = R.missed_arrival_fraction;
+  std::size_t driver = 0;
+  for (std::size_t k = 1; k < R.spearman.size(); ++k)
+    if (std::abs(R.spearman[k]) > std::abs(R.spearman[driver])) driver = k;
+  rob["main_driver"] = R.spearman.empty() ? ordered_json(nullptr) : ordered_json(o.uncertain[driver].name);
+  rob["cost_samples"] = R.cost;
+  j["robustness"] = rob;
+  done("Monte Carlo robustness done (" + std::to_string(o.samples) + " samples); Sobol and Morris indices next");
+
+  const GlobalSensitivity G = global_sensitivity(p, setup.space, o);
+  ordered_json glob;
+  glob["scenario"] = o.global_scenario >= 0 ? ordered_json(p.scenarios[static_cast<std::size_t>(o.global_scenario)].name)
+                                            : ordered_json("all");
+  glob["output"] = "ln J";
+  glob["sampling"] = "uniform in the search coordinates (log10 of each gain by default) over the tuning bounds";
+  ordered_json sob, idx = ordered_json::object();
+  for (std::size_t k = 0; k < G.gains.size(); ++k) {
+    const SobolIndex& s = G.sobol.indices[k];
+    idx[G.gains[k]] = {{"first", s.first}, {"first_interval", {s.first_lo, s.first_hi}},
+                       {"total", s.total}, {"total_interval", {s.total_lo, s.total_hi}}};
+  }
+  sob["base_samples"] = o.sobol.base_samples;
+  sob["bootstrap"] = o.sobol.bootstrap;
+  sob["confidence"] = o.sobol.confidence;
+  sob["evaluations"] = G.sobol.evaluations;
+  sob["mean"] = G.sobol.mean;
+  sob["variance"] = G.sobol.variance;
+  sob["indices"] = idx;
+  glob["sobol"] = sob;
+  ordered_json mor, eff = ordered_json::object();
+  for (std::size_t k = 0; k < G.gains.size(); ++k)
+    eff[G.gains[k]] = {{"mu", G.morris.effects[k].mu}, {"mu_star", G.morris.effects[k].mu_star},
+                       {"sigma", G.morris.effects[k].sigma}};
+  mor["trajectories"] = o.morris.trajectories;
+  mor["levels"] = o.morris.levels;
+  mor["evaluations"] = G.morris.evaluations;
+  mor["effects"] = eff;
+  glob["morris"] = mor;
+  j["global"] = glob;
+
+  j["provenance"] = provenance("sensitivity", cfg, o.seed);
+  write_file_atomic(out / "sensitivity.json", j.dump(2) + "\n");
+  if (with_plots) plots(j, out);
+  return j;
+}
+
+}  // namespace ddtune

@@ -1,9 +1,0 @@
-#include "tuner/jet.h"
-
-namespace ddtune {
-
-// The residuals' rollout for Jets (its own observer), apart from tuner/jet.cc
-// so that the two compile side by side.
-template void residuals<Jet6>(const TuningProblem&, const GainsT<Jet6>&, std::vector<Jet6>&, double*);
-
-}  // namespace ddtune
