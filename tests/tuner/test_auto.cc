@@ -45,7 +45,7 @@ TEST_CASE("auto at the default deployment: no relay, calm voltages, and most req
   // controller that is no relay: the limiter does not reverse, the voltages do
   // not wander, no run diverges, and far more requirements pass than at the
   // start gains.
-  int all_met = 0;
+  int all_met = 0, second_boxes = 0;
   for (const char* robot : {"heavy24", "small12", "tiny6"}) {
     CAPTURE(robot);
     const Config cfg = load_tuning_config(test::source_path(std::string("tests/data/robots/") + robot + ".json"));
@@ -65,11 +65,29 @@ TEST_CASE("auto at the default deployment: no relay, calm voltages, and most req
     }
     for (const RequirementResult& r : start) passed_start += r.pass;
     CHECK(fails <= 6);  // of 34; measured on seeds 1-2: 0-6 (docs/TUNING.md)
+    // The deployed problem's second multistart searches within a factor 3 of
+    // the first one's best point, clipped to the whole box (docs/TUNING.md).
+    REQUIRE(s.details.contains("global"));
+    if (s.details.contains("global_local_box")) {
+      const nlohmann::json& second = s.details.at("global_local_box");
+      CHECK(second.at("box_factor") == 3.0);
+      CHECK(second.at("box").size() == 5);  // the gauge holds K3
+      for (const nlohmann::json& b : second.at("box")) {
+        const double c = b.at("center");
+        CAPTURE(b.dump());
+        CHECK(b.at("lower").get<double>() == std::max(b.at("search_lower").get<double>(), c / 3.0));
+        CHECK(b.at("upper").get<double>() == std::min(b.at("search_upper").get<double>(), c * 3.0));
+        CHECK(b.at("lower").get<double>() <= c);
+        CHECK(c <= b.at("upper").get<double>());
+      }
+      ++second_boxes;
+    }
     CHECK(passed > passed_start);
     all_met += fails == 0;
     CHECK(s.evaluations <= setup.options.budget);
   }
   CHECK(all_met >= 1);
+  CHECK(second_boxes == 3);  // each robot's default budget leaves enough for the second multistart
 }
 
 TEST_CASE("auto: the controller's symmetry K1, K3 x c, KP_tau, KI_tau / c leaves the cost unchanged") {

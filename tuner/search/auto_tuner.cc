@@ -113,11 +113,15 @@ TuneSummary global_and_polish(const TuningProblem& p, const SearchSpace& space, 
   if (deployed && !(o.monitor && o.monitor->stopped())) {
     SearchSpace local = space;
     local.start = global.gains;
+    nlohmann::json box = nlohmann::json::array();  // each gain's second box, beside the whole one
     for (FreeGain& f : local.free) {
       const double x = global.gains[f.index];
       if (f.scale != GainScale::kLog || !(x > 0)) continue;
+      const double lower = f.lower, upper = f.upper;
       f.lower = std::max(f.lower, x / kLocalBoxFactor);
       f.upper = std::min(f.upper, x * kLocalBoxFactor);
+      box.push_back({{"gain", Gains::kNames[static_cast<std::size_t>(f.index)]}, {"center", x}, {"lower", f.lower},
+                     {"upper", f.upper}, {"search_lower", lower}, {"search_upper", upper}});
     }
     TunerOptions l2 = g;
     l2.budget = g.budget - global.evaluations;
@@ -126,6 +130,8 @@ TuneSummary global_and_polish(const TuningProblem& p, const SearchSpace& space, 
     if (l2.budget >= l2.starts * (g.race_after + 1)) {
       const TuneSummary second = tune(p, local, l2);
       details["global_local_box"] = history_json(second);
+      details["global_local_box"]["box"] = box;
+      details["global_local_box"]["box_factor"] = kLocalBoxFactor;
       adopt_phase(global, second, global.evaluations, global.wall_time_s);
       global.wall_time_s += second.wall_time_s;
       for (const Gains& x : second.local_optima) global.local_optima.push_back(x);
