@@ -1,7 +1,12 @@
-// Template definitions for cost/problem.h (residuals).
+// Template definitions for cost/problem.h (residuals). problem.h includes this
+// file at its end; included first, this file includes problem.h, so either
+// order compiles alone.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
+
+#include "cost/problem.h"
 
 namespace ddtune {
 

@@ -33,6 +33,29 @@ if(NOT run_out MATCHES "^ddtune [0-9]")
   message(FATAL_ERROR "install test: ddtune --version printed '${run_out}'")
 endif()
 
+# Every installed header compiles alone in a consumer of find_package(ddtune):
+# one translation unit a header, including nothing else.
+file(GLOB_RECURSE headers RELATIVE ${prefix}/include ${prefix}/include/ddtune/*.h)
+list(LENGTH headers nheaders)
+if(nheaders LESS 50)
+  message(FATAL_ERROR "install test: only ${nheaders} headers installed")
+endif()
+set(hdir ${work}/headers)
+set(units "")
+foreach(h ${headers})
+  string(MAKE_C_IDENTIFIER ${h} unit)
+  file(WRITE ${hdir}/${unit}.cc "#include <${h}>\n")
+  list(APPEND units ${unit}.cc)
+endforeach()
+list(JOIN units " " units)
+file(WRITE ${hdir}/CMakeLists.txt "cmake_minimum_required(VERSION 3.20)\nproject(ddtune_headers LANGUAGES CXX)\n"
+     "find_package(ddtune 0.1 REQUIRED)\nadd_library(headers OBJECT ${units})\n"
+     "target_compile_options(headers PRIVATE -O0 -g0)\ntarget_link_libraries(headers PRIVATE ddtune::ddtune)\n")
+run("configuring the header check" ${CMAKE_COMMAND} -S ${hdir} -B ${hdir}/build -DCMAKE_CXX_COMPILER=${CXX}
+    -DCMAKE_PREFIX_PATH=${prefix})
+run("compiling each installed header alone" ${CMAKE_COMMAND} --build ${hdir}/build -j2)
+message(STATUS "install test: ${nheaders} installed headers each compile alone")
+
 run("configuring the example" ${CMAKE_COMMAND} -S ${SOURCE_DIR}/examples/tune_robot -B ${work}/example
     -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=${CXX} -DCMAKE_PREFIX_PATH=${prefix})
 run("building the example" ${CMAKE_COMMAND} --build ${work}/example -j2)
