@@ -2,7 +2,7 @@
 // NL-PID (docs/CONTROLLERS.md). `controller.law` picks one; the default, "nlpid",
 // is the paper's controller of core/model.h, called exactly as before, so every
 // NL-PID result is unchanged bit for bit. Each law is written once for any
-// scalar T (double, ceres::Jet), uses the same plant, motors, 12 V limiter and
+// scalar T (double, ceres::Jet), uses the same plant, motors, V_max limiter and
 // targets, and reads its gains from the same six slots K1..KI_tau (so every
 // tuner, search space and Jet path works unchanged); what each slot means is
 // given per law below, and slots a law does not use are not tuned

@@ -20,7 +20,7 @@
 // @f[ V_{cmd} = K_{P\tau} Err + K_{I\tau} z,\quad \dot z = Err,\quad V = \mathrm{sat}_{V_{max}}(V_{cmd}) @f]
 //
 // Non-smooth points, where derivatives with respect to the gains are zero or
-// undefined: the 12 V limiter (zero slope while saturated), the heading gate
+// undefined: the V_max limiter (zero slope while saturated), the heading gate
 // (e_phi jumps to 0 below heading_gate_radius), the clamp anti-windup switch and
 // the +-pi wrap of atan2. Gradient-based tuners must be told (see tuner/).
 #pragma once

@@ -15,7 +15,7 @@
 // Smoothness: RMS errors, effort, energy and the penalty residuals are
 // differentiable almost everywhere; peaks and max_error are Lipschitz but
 // kinked; arrival/settling times and saturation_fraction are piecewise constant
-// (zero gradient), and the 12 V limiter, the heading gate and the clamp switch
+// (zero gradient), and the V_max limiter, the heading gate and the clamp switch
 // make every metric non-smooth where they switch. Gradient-based methods see
 // the gradient of the smooth pieces only (tuner/README in docs/TUNING.md).
 #pragma once

@@ -186,13 +186,6 @@ DDTUNE_INLINE M<W> bit_set(const Vd<W>& x, int b) {
   return {one != 0};
 }
 
-template <int W>
-DDTUNE_INLINE bool any_bad_value(const Vd<W>& x) {
-  // 0 * x is 0 for finite x and NaN otherwise.
-  const Vd<W> z = Vd<W>(0.0) * x;
-  return any(z != Vd<W>(0.0));
-}
-
 }  // namespace ddtune
 
 #if defined(__GNUC__) && !defined(__clang__)

@@ -57,6 +57,13 @@ TEST_CASE("registry: one entry per method with consistent fields; tuner_methods(
   }
   CHECK(find_tuner_method("LN_NOSUCH") == nullptr);
   CHECK(find_tuner_method("LD_SLSQP")->handles_constraints);
+  // Only COBYLA, ISRES, SLSQP and MMA pass the constraints to the algorithm; the
+  // others (auto and multistart among them: BOBYQA inside) penalise them.
+  for (const TunerMethod& m : r) {
+    CAPTURE(m.name);
+    const std::string n = m.name;
+    CHECK(m.handles_constraints == (n == "LN_COBYLA" || n == "GN_ISRES" || n == "LD_SLSQP" || n == "LD_MMA"));
+  }
   CHECK(find_tuner_method("ceres")->kind == TunerMethod::Kind::kLeastSquares);
   CHECK(minimum_budget("multistart", 6) == 28);
   CHECK(minimum_budget("auto", 6) == 112);

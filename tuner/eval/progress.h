@@ -51,8 +51,6 @@ class SearchMonitor {
   void add(IterationCallback* callback);
   /// Records `evaluations` more evaluations and a merit seen (thread-safe).
   void record(long evaluations, double merit, bool feasible);
-  /// Asks every search sharing the monitor to stop (thread-safe).
-  void request_stop() { stopped_.store(true); }
   bool stopped() const { return stopped_.load(); }
   /// Runs the callbacks on the summary as it is, with no new evaluation: for a
   /// caller that records nothing here but must learn of a stop (say, Ctrl-C).

@@ -97,7 +97,8 @@ const std::vector<TunerMethod>& tuner_registry() {
                  "seeded LN_BOBYQA runs from the start and uniform points", run_multistart});
     v.push_back({"ceres", K::kLeastSquares, false, true, 300, gradient_minimum,
                  "Levenberg-Marquardt on the residuals (Ceres)", run_ceres});
-    v.push_back({"auto", K::kAuto, true, false, 1500, [](int dim) { return 8 * local_minimum(dim); },
+    // auto's multistart and polish (LN_BOBYQA) see the constraints through the merit's penalty.
+    v.push_back({"auto", K::kAuto, false, false, 1500, [](int dim) { return 8 * local_minimum(dim); },
                  "robot-scaled bounds, multistart, then a BOBYQA polish", run_auto});
     return v;
   }();
