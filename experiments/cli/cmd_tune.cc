@@ -54,6 +54,158 @@ nlohmann::ordered_json robust_stats(const Robustness& r) {
           {"median", r.quantiles[2].second}};
 }
 
+// The search: the nominal problem, or with --robust both the nominal and the
+// robust one, compared on fresh samples.
+struct Searched {
+  TuneSummary summary;
+  TuningProblem robust_problem;          ///< with --robust: the problem searched
+  nlohmann::ordered_json robust_report;  ///< with --robust
+};
+
+Searched search(const TuneOpts& o, const Config& cfg, const TuningSetup& setup) {
+  Searched r;
+  const SensitivityOptions so = parse_sensitivity(cfg, setup.problem);
+  RobustObjective objective;
+  objective.kind = o.robust_objective == "cvar" ? RobustObjective::kCvar
+                   : o.robust_objective == "worst" ? RobustObjective::kWorst
+                                                   : RobustObjective::kMean;
+  objective.alpha = so.cvar_alpha;
+  if (!o.robust) {
+    r.summary = tune(setup.problem, setup.space, setup.options);
+    return r;
+  }
+  // The robust cost's samples use seed + 1, so the comparison below runs on fresh ones.
+  r.robust_problem = robust_problem(setup.problem, so.uncertain, o.robust_samples, so.seed + 1, objective);
+  std::fprintf(stderr, "tune: robust cost = %s over %ld robot samples (%zu scenario runs per evaluation)\n",
+               describe(objective).c_str(), o.robust_samples, r.robust_problem.scenarios.size());
+  const TuneSummary nominal = tune(setup.problem, setup.space, setup.options);
+  r.summary = tune(r.robust_problem, setup.space, setup.options);
+  // Both on the same fresh samples (the sensitivity seed, not the ones tuned on).
+  const Robustness rn = robustness(setup.problem, nominal.gains, so);
+  const Robustness rr = robustness(setup.problem, r.summary.gains, so);
+  r.robust_report = {{"robust_samples", o.robust_samples},
+                     {"evaluation_samples", so.samples},
+                     {"objective", describe(objective) + " over the robust samples"},
+                     {"nominal_gains", gains_to_json(nominal.gains)},
+                     {"robust_gains", gains_to_json(r.summary.gains)},
+                     {"nominal_gains_on_samples", robust_stats(rn)},
+                     {"robust_gains_on_samples", robust_stats(rr)}};
+  std::fprintf(stderr, "tune: on %ld fresh samples: nominal gains mean %.4g cvar %.4g worst %.4g; robust gains mean %.4g cvar %.4g worst %.4g\n",
+               so.samples, rn.mean, rn.cvar, rn.worst, rr.mean, rr.cvar, rr.worst);
+  return r;
+}
+
+// The tuned gains judged on the nominal robot: start against tuned, the
+// requirements, the margins, the rates and the verdict.
+struct Judged {
+  Evaluation<double> start, tuned;
+  std::vector<RequirementResult> requirements;
+  std::vector<std::string> warnings;
+  Margins margins;
+  std::vector<double> rates;  ///< the rates checked
+  RateCheck rate_check;
+  nlohmann::ordered_json rate_json, verdict_json;
+  std::string verdict;
+};
+
+// The rates of kCheckRates whose period fits every scenario's dt.
+std::vector<double> checkable_rates(const TuningSetup& setup) {
+  std::vector<double> rates;
+  for (double r : kCheckRates) {
+    try {
+      (void)sampled_problem(setup.problem, r, "--rate");
+      rates.push_back(r);
+    } catch (const ConfigError&) {
+      // the period is not a whole multiple of some scenario's dt: not checked
+    }
+  }
+  return rates;
+}
+
+nlohmann::ordered_json rate_check_json(const TuningSetup& setup, const RateCheck& rc) {
+  nlohmann::ordered_json rate_json;
+  const Scenario& first = setup.problem.scenarios.front().scenario;
+  rate_json["tuned_for"] = first.deployment ? nlohmann::ordered_json(first.deployment->rate_hz)
+                           : first.controller.mode == ControllerMode::kSampled
+                               ? nlohmann::ordered_json(1.0 / (first.controller.period > 0 ? first.controller.period : first.sim.dt))
+                               : nlohmann::ordered_json("continuous");
+  nlohmann::ordered_json per = nlohmann::ordered_json::array();
+  for (const RatePoint& p : rc.rates)
+    per.push_back({{"rate_hz", *p.rate_hz}, {"cost", p.eval.cost}, {"requirements_pass", p.pass},
+                   {"worst_saturation_fraction", worst_saturation(p)}});
+  rate_json["rates"] = per;
+  rate_json["lowest_passing_rate_hz"] =
+      rc.lowest_passing_rate_hz ? nlohmann::ordered_json(*rc.lowest_passing_rate_hz) : nlohmann::ordered_json(nullptr);
+  return rate_json;
+}
+
+Judged judge(const Config& cfg, const TuningSetup& setup, const TuneSummary& s) {
+  Judged r;
+  r.start = evaluate(setup.problem, setup.space.start);
+  r.tuned = evaluate(setup.problem, s.gains);
+  r.requirements = check_requirements(setup.problem, setup.requirements, r.tuned);
+  const bool pass = all_pass(r.requirements);
+  r.warnings = setup.warnings;
+  for (const std::string& w : s.warnings) r.warnings.push_back(w);
+  if (!pass) r.warnings.push_back("the tuned gains fail some requirements (table above); try a larger --budget, "
+                                  "wider tuning.bounds or looser requirements");
+
+  // Margins: how far the gains are from failing on the robot (tuner/analysis/margins.h).
+  // After a SIGINT the outputs are written at once: margins and rates are not checked.
+  MarginOptions mo;
+  mo.seed = setup.options.seed;
+  if (!s.interrupted) r.margins = deployment_margins(setup.problem, setup.requirements, s.gains, mo);
+  const bool deploy_ok = !s.interrupted && pass && margins_pass(r.margins);
+  r.verdict = s.interrupted ? "not decided: the search was interrupted, so the margins and rates were "
+                              "not checked (--resume continues it)"
+                            : verdict_text(pass, r.margins, cfg);
+  if (r.margins.deployed && !margins_pass(r.margins))
+    r.warnings.push_back("the tuned gains have too little margin for the robot (" + describe_margins(r.margins) +
+                         "): a larger --budget, or a deployment closer to the robot's");
+
+  // Rates: the same requirements at common firmware rates (for a deployed
+  // problem, the latency in controller periods), as `ddtune rate-check` does.
+  if (!s.interrupted) r.rates = checkable_rates(setup);
+  r.rate_check = rate_check(setup, s.gains, r.rates, "--rate");
+  r.rate_json = rate_check_json(setup, r.rate_check);
+  if (pass && !r.rates.empty() && !r.rate_check.lowest_passing_rate_hz && !r.margins.deployed)
+    r.warnings.push_back("the tuned gains fail the requirements with the controller sampled at " +
+                         format_double(r.rates.front()) + " Hz and every lower rate checked: tune for your robot's "
+                         "deployment (leave out --ideal, or give deployment.rate_hz; docs/DEPLOY.md)");
+  r.verdict_json = {{"deploy", deploy_ok},
+                    {"requirements_pass", pass},
+                    {"margins_pass", !s.interrupted && margins_pass(r.margins)},
+                    {"text", r.verdict}};
+  return r;
+}
+
+void print_outcome(const TuningSetup& setup, const TuneSummary& s, const Judged& r) {
+  std::fprintf(stderr, "tune: %ld evaluations in %.1f s\n", s.evaluations, s.wall_time_s);
+  print_gains("start", setup.space.start);
+  print_gains("tuned", s.gains);
+  const auto passed = [&](const Evaluation<double>& e) {
+    long n = 0;
+    for (const RequirementResult& q : check_requirements(setup.problem, setup.requirements, e)) n += q.pass;
+    return n;
+  };
+  std::fprintf(stderr, "tune: start gains: cost %.6g, %ld of %zu requirements pass; tuned: cost %.6g, %ld pass\n",
+               r.start.cost, passed(r.start), r.requirements.size(), r.tuned.cost, passed(r.tuned));
+  std::fprintf(stderr, "tune: requirements (%s):\n%s", all_pass(r.requirements) ? "all pass" : "SOME FAIL",
+               requirements_table(r.requirements).c_str());
+  if (!r.rates.empty()) {
+    std::string checked;
+    for (double rate : r.rates) checked += (checked.empty() ? "" : ", ") + format_double(rate);
+    const std::string result = r.rate_check.lowest_passing_rate_hz
+                                   ? "requirements pass down to " + format_double(*r.rate_check.lowest_passing_rate_hz) + " Hz"
+                                   : std::string("requirements fail at every rate checked");
+    std::fprintf(stderr, "tune: with the controller sampled (%s Hz checked): %s\n", checked.c_str(), result.c_str());
+  }
+  if (r.margins.deployed || r.margins.gain_margin_up)
+    std::fprintf(stderr, "tune: margins: %s\n", describe_margins(r.margins).c_str());
+  for (const std::string& w : r.warnings) std::fprintf(stderr, "tune: warning: %s\n", w.c_str());
+  std::fprintf(stderr, "tune: verdict: %s\n", r.verdict.c_str());
+}
+
 int run_tune(const TuneOpts& o) {
   const Config cfg = with_deployment(load_tuning_config(o.config), o.overrides.deployment);
   TuningSetup setup = parse_tuning(cfg);
@@ -70,147 +222,31 @@ int run_tune(const TuneOpts& o) {
   CommandMonitor monitor("tune", setup.options.budget * (o.robust ? 2 : 1), o.quiet);
   setup.options.monitor = monitor.monitor();
 
-  TuneSummary s;
-  nlohmann::ordered_json robust_report;
-  const SensitivityOptions so = parse_sensitivity(cfg, setup.problem);
-  RobustObjective objective;
-  objective.kind = o.robust_objective == "cvar" ? RobustObjective::kCvar
-                   : o.robust_objective == "worst" ? RobustObjective::kWorst
-                                                   : RobustObjective::kMean;
-  objective.alpha = so.cvar_alpha;
-  // The robust cost's samples use seed + 1, so the comparison below runs on fresh ones.
-  const TuningProblem rp = o.robust ? robust_problem(setup.problem, so.uncertain, o.robust_samples, so.seed + 1, objective)
-                                    : TuningProblem{};
-  if (o.robust) {
-    std::fprintf(stderr, "tune: robust cost = %s over %ld robot samples (%zu scenario runs per evaluation)\n",
-                 describe(objective).c_str(), o.robust_samples, rp.scenarios.size());
-    const TuneSummary nominal = tune(setup.problem, setup.space, setup.options);
-    s = tune(rp, setup.space, setup.options);
-    // Both on the same fresh samples (the sensitivity seed, not the ones tuned on).
-    const Robustness rn = robustness(setup.problem, nominal.gains, so);
-    const Robustness rr = robustness(setup.problem, s.gains, so);
-    robust_report = {{"robust_samples", o.robust_samples},
-                     {"evaluation_samples", so.samples},
-                     {"objective", describe(objective) + " over the robust samples"},
-                     {"nominal_gains", gains_to_json(nominal.gains)},
-                     {"robust_gains", gains_to_json(s.gains)},
-                     {"nominal_gains_on_samples", robust_stats(rn)},
-                     {"robust_gains_on_samples", robust_stats(rr)}};
-    std::fprintf(stderr, "tune: on %ld fresh samples: nominal gains mean %.4g cvar %.4g worst %.4g; robust gains mean %.4g cvar %.4g worst %.4g\n",
-                 so.samples, rn.mean, rn.cvar, rn.worst, rr.mean, rr.cvar, rr.worst);
-  } else {
-    s = tune(setup.problem, setup.space, setup.options);
-  }
+  Searched found = search(o, cfg, setup);
+  TuneSummary& s = found.summary;
   s.interrupted = s.interrupted || monitor.interrupted();
   monitor.end_search();
+  const Judged r = judge(cfg, setup, s);
 
-  // The outcome on the nominal robot: start against tuned, and the requirements.
-  const Evaluation<double> start = evaluate(setup.problem, setup.space.start);
-  const Evaluation<double> tuned = evaluate(setup.problem, s.gains);
-  const std::vector<RequirementResult> req = check_requirements(setup.problem, setup.requirements, tuned);
-  std::vector<std::string> warnings = setup.warnings;
-  for (const std::string& w : s.warnings) warnings.push_back(w);
-  if (!all_pass(req)) warnings.push_back("the tuned gains fail some requirements (table above); try a larger --budget, "
-                                         "wider tuning.bounds or looser requirements");
-
-  // Margins: how far the gains are from failing on the robot (tuner/analysis/margins.h).
-  // After a SIGINT the outputs are written at once: margins and rates are not checked.
-  MarginOptions mo;
-  mo.seed = setup.options.seed;
-  const Margins margins = s.interrupted ? Margins{} : deployment_margins(setup.problem, setup.requirements, s.gains, mo);
-  const bool deploy_ok = !s.interrupted && all_pass(req) && margins_pass(margins);
-  const std::string verdict = s.interrupted ? "not decided: the search was interrupted, so the margins and rates were "
-                                              "not checked (--resume continues it)"
-                                            : verdict_text(all_pass(req), margins, cfg);
-  if (margins.deployed && !margins_pass(margins))
-    warnings.push_back("the tuned gains have too little margin for the robot (" + describe_margins(margins) +
-                       "): a larger --budget, or a deployment closer to the robot's");
-
-  // Rates: the same requirements at common firmware rates (for a deployed
-  // problem, the latency in controller periods), as `ddtune rate-check` does.
-  std::vector<double> rates;
-  for (double r : kCheckRates) {
-    if (s.interrupted) break;
-    try {
-      (void)sampled_problem(setup.problem, r, "--rate");
-      rates.push_back(r);
-    } catch (const ConfigError&) {
-      // the period is not a whole multiple of some scenario's dt: not checked
-    }
-  }
-  const RateCheck rc = rate_check(setup, s.gains, rates, "--rate");
-  nlohmann::ordered_json rate_json;
-  const Scenario& first = setup.problem.scenarios.front().scenario;
-  rate_json["tuned_for"] = first.deployment ? nlohmann::ordered_json(first.deployment->rate_hz)
-                           : first.controller.mode == ControllerMode::kSampled
-                               ? nlohmann::ordered_json(1.0 / (first.controller.period > 0 ? first.controller.period : first.sim.dt))
-                               : nlohmann::ordered_json("continuous");
-  nlohmann::ordered_json per = nlohmann::ordered_json::array();
-  for (const RatePoint& p : rc.rates)
-    per.push_back({{"rate_hz", *p.rate_hz}, {"cost", p.eval.cost}, {"requirements_pass", p.pass},
-                   {"worst_saturation_fraction", worst_saturation(p)}});
-  rate_json["rates"] = per;
-  rate_json["lowest_passing_rate_hz"] =
-      rc.lowest_passing_rate_hz ? nlohmann::ordered_json(*rc.lowest_passing_rate_hz) : nlohmann::ordered_json(nullptr);
-  if (all_pass(req) && !rates.empty() && !rc.lowest_passing_rate_hz && !margins.deployed)
-    warnings.push_back("the tuned gains fail the requirements with the controller sampled at " +
-                       format_double(rates.front()) + " Hz and every lower rate checked: tune for your robot's "
-                       "deployment (leave out --ideal, or give deployment.rate_hz; docs/DEPLOY.md)");
-
-  auto j = summary_to_json(s, o.robust ? rp : setup.problem);
-  if (o.robust) {
-    j["robust"] = robust_report;
-    j["nominal_cost"] = tuned.cost;
-  }
-  j["start_gains"] = gains_to_json(setup.space.start);
-  j["start_cost"] = start.cost;
-  j["requirements"] = requirements_to_json(req);
-  j["requirements_pass"] = all_pass(req);
-  j["requirement_margin"] = setup.requirement_margin;
-  j["warnings"] = warnings;
-  j["seed"] = setup.options.seed;
-  j["budget"] = setup.options.budget;
-  j["rate_check"] = rate_json;
-  j["deployment"] = deployment_to_json(cfg.scenario);
-  j["deployment_source"] = cfg.deployment_source;
-  j["margins"] = margins_to_json(margins);
-  j["verdict"] = {{"deploy", deploy_ok},
-                  {"requirements_pass", all_pass(req)},
-                  {"margins_pass", !s.interrupted && margins_pass(margins)},
-                  {"text", verdict}};
-  j["problem"] = problem_to_json(setup.problem);
-  j["provenance"] = provenance("tuning", &cfg, setup.options.seed);
-  out.write("tuning.json", j.dump(2) + "\n");
+  TuningJsonParts parts;
+  parts.cfg = &cfg;
+  parts.setup = &setup;
+  parts.summary = &s;
+  parts.tuned_on = o.robust ? &found.robust_problem : &setup.problem;
+  parts.start_cost = r.start.cost;
+  parts.requirements = &r.requirements;
+  parts.warnings = &r.warnings;
+  parts.margins = &r.margins;
+  parts.robust = o.robust ? &found.robust_report : nullptr;
+  parts.nominal_cost = r.tuned.cost;
+  parts.rate_check = &r.rate_json;
+  parts.verdict = &r.verdict_json;
+  out.write("tuning.json", tuning_json(parts).dump(2) + "\n");
   out.write("tuned_config.json", tuned_config_json(cfg, setup.problem, s.gains).dump(2) + "\n");
   if (!o.no_plots) write_tune_figure(cfg, setup.problem, setup.space.start, s.gains, o.out);
   if (o.report) write_run_report(o.out, "tune", true);
   out.commit();
-
-  std::fprintf(stderr, "tune: %ld evaluations in %.1f s\n", s.evaluations, s.wall_time_s);
-  print_gains("start", setup.space.start);
-  print_gains("tuned", s.gains);
-  const auto passed = [&](const Evaluation<double>& e) {
-    long n = 0;
-    for (const RequirementResult& r : check_requirements(setup.problem, setup.requirements, e)) n += r.pass;
-    return n;
-  };
-  std::fprintf(stderr, "tune: start gains: cost %.6g, %ld of %zu requirements pass; tuned: cost %.6g, %ld pass\n",
-               start.cost, passed(start), req.size(), tuned.cost, passed(tuned));
-  std::fprintf(stderr, "tune: requirements (%s):\n%s", all_pass(req) ? "all pass" : "SOME FAIL",
-               requirements_table(req).c_str());
-  if (!rates.empty())
-    std::fprintf(stderr, "tune: with the controller sampled (%s Hz checked): %s\n",
-                 [&] {
-                   std::string t;
-                   for (double r : rates) t += (t.empty() ? "" : ", ") + format_double(r);
-                   return t;
-                 }().c_str(),
-                 rc.lowest_passing_rate_hz
-                     ? ("requirements pass down to " + format_double(*rc.lowest_passing_rate_hz) + " Hz").c_str()
-                     : "requirements fail at every rate checked");
-  if (margins.deployed || margins.gain_margin_up) std::fprintf(stderr, "tune: margins: %s\n", describe_margins(margins).c_str());
-  for (const std::string& w : warnings) std::fprintf(stderr, "tune: warning: %s\n", w.c_str());
-  std::fprintf(stderr, "tune: verdict: %s\n", verdict.c_str());
+  print_outcome(setup, s, r);
   return monitor.finish(s.interrupted, s.evaluations);
 }
 

@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "experiments/io/output.h"
+#include "experiments/io/provenance.h"
 #include "tuner/eval/target_json.h"
 #include "tuner/search/staircase.h"
 
@@ -145,6 +146,31 @@ ordered_json tuned_config_json(const Config& cfg, const TuningProblem& problem, 
     else out.erase("metrics");
   }
   return out;
+}
+
+nlohmann::ordered_json tuning_json(const TuningJsonParts& t) {
+  const TuningSetup& setup = *t.setup;
+  nlohmann::ordered_json j = summary_to_json(*t.summary, t.tuned_on ? *t.tuned_on : setup.problem);
+  if (t.robust) {
+    j["robust"] = *t.robust;
+    j["nominal_cost"] = t.nominal_cost;
+  }
+  j["start_gains"] = gains_to_json(setup.space.start);
+  j["start_cost"] = t.start_cost;
+  j["requirements"] = requirements_to_json(*t.requirements);
+  j["requirements_pass"] = all_pass(*t.requirements);
+  j["requirement_margin"] = setup.requirement_margin;
+  j["warnings"] = *t.warnings;
+  j["seed"] = setup.options.seed;
+  j["budget"] = setup.options.budget;
+  if (t.rate_check) j["rate_check"] = *t.rate_check;
+  j["deployment"] = deployment_to_json(t.cfg->scenario);
+  j["deployment_source"] = t.cfg->deployment_source;
+  j["margins"] = margins_to_json(*t.margins);
+  if (t.verdict) j["verdict"] = *t.verdict;
+  j["problem"] = problem_to_json(setup.problem);
+  j["provenance"] = provenance("tuning", t.cfg, setup.options.seed);
+  return j;
 }
 
 }  // namespace ddtune

@@ -11,6 +11,8 @@
 #include "cost/problem.h"
 #include "cost/requirements.h"
 #include "experiments/config/config.h"
+#include "experiments/config/tuning_config.h"
+#include "tuner/analysis/margins.h"
 #include "tuner/search/tuner.h"
 
 namespace ddtune {
@@ -34,5 +36,25 @@ std::string requirements_table(const nlohmann::ordered_json& requirements);
 /// out, with the gains given; when the file had no target of its own, the
 /// target and simulation of `problem`'s first scenario replace the default ones.
 nlohmann::ordered_json tuned_config_json(const Config& cfg, const TuningProblem& problem, const Gains& g);
+
+/// What tuning.json (docs/tuning.schema.json) is made of. `tune` gives every
+/// part; `reproduce` leaves out the rate check, the verdict and the robust
+/// report (and strips the measured times itself).
+struct TuningJsonParts {
+  const Config* cfg = nullptr;
+  const TuningSetup* setup = nullptr;
+  const TuneSummary* summary = nullptr;
+  const TuningProblem* tuned_on = nullptr;  ///< the problem searched (robust or nominal); setup's when null
+  double start_cost = 0;
+  const std::vector<RequirementResult>* requirements = nullptr;
+  const std::vector<std::string>* warnings = nullptr;
+  const Margins* margins = nullptr;
+  const nlohmann::ordered_json* robust = nullptr;  ///< with nominal_cost, for --robust
+  double nominal_cost = 0;
+  const nlohmann::ordered_json* rate_check = nullptr;
+  const nlohmann::ordered_json* verdict = nullptr;
+};
+/// tuning.json, the one place it is assembled: the keys in their order.
+nlohmann::ordered_json tuning_json(const TuningJsonParts& parts);
 
 }  // namespace ddtune

@@ -96,20 +96,15 @@ DefaultTune tune_with_defaults(const nlohmann::json& doc) {
 // rate check and the measured times (wall_times.json holds those).
 ordered_json results_tuning_json(const Config& cfg, const TuningSetup& setup, const TuneSummary& t,
                                  const std::vector<RequirementResult>& req, const Margins& m) {
-  ordered_json j = summary_to_json(t, setup.problem);
-  j["start_gains"] = gains_to_json(setup.space.start);
-  j["start_cost"] = evaluate(setup.problem, setup.space.start).cost;
-  j["requirements"] = requirements_to_json(req);
-  j["requirements_pass"] = all_pass(req);
-  j["requirement_margin"] = setup.requirement_margin;
-  j["warnings"] = t.warnings;
-  j["seed"] = setup.options.seed;
-  j["budget"] = setup.options.budget;
-  j["deployment"] = deployment_to_json(cfg.scenario);
-  j["deployment_source"] = cfg.deployment_source;
-  j["margins"] = margins_to_json(m);
-  j["problem"] = problem_to_json(setup.problem);
-  j["provenance"] = provenance("tuning", &cfg, setup.options.seed);
+  TuningJsonParts parts;
+  parts.cfg = &cfg;
+  parts.setup = &setup;
+  parts.summary = &t;
+  parts.start_cost = evaluate(setup.problem, setup.space.start).cost;
+  parts.requirements = &req;
+  parts.warnings = &t.warnings;
+  parts.margins = &m;
+  ordered_json j = tuning_json(parts);
   strip_wall(j);
   return j;
 }
