@@ -66,12 +66,8 @@ std::string export_date(const std::string& given) {
   return utc_now("%Y-%m-%d");
 }
 
-int run_export(const ExportOpts& o) {
-  const Config cfg = load_tuning_config(o.config);
-  if (cfg.scenario.controller.law != ControlLaw::kNlpid)
-    throw ConfigError("/controller/law", "export generates the paper's NL-PID only (controller.law nlpid)");
-  const TuningSetup setup = parse_tuning(cfg);
-  const Gains g = o.gains.empty() ? cfg.gains : gains_from_tuning_json(o.gains, cfg.gains);
+// --prefix and --node-name: C identifiers and file names the export can use.
+void check_export_names(const ExportOpts& o) {
   if (!is_c_prefix(o.prefix) || o.prefix[0] == '_')
     throw ConfigError("--prefix", "must match [a-z][a-z0-9_]{0,39}, not \"" + printable(o.prefix) + "\"");
   // The export's own files, and the C standard library's headers (a generated
@@ -88,34 +84,23 @@ int run_export(const ExportOpts& o) {
   if (!is_ros_node_name(o.node_name))
     throw ConfigError("--node-name", "must be a ROS 2 node name ([A-Za-z_][A-Za-z0-9_]*, optionally /namespace/ "
                                      "before it) or /**, not \"" + printable(o.node_name) + "\"");
-  const std::string date = export_date(o.date);
-  const Scenario& first = setup.problem.scenarios.front().scenario;
-  double rate = o.rate.value_or(0);
+}
+
+// The controller's rate: --rate, else the configured sampling period's, else 1 / dt.
+double export_rate(const ExportOpts& o, const Config& cfg, const Scenario& first) {
   if (!o.rate) {
     const bool sampled = cfg.scenario.controller.mode == ControllerMode::kSampled;
-    rate = 1.0 / (sampled && cfg.scenario.controller.period > 0 ? cfg.scenario.controller.period : first.sim.dt);
-  } else if (!(std::isfinite(rate) && rate > 0 && rate <= 1e6)) {
-    throw ConfigError("--rate", "must be in (0, 1e6] Hz");
+    return 1.0 / (sampled && cfg.scenario.controller.period > 0 ? cfg.scenario.controller.period : first.sim.dt);
   }
-  std::vector<std::string> warnings;
-  if (o.rate && cfg.scenario.deployment && std::abs(rate - cfg.scenario.deployment->rate_hz) > 1e-9 * rate)
-    warnings.push_back("--rate " + format_double(rate) + " Hz differs from the deployment's " +
-                       format_double(cfg.scenario.deployment->rate_hz) +
-                       " Hz the gains were tuned for: the rate check below is at --rate, one period late");
-  std::vector<double> rates = parse_rates(o.rates, "--rates");
-  sampled_problem(setup.problem, rate, "--rate");  // the requested rate's error names --rate
-  if (std::find(rates.begin(), rates.end(), rate) == rates.end()) rates.push_back(rate);
-  for (double r : rates) sampled_problem(setup.problem, r, "--rates");
-  OutputSet out(o.out, "--out",
-                {o.prefix + ".h", o.prefix + ".c", o.prefix + ".yaml", o.prefix + ".json", "export_report.json"});
+  const double rate = *o.rate;
+  if (!(std::isfinite(rate) && rate > 0 && rate <= 1e6)) throw ConfigError("--rate", "must be in (0, 1e6] Hz");
+  return rate;
+}
 
-  std::fprintf(stderr, "export: %g Hz, %zu scenarios and %zu requirements for the rate check at %zu rates\n", rate,
-               setup.problem.scenarios.size(), setup.requirements.size(), rates.size());
-  const RateCheck rc = rate_check(setup, g, rates, "--rates");
-  const RatePoint* at = nullptr;
-  for (const RatePoint& p : rc.rates)
-    if (*p.rate_hz == rate) at = &p;
-
+// What the generated files say of themselves: gains, options, rate, the robot, the cost.
+ControllerExport controller_export(const ExportOpts& o, const Config& cfg, const TuningSetup& setup, const Gains& g,
+                                   double rate, const std::string& date, const RateCheck& rc, const RatePoint& at) {
+  const Scenario& first = setup.problem.scenarios.front().scenario;
   ControllerExport e;
   e.prefix = o.prefix;
   e.gains = g;
@@ -136,24 +121,23 @@ int run_export(const ExportOpts& o) {
   char cost[200];
   std::snprintf(cost, sizeof cost, "tuning-problem cost %.6g as configured, %.6g sampled at %g Hz (%zu scenarios)",
                 finite_or_fail(rc.configured.eval.cost, "the tuning-problem cost as configured"),
-                finite_or_fail(at->eval.cost, "the tuning-problem cost at " + format_double(rate) + " Hz"), rate,
+                finite_or_fail(at.eval.cost, "the tuning-problem cost at " + format_double(rate) + " Hz"), rate,
                 setup.problem.scenarios.size());
   finite_or_fail(e.V_max, "V_max");
   e.cost = cost;
   e.deployment = describe_deployment(cfg);
+  return e;
+}
 
-  const double sat = finite_or_fail(worst_saturation(*at), "the saturated fraction");
-  for (const RatePoint& p : rc.rates)
-    finite_or_fail(p.eval.cost, "a tuning-problem cost of the rate check");
-  const ordered_json peak = rate_point_to_json(*at, setup.problem)["peak_command"];
-  if (!peak.is_null()) finite_or_fail(peak.get<double>(), "the peak command");
+// The warnings of the rate check at the export's rate, after `warnings`' own.
+void rate_warnings(double rate, double sat, const RateCheck& rc, const RatePoint& at, std::vector<std::string>& warnings) {
   if (sat > 0.5) {
     char w[200];
     std::snprintf(w, sizeof w, "the gains saturate the motors most of the time at %g Hz (%.0f %% of a run)", rate,
                   100 * sat);
     warnings.push_back(w);
   }
-  if (!at->pass) {
+  if (!at.pass) {
     char w[240];
     if (rc.lowest_passing_rate_hz)
       std::snprintf(w, sizeof w, "the gains fail requirements at %g Hz; they pass from %g Hz up", rate,
@@ -162,32 +146,33 @@ int run_export(const ExportOpts& o) {
       std::snprintf(w, sizeof w, "the gains fail requirements at %g Hz and at every checked rate", rate);
     warnings.push_back(w);
   }
+}
 
-  if (!at->pass)
-    e.verdict = "FAIL: the gains fail the tuning problem's requirements at " + format_double(rate) + " Hz (" +
-                describe_deployment(cfg) + "); see export_report.json";
-  const GeneratedCode code = generate_c_controller(e);
-  out.write(o.prefix + ".h", code.header);
-  out.write(o.prefix + ".c", code.source);
-  out.write(o.prefix + ".yaml", ros2_params_yaml(e, o.node_name));
+// PREFIX.json: the generated controller's parameters, for a program that reads JSON.
+ordered_json plain_json(const ControllerExport& e, const ExportOpts& o, const Config& cfg, const std::string& date) {
   ordered_json plain;
   plain["generator"] = std::string("ddtune ") + DDTUNE_VERSION + " export";
   plain["date"] = date;
   plain["robot"] = e.robot;
   plain["cost"] = e.cost;
   plain["node_name"] = o.node_name;
-  plain["rate_hz"] = rate;
-  plain["period_s"] = 1.0 / rate;
+  plain["rate_hz"] = e.rate_hz;
+  plain["period_s"] = 1.0 / e.rate_hz;
   plain["deployment"] = deployment_to_json(cfg.scenario);
-  plain["gains"] = gains_to_json(g);
+  plain["gains"] = gains_to_json(e.gains);
   plain["limits"] = {{"V_max", e.V_max}};
   plain["heading_gate_radius"] = e.options.heading_gate_radius;
   plain["anti_windup"] = enum_name(e.options.anti_windup);
   plain["K_aw"] = e.options.K_aw;
   plain["integrator_init"] = enum_name(e.options.integrator_init);
   plain["integrator_steps"] = {{"z_steps", e.z_steps}, {"substeps", e.substeps}};
-  out.write(o.prefix + ".json", plain.dump(2) + "\n");
+  return plain;
+}
 
+// export_report.json (docs/export_report.schema.json).
+ordered_json export_report_json(const ExportOpts& o, const Config& cfg, const TuningSetup& setup, const Gains& g,
+                                double rate, const std::string& date, const RateCheck& rc, const RatePoint& at,
+                                double sat, const std::vector<std::string>& warnings) {
   ordered_json report;
   report["generator"] = std::string("ddtune ") + DDTUNE_VERSION + " export";
   report["date"] = date;
@@ -198,13 +183,61 @@ int run_export(const ExportOpts& o) {
   report["period_s"] = 1.0 / rate;
   report["deployment"] = deployment_to_json(cfg.scenario);
   report["gains"] = gains_to_json(g);
-  report["peak_command"] = rate_point_to_json(*at, setup.problem)["peak_command"];
+  report["peak_command"] = rate_point_to_json(at, setup.problem)["peak_command"];
   report["saturated_fraction"] = sat;
-  report["passes_at_rate"] = at->pass;
-  report["at_rate"] = rate_point_to_json(*at, setup.problem);
+  report["passes_at_rate"] = at.pass;
+  report["at_rate"] = rate_point_to_json(at, setup.problem);
   report["rate_check"] = rate_check_to_json(rc, setup.problem, g);
   report["warnings"] = warnings;
   report["provenance"] = provenance("export_report", &cfg);
+  return report;
+}
+
+int run_export(const ExportOpts& o) {
+  const Config cfg = load_tuning_config(o.config);
+  if (cfg.scenario.controller.law != ControlLaw::kNlpid)
+    throw ConfigError("/controller/law", "export generates the paper's NL-PID only (controller.law nlpid)");
+  const TuningSetup setup = parse_tuning(cfg);
+  const Gains g = o.gains.empty() ? cfg.gains : gains_from_tuning_json(o.gains, cfg.gains);
+  check_export_names(o);
+  const std::string date = export_date(o.date);
+  const Scenario& first = setup.problem.scenarios.front().scenario;
+  const double rate = export_rate(o, cfg, first);
+  std::vector<std::string> warnings;
+  if (o.rate && cfg.scenario.deployment && std::abs(rate - cfg.scenario.deployment->rate_hz) > 1e-9 * rate)
+    warnings.push_back("--rate " + format_double(rate) + " Hz differs from the deployment's " +
+                       format_double(cfg.scenario.deployment->rate_hz) +
+                       " Hz the gains were tuned for: the rate check below is at --rate, one period late");
+  std::vector<double> rates = parse_rates(o.rates, "--rates");
+  sampled_problem(setup.problem, rate, "--rate");  // the requested rate's error names --rate
+  if (std::find(rates.begin(), rates.end(), rate) == rates.end()) rates.push_back(rate);
+  for (double r : rates) sampled_problem(setup.problem, r, "--rates");
+  OutputSet out(o.out, "--out",
+                {o.prefix + ".h", o.prefix + ".c", o.prefix + ".yaml", o.prefix + ".json", "export_report.json"});
+
+  std::fprintf(stderr, "export: %g Hz, %zu scenarios and %zu requirements for the rate check at %zu rates\n", rate,
+               setup.problem.scenarios.size(), setup.requirements.size(), rates.size());
+  const RateCheck rc = rate_check(setup, g, rates, "--rates");
+  const RatePoint* at = nullptr;
+  for (const RatePoint& p : rc.rates)
+    if (*p.rate_hz == rate) at = &p;
+  ControllerExport e = controller_export(o, cfg, setup, g, rate, date, rc, *at);
+  const double sat = finite_or_fail(worst_saturation(*at), "the saturated fraction");
+  for (const RatePoint& p : rc.rates)
+    finite_or_fail(p.eval.cost, "a tuning-problem cost of the rate check");
+  const ordered_json peak = rate_point_to_json(*at, setup.problem)["peak_command"];
+  if (!peak.is_null()) finite_or_fail(peak.get<double>(), "the peak command");
+  rate_warnings(rate, sat, rc, *at, warnings);
+  if (!at->pass)
+    e.verdict = "FAIL: the gains fail the tuning problem's requirements at " + format_double(rate) + " Hz (" +
+                describe_deployment(cfg) + "); see export_report.json";
+
+  const GeneratedCode code = generate_c_controller(e);
+  out.write(o.prefix + ".h", code.header);
+  out.write(o.prefix + ".c", code.source);
+  out.write(o.prefix + ".yaml", ros2_params_yaml(e, o.node_name));
+  out.write(o.prefix + ".json", plain_json(e, o, cfg, date).dump(2) + "\n");
+  const ordered_json report = export_report_json(o, cfg, setup, g, rate, date, rc, *at, sat, warnings);
   out.write("export_report.json", report.dump(2) + "\n");
   write_rate_check(o.out, rc, setup.problem, g, cfg, o.no_plots);
   out.commit();

@@ -140,50 +140,45 @@ std::string fronts_script(const ParetoOptions& o, const std::vector<std::string>
   return s;
 }
 
-int run_pareto(const ParetoOpts& opt) {
-  if (opt.overrides.resume) throw ConfigError("--resume", "pareto keeps no journal; run it again instead");
-  const Config cfg = load_tuning_config(opt.config);
-  TuningSetup setup = parse_tuning(cfg);
-  apply_overrides(setup, opt.overrides);
+ParetoOptions pareto_options(const ParetoOpts& opt, const Config& cfg, const TuningSetup& setup) {
   ParetoOptions o = parse_pareto(cfg, setup);
   if (opt.overrides.seed) o.seed = static_cast<std::uint64_t>(*opt.overrides.seed);
   if (opt.population) o.population = *opt.population;
   if (opt.generations) o.generations = *opt.generations;
   if (opt.algorithm) o.algorithm = *opt.algorithm;
   check_options(o, opt.population ? "--population" : "/pareto/population");
-  OutputSet out(opt.out, "--out", {"pareto.json", "pareto_front.csv", "knee_tuned_config.json"});
-  for (const std::string& w : setup.warnings) std::fprintf(stderr, "pareto: warning: %s\n", w.c_str());
-  std::string names;
-  for (const auto& ob : o.objectives) names += (names.empty() ? "" : ", ") + ob.name;
-  std::fprintf(stderr, "pareto: %s, population %ld, %ld generations, objectives %s, %zu scenarios, %d free gains\n",
-               o.algorithm.c_str(), o.population, o.generations, names.c_str(), setup.problem.scenarios.size(),
-               setup.space.dim());
+  return o;
+}
 
-  const ParetoResult r = pareto_search(setup.problem, setup.space, o);
+// The marked points: the configured (paper's) gains, the knee, the weighted
+// point and the single-objective optimum of the tuning problem.
+struct MarkedPoints {
+  std::vector<Marked> marks;  ///< configured, knee, weighted[, single_objective]
+  std::vector<Evaluation<double>> front_eval;
+  std::size_t weighted = 0;
+  std::optional<TuneSummary> single;
+};
 
-  // The marked points: the configured (paper's) gains, the knee, the weighted
-  // point and the single-objective optimum of the tuning problem.
+MarkedPoints mark_points(const ParetoOpts& opt, const ParetoOptions& o, const TuningSetup& setup, const ParetoResult& r) {
+  MarkedPoints mp;
   auto mark = [&](const std::string& label, const Gains& g) {
     Marked m{label, g, {}, evaluate(setup.problem, g)};
     m.f = pareto_objectives(setup.problem, o, m.eval);
     return m;
   };
-  std::vector<Marked> marks;
   // The weighted point: by the section's weights over the normalised
   // objectives, or else the front point the tuning cost J (the user's weights
   // of the tuning section) likes best.
-  std::vector<Evaluation<double>> front_eval;
-  for (const ParetoPoint& q : r.front) front_eval.push_back(evaluate(setup.problem, setup.space.gains(q.x)));
-  std::size_t weighted = r.weighted;
+  for (const ParetoPoint& q : r.front) mp.front_eval.push_back(evaluate(setup.problem, setup.space.gains(q.x)));
+  mp.weighted = r.weighted;
   if (o.weights.empty()) {
-    weighted = 0;
+    mp.weighted = 0;
     for (std::size_t i = 1; i < r.front.size(); ++i)
-      if (front_eval[i].cost < front_eval[weighted].cost) weighted = i;
+      if (mp.front_eval[i].cost < mp.front_eval[mp.weighted].cost) mp.weighted = i;
   }
-  marks.push_back(mark("configured", setup.space.start));
-  marks.push_back(mark("knee", setup.space.gains(r.front[r.knee].x)));
-  marks.push_back(mark("weighted", setup.space.gains(r.front[weighted].x)));
-  std::optional<TuneSummary> single;
+  mp.marks.push_back(mark("configured", setup.space.start));
+  mp.marks.push_back(mark("knee", setup.space.gains(r.front[r.knee].x)));
+  mp.marks.push_back(mark("weighted", setup.space.gains(r.front[mp.weighted].x)));
   if (!opt.no_single) {
     if (!opt.quiet)
       std::fprintf(stderr, "pareto: single-objective optimum of the tuning cost with %s, budget %ld\n",
@@ -194,26 +189,24 @@ int run_pareto(const ParetoOpts& opt) {
     monitor.add(&lines);
     TunerOptions to = setup.options;
     to.monitor = &monitor;
-    single = tune(setup.problem, setup.space, to);
+    mp.single = tune(setup.problem, setup.space, to);
     lines.flush(monitor.summary());
-    marks.push_back(mark("single_objective", single->gains));
+    mp.marks.push_back(mark("single_objective", mp.single->gains));
   }
+  return mp;
+}
 
-  ordered_json j;
-  ordered_json obj = ordered_json::array();
-  for (const auto& ob : o.objectives)
-    obj.push_back({{"name", ob.name}, {"metric", metric_name(ob.metric)},
-                   {"aggregate", ob.aggregate == ParetoObjective::kMean ? "mean" : "max"}});
-  // "front" first: `ddtune report` shows its first two numbers as the scatter.
+// The front as pareto.json's "front" and pareto_front.csv, and each point's tuned config.
+ordered_json front_json(const ParetoOptions& o, const TuningSetup& setup, const Config& cfg, const ParetoResult& r,
+                        const MarkedPoints& mp, OutputSet& out, std::string& csv) {
   ordered_json front = ordered_json::array();
-  std::string csv;
   for (std::size_t i = 0; i < o.objectives.size(); ++i) csv += (i ? "," : "") + o.objectives[i].name;
   csv += ",cost";
   for (int k = 0; k < Gains::kSize; ++k) csv += std::string(",") + Gains::kNames[static_cast<std::size_t>(k)];
   csv += "\n";
   for (std::size_t i = 0; i < r.front.size(); ++i) {
     const Gains g = setup.space.gains(r.front[i].x);
-    const Evaluation<double>& e = front_eval[i];
+    const Evaluation<double>& e = mp.front_eval[i];
     front.push_back(point_json(o, r.front[i].f, g, e, setup));
     std::vector<double> row = r.front[i].f;
     row.push_back(e.cost);
@@ -223,7 +216,16 @@ int run_pareto(const ParetoOpts& opt) {
     std::snprintf(name, sizeof name, "front/%03zu_tuned_config.json", i);
     out.write(name, tuned_config_json(cfg, setup.problem, g).dump(2) + "\n");
   }
-  j["front"] = front;
+  return front;
+}
+
+// pareto.json (docs/pareto.schema.json) after "front"; the hypervolume history as CSV into `hv_csv`.
+void pareto_json_rest(const ParetoOptions& o, const TuningSetup& setup, const Config& cfg, const ParetoResult& r,
+                      const MarkedPoints& mp, ordered_json& j, std::string& hv_csv) {
+  ordered_json obj = ordered_json::array();
+  for (const auto& ob : o.objectives)
+    obj.push_back({{"name", ob.name}, {"metric", metric_name(ob.metric)},
+                   {"aggregate", ob.aggregate == ParetoObjective::kMean ? "mean" : "max"}});
   j["objectives"] = obj;
   j["algorithm"] = o.algorithm;
   j["population"] = o.population;
@@ -233,7 +235,7 @@ int run_pareto(const ParetoOpts& opt) {
   j["evaluations"] = r.evaluations;
   j["reference_point"] = r.reference;
   ordered_json hv = ordered_json::array();
-  std::string hv_csv = "generation,evaluations,hypervolume,front_size\n";
+  hv_csv = "generation,evaluations,hypervolume,front_size\n";
   for (const ParetoGeneration& g : r.history) {
     hv.push_back({{"generation", g.generation}, {"evaluations", g.evaluations}, {"hypervolume", g.hypervolume},
                   {"front_size", g.front_size}});
@@ -242,42 +244,67 @@ int run_pareto(const ParetoOpts& opt) {
   }
   j["hypervolume"] = hv;
   j["knee"] = {{"index", r.knee}, {"file", "knee_tuned_config.json"}};
-  j["weighted"] = {{"index", weighted},
+  j["weighted"] = {{"index", mp.weighted},
                    {"by", o.weights.empty() ? "the tuning cost J (tuning section's weights)" : "pareto.weights"},
                    {"weights", o.weights.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(o.weights)},
                    {"file", "weighted_tuned_config.json"}};
   ordered_json mj;
-  for (const Marked& m : marks) mj[m.label] = point_json(o, m.f, m.gains, m.eval, setup);
-  if (single) mj["single_objective"]["method"] = single->method;
+  for (const Marked& m : mp.marks) mj[m.label] = point_json(o, m.f, m.gains, m.eval, setup);
+  if (mp.single) mj["single_objective"]["method"] = mp.single->method;
   j["marked"] = mj;
   j["problem"] = problem_to_json(setup.problem);
   j["provenance"] = provenance("pareto", &cfg, o.seed);
+}
+
+void write_pareto_figures(const ParetoOptions& o, const std::vector<std::string>& labels, const std::string& dir) {
+  render_gnuplot(fronts_script(o, labels), dir, "pareto_fronts");
+  std::string s = "# Generated by ddtune; redraw from this folder with: gnuplot pareto_hypervolume.gp\n";
+  s += "set terminal pngcairo size 800,480 font 'Sans,11'\nset output 'pareto_hypervolume.png'\n"
+       "set termoption noenhanced\nset datafile separator ','\nset grid\nset key off\n"
+       "set xlabel 'generation'\nset ylabel 'hypervolume of the archive (fixed reference point)'\n"
+       "set title 'Convergence of the Pareto search'\n"
+       "plot 'pareto_hypervolume.csv' every ::1 using 1:3 with linespoints pt 7 lc rgb '#1f77b4'\n";
+  render_gnuplot(s, dir, "pareto_hypervolume");
+}
+
+int run_pareto(const ParetoOpts& opt) {
+  if (opt.overrides.resume) throw ConfigError("--resume", "pareto keeps no journal; run it again instead");
+  const Config cfg = load_tuning_config(opt.config);
+  TuningSetup setup = parse_tuning(cfg);
+  apply_overrides(setup, opt.overrides);
+  const ParetoOptions o = pareto_options(opt, cfg, setup);
+  OutputSet out(opt.out, "--out", {"pareto.json", "pareto_front.csv", "knee_tuned_config.json"});
+  for (const std::string& w : setup.warnings) std::fprintf(stderr, "pareto: warning: %s\n", w.c_str());
+  std::string names;
+  for (const auto& ob : o.objectives) names += (names.empty() ? "" : ", ") + ob.name;
+  std::fprintf(stderr, "pareto: %s, population %ld, %ld generations, objectives %s, %zu scenarios, %d free gains\n",
+               o.algorithm.c_str(), o.population, o.generations, names.c_str(), setup.problem.scenarios.size(),
+               setup.space.dim());
+
+  const ParetoResult r = pareto_search(setup.problem, setup.space, o);
+  const MarkedPoints mp = mark_points(opt, o, setup, r);
+  ordered_json j;
+  std::string csv, hv_csv;
+  // "front" first: `ddtune report` shows its first two numbers as the scatter.
+  j["front"] = front_json(o, setup, cfg, r, mp, out, csv);
+  pareto_json_rest(o, setup, cfg, r, mp, j, hv_csv);
   out.write("pareto.json", j.dump(2) + "\n");
   out.write("pareto_front.csv", csv);
   out.write("pareto_hypervolume.csv", hv_csv);
-  out.write("knee_tuned_config.json", tuned_config_json(cfg, setup.problem, marks[1].gains).dump(2) + "\n");
-  out.write("weighted_tuned_config.json", tuned_config_json(cfg, setup.problem, marks[2].gains).dump(2) + "\n");
+  out.write("knee_tuned_config.json", tuned_config_json(cfg, setup.problem, mp.marks[1].gains).dump(2) + "\n");
+  out.write("weighted_tuned_config.json", tuned_config_json(cfg, setup.problem, mp.marks[2].gains).dump(2) + "\n");
   std::vector<std::string> labels;
-  for (const Marked& m : marks) {
+  for (const Marked& m : mp.marks) {
     out.write("pareto_mark_" + m.label + ".csv", csv_row(m.f));
     labels.push_back(m.label);
   }
-  if (!opt.no_plots) {
-    render_gnuplot(fronts_script(o, labels), opt.out, "pareto_fronts");
-    std::string s = "# Generated by ddtune; redraw from this folder with: gnuplot pareto_hypervolume.gp\n";
-    s += "set terminal pngcairo size 800,480 font 'Sans,11'\nset output 'pareto_hypervolume.png'\n"
-         "set termoption noenhanced\nset datafile separator ','\nset grid\nset key off\n"
-         "set xlabel 'generation'\nset ylabel 'hypervolume of the archive (fixed reference point)'\n"
-         "set title 'Convergence of the Pareto search'\n"
-         "plot 'pareto_hypervolume.csv' every ::1 using 1:3 with linespoints pt 7 lc rgb '#1f77b4'\n";
-    render_gnuplot(s, opt.out, "pareto_hypervolume");
-  }
+  if (!opt.no_plots) write_pareto_figures(o, labels, opt.out);
   if (opt.report) write_run_report(opt.out, "pareto", !opt.no_plots);
   out.commit();
 
   std::fprintf(stderr, "pareto: %ld evaluations, %zu non-dominated points, hypervolume %.6g -> %.6g\n", r.evaluations,
                r.front.size(), r.history.front().hypervolume, r.history.back().hypervolume);
-  for (const Marked& m : marks) {
+  for (const Marked& m : mp.marks) {
     std::string fs;
     for (std::size_t i = 0; i < m.f.size(); ++i) fs += " " + o.objectives[i].name + " " + format_double(m.f[i]);
     std::fprintf(stderr, "pareto: %-16s%s cost %.6g\n", m.label.c_str(), fs.c_str(), m.eval.cost);

@@ -201,28 +201,23 @@ Config tuning_config_from(json user, const std::filesystem::path& dir) {
   return cfg;
 }
 
-TuningSetup parse_tuning(const Config& cfg) {
-  TuningSetup setup;
-  setup.from_default = cfg.tuning.is_null();
-  const json& section = setup.from_default ? default_tuning() : cfg.tuning;
-  const StrictObject t(section, "/tuning");
+namespace {
 
-  std::vector<CostTerm> default_terms;
-  const bool has_default_terms = t.has("terms");
-  if (has_default_terms) default_terms = parse_terms(t, "terms");
-
+// The scenarios: the robot-relative defaults, or the section's own (names unique).
+void parse_scenarios(const Config& cfg, const StrictObject& t, const std::vector<CostTerm>* default_terms,
+                     TuningSetup& setup) {
   setup.limits = robot_limits(cfg.scenario.robot, cfg.scenario.motor);
   setup.from_default = !t.has("scenarios");
   if (setup.from_default) {
     setup.problem = robot_relative_problem(cfg.scenario);
-    if (has_default_terms)
-      for (CostScenario& cs : setup.problem.scenarios) cs.terms = default_terms;
+    if (default_terms)
+      for (CostScenario& cs : setup.problem.scenarios) cs.terms = *default_terms;
   } else {
     const json& scen = t.raw("scenarios");
     if (!scen.is_array() || scen.empty()) throw ConfigError("/tuning/scenarios", "must be a non-empty array");
     for (std::size_t i = 0; i < scen.size(); ++i) {
       const StrictObject o(scen[i], "/tuning/scenarios/" + std::to_string(i));
-      setup.problem.scenarios.push_back(parse_scenario(cfg, o, i, has_default_terms ? &default_terms : nullptr));
+      setup.problem.scenarios.push_back(parse_scenario(cfg, o, i, default_terms));
       for (std::size_t k = 0; k < i; ++k)
         if (setup.problem.scenarios[k].name == setup.problem.scenarios.back().name)
           throw ConfigError(o.pointer("name"), "scenario name used twice (names become file names)");
@@ -230,11 +225,10 @@ TuningSetup parse_tuning(const Config& cfg) {
     setup.warnings = feasibility_warnings(setup.problem, setup.limits);
   }
 
-  // Each scenario reads its own measurement noise: streams derived from the
-  // deployment's seed and the scenario's index (tuner/analysis/margins.h).
-  for (std::size_t i = 0; i < setup.problem.scenarios.size(); ++i)
-    if (auto& d = setup.problem.scenarios[i].scenario.deployment) d->seed = noise_seed(d->seed, i);
+}
 
+// "constraints": metric <= max on one scenario or all.
+void parse_constraints(const StrictObject& t, TuningSetup& setup) {
   if (t.has("constraints")) {
     const json& cons = t.raw("constraints");
     if (!cons.is_array()) throw ConfigError("/tuning/constraints", "must be an array");
@@ -249,9 +243,10 @@ TuningSetup parse_tuning(const Config& cfg) {
       setup.problem.constraints.push_back(c);
     }
   }
-  setup.requirement_margin = t.number("requirement_margin", 0.15);
-  if (!(setup.requirement_margin >= 0 && setup.requirement_margin < 1))
-    throw ConfigError("/tuning/requirement_margin", "must be in [0, 1)");
+}
+
+// "requirements": given, or the defaults from the robot's limits.
+void parse_requirements(const StrictObject& t, TuningSetup& setup) {
   if (t.has("requirements")) {
     const json& reqs = t.raw("requirements");
     if (!reqs.is_array()) throw ConfigError("/tuning/requirements", "must be an array");
@@ -274,14 +269,10 @@ TuningSetup parse_tuning(const Config& cfg) {
   } else {
     setup.requirements = default_requirements(setup.problem, setup.limits);
   }
-  for (const Constraint& c : requirement_constraints(setup.requirements, setup.requirement_margin))
-    setup.problem.constraints.push_back(c);
-  setup.problem.divergence_penalty = t.number("divergence_penalty", 100.0);
-  if (!(setup.problem.divergence_penalty > 0)) throw ConfigError("/tuning/divergence_penalty", "must be > 0");
-  setup.problem.residual_period = t.number("residual_period", 0.1);
-  if (!(setup.problem.residual_period > 0)) throw ConfigError("/tuning/residual_period", "must be > 0");
+}
 
-  // Search space.
+// The search space: "free", "scale", "bounds".
+SearchSpace parse_space(const Config& cfg, const StrictObject& t) {
   std::vector<int> free;
   if (t.has("free")) {
     const json& f = t.raw("free");
@@ -296,15 +287,15 @@ TuningSetup parse_tuning(const Config& cfg) {
   }
   // Another law than the NL-PID leaves some slots unused (core/controllers.h): not searched.
   if (free.empty() && cfg.scenario.controller.law != ControlLaw::kNlpid) free = law_free_gains(cfg.scenario.controller.law);
-  setup.space = make_search_space(cfg.gains, free);
+  SearchSpace space = make_search_space(cfg.gains, free);
   GainScale scale_all = GainScale::kLog;
   if (t.has("scale")) {
     scale_all = static_cast<GainScale>(1 + t.choice("scale", enum_names<GainScale>(), 0));
   }
-  for (FreeGain& g : setup.space.free) g.scale = scale_all;
+  for (FreeGain& g : space.free) g.scale = scale_all;
   if (t.has("bounds")) {
     const StrictObject b = t.object("bounds");
-    for (FreeGain& g : setup.space.free) {
+    for (FreeGain& g : space.free) {
       const std::string name = Gains::kNames[static_cast<std::size_t>(g.index)];
       if (!b.has(name)) continue;
       const std::vector<double> v = b.numbers(name, 2, 2);
@@ -314,9 +305,13 @@ TuningSetup parse_tuning(const Config& cfg) {
     }
     b.finish();
   }
-  if (auto e = validate(setup.space)) throw config_error(*e);
+  if (auto e = validate(space)) throw config_error(*e);
 
-  // Tuner options.
+  return space;
+}
+
+// The tuner's options: "method", "budget", "seed", "methods".
+void parse_tuner_options(const StrictObject& t, TuningSetup& setup) {
   TunerOptions& opt = setup.options;
   const auto& methods = tuner_methods();
   opt.method = t.has("method") ? methods[static_cast<std::size_t>(t.choice("method", methods, 0))] : "auto";
@@ -336,6 +331,40 @@ TuningSetup parse_tuning(const Config& cfg) {
   } else {
     setup.methods = {"auto", "GN_CRS2_LM", "GN_ISRES", "multistart", "LN_BOBYQA", "LN_SBPLX", "LD_LBFGS", "ceres"};
   }
+}
+
+}  // namespace
+
+TuningSetup parse_tuning(const Config& cfg) {
+  TuningSetup setup;
+  setup.from_default = cfg.tuning.is_null();
+  const json& section = setup.from_default ? default_tuning() : cfg.tuning;
+  const StrictObject t(section, "/tuning");
+
+  std::vector<CostTerm> default_terms;
+  const bool has_default_terms = t.has("terms");
+  if (has_default_terms) default_terms = parse_terms(t, "terms");
+
+  parse_scenarios(cfg, t, has_default_terms ? &default_terms : nullptr, setup);
+  // Each scenario reads its own measurement noise: streams derived from the
+  // deployment's seed and the scenario's index (tuner/analysis/margins.h).
+  for (std::size_t i = 0; i < setup.problem.scenarios.size(); ++i)
+    if (auto& d = setup.problem.scenarios[i].scenario.deployment) d->seed = noise_seed(d->seed, i);
+
+  parse_constraints(t, setup);
+  setup.requirement_margin = t.number("requirement_margin", 0.15);
+  if (!(setup.requirement_margin >= 0 && setup.requirement_margin < 1))
+    throw ConfigError("/tuning/requirement_margin", "must be in [0, 1)");
+  parse_requirements(t, setup);
+  for (const Constraint& c : requirement_constraints(setup.requirements, setup.requirement_margin))
+    setup.problem.constraints.push_back(c);
+  setup.problem.divergence_penalty = t.number("divergence_penalty", 100.0);
+  if (!(setup.problem.divergence_penalty > 0)) throw ConfigError("/tuning/divergence_penalty", "must be > 0");
+  setup.problem.residual_period = t.number("residual_period", 0.1);
+  if (!(setup.problem.residual_period > 0)) throw ConfigError("/tuning/residual_period", "must be > 0");
+
+  setup.space = parse_space(cfg, t);
+  parse_tuner_options(t, setup);
   if (t.has("description")) (void)t.string("description");
   t.finish();
   return setup;

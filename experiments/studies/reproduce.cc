@@ -264,16 +264,9 @@ ordered_json take_wall_times(ordered_json& comparison, ordered_json& controllers
   return walls;
 }
 
-int run_reproduce(const ReproduceOptions& o) {
-  const StageProgress progress(o.quiet);
-  const std::filesystem::path out = o.out;
-  OutputSet set(out, "--out");  // every file below goes into it, published together at the end
-  if (!o.no_plots && !gnuplot_available()) progress("gnuplot not found: figures are skipped");
-
-  std::string table_paper, table_init;
-  write_paper_experiments(o, progress, table_paper, table_init);
-
-  // Calibration of KP_tau, KI_tau against the paper's reported fixed-target run.
+// Calibration of KP_tau, KI_tau against the paper's reported fixed-target run:
+// calibration.json and the README's table.
+std::string calibration_stage(const std::filesystem::path& out, const StageProgress& progress) {
   progress("calibration: fitting KP_tau, KI_tau to the paper's fixed-target report (2 x 625 runs + Nelder-Mead)");
   const ordered_json cal = calibrate_to_paper(bundled_experiment("fixed_target"));
   write_file_atomic(out / "calibration.json", cal.dump(2) + "\n");
@@ -291,15 +284,16 @@ int run_reproduce(const ReproduceOptions& o) {
     progress("calibration: %-21s KP_tau %.3g KI_tau %.3g misfit %.3g", init, c.at("KP_tau").get<double>(),
              c.at("KI_tau").get<double>(), c.at("misfit").get<double>());
   }
+  return table_cal;
+}
 
-  // The staircase and the comparison, on the paper robot and the default tuning
-  // problem, with the paper's idealised continuous controller (the deployed
-  // tune is beside them, below).
-  const Config tcfg = tuning_config_from(nlohmann::json{{"base", "paper"}, {"deployment", "ideal"}}, ".");
-  TuningSetup setup = parse_tuning(tcfg);
-  apply_overrides(setup, {}, &setup.methods);  // every method gets auto's default budget
+// The guarded six-step staircase on the paper robot: staircase.json, and the
+// README's table of its steps.
+std::string staircase_stage(const Config& tcfg, const TuningSetup& setup, const ReproduceOptions& o,
+                            const StageProgress& progress, ordered_json& stair) {
+  const std::filesystem::path out = o.out;
   progress("staircase: guarded sweeps of the six steps on the paper robot (docs/TUNING.md)");
-  const ordered_json stair = write_staircase(tcfg, setup, StaircaseOptions{}, out, o.no_plots);
+  stair = write_staircase(tcfg, setup, StaircaseOptions{}, out, o.no_plots);
   std::string table_stair =
       "| sweep | step | tunes | criterion | cost before | cost after | evaluations |\n|---|---|---|---|---|---|---|\n";
   for (const auto& st : stair.at("steps")) {
@@ -314,22 +308,11 @@ int run_reproduce(const ReproduceOptions& o) {
     table_stair += row;
   }
   progress("staircase: done, combined cost of its gains %.4g", stair.at("final_cost").get<double>());
-  progress("compare: paper gains, staircase and %zu optimisers, budget %ld evaluations each, in parallel "
-           "(about 2 min on 2 cores)", setup.methods.size(), setup.options.budget);
-  ordered_json cmp = run_comparison(tcfg, setup, out, o.no_plots, "paper");
+  return table_stair;
+}
 
-  // The tracking laws, each tuned with the same method, budget and seed on the
-  // same problem (docs/CONTROLLERS.md).
-  const std::vector<ControlLaw> laws = {ControlLaw::kNlpid, ControlLaw::kKanayama, ControlLaw::kSamson,
-                                        ControlLaw::kFblin};
-  progress("controllers: nlpid, kanayama, samson, fblin, each tuned with %s, budget %ld, in parallel",
-           setup.options.method.c_str(), setup.options.budget);
-  ordered_json ctl = run_controller_comparison(tcfg, setup, laws, out, o.no_plots);
-  // Measured times change from run to run: they go to an ignored file, so that
-  // results/ changes only when the numbers do.
-  const ordered_json walls = take_wall_times(cmp, ctl, tcfg, setup.options.seed);
-  write_file_atomic(out / "comparison.json", cmp.dump(2) + "\n");
-  write_file_atomic(out / "controllers.json", ctl.dump(2) + "\n");
+// The README's table of the tracking laws tuned alike (controllers.json).
+std::string controllers_table(const ordered_json& ctl, const TuningSetup& setup, const StageProgress& progress) {
   std::string table_ctl = "| law | combined cost | requirements | peak voltage [V] | worst saturation fraction |";
   std::string rule = "|---|---|---|---|---|";
   for (const CostScenario& cs : setup.problem.scenarios) {
@@ -350,7 +333,11 @@ int run_reproduce(const ReproduceOptions& o) {
     progress("controllers: %-9s cost %.4g, requirements %s", c.at("law").get<std::string>().c_str(),
              c.at("cost").get<double>(), c.at("requirements_pass").get<bool>() ? "all pass" : "some fail");
   }
-  write_file_atomic(out / "wall_times.json", walls.dump(2) + "\n");
+  return table_ctl;
+}
+
+// The README's table of the side-by-side comparison (comparison.json).
+std::string comparison_table(const ordered_json& cmp, const StageProgress& progress) {
   std::string table_cmp = "| method | combined cost | requirements | evaluations | evaluations to within 1 % of the best |"
                           " K1 | K2 | K3 | K4 | KP_tau | KI_tau |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& m : cmp.at("methods")) {
@@ -367,97 +354,108 @@ int run_reproduce(const ReproduceOptions& o) {
     table_cmp += row;
     progress("compare: %-12s cost %.4g", m.at("method").get<std::string>().c_str(), m.at("cost").get<double>());
   }
+  return table_cmp;
+}
 
-  // The paper robot as it is deployed (200 Hz, one period late, odometry
-  // noise): the gains tuned for the ideal controller against gains tuned with
-  // the deployment, both judged at the deployment.
+// The paper robot as it is deployed (200 Hz, one period late, odometry
+// noise): the gains tuned for the ideal controller (compare's auto, in `cmp`)
+// against gains tuned with the deployment, both judged at the deployment.
+std::string deployed_stage(const Config& tcfg, const ordered_json& cmp, const ReproduceOptions& o,
+                           const StageProgress& progress) {
+  const std::filesystem::path out = o.out;
   std::string table_deployed;
-  {
-    progress("deployed: tune the paper robot for the default deployment (200 Hz, one period late, odometry noise)");
-    const DefaultTune dt = tune_with_defaults({{"base", "paper"}});
-    const Config& dcfg = dt.cfg;
-    const TuningSetup& ds = dt.setup;
-    const TuneSummary& d = dt.summary;
-    const Margins& dm = dt.margins;
-    MarginOptions mo;
-    mo.seed = ds.options.seed;
-    Gains ideal = tcfg.gains;
-    for (const auto& m : cmp.at("methods"))
-      if (m.at("method") == "auto")
-        for (int i = 0; i < Gains::kSize; ++i) ideal[i] = m.at("gains").at(Gains::kNames[static_cast<std::size_t>(i)]).get<double>();
-    const Margins im = deployment_margins(ds.problem, ds.requirements, ideal, mo);
-    const std::vector<RequirementResult>& dreq = dt.requirements;
-    const Evaluation<double> ie = evaluate(ds.problem, ideal);
-    const auto ireq = check_requirements(ds.problem, ds.requirements, ie);
-    ordered_json j = results_tuning_json(dcfg, ds, d, dreq, dm);
-    j["ideal_tuned_gains_at_deployment"] = {{"gains", gains_to_json(ideal)},
-                                            {"cost", ie.cost},
-                                            {"requirements", requirements_to_json(ireq)},
-                                            {"requirements_pass", all_pass(ireq)},
-                                            {"margins", margins_to_json(im)}};
-    make_output_dir(out / "deployed", "--out");
-    write_file_atomic(out / "deployed" / "tuning.json", j.dump(2) + "\n");
-    write_file_atomic(out / "deployed" / "tuned_config.json", tuned_config_json(dcfg, ds.problem, d.gains).dump(2) + "\n");
-    // Both gain sets on the paper's fixed target (5, 5) at the deployment.
-    const Scenario& ft = ds.problem.scenarios.front().scenario;
-    for (const auto& [label, g] : {std::pair<const char*, const Gains*>{"ideal", &ideal}, {"deployed", &d.gains}}) {
-      Config one = dcfg;
-      one.scenario = ft;
-      one.scenario.sim.output_every = 5;
-      one.gains = *g;
-      write_file_atomic(out / "deployed" / (std::string(label) + "_fixed_target.csv"), run_simulation(one).trajectory_csv);
-    }
-    if (!o.no_plots) draw_figure(deployed_figure_script(), out, "deployed", "reproduce");
-    auto passed = [](const std::vector<RequirementResult>& r) {
-      long n = 0;
-      for (const RequirementResult& x : r) n += x.pass;
-      return n;
-    };
-    char row[600];
-    table_deployed = "| gains | requirements at the deployment | chatter on fixed_target [1/s] | voltage variation | margins |\n|---|---|---|---|---|\n";
-    std::snprintf(row, sizeof row, "| tuned for the ideal controller (compare's auto) | %ld of %zu | %.3g | %.3g | %s |\n",
-                  passed(ireq), ireq.size(), ie.metrics[0].chatter, ie.metrics[0].voltage_variation,
-                  describe_margins(im).c_str());
-    table_deployed += row;
-    std::snprintf(row, sizeof row, "| tuned with the deployment (tune, auto) | %ld of %zu | %.3g | %.3g | %s |\n",
-                  passed(dreq), dreq.size(), d.evaluation.metrics[0].chatter, d.evaluation.metrics[0].voltage_variation,
-                  describe_margins(dm).c_str());
-    table_deployed += row;
-    table_deployed += "\nDeployed gains (" + std::to_string(d.evaluations) + " evaluations): " + format_gains(d.gains) +
-                      "; the ideal ones: " + format_gains(ideal) + ".\n\n```\n" + requirements_table(dreq) + "```\n";
-    progress("deployed: %ld of %zu requirements pass (the ideal-tuned gains: %ld); %s", passed(dreq), dreq.size(),
-             passed(ireq), describe_margins(dm).c_str());
+  progress("deployed: tune the paper robot for the default deployment (200 Hz, one period late, odometry noise)");
+  const DefaultTune dt = tune_with_defaults({{"base", "paper"}});
+  const Config& dcfg = dt.cfg;
+  const TuningSetup& ds = dt.setup;
+  const TuneSummary& d = dt.summary;
+  const Margins& dm = dt.margins;
+  MarginOptions mo;
+  mo.seed = ds.options.seed;
+  Gains ideal = tcfg.gains;
+  for (const auto& m : cmp.at("methods"))
+    if (m.at("method") == "auto")
+      for (int i = 0; i < Gains::kSize; ++i) ideal[i] = m.at("gains").at(Gains::kNames[static_cast<std::size_t>(i)]).get<double>();
+  const Margins im = deployment_margins(ds.problem, ds.requirements, ideal, mo);
+  const std::vector<RequirementResult>& dreq = dt.requirements;
+  const Evaluation<double> ie = evaluate(ds.problem, ideal);
+  const auto ireq = check_requirements(ds.problem, ds.requirements, ie);
+  ordered_json j = results_tuning_json(dcfg, ds, d, dreq, dm);
+  j["ideal_tuned_gains_at_deployment"] = {{"gains", gains_to_json(ideal)},
+                                          {"cost", ie.cost},
+                                          {"requirements", requirements_to_json(ireq)},
+                                          {"requirements_pass", all_pass(ireq)},
+                                          {"margins", margins_to_json(im)}};
+  make_output_dir(out / "deployed", "--out");
+  write_file_atomic(out / "deployed" / "tuning.json", j.dump(2) + "\n");
+  write_file_atomic(out / "deployed" / "tuned_config.json", tuned_config_json(dcfg, ds.problem, d.gains).dump(2) + "\n");
+  // Both gain sets on the paper's fixed target (5, 5) at the deployment.
+  const Scenario& ft = ds.problem.scenarios.front().scenario;
+  for (const auto& [label, g] : {std::pair<const char*, const Gains*>{"ideal", &ideal}, {"deployed", &d.gains}}) {
+    Config one = dcfg;
+    one.scenario = ft;
+    one.scenario.sim.output_every = 5;
+    one.gains = *g;
+    write_file_atomic(out / "deployed" / (std::string(label) + "_fixed_target.csv"), run_simulation(one).trajectory_csv);
   }
+  if (!o.no_plots) draw_figure(deployed_figure_script(), out, "deployed", "reproduce");
+  auto passed = [](const std::vector<RequirementResult>& r) {
+    long n = 0;
+    for (const RequirementResult& x : r) n += x.pass;
+    return n;
+  };
+  char row[600];
+  table_deployed = "| gains | requirements at the deployment | chatter on fixed_target [1/s] | voltage variation | margins |\n|---|---|---|---|---|\n";
+  std::snprintf(row, sizeof row, "| tuned for the ideal controller (compare's auto) | %ld of %zu | %.3g | %.3g | %s |\n",
+                passed(ireq), ireq.size(), ie.metrics[0].chatter, ie.metrics[0].voltage_variation,
+                describe_margins(im).c_str());
+  table_deployed += row;
+  std::snprintf(row, sizeof row, "| tuned with the deployment (tune, auto) | %ld of %zu | %.3g | %.3g | %s |\n",
+                passed(dreq), dreq.size(), d.evaluation.metrics[0].chatter, d.evaluation.metrics[0].voltage_variation,
+                describe_margins(dm).c_str());
+  table_deployed += row;
+  table_deployed += "\nDeployed gains (" + std::to_string(d.evaluations) + " evaluations): " + format_gains(d.gains) +
+                    "; the ideal ones: " + format_gains(ideal) + ".\n\n```\n" + requirements_table(dreq) + "```\n";
+  progress("deployed: %ld of %zu requirements pass (the ideal-tuned gains: %ld); %s", passed(dreq), dreq.size(),
+           passed(ireq), describe_margins(dm).c_str());
+  return table_deployed;
+}
 
-  // Tuning a robot that is not the paper's, as a user would: robot and motor only.
+// Tuning a robot that is not the paper's, as a user would: robot and motor only.
+std::string own_robot_stage(const ReproduceOptions& o, const StageProgress& progress) {
+  const std::filesystem::path out = o.out;
   std::string table_own;
-  {
-    progress("own robot: tune (auto, default budget) the bundled example_heavy robot, robot and motor only");
-    const DefaultTune ot = tune_with_defaults({{"base", "example_heavy"}});
-    const Config& ocfg = ot.cfg;
-    const TuningSetup& os = ot.setup;
-    const TuneSummary& t = ot.summary;
-    const std::vector<RequirementResult>& req = ot.requirements;
-    const ordered_json j = results_tuning_json(ocfg, os, t, req, ot.margins);
-    make_output_dir(out / "own_robot", "--out");
-    write_file_atomic(out / "own_robot" / "tuning.json", j.dump(2) + "\n");
-    const ordered_json tuned = tuned_config_json(ocfg, os.problem, t.gains);
-    write_file_atomic(out / "own_robot" / "tuned_config.json", tuned.dump(2) + "\n");
-    Config run = parse_config(nlohmann::json::parse(tuned.dump()));
-    run.scenario.sim.output_every = 10;
-    write_file_atomic(out / "own_robot" / "trajectory.csv", run_simulation(run).trajectory_csv);
-    if (!o.no_plots)
-      draw_figure(paper_figure_script("own_robot/trajectory.csv", "own_robot",
-                                      "example_heavy robot (60 kg, 24 V), gains tuned by ddtune tune (auto)",
-                                      run.scenario.motor.V_max),
-                  out, "own_robot", "reproduce");
-    table_own = "Start gains: cost " + fmt_opt(evaluate(os.problem, os.space.start).cost, "%.4g") + "; tuned (" +
-                std::to_string(t.evaluations) + " evaluations): cost " + fmt_opt(t.cost, "%.4g") + ", requirements " +
-                (all_pass(req) ? "all pass" : "some fail") + ".\n\n```\n" + requirements_table(req) + "```\n";
-    progress("own robot: cost %.4g, requirements %s", t.cost, all_pass(req) ? "all pass" : "some fail");
-  }
+  progress("own robot: tune (auto, default budget) the bundled example_heavy robot, robot and motor only");
+  const DefaultTune ot = tune_with_defaults({{"base", "example_heavy"}});
+  const Config& ocfg = ot.cfg;
+  const TuningSetup& os = ot.setup;
+  const TuneSummary& t = ot.summary;
+  const std::vector<RequirementResult>& req = ot.requirements;
+  const ordered_json j = results_tuning_json(ocfg, os, t, req, ot.margins);
+  make_output_dir(out / "own_robot", "--out");
+  write_file_atomic(out / "own_robot" / "tuning.json", j.dump(2) + "\n");
+  const ordered_json tuned = tuned_config_json(ocfg, os.problem, t.gains);
+  write_file_atomic(out / "own_robot" / "tuned_config.json", tuned.dump(2) + "\n");
+  Config run = parse_config(nlohmann::json::parse(tuned.dump()));
+  run.scenario.sim.output_every = 10;
+  write_file_atomic(out / "own_robot" / "trajectory.csv", run_simulation(run).trajectory_csv);
+  if (!o.no_plots)
+    draw_figure(paper_figure_script("own_robot/trajectory.csv", "own_robot",
+                                    "example_heavy robot (60 kg, 24 V), gains tuned by ddtune tune (auto)",
+                                    run.scenario.motor.V_max),
+                out, "own_robot", "reproduce");
+  table_own = "Start gains: cost " + fmt_opt(evaluate(os.problem, os.space.start).cost, "%.4g") + "; tuned (" +
+              std::to_string(t.evaluations) + " evaluations): cost " + fmt_opt(t.cost, "%.4g") + ", requirements " +
+              (all_pass(req) ? "all pass" : "some fail") + ".\n\n```\n" + requirements_table(req) + "```\n";
+  progress("own robot: cost %.4g, requirements %s", t.cost, all_pass(req) ? "all pass" : "some fail");
+  return table_own;
+}
 
-  // Sensitivity of the combined cost at the paper's gains.
+// Sensitivity of the combined cost at the paper's gains: sensitivity.json and
+// the README's table.
+std::string sensitivity_stage(const Config& tcfg, const TuningSetup& setup, const ReproduceOptions& o,
+                              const StageProgress& progress) {
+  const std::filesystem::path out = o.out;
   SensitivityOptions so = parse_sensitivity(tcfg, setup.problem);
   so.sobol.base_samples = 512;
   so.global_scenario = 0;  // fixed_target
@@ -492,36 +490,89 @@ int run_reproduce(const ReproduceOptions& o) {
   for (const auto& w : sens.at("local").at("gauss_newton").at("warnings"))
     table_sens += "\n- Gauss-Newton warning: " + w.get<std::string>() + "\n";
   progress("sensitivity: done");
+  return table_sens;
+}
 
+// The README's sections, in order.
+struct ReadmeTables {
+  std::string paper, init, cal, stair, cmp, ctl, deployed, own, sens;
+};
+
+std::string results_readme(const ReadmeTables& t, const ordered_json& stair, const TuningSetup& setup) {
   std::string readme = "# results/\n\nWritten by `build/ddtune reproduce --out results`; do not edit by hand. "
                        "See the top-level README for how to read these numbers against the paper.\n\n";
-  readme += "## The paper's experiments\n\n" + table_paper;
+  readme += "## The paper's experiments\n\n" + t.paper;
   readme += "\n![fixed target](fixed_target.png)\n\n![sine](sine.png)\n\n![zigzag](zigzag.png)\n";
-  readme += "\n## Does the robot reach (5, 5) in 20 s with the paper's K1..K4?\n\n" + table_init;
-  readme += "\n## Calibration of KP_tau, KI_tau against the paper's report (calibration.json)\n\n" + table_cal;
+  readme += "\n## Does the robot reach (5, 5) in 20 s with the paper's K1..K4?\n\n" + t.init;
+  readme += "\n## Calibration of KP_tau, KI_tau against the paper's report (calibration.json)\n\n" + t.cal;
   readme += "\n## The automated six-step staircase (staircase.json)\n\nGuarded sweeps; combined cost " +
             fmt_opt(stair.at("start_cost").get<double>(), "%.4g") + " at the paper's gains, " +
             fmt_opt(stair.at("final_cost").get<double>(), "%.4g") + " at the staircase's, requirements " +
             (stair.at("requirements_pass").get<bool>() ? "all pass" : "some fail") + ":\n\n```\n" +
-            requirements_table(stair.at("requirements")) + "```\n\n" + table_stair;
+            requirements_table(stair.at("requirements")) + "```\n\n" + t.stair;
   readme += "\n![staircase](staircase.png)\n";
-  readme += "\n## Side-by-side comparison on the default tuning problem (comparison.json)\n\n" + table_cmp;
+  readme += "\n## Side-by-side comparison on the default tuning problem (comparison.json)\n\n" + t.cmp;
   readme += "\n![convergence](comparison_convergence.png)\n\n![responses](comparison_responses.png)\n";
   readme += "\n## Tracking laws tuned alike (controllers.json, docs/CONTROLLERS.md)\n\nThe paper's NL-PID and three "
             "baselines, each tuned with " + setup.options.method + ", budget " + std::to_string(setup.options.budget) +
-            ", on the problem above:\n\n" + table_ctl + "\n![controllers](controllers.png)\n";
+            ", on the problem above:\n\n" + t.ctl + "\n![controllers](controllers.png)\n";
   readme += "\n## The paper robot as deployed (deployed/)\n\nThe studies above use the paper's idealised "
             "continuous controller. On the robot the controller runs at 200 Hz, one period late, with noisy "
             "odometry (the default deployment, docs/MODEL.md section 6a). Both gain sets judged there:\n\n" +
-            table_deployed + "\n![deployed](deployed.png)\n";
+            t.deployed + "\n![deployed](deployed.png)\n";
   readme += "\n## Tuning a robot that is not the paper's (own_robot/)\n\n`ddtune tune` on "
             "experiments/robots/example_heavy.json (robot and motor only), default method and budget:\n\n" +
-            table_own + "\n![own robot](own_robot.png)\n";
-  readme += "\n## Sensitivity at the paper's gains (sensitivity.json, docs/SENSITIVITY.md)\n\n" + table_sens;
+            t.own + "\n![own robot](own_robot.png)\n";
+  readme += "\n## Sensitivity at the paper's gains (sensitivity.json, docs/SENSITIVITY.md)\n\n" + t.sens;
   readme += "\n![tornado](sensitivity_tornado.png)\n\n![sweeps](sensitivity_sweeps.png)\n\n"
             "![sobol](sensitivity_sobol.png)\n\n![robustness](sensitivity_robustness.png)\n";
   readme += "\n## All of the above on one page\n\n[report.html](report.html), written by the same code as `ddtune "
             "report` (docs/REPORT.md); a screenshot: [report.png](report.png) (README, \"ddtune report\").\n";
+  return readme;
+}
+
+int run_reproduce(const ReproduceOptions& o) {
+  const StageProgress progress(o.quiet);
+  const std::filesystem::path out = o.out;
+  OutputSet set(out, "--out");  // every file below goes into it, published together at the end
+  if (!o.no_plots && !gnuplot_available()) progress("gnuplot not found: figures are skipped");
+
+  ReadmeTables tables;
+  write_paper_experiments(o, progress, tables.paper, tables.init);
+  tables.cal = calibration_stage(out, progress);
+
+  // The staircase and the comparison, on the paper robot and the default tuning
+  // problem, with the paper's idealised continuous controller (the deployed
+  // tune is beside them, below).
+  const Config tcfg = tuning_config_from(nlohmann::json{{"base", "paper"}, {"deployment", "ideal"}}, ".");
+  TuningSetup setup = parse_tuning(tcfg);
+  apply_overrides(setup, {}, &setup.methods);  // every method gets auto's default budget
+  ordered_json stair;
+  tables.stair = staircase_stage(tcfg, setup, o, progress, stair);
+  progress("compare: paper gains, staircase and %zu optimisers, budget %ld evaluations each, in parallel "
+           "(about 2 min on 2 cores)", setup.methods.size(), setup.options.budget);
+  ordered_json cmp = run_comparison(tcfg, setup, out, o.no_plots, "paper");
+
+  // The tracking laws, each tuned with the same method, budget and seed on the
+  // same problem (docs/CONTROLLERS.md).
+  const std::vector<ControlLaw> laws = {ControlLaw::kNlpid, ControlLaw::kKanayama, ControlLaw::kSamson,
+                                        ControlLaw::kFblin};
+  progress("controllers: nlpid, kanayama, samson, fblin, each tuned with %s, budget %ld, in parallel",
+           setup.options.method.c_str(), setup.options.budget);
+  ordered_json ctl = run_controller_comparison(tcfg, setup, laws, out, o.no_plots);
+  // Measured times change from run to run: they go to an ignored file, so that
+  // results/ changes only when the numbers do.
+  const ordered_json walls = take_wall_times(cmp, ctl, tcfg, setup.options.seed);
+  write_file_atomic(out / "comparison.json", cmp.dump(2) + "\n");
+  write_file_atomic(out / "controllers.json", ctl.dump(2) + "\n");
+  tables.ctl = controllers_table(ctl, setup, progress);
+  write_file_atomic(out / "wall_times.json", walls.dump(2) + "\n");
+  tables.cmp = comparison_table(cmp, progress);
+
+  tables.deployed = deployed_stage(tcfg, cmp, o, progress);
+  tables.own = own_robot_stage(o, progress);
+  tables.sens = sensitivity_stage(tcfg, setup, o, progress);
+  const std::string readme = results_readme(tables, stair, setup);
   write_file_atomic(out / "README.md", readme);
   progress("report: %s", (out / "report.html").string().c_str());
   const ReportResult report = write_report(

@@ -182,20 +182,9 @@ void plots(const ordered_json& j, const std::filesystem::path& out) {
   draw_figure(s, out, "sensitivity_robustness", "sensitivity");
 }
 
-}  // namespace
-
-ordered_json run_sensitivity(const TuningSetup& setup, const SensitivityOptions& o, const Gains& gains,
-                             const std::filesystem::path& out, bool with_plots, const Config* cfg,
-                             const std::function<void(const std::string&)>& stage) {
-  const auto done = [&stage](const std::string& what) {
-    if (stage) stage(what);
-  };
-  const TuningProblem& p = setup.problem;
-  ordered_json j;
-  j["gains"] = gains_to_json(gains);
-  j["problem"] = problem_to_json(p);
-
-  const LocalSensitivity L = local_sensitivity(p, setup.space, gains);
+// "local": derivatives by the Jets, their check against differences, Gauss-Newton.
+ordered_json local_json(const TuningProblem& p, const SearchSpace& space, const Gains& gains) {
+  const LocalSensitivity L = local_sensitivity(p, space, gains);
   ordered_json local;
   local["cost"] = L.cost;
   local["gradient"] = by_gain(L.gradient);
@@ -229,9 +218,11 @@ ordered_json run_sensitivity(const TuningSetup& setup, const SensitivityOptions&
   gn["condition_number"] = std::isfinite(L.condition_number) ? ordered_json(L.condition_number) : ordered_json(nullptr);
   gn["warnings"] = L.warnings;
   local["gauss_newton"] = gn;
-  j["local"] = local;
-  done("local derivatives, derivative check and Gauss-Newton done");
+  return local;
+}
 
+// "sweeps": each gain scaled one at a time, every metric of every scenario.
+ordered_json sweeps_json(const TuningProblem& p, const Gains& gains, const SensitivityOptions& o) {
   ordered_json sweeps = ordered_json::array();
   for (const Sweep& s : one_at_a_time(p, gains, o)) {
     ordered_json w;
@@ -257,9 +248,11 @@ ordered_json run_sensitivity(const TuningSetup& setup, const SensitivityOptions&
     w["metrics"] = metrics;
     sweeps.push_back(w);
   }
-  j["sweeps"] = sweeps;
-  done("one-at-a-time sweeps done");
+  return sweeps;
+}
 
+// "robustness": Monte Carlo over the uncertain robot parameters.
+ordered_json robustness_json(const TuningProblem& p, const Gains& gains, const SensitivityOptions& o) {
   const Robustness R = robustness(p, gains, o);
   ordered_json rob;
   ordered_json params = ordered_json::array();
@@ -286,10 +279,12 @@ ordered_json run_sensitivity(const TuningSetup& setup, const SensitivityOptions&
     if (std::abs(R.spearman[k]) > std::abs(R.spearman[driver])) driver = k;
   rob["main_driver"] = R.spearman.empty() ? ordered_json(nullptr) : ordered_json(o.uncertain[driver].name);
   rob["cost_samples"] = R.cost;
-  j["robustness"] = rob;
-  done("Monte Carlo robustness done (" + std::to_string(o.samples) + " samples); Sobol and Morris indices next");
+  return rob;
+}
 
-  const GlobalSensitivity G = global_sensitivity(p, setup.space, o);
+// "global": Sobol and Morris indices of ln J over the search box.
+ordered_json global_json(const TuningProblem& p, const SearchSpace& space, const SensitivityOptions& o) {
+  const GlobalSensitivity G = global_sensitivity(p, space, o);
   ordered_json glob;
   glob["scenario"] = o.global_scenario >= 0 ? ordered_json(p.scenarios[static_cast<std::size_t>(o.global_scenario)].name)
                                             : ordered_json("all");
@@ -318,7 +313,32 @@ ordered_json run_sensitivity(const TuningSetup& setup, const SensitivityOptions&
   mor["evaluations"] = G.morris.evaluations;
   mor["effects"] = eff;
   glob["morris"] = mor;
-  j["global"] = glob;
+  return glob;
+}
+
+}  // namespace
+
+ordered_json run_sensitivity(const TuningSetup& setup, const SensitivityOptions& o, const Gains& gains,
+                             const std::filesystem::path& out, bool with_plots, const Config* cfg,
+                             const std::function<void(const std::string&)>& stage) {
+  const auto done = [&stage](const std::string& what) {
+    if (stage) stage(what);
+  };
+  const TuningProblem& p = setup.problem;
+  ordered_json j;
+  j["gains"] = gains_to_json(gains);
+  j["problem"] = problem_to_json(p);
+
+  j["local"] = local_json(p, setup.space, gains);
+  done("local derivatives, derivative check and Gauss-Newton done");
+
+  j["sweeps"] = sweeps_json(p, gains, o);
+  done("one-at-a-time sweeps done");
+
+  j["robustness"] = robustness_json(p, gains, o);
+  done("Monte Carlo robustness done (" + std::to_string(o.samples) + " samples); Sobol and Morris indices next");
+
+  j["global"] = global_json(p, setup.space, o);
 
   j["provenance"] = provenance("sensitivity", cfg, o.seed);
   write_file_atomic(out / "sensitivity.json", j.dump(2) + "\n");
