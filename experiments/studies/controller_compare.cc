@@ -78,8 +78,8 @@ std::string bars_script(const std::vector<LawRun>& runs, const TuningSetup& setu
 
 }  // namespace
 
-ordered_json run_controller_comparison(const Config& cfg, const TuningSetup& setup, const std::vector<ControlLaw>& laws,
-                                       const std::filesystem::path& out, bool no_plots) {
+// Each law tuned on the same problem with the same options, in parallel.
+std::vector<LawRun> tune_laws(const Config& cfg, const TuningSetup& setup, const std::vector<ControlLaw>& laws) {
   const ControlLaw own = cfg.scenario.controller.law;
   std::vector<LawRun> runs(laws.size());
   for (std::size_t k = 0; k < laws.size(); ++k) {
@@ -104,6 +104,55 @@ ordered_json run_controller_comparison(const Config& cfg, const TuningSetup& set
     runs[k].start = evaluate(runs[k].problem, runs[k].space.start);
   }
 
+  return runs;
+}
+
+// One law's entry of controllers.json; its peak voltage and worst saturation into peak_v and sat.
+ordered_json law_json(const LawRun& r, const std::vector<RequirementResult>& req, double& peak_v, double& sat) {
+  const Evaluation<double>& e = r.tuned.evaluation;
+  ordered_json x;
+  x["law"] = control_law_name(r.law);
+  x["gains"] = gains_to_json(r.tuned.gains);
+  x["free_gains"] = [&] {
+    std::vector<std::string> n;
+    for (const FreeGain& f : r.space.free) n.push_back(Gains::kNames[static_cast<std::size_t>(f.index)]);
+    return n;
+  }();
+  x["start_gains"] = gains_to_json(r.space.start);
+  x["start_cost"] = r.start.cost;
+  x["cost"] = r.tuned.cost;
+  x["merit"] = r.tuned.merit;
+  x["evaluations"] = r.tuned.evaluations;
+  x["wall_time_s"] = r.tuned.wall_time_s;
+  x["requirements_pass"] = all_pass(req);
+  x["requirements"] = requirements_to_json(req);
+  if (r.integrator_changed) x["note"] = "integrator_init zero (derivative_consistent is the NL-PID's)";
+  peak_v = 0;
+  sat = 0;
+  ordered_json per = ordered_json::array();
+  for (std::size_t s = 0; s < r.problem.scenarios.size(); ++s) {
+    const Metrics& m = e.metrics[s];
+    peak_v = std::max(peak_v, m.peak_voltage);
+    sat = std::max(sat, m.saturation_fraction);
+    per.push_back({{"scenario", r.problem.scenarios[s].name},
+                   {"cost", e.scenario_cost[s]},
+                   {"rms_error", opt_json(m.rms_error)},
+                   {"max_error", opt_json(m.max_error)},
+                   {"final_error", opt_json(m.final_error)},
+                   {"peak_voltage", m.peak_voltage},
+                   {"saturation_fraction", m.saturation_fraction},
+                   {"control_effort", m.control_effort},
+                   {"diverged", e.status[s].diverged}});
+  }
+  x["peak_voltage"] = peak_v;
+  x["worst_saturation_fraction"] = sat;
+  x["per_scenario"] = per;
+  return x;
+}
+
+ordered_json run_controller_comparison(const Config& cfg, const TuningSetup& setup, const std::vector<ControlLaw>& laws,
+                                       const std::filesystem::path& out, bool no_plots) {
+  const std::vector<LawRun> runs = tune_laws(cfg, setup, laws);
   ordered_json j;
   j["method"] = setup.options.method;
   j["budget"] = setup.options.budget;
@@ -119,43 +168,8 @@ ordered_json run_controller_comparison(const Config& cfg, const TuningSetup& set
   for (const LawRun& r : runs) {
     const Evaluation<double>& e = r.tuned.evaluation;
     const auto req = check_requirements(r.problem, setup.requirements, e);
-    ordered_json x;
-    x["law"] = control_law_name(r.law);
-    x["gains"] = gains_to_json(r.tuned.gains);
-    x["free_gains"] = [&] {
-      std::vector<std::string> n;
-      for (const FreeGain& f : r.space.free) n.push_back(Gains::kNames[static_cast<std::size_t>(f.index)]);
-      return n;
-    }();
-    x["start_gains"] = gains_to_json(r.space.start);
-    x["start_cost"] = r.start.cost;
-    x["cost"] = r.tuned.cost;
-    x["merit"] = r.tuned.merit;
-    x["evaluations"] = r.tuned.evaluations;
-    x["wall_time_s"] = r.tuned.wall_time_s;
-    x["requirements_pass"] = all_pass(req);
-    x["requirements"] = requirements_to_json(req);
-    if (r.integrator_changed) x["note"] = "integrator_init zero (derivative_consistent is the NL-PID's)";
     double peak_v = 0, sat = 0;
-    ordered_json per = ordered_json::array();
-    for (std::size_t s = 0; s < r.problem.scenarios.size(); ++s) {
-      const Metrics& m = e.metrics[s];
-      peak_v = std::max(peak_v, m.peak_voltage);
-      sat = std::max(sat, m.saturation_fraction);
-      per.push_back({{"scenario", r.problem.scenarios[s].name},
-                     {"cost", e.scenario_cost[s]},
-                     {"rms_error", opt_json(m.rms_error)},
-                     {"max_error", opt_json(m.max_error)},
-                     {"final_error", opt_json(m.final_error)},
-                     {"peak_voltage", m.peak_voltage},
-                     {"saturation_fraction", m.saturation_fraction},
-                     {"control_effort", m.control_effort},
-                     {"diverged", e.status[s].diverged}});
-    }
-    x["peak_voltage"] = peak_v;
-    x["worst_saturation_fraction"] = sat;
-    x["per_scenario"] = per;
-    list.push_back(x);
+    list.push_back(law_json(r, req, peak_v, sat));
     csv += std::string(control_law_name(r.law)) + "," + format_double(r.tuned.cost) + "," + format_double(r.start.cost) +
            "," + (all_pass(req) ? "true" : "false") + "," + format_double(peak_v) + "," + format_double(sat);
     for (std::size_t s = 0; s < r.problem.scenarios.size(); ++s) csv += "," + format_double(rms_of(e.metrics[s]));

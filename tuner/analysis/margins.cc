@@ -79,6 +79,42 @@ TuningProblem with_noise_seeds(const TuningProblem& p, std::uint64_t base) {
   return q;
 }
 
+namespace {
+
+// The latency margin into m: every whole step from the deployment's latency
+// up, to the first failure, and the check at twice the latency.
+void latency_margin(const TuningProblem& p, const std::vector<Requirement>& reqs, const Gains& g,
+                    const Deployment& dep, bool nominal, double dt, Margins& m) {
+  const Deployment* d = &dep;
+  // Every whole step from the deployment's latency up, to the first failure
+  // (at most 8 times the latency, at least one period, and 62 periods): the
+  // margin is a latency up to which every latency passes.
+  m.latency_s = d->latency_s;
+  const double period = 1.0 / d->rate_hz;
+  const long first = std::lround(d->latency_s / dt);
+  const long last = std::min(std::lround(8.0 * std::max(d->latency_s, period) / dt),
+                             std::lround(static_cast<double>(kMaxLatencyPeriods) * period / dt));
+  for (long k = first; k <= last; ++k) {
+    const double L = static_cast<double>(k) * dt;
+    const auto q = with_latency(p, L);
+    if (!q) break;
+    const bool ok = k == first ? nominal : passes(*q, reqs, g);
+    m.latencies.push_back({L, ok});
+    if (!ok) break;
+    m.delay_margin_s = L;
+  }
+  // The margin requirement's own check: twice the latency (one period when there is none).
+  const double twice = std::round(kDelayMarginFactor * std::max(d->latency_s, 0.5 * period) / dt) * dt;
+  if (m.delay_margin_s && *m.delay_margin_s >= twice - 1e-12) {
+    m.passes_at_twice_latency = true;
+  } else if (const auto q = with_latency(p, twice)) {
+    m.passes_at_twice_latency = passes(*q, reqs, g);
+  }
+  m.twice_latency_s = twice;
+}
+
+}  // namespace
+
 Margins deployment_margins(const TuningProblem& p, const std::vector<Requirement>& reqs, const Gains& g,
                            const MarginOptions& o) {
   Margins m;
@@ -87,33 +123,7 @@ Margins deployment_margins(const TuningProblem& p, const std::vector<Requirement
   const bool nominal = passes(p, reqs, g);
   const double dt = smallest_dt(p);
 
-  if (d && o.latency) {
-    // Every whole step from the deployment's latency up, to the first failure
-    // (at most 8 times the latency, at least one period, and 62 periods): the
-    // margin is a latency up to which every latency passes.
-    m.latency_s = d->latency_s;
-    const double period = 1.0 / d->rate_hz;
-    const long first = std::lround(d->latency_s / dt);
-    const long last = std::min(std::lround(8.0 * std::max(d->latency_s, period) / dt),
-                               std::lround(static_cast<double>(kMaxLatencyPeriods) * period / dt));
-    for (long k = first; k <= last; ++k) {
-      const double L = static_cast<double>(k) * dt;
-      const auto q = with_latency(p, L);
-      if (!q) break;
-      const bool ok = k == first ? nominal : passes(*q, reqs, g);
-      m.latencies.push_back({L, ok});
-      if (!ok) break;
-      m.delay_margin_s = L;
-    }
-    // The margin requirement's own check: twice the latency (one period when there is none).
-    const double twice = std::round(kDelayMarginFactor * std::max(d->latency_s, 0.5 * period) / dt) * dt;
-    if (m.delay_margin_s && *m.delay_margin_s >= twice - 1e-12) {
-      m.passes_at_twice_latency = true;
-    } else if (const auto q = with_latency(p, twice)) {
-      m.passes_at_twice_latency = passes(*q, reqs, g);
-    }
-    m.twice_latency_s = twice;
-  }
+  if (d && o.latency) latency_margin(p, reqs, g, *d, nominal, dt, m);
 
   if (d && o.rate) {
     // From the deployment's rate down: a faster loop is not a margin (it reads

@@ -131,30 +131,9 @@ std::vector<std::vector<double>> gauss_newton_covariance(const std::vector<doubl
   return out;
 }
 
-LocalSensitivity local_sensitivity(const TuningProblem& problem, const SearchSpace& space, const Gains& g) {
-  LocalSensitivity L;
-  GainsT<Jet6> gj;
-  for (int i = 0; i < Gains::kSize; ++i) gj[i] = Jet6(g[i], i);
-  const Evaluation<Jet6> e = evaluate(problem, gj);
-  L.cost = e.cost.a;
-  for (int i = 0; i < Gains::kSize; ++i) {
-    L.gradient.push_back(e.cost.v[i]);
-    L.elasticity.push_back(L.cost != 0 ? g[i] / L.cost * e.cost.v[i] : 0.0);
-  }
-  for (std::size_t s = 0; s < problem.scenarios.size(); ++s) {
-    const CostScenario& cs = problem.scenarios[s];
-    for (const CostTerm& t : cs.terms) {
-      const auto v = metric_value(e.metrics[s], t.metric, cs.scenario.sim.duration, cs.scenario.sim.arrival_radius);
-      if (!v) continue;
-      LocalSensitivity::Term term{cs.name, metric_name(t.metric), v->a, {}, {}};
-      for (int i = 0; i < Gains::kSize; ++i) {
-        const double d = std::isfinite(v->v[i]) ? v->v[i] : 0.0;
-        term.gradient.push_back(d);
-        term.elasticity.push_back(v->a != 0 ? g[i] / v->a * d : 0.0);
-      }
-      L.terms.push_back(std::move(term));
-    }
-  }
+// The Gauss-Newton fit of the tracking residuals into L: standard errors,
+// correlations, the eigen-decomposition of J^T J and its warnings.
+void gauss_newton_fit(const TuningProblem& problem, const SearchSpace& space, const Gains& g, LocalSensitivity& L) {
   // Gauss-Newton in log10 coordinates of the free gains (whatever the search
   // scale), at the gains as given (no clamping into the tuning bounds); a gain
   // that is not positive has no log and is left out of the fit.
@@ -168,7 +147,7 @@ LocalSensitivity local_sensitivity(const TuningProblem& problem, const SearchSpa
   const int p = at.dim();
   std::vector<double> x;
   for (const FreeGain& f : at.free) x.push_back(std::log10(g[f.index]));
-  if (p == 0) return L;
+  if (p == 0) return;
   Jet6 xj[6];
   for (int j = 0; j < p; ++j) xj[j] = Jet6(x[static_cast<std::size_t>(j)], j);
   std::vector<Jet6> r;
@@ -216,6 +195,33 @@ LocalSensitivity local_sensitivity(const TuningProblem& problem, const SearchSpa
       if (std::abs(L.correlation[i][j]) > 0.9)
         L.warnings.push_back(L.fit_gains[i] + " and " + L.fit_gains[j] + " trade off: correlation " +
                              std::to_string(L.correlation[i][j]) + " of their log10 estimates");
+}
+
+LocalSensitivity local_sensitivity(const TuningProblem& problem, const SearchSpace& space, const Gains& g) {
+  LocalSensitivity L;
+  GainsT<Jet6> gj;
+  for (int i = 0; i < Gains::kSize; ++i) gj[i] = Jet6(g[i], i);
+  const Evaluation<Jet6> e = evaluate(problem, gj);
+  L.cost = e.cost.a;
+  for (int i = 0; i < Gains::kSize; ++i) {
+    L.gradient.push_back(e.cost.v[i]);
+    L.elasticity.push_back(L.cost != 0 ? g[i] / L.cost * e.cost.v[i] : 0.0);
+  }
+  for (std::size_t s = 0; s < problem.scenarios.size(); ++s) {
+    const CostScenario& cs = problem.scenarios[s];
+    for (const CostTerm& t : cs.terms) {
+      const auto v = metric_value(e.metrics[s], t.metric, cs.scenario.sim.duration, cs.scenario.sim.arrival_radius);
+      if (!v) continue;
+      LocalSensitivity::Term term{cs.name, metric_name(t.metric), v->a, {}, {}};
+      for (int i = 0; i < Gains::kSize; ++i) {
+        const double d = std::isfinite(v->v[i]) ? v->v[i] : 0.0;
+        term.gradient.push_back(d);
+        term.elasticity.push_back(v->a != 0 ? g[i] / v->a * d : 0.0);
+      }
+      L.terms.push_back(std::move(term));
+    }
+  }
+  gauss_newton_fit(problem, space, g, L);
   return L;
 }
 

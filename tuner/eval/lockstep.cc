@@ -106,6 +106,51 @@ void run_one_after_another(const TuningProblem& p, std::size_t first, std::size_
 
 }  // namespace
 
+namespace {
+
+// The coordinator: releases the searches, then answers each round's pending
+// evaluations together until every search has finished or an evaluation
+// failed. Returns the evaluation's error, if any.
+std::exception_ptr coordinate(const TuningProblem& p, std::size_t n, Rounds& r) {
+  const std::uint64_t fingerprint = current_journal() ? problem_fingerprint(p) : 0;
+  std::exception_ptr eval_error;
+  std::vector<std::size_t> pending;
+  {
+    std::unique_lock<std::mutex> lock(r.mu);
+    r.live = n;
+    r.go = true;
+    r.searches.notify_all();
+    for (;;) {
+      r.coordinator.wait(lock, [&] { return r.live == 0 || r.waiting == r.live; });
+      if (r.live == 0) break;
+      pending.clear();
+      for (std::size_t k = 0; k < n; ++k)
+        if (r.slots[k].pending) pending.push_back(k);
+      lock.unlock();
+      try {
+        answer(p, fingerprint, r.slots, pending);  // the slots of waiting searches are the coordinator's now
+      } catch (...) {
+        eval_error = std::current_exception();
+      }
+      lock.lock();
+      ++g_rounds;
+      g_evaluations += static_cast<long>(pending.size());
+      if (eval_error) {
+        r.failed = true;
+        r.searches.notify_all();
+        r.coordinator.wait(lock, [&] { return r.live == 0; });
+        break;
+      }
+      for (std::size_t k : pending) r.slots[k].pending = false;
+      r.waiting = 0;
+      r.searches.notify_all();
+    }
+  }
+  return eval_error;
+}
+
+}  // namespace
+
 void run_lockstep(const TuningProblem& p, std::size_t n,
                   const std::function<void(std::size_t, GainEvaluator&)>& search) {
   g_rounds = 0;
@@ -148,40 +193,7 @@ void run_lockstep(const TuningProblem& p, std::size_t n,
     return run_one_after_another(p, 0, n, search);
   }
 
-  const std::uint64_t fingerprint = current_journal() ? problem_fingerprint(p) : 0;
-  std::exception_ptr eval_error;
-  std::vector<std::size_t> pending;
-  {
-    std::unique_lock<std::mutex> lock(r.mu);
-    r.live = n;
-    r.go = true;
-    r.searches.notify_all();
-    for (;;) {
-      r.coordinator.wait(lock, [&] { return r.live == 0 || r.waiting == r.live; });
-      if (r.live == 0) break;
-      pending.clear();
-      for (std::size_t k = 0; k < n; ++k)
-        if (r.slots[k].pending) pending.push_back(k);
-      lock.unlock();
-      try {
-        answer(p, fingerprint, r.slots, pending);  // the slots of waiting searches are the coordinator's now
-      } catch (...) {
-        eval_error = std::current_exception();
-      }
-      lock.lock();
-      ++g_rounds;
-      g_evaluations += static_cast<long>(pending.size());
-      if (eval_error) {
-        r.failed = true;
-        r.searches.notify_all();
-        r.coordinator.wait(lock, [&] { return r.live == 0; });
-        break;
-      }
-      for (std::size_t k : pending) r.slots[k].pending = false;
-      r.waiting = 0;
-      r.searches.notify_all();
-    }
-  }
+  const std::exception_ptr eval_error = coordinate(p, n, r);
   for (std::thread& t : threads) t.join();
   if (eval_error) std::rethrow_exception(eval_error);
   for (const std::exception_ptr& e : errors)

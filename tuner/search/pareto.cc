@@ -166,13 +166,7 @@ struct Udp {
   std::string get_name() const { return "ddtune pareto"; }
 };
 
-unsigned pagmo_seed(std::uint64_t s) { return static_cast<unsigned>(s ^ (s >> 32)); }
-
-}  // namespace
-
-ParetoResult pareto_search(const PointObjectives& f, const std::vector<double>& lower,
-                           const std::vector<double>& upper, std::size_t nobj, const ParetoOptions& o,
-                           const BatchObjectives& fb) {
+void check_search_options(const ParetoOptions& o, std::size_t nobj) {
   if (nobj < 2) throw std::invalid_argument("a Pareto search needs at least two objectives");
   if (std::find(pareto_algorithms().begin(), pareto_algorithms().end(), o.algorithm) == pareto_algorithms().end())
     throw std::invalid_argument("unknown algorithm " + o.algorithm);
@@ -182,6 +176,36 @@ ParetoResult pareto_search(const PointObjectives& f, const std::vector<double>& 
   if (!o.weights.empty() && o.weights.size() != nobj) throw std::invalid_argument("one weight per objective");
   if (!o.reference.empty() && o.reference.size() != nobj)
     throw std::invalid_argument("one reference value per objective");
+}
+
+// The hypervolume's reference point when none is given: beyond the initial
+// population's worst value of each objective (runs that diverged left out,
+// unless all did) by a tenth of its range.
+std::vector<double> initial_reference(const pagmo::population& pop, std::size_t nobj) {
+  std::vector<double> reference;
+  reference.assign(nobj, 0.0);
+  for (std::size_t i = 0; i < nobj; ++i) {
+    double lo = INFINITY, hi = -INFINITY;
+    for (const auto& fx : pop.get_f())
+      if (fx[i] < kDivergedObjective) lo = std::min(lo, fx[i]), hi = std::max(hi, fx[i]);
+    if (!(hi >= lo)) {  // every run diverged: the whole initial range
+      for (const auto& fx : pop.get_f()) lo = std::min(lo, fx[i]), hi = std::max(hi, fx[i]);
+    }
+    double pad = 0.1 * (hi - lo);
+    if (pad == 0) pad = hi != 0 ? 0.1 * std::abs(hi) : 1.0;
+    reference[i] = hi + pad;
+  }
+  return reference;
+}
+
+unsigned pagmo_seed(std::uint64_t s) { return static_cast<unsigned>(s ^ (s >> 32)); }
+
+}  // namespace
+
+ParetoResult pareto_search(const PointObjectives& f, const std::vector<double>& lower,
+                           const std::vector<double>& upper, std::size_t nobj, const ParetoOptions& o,
+                           const BatchObjectives& fb) {
+  check_search_options(o, nobj);
 
   auto ctx = std::make_shared<Context>(Context{f, lower, upper, nobj, fb});
   pagmo::problem prob{Udp{ctx}};
@@ -215,18 +239,7 @@ ParetoResult pareto_search(const PointObjectives& f, const std::vector<double>& 
   if (!o.reference.empty()) {
     r.reference = o.reference;
   } else {
-    r.reference.assign(nobj, 0.0);
-    for (std::size_t i = 0; i < nobj; ++i) {
-      double lo = INFINITY, hi = -INFINITY;
-      for (const auto& fx : pop.get_f())
-        if (fx[i] < kDivergedObjective) lo = std::min(lo, fx[i]), hi = std::max(hi, fx[i]);
-      if (!(hi >= lo)) {  // every run diverged: the whole initial range
-        for (const auto& fx : pop.get_f()) lo = std::min(lo, fx[i]), hi = std::max(hi, fx[i]);
-      }
-      double pad = 0.1 * (hi - lo);
-      if (pad == 0) pad = hi != 0 ? 0.1 * std::abs(hi) : 1.0;
-      r.reference[i] = hi + pad;
-    }
+    r.reference = initial_reference(pop, nobj);
   }
   auto record = [&](long gen) {
     std::vector<std::vector<double>> fs;

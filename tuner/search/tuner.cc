@@ -427,17 +427,79 @@ class ReplayingEvaluator final : public GainEvaluator {
 // of its full run); the race_keep best of those stopped there then run again
 // from their start with the full share, their first race_after evaluations
 // answered from the record, so each continues exactly along its own path.
-TuneSummary run_multistart(const TuningProblem& p, const SearchSpace& s, const TunerOptions& o) {
-  const auto t0 = std::chrono::steady_clock::now();
-  // At most one start per evaluation: a share of 0 would be NLopt's "no limit".
-  const long starts = std::min(o.budget, o.starts > 0 ? o.starts : std::clamp(o.budget / 60, 2L, 16L));
-  const long share = o.budget / starts;
-  Rng rng(o.seed);
+// After a race: the wall times of the kept starts' histories. The replayed
+// prefix's are the first run's; the rest came after the first phase.
+void race_wall_times(std::vector<TuneSummary>& runs, const std::vector<TuneSummary>& first,
+                     const std::vector<std::size_t>& kept, double first_phase_s) {
+  for (std::size_t k : kept)
+    for (std::size_t i = 0; i < runs[k].history.size(); ++i) {
+      HistoryPoint& h = runs[k].history[i];
+      const std::vector<HistoryPoint>& before = first[k].history;
+      if (i < before.size() && before[i].evaluations == h.evaluations)
+        h.wall_s = before[i].wall_s;
+      else
+        h.wall_s += first_phase_s;
+    }
+}
+
+// The starts of a multistart: the space's start, then uniform points in the
+// box from Rng(seed), coordinate by coordinate.
+std::vector<std::vector<double>> multistart_points(const SearchSpace& s, long starts, std::uint64_t seed) {
+  Rng rng(seed);
   const std::vector<double> lo = s.lower(), hi = s.upper();
   std::vector<std::vector<double>> x0(static_cast<std::size_t>(starts));
   x0[0] = s.coordinates(s.start);
   for (long k = 1; k < starts; ++k)
     for (int j = 0; j < s.dim(); ++j) x0[static_cast<std::size_t>(k)].push_back(rng.uniform(lo[j], hi[j]));
+  return x0;
+}
+
+// The starts' runs merged as if done one after another: the history of new
+// bests, the local optima best first, the best point (its start in best_k).
+TuneSummary merge_starts(const std::vector<TuneSummary>& runs, std::size_t& best_k,
+                         std::chrono::steady_clock::time_point t0) {
+  // Merge as if the runs were done one after another.
+  TuneSummary best = runs[0];
+  best.history.clear();
+  long offset = 0;
+  double best_merit = INFINITY;
+  best_k = 0;
+  for (std::size_t k = 0; k < runs.size(); ++k) {
+    for (const HistoryPoint& h : runs[k].history) {
+      if (h.best_merit < best_merit) {
+        best_merit = h.best_merit;
+        best.history.push_back({offset + h.evaluations, h.best_merit, h.wall_s});
+      }
+    }
+    if (better_point(runs[k].merit, runs[k].max_violation, runs[best_k].merit, runs[best_k].max_violation)) best_k = k;
+    offset += runs[k].evaluations;
+  }
+  std::vector<std::size_t> order(runs.size());
+  for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t c) {
+    return better_point(runs[a].merit, runs[a].max_violation, runs[c].merit, runs[c].max_violation);
+  });
+  best.local_optima.clear();
+  for (std::size_t k : order) best.local_optima.push_back(runs[k].gains);
+  const TuneSummary& b = runs[best_k];
+  best.gains = b.gains;
+  best.evaluation = b.evaluation;
+  best.cost = b.cost;
+  best.merit = b.merit;
+  best.max_violation = b.max_violation;
+  best.evaluations = offset;
+  best.evaluations_to_best = best.history.empty() ? 0 : best.history.back().evaluations;
+  best.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  best.wall_to_best_s = best.history.empty() ? 0 : best.history.back().wall_s;
+  return best;
+}
+
+TuneSummary run_multistart(const TuningProblem& p, const SearchSpace& s, const TunerOptions& o) {
+  const auto t0 = std::chrono::steady_clock::now();
+  // At most one start per evaluation: a share of 0 would be NLopt's "no limit".
+  const long starts = std::min(o.budget, o.starts > 0 ? o.starts : std::clamp(o.budget / 60, 2L, 16L));
+  const long share = o.budget / starts;
+  std::vector<std::vector<double>> x0 = multistart_points(s, starts, o.seed);
   const AlgorithmInfo& local = *find_nlopt("LN_BOBYQA");
   const bool racing = o.race_after > 0 && o.race_keep > 0 && o.race_keep < starts && o.race_after < share;
   std::vector<EvaluationRecord> records(racing ? x0.size() : 0);
@@ -492,51 +554,11 @@ TuneSummary run_multistart(const TuningProblem& p, const SearchSpace& s, const T
     if (!(o.monitor && o.monitor->stopped())) {
       kept = cut;
       run_all(cut, share, true);
-      // Wall times: the replayed prefix's are the first run's; the rest came after it.
-      for (std::size_t k : cut)
-        for (std::size_t i = 0; i < runs[k].history.size(); ++i) {
-          HistoryPoint& h = runs[k].history[i];
-          const std::vector<HistoryPoint>& before = first[k].history;
-          if (i < before.size() && before[i].evaluations == h.evaluations)
-            h.wall_s = before[i].wall_s;
-          else
-            h.wall_s += first_phase_s;
-        }
+      race_wall_times(runs, first, cut, first_phase_s);
     }
   }
-  // Merge as if the runs were done one after another.
-  TuneSummary best = runs[0];
-  best.history.clear();
-  long offset = 0;
-  double best_merit = INFINITY;
   std::size_t best_k = 0;
-  for (std::size_t k = 0; k < runs.size(); ++k) {
-    for (const HistoryPoint& h : runs[k].history) {
-      if (h.best_merit < best_merit) {
-        best_merit = h.best_merit;
-        best.history.push_back({offset + h.evaluations, h.best_merit, h.wall_s});
-      }
-    }
-    if (better_point(runs[k].merit, runs[k].max_violation, runs[best_k].merit, runs[best_k].max_violation)) best_k = k;
-    offset += runs[k].evaluations;
-  }
-  std::vector<std::size_t> order(runs.size());
-  for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t c) {
-    return better_point(runs[a].merit, runs[a].max_violation, runs[c].merit, runs[c].max_violation);
-  });
-  best.local_optima.clear();
-  for (std::size_t k : order) best.local_optima.push_back(runs[k].gains);
-  const TuneSummary& b = runs[best_k];
-  best.gains = b.gains;
-  best.evaluation = b.evaluation;
-  best.cost = b.cost;
-  best.merit = b.merit;
-  best.max_violation = b.max_violation;
-  best.evaluations = offset;
-  best.evaluations_to_best = best.history.empty() ? 0 : best.history.back().evaluations;
-  best.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  best.wall_to_best_s = best.history.empty() ? 0 : best.history.back().wall_s;
+  TuneSummary best = merge_starts(runs, best_k, t0);
   best.details = {{"starts", starts}, {"local", "LN_BOBYQA"}, {"evaluations_per_start", share},
                   {"best_start", best_k}};
   if (racing) {
