@@ -34,9 +34,9 @@ ControlLaw control_law_from_name(const std::string& name) {
 
 std::vector<int> law_free_gains(ControlLaw law) {
   switch (law) {
-    case ControlLaw::kKanayama: return {0, 1, 2, 4, 5};
-    case ControlLaw::kFblin: return {0, 1, 2};
-    default: return {0, 1, 2, 3, 4, 5};
+    case ControlLaw::kKanayama: return {kK1, kK2, kK3, kKPtau, kKItau};
+    case ControlLaw::kFblin: return {kK1, kK2, kK3};
+    default: return {kK1, kK2, kK3, kK4, kKPtau, kKItau};
   }
 }
 

@@ -29,6 +29,8 @@ struct RobotParams {
   double half_track = 0;    ///< L, half the wheel separation [m]
   double gear_ratio = 1;    ///< N, motor turns per wheel turn [-]
   double viscous_friction = 0;  ///< b_v, per wheel [N m s/rad]
+
+  bool operator==(const RobotParams&) const = default;
 };
 
 /// One DC motor (both wheels use the same), docs/MODEL.md section 5.
@@ -40,7 +42,12 @@ struct MotorParams {
   double V_max = 12; ///< supply voltage, the limiter's bound [V]
   bool back_emf_through_gear = true;  ///< e = K_b N w_wheel (true) or K_b w_wheel (paper)
   bool inductance = false;            ///< 9-state model with armature currents
+
+  bool operator==(const MotorParams&) const = default;
 };
+
+/// The six gains' indices in GainsT (operator[], kNames), for code that names a gain by number.
+enum GainIndex : int { kK1 = 0, kK2 = 1, kK3 = 2, kK4 = 3, kKPtau = 4, kKItau = 5 };
 
 /// The six tuning parameters (docs/MODEL.md section 6). Templated so that a
 /// rollout can be differentiated with respect to them.

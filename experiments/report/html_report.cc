@@ -55,7 +55,6 @@ std::string html_escape(std::string_view text) {
 
 namespace {
 
-const char* const kGainNames[] = {"K1", "K2", "K3", "K4", "KP_tau", "KI_tau"};
 constexpr std::size_t kMaxCsvBytes = std::size_t{16} << 20;
 
 std::string esc(const std::string& s) { return html_escape(s); }
@@ -379,13 +378,13 @@ std::string object_table(const json& obj, const std::string& first, const std::v
 
 std::string gains_row(const std::string& label, const json* g) {
   std::string s = "<tr><td>" + esc(label) + "</td>";
-  for (const char* n : kGainNames) s += "<td>" + cell(at(g, n)) + "</td>";
+  for (const char* n : Gains::kNames) s += "<td>" + cell(at(g, n)) + "</td>";
   return s + "</tr>\n";
 }
 
 std::string gains_header(const std::string& first) {
   std::string s = "<tr><th>" + esc(first) + "</th>";
-  for (const char* n : kGainNames) s += "<th>" + std::string(n) + "</th>";
+  for (const char* n : Gains::kNames) s += "<th>" + std::string(n) + "</th>";
   return s + "</tr>\n";
 }
 
@@ -505,8 +504,8 @@ void problem_section(Page& pg, const json* tuned_config, const std::string& robo
 }
 
 // tuning.json (of `tune`, or own_robot/ of `reproduce`): gains, requirements, convergence.
-void tuning_sections(Page& pg, const json& t, const std::string& rel, const std::string& prefix,
-                     const std::string& what) {
+// The gains: start and tuned, the standard errors, the warnings.
+void tuning_gains_section(Page& pg, const json& t, const std::string& rel, const std::string& prefix, const std::string& what) {
   pg.open(prefix + "gains", what + "Tuned gains", code(rel));
   pg.body += "<p>Method " + cell(at(t, "method")) + ", " + cell(at(t, "evaluations")) +
              " evaluations (budget " + cell(at(t, "budget")) + ", seed " + cell(at(t, "seed")) +
@@ -520,7 +519,7 @@ void tuning_sections(Page& pg, const json& t, const std::string& rel, const std:
   const json* names = at(at(at(t, "details"), "identifiability"), "gains");
   if (id && names && id->is_array() && names->is_array() && id->size() == names->size()) {
     std::string s = "<tr><td>relative standard error</td>";
-    for (const char* n : kGainNames) {
+    for (const char* n : Gains::kNames) {
       std::string v = "-";
       for (std::size_t i = 0; i < names->size(); ++i)
         if ((*names)[i].is_string() && (*names)[i].get<std::string>() == n)
@@ -539,7 +538,10 @@ void tuning_sections(Page& pg, const json& t, const std::string& rel, const std:
     pg.body += "</ul>\n";
   }
   pg.close();
+}
 
+// The verdict and the margins (tuner/analysis/margins.h): fit to deploy or not, and why.
+void tuning_verdict_section(Page& pg, const json& t, const std::string& rel, const std::string& prefix, const std::string& what) {
   // The verdict and the margins (tuner/analysis/margins.h): fit to deploy or not, and why.
   if (const json* v = at(t, "verdict"); v && v->is_object()) {
     const json* deploy = at(*v, "deploy");
@@ -571,7 +573,10 @@ void tuning_sections(Page& pg, const json& t, const std::string& rel, const std:
     }
     pg.close();
   }
+}
 
+// The requirements at the tuned gains.
+void tuning_requirements_section(Page& pg, const json& t, const std::string& rel, const std::string& prefix, const std::string& what) {
   pg.open(prefix + "requirements", what + "Requirements at the tuned gains", code(rel) + " (" + code("requirements") + ")");
   const json* pass = at(t, "requirements_pass");
   pg.body += "<p>Requirements: <span class=\"" +
@@ -580,7 +585,10 @@ void tuning_sections(Page& pg, const json& t, const std::string& rel, const std:
              "limit), negative when the requirement fails.</p>\n";
   pg.body += requirements_html(at(t, "requirements"), prefix + "requirements-table");
   pg.close();
+}
 
+// The tuned gains with the controller sampled at firmware rates (tune's rate_check).
+void tuning_rate_section(Page& pg, const json& t, const std::string& rel, const std::string& prefix, const std::string& what) {
   // The tuned gains with the controller sampled at firmware rates (tune's rate_check).
   if (const json* rc = at(t, "rate_check"); rc && rc->is_object()) {
     pg.open(prefix + "rate-check", what + "Controller rate check", code(rel) + " (" + code("rate_check") + ")");
@@ -601,7 +609,10 @@ void tuning_sections(Page& pg, const json& t, const std::string& rel, const std:
     pg.body += "</table>\n";
     pg.close();
   }
+}
 
+// The convergence of the search (its history).
+void tuning_convergence_section(Page& pg, const json& t, const std::string& rel, const std::string& prefix, const std::string& what) {
   pg.open(prefix + "tuning-convergence", what + "Convergence of the tuning", code(rel) + " (" + code("history") + ")");
   std::vector<std::string> hovers;
   const std::string rows = history_rows(at(t, "history"), at(t, "evaluations"), &hovers, text(at(t, "method")));
@@ -622,14 +633,24 @@ void tuning_sections(Page& pg, const json& t, const std::string& rel, const std:
   pg.close();
 }
 
-void comparison_sections(Page& pg, const json& c) {
+void tuning_sections(Page& pg, const json& t, const std::string& rel, const std::string& prefix,
+                     const std::string& what) {
+  tuning_gains_section(pg, t, rel, prefix, what);
+  tuning_verdict_section(pg, t, rel, prefix, what);
+  tuning_requirements_section(pg, t, rel, prefix, what);
+  tuning_rate_section(pg, t, rel, prefix, what);
+  tuning_convergence_section(pg, t, rel, prefix, what);
+}
+
+// The methods' table; returns their names in order.
+std::vector<std::string> comparison_table(Page& pg, const json& c) {
   const json* methods = at(c, "methods");
   pg.open("comparison", "Comparison of methods", code("comparison.json"));
   pg.body += "<p>Every method on the same problem and budget (" + cell(at(c, "budget")) + " evaluations, seed " +
              cell(at(c, "seed")) + "); best: <strong>" + cell(at(c, "best_method")) + "</strong>.</p>\n";
   pg.body += "<table id=\"comparison-table\"><tr><th>method</th><th>combined cost</th><th>merit</th>"
              "<th>evaluations</th><th>evaluations to within 1 % of the best</th><th>requirements</th>";
-  for (const char* n : kGainNames) pg.body += "<th>" + std::string(n) + "</th>";
+  for (const char* n : Gains::kNames) pg.body += "<th>" + std::string(n) + "</th>";
   pg.body += "</tr>\n";
   std::vector<std::string> names;
   if (methods && methods->is_array())
@@ -640,11 +661,16 @@ void comparison_sections(Page& pg, const json& c) {
                  (number(at(m, "evaluations_to_within_1pct")).value_or(-1) < 0 ? std::string("never")
                                                                                 : cell(at(m, "evaluations_to_within_1pct"))) +
                  "</td>" + verdict_cell(at(m, "requirements_pass"));
-      for (const char* n : kGainNames) pg.body += "<td>" + cell(at(at(m, "gains"), n)) + "</td>";
+      for (const char* n : Gains::kNames) pg.body += "<td>" + cell(at(at(m, "gains"), n)) + "</td>";
       pg.body += "</tr>\n";
     }
   pg.body += "</table>\n";
+  return names;
+}
 
+// Convergence and the race, in the open section.
+void comparison_convergence(Page& pg, const json& c) {
+  const json* methods = at(c, "methods");
   // Convergence: every method's best merit against evaluations, values as hovers.
   std::string dat, hv, titles;
   double lo = INFINITY, start = NAN;
@@ -698,8 +724,10 @@ void comparison_sections(Page& pg, const json& c) {
                                  1000, 380, r, {{"r.dat", race}});
     }
   }
-  pg.close();
+}
 
+// Tuned responses against the start gains, from responses/METHOD_SCENARIO.csv: a section of their own.
+void comparison_responses(Page& pg, const json& c, const std::vector<std::string>& names) {
   // Tuned responses against the start gains, from responses/METHOD_SCENARIO.csv.
   std::vector<std::string> scen;
   if (const json* sc = at(at(c, "problem"), "scenarios"); sc && sc->is_array())
@@ -740,6 +768,13 @@ void comparison_sections(Page& pg, const json& c) {
     pg.body += pg.figures.draw("fig-responses", "Tuned responses (dashed: target)", 1200, 420 * rows, s, files);
     pg.close();
   }
+}
+
+void comparison_sections(Page& pg, const json& c) {
+  const std::vector<std::string> names = comparison_table(pg, c);
+  comparison_convergence(pg, c);
+  pg.close();
+  comparison_responses(pg, c, names);
 }
 
 void staircase_section(Page& pg, const json& st) {
@@ -785,16 +820,14 @@ void staircase_section(Page& pg, const json& st) {
   pg.close();
 }
 
-void sensitivity_section(Page& pg, const json& sj) {
-  pg.open("sensitivity", "Sensitivity", code("sensitivity.json"));
-  pg.body += "<table>" + gains_header("gains") + gains_row("analysed", at(sj, "gains")) + "</table>\n";
-  const json* local = at(sj, "local");
+// Local elasticities, with their figure.
+void sensitivity_elasticity(Page& pg, const json* local) {
   // Local elasticities.
   if (const json* el = at(local, "elasticity"); el && el->is_object()) {
     pg.body += "<p>Combined cost " + cell(at(local, "cost")) + " at these gains.</p>\n";
     std::string dat;
     int k = 0;
-    for (const char* n : kGainNames)
+    for (const char* n : Gains::kNames)
       if (const auto x = number(at(el, n))) dat += std::to_string(k++) + " " + fmt(*x, "%.10g") + " " + dat_label(n) + "\n";
     if (k > 0) {
       std::string s = "set style fill solid 0.7\nset boxwidth 0.6\nset key off\nset xrange [-0.6:" + fmt(k - 0.4) +
@@ -803,6 +836,10 @@ void sensitivity_section(Page& pg, const json& sj) {
       pg.body += pg.figures.draw("fig-elasticity", "Local elasticity of the combined cost to each gain", 800, 360, s, {{"e.dat", dat}});
     }
   }
+}
+
+// Gauss-Newton standard errors.
+void sensitivity_identifiability(Page& pg, const json* local) {
   // Gauss-Newton standard errors.
   const json* gn = at(local, "gauss_newton");
   if (const json* rse = at(gn, "relative_standard_error"); rse && rse->is_array()) {
@@ -815,6 +852,10 @@ void sensitivity_section(Page& pg, const json& sj) {
     }
     pg.body += "</table>\n<p>Condition number " + cell(at(gn, "condition_number")) + ".</p>\n";
   }
+}
+
+// One-at-a-time sweeps, with their figure.
+void sensitivity_sweeps(Page& pg, const json& sj) {
   // One-at-a-time sweeps.
   if (const json* sw = at(sj, "sweeps"); sw && sw->is_array() && !sw->empty()) {
     std::string dat, titles;
@@ -842,6 +883,10 @@ void sensitivity_section(Page& pg, const json& sj) {
                                  {{"w.dat", dat}});
     }
   }
+}
+
+// Sobol indices with their bootstrap intervals, and Morris.
+void sensitivity_global(Page& pg, const json& sj) {
   // Sobol indices with their bootstrap intervals, and Morris.
   const json* global = at(sj, "global");
   if (const json* ind = at(at(global, "sobol"), "indices"); ind && ind->is_object()) {
@@ -888,6 +933,10 @@ void sensitivity_section(Page& pg, const json& sj) {
           if (std::find(cols.begin(), cols.end(), f.key()) == cols.end()) cols.push_back(f.key());
     pg.body += "<h3>Morris elementary effects</h3>\n" + object_table(*mo, "gain", cols);
   }
+}
+
+// Robustness over robot-parameter samples, with the histogram of costs.
+void sensitivity_robustness(Page& pg, const json& sj) {
   // Robustness over robot-parameter samples.
   if (const json* r = at(sj, "robustness"); r && r->is_object()) {
     pg.body += "<h3>Robustness over " + cell(at(r, "samples")) + " robot-parameter samples</h3>\n<table class=\"kv\">";
@@ -919,6 +968,17 @@ void sensitivity_section(Page& pg, const json& sj) {
                                  {{"r.dat", dat}});
     }
   }
+}
+
+void sensitivity_section(Page& pg, const json& sj) {
+  pg.open("sensitivity", "Sensitivity", code("sensitivity.json"));
+  pg.body += "<table>" + gains_header("gains") + gains_row("analysed", at(sj, "gains")) + "</table>\n";
+  const json* local = at(sj, "local");
+  sensitivity_elasticity(pg, local);
+  sensitivity_identifiability(pg, local);
+  sensitivity_sweeps(pg, sj);
+  sensitivity_global(pg, sj);
+  sensitivity_robustness(pg, sj);
   pg.close();
 }
 
@@ -1106,6 +1166,49 @@ std::string now_utc() { return utc_now("%Y-%m-%d %H:%M:%S UTC"); }
 
 }  // namespace
 
+namespace {
+
+// The runs the provenance section lists: method, budget, seed, evaluations, wall time.
+std::vector<json> report_runs(const std::optional<json>& tuning, const std::optional<json>& comparison) {
+  std::vector<json> runs;
+  for (const auto& [j, name] : {std::pair{&tuning, "tuning.json"}, std::pair{&comparison, "comparison.json"}}) {
+    if (!*j || !(*j)->is_object()) continue;
+    json r = json::object();
+    for (const char* k : {"method", "budget", "seed", "evaluations", "wall_time_s"})
+      if (const json* v = at(**j, k)) r[k] = *v;
+    r["_source"] = name;
+    runs.push_back(r);
+  }
+  return runs;
+}
+
+// The page around the sections: head, title, the table of contents.
+std::string page_html(const fs::path& dir, const std::string& date, const Figures& figures, const Page& pg,
+                      ReportResult& res) {
+  fs::path abs = fs::absolute(dir).lexically_normal();
+  if (abs.filename().empty()) abs = abs.parent_path();  // "study/"
+  const std::string name = abs.filename().string();
+  std::string h = "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
+                  "<meta http-equiv=\"Content-Security-Policy\" content=\"default-src 'none'; style-src 'unsafe-inline'; "
+                  "img-src data:\">\n<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
+                  "<title>ddtune report: " + esc(name) + "</title>\n<style>\n" + kStyle + "</style>\n</head>\n<body>\n";
+  h += "<header><h1>ddtune report: " + esc(name) + "</h1>\n<p class=\"source\">Written by ddtune " + esc(DDTUNE_VERSION) +
+       " on " + esc(date) + " from the files of this folder; every section names the file it comes from. "
+       "A self-contained page: no scripts, nothing loaded from elsewhere.</p>\n";
+  if (!figures.enabled())
+    h += "<p class=\"missing\" id=\"figures-missing\">Figures are missing: gnuplot is not installed (or figures were "
+         "turned off); the tables are complete.</p>\n";
+  h += "<nav>";
+  for (const auto& [id, title] : pg.toc) {
+    h += "<a href=\"#" + id + "\">" + esc(title) + "</a>";
+    res.sections.push_back(id);
+  }
+  h += "</nav></header>\n<main>\n" + pg.body + "</main>\n</body>\n</html>\n";
+  return h;
+}
+
+}  // namespace
+
 ReportResult build_report(const fs::path& dir, const std::string& option, const ReportOptions& o) {
   std::error_code ec;
   const fs::path staged = OutputSet::staged(dir);
@@ -1157,40 +1260,14 @@ ReportResult build_report(const fs::path& dir, const std::string& option, const 
   if (paper || calibration) paper_section(pg, paper, calibration);
   if (own) tuning_sections(pg, *own, "own_robot/tuning.json", "own-robot-", "Own robot: ");
 
-  std::vector<json> runs;
-  for (const auto& [j, name] : {std::pair{&tuning, "tuning.json"}, std::pair{&comparison, "comparison.json"}}) {
-    if (!*j || !(*j)->is_object()) continue;
-    json r = json::object();
-    for (const char* k : {"method", "budget", "seed", "evaluations", "wall_time_s"})
-      if (const json* v = at(**j, k)) r[k] = *v;
-    r["_source"] = name;
-    runs.push_back(r);
-  }
+  const std::vector<json> runs = report_runs(tuning, comparison);
   std::vector<const json*> run_ptrs;
   for (const json& r : runs) run_ptrs.push_back(&r);
   const std::string date = o.date.empty() ? now_utc() : o.date;
   provenance_section(pg, date, in_set, run_ptrs);
 
   ReportResult res;
-  fs::path abs = fs::absolute(dir).lexically_normal();
-  if (abs.filename().empty()) abs = abs.parent_path();  // "study/"
-  const std::string name = abs.filename().string();
-  std::string h = "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
-                  "<meta http-equiv=\"Content-Security-Policy\" content=\"default-src 'none'; style-src 'unsafe-inline'; "
-                  "img-src data:\">\n<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
-                  "<title>ddtune report: " + esc(name) + "</title>\n<style>\n" + kStyle + "</style>\n</head>\n<body>\n";
-  h += "<header><h1>ddtune report: " + esc(name) + "</h1>\n<p class=\"source\">Written by ddtune " + esc(DDTUNE_VERSION) +
-       " on " + esc(date) + " from the files of this folder; every section names the file it comes from. "
-       "A self-contained page: no scripts, nothing loaded from elsewhere.</p>\n";
-  if (!figures.enabled())
-    h += "<p class=\"missing\" id=\"figures-missing\">Figures are missing: gnuplot is not installed (or figures were "
-         "turned off); the tables are complete.</p>\n";
-  h += "<nav>";
-  for (const auto& [id, title] : pg.toc) {
-    h += "<a href=\"#" + id + "\">" + esc(title) + "</a>";
-    res.sections.push_back(id);
-  }
-  h += "</nav></header>\n<main>\n" + pg.body + "</main>\n</body>\n</html>\n";
+  std::string h = page_html(dir, date, figures, pg, res);
   res.html = std::move(h);
   res.figures = figures.drawn;
   res.figures_missing = figures.missing;

@@ -1,9 +1,12 @@
 #include "experiments/studies/calibration.h"
 
 #include <cmath>
+#include <cstdio>
 #include <nlopt.hpp>
+#include <string>
 
 #include "core/rollout.h"
+#include "experiments/config/tuning_config.h"
 #include "experiments/io/output.h"
 #include "experiments/io/provenance.h"
 #include "tuner/eval/batch.h"
@@ -34,6 +37,38 @@ double nm_objective(unsigned, const double* x, double*, void* data) {
   g.KP_tau = std::pow(10.0, x[0]);
   g.KI_tau = std::pow(10.0, x[1]);
   return misfit(simulate_metrics(c->sc, g), c->sc.sim.duration);
+}
+
+// The peak wheel torque the paper reports for its fixed-target run (docs/MODEL.md section 11).
+constexpr double kPaperPeakTorque = 8.0;  // N m
+
+// Why the paper's printed peak torque (MODEL.md section 11: 8 N m) cannot be
+// matched by gains, in this robot's numbers.
+std::string peak_torque_note(const Config& cfg) {
+  const RobotParams& rb = cfg.scenario.robot;
+  const MotorParams& mo = cfg.scenario.motor;
+  const double stall_torque = rb.gear_ratio * mo.K_t * mo.V_max / mo.R_a;     // N K_t V_max / R_a
+  const double volts_for_paper = kPaperPeakTorque * mo.R_a / (rb.gear_ratio * mo.K_t);  // V at t = 0 for 8 N m
+  const double ungeared = mo.K_t * mo.V_max / mo.R_a;                          // K_t i at stall
+  const Config paper = tuning_config_from(nlohmann::json{{"base", "paper"}}, ".");
+  const bool table1 = rb == paper.scenario.robot && mo == paper.scenario.motor;
+  static const char* const kWords[] = {"", "", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten",
+                                       "eleven", "twelve"};
+  const double ratio = stall_torque / kPaperPeakTorque;
+  const long whole = std::lround(ratio);
+  char times[64];
+  if (whole >= 2 && whole <= 12)
+    std::snprintf(times, sizeof times, "%s times", kWords[whole]);
+  else
+    std::snprintf(times, sizeof times, "%.2g times", ratio);
+  char tail[400];
+  std::snprintf(tail, sizeof tail,
+                ", %s the paper's 8 N m. 8 N m would need about %.2g V at t = 0, or a torque without the gear ratio "
+                "(K_t i = %.2g N m at stall): the printed torque cannot be matched by gains.",
+                times, volts_for_paper, ungeared);
+  return "At t = 0 the robot is at rest, so with the quasi-static motor the wheel torque is N K_t V / R_a; any gains "
+         "that saturate the " + format_double(mo.V_max) + " V limiter at the start give N K_t V_max / R_a = " +
+         format_double(stall_torque) + " N m with " + (table1 ? "Table 1's values" : "this robot's values") + tail;
 }
 
 }  // namespace
@@ -91,15 +126,7 @@ nlohmann::ordered_json calibrate_to_paper(const Config& cfg) {
                   {"peak_torque", m.peak_torque},
                   {"metrics", ordered_json::parse(metrics_to_json(m).dump())}};
   }
-  const double stall_torque = cfg.scenario.robot.gear_ratio * cfg.scenario.motor.K_t * cfg.scenario.motor.V_max /
-                              cfg.scenario.motor.R_a;
-  out["notes"] = {
-      {"peak_torque",
-       "At t = 0 the robot is at rest, so with the quasi-static motor the wheel torque is N K_t V / R_a; any gains "
-       "that saturate the 12 V limiter at the start give N K_t V_max / R_a = " +
-           format_double(stall_torque) +
-           " N m with Table 1's values, ten times the paper's 8 N m. 8 N m would need about 1.2 V at t = 0, or a "
-           "torque without the gear ratio (K_t i = 1.5 N m at stall): the printed torque cannot be matched by gains."}};
+  out["notes"] = {{"peak_torque", peak_torque_note(cfg)}};
   out["provenance"] = provenance("calibration", &cfg);  // a grid and Nelder-Mead: no random numbers
   return out;
 }

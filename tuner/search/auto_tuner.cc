@@ -13,8 +13,6 @@ namespace ddtune {
 
 namespace {
 
-enum { kK1 = 0, kK2, kK3, kK4, kKP, kKI };
-
 // Evaluations per local search of the global phase: on the test robots 40 (26
 // starts at the default budget) found gains meeting every requirement for 4 of
 // 4 seeds where 60 (17 starts) did for 2 of 4.
@@ -189,7 +187,7 @@ SearchSpace auto_space(const TuningProblem& p, const SearchSpace& given, nlohman
                        {"circle_rate", lim.circle_rate}, {"V_max", lim.V_max}};
 
   // 2. Gauge.
-  const bool gauge = find(s, kK1) && find(s, kK3) && find(s, kKP) && find(s, kKI);
+  const bool gauge = find(s, kK1) && find(s, kK3) && find(s, kKPtau) && find(s, kKItau);
   if (!(s.start.K3 > 0) && find(s, kK3)) s.start.K3 = 1.0;
   if (gauge) {
     s.free.erase(std::remove_if(s.free.begin(), s.free.end(), [](const FreeGain& f) { return f.index == kK3; }),
@@ -206,8 +204,8 @@ SearchSpace auto_space(const TuningProblem& p, const SearchSpace& given, nlohman
   d["simc"] = {{"K3", K3}, {"K", simc.K}, {"tau_m", simc.tau_m}, {"Kc", simc.Kc}, {"tau_I", simc.tau_I},
                {"KP_tau", simc.KP_tau}, {"KI_tau", simc.KI_tau}};
   const double k1_scale = K3 / lim.tau_m;
-  if (find(s, kKP)) s.start.KP_tau = simc.KP_tau;
-  if (find(s, kKI)) s.start.KI_tau = simc.KI_tau;
+  if (find(s, kKPtau)) s.start.KP_tau = simc.KP_tau;
+  if (find(s, kKItau)) s.start.KI_tau = simc.KI_tau;
   if (find(s, kK1)) s.start.K1 = 0.5 * k1_scale;
   if (base.deployment && deployed_problem(p)) {
     // The deployed seed: the PI's integral path carries the distance and heading
@@ -218,8 +216,8 @@ SearchSpace auto_space(const TuningProblem& p, const SearchSpace& given, nlohman
     if (find(s, kK1)) s.start.K1 = 0.1 * k1_scale;
     if (find(s, kK2)) s.start.K2 = 2.0 * lim.v_max;
     if (find(s, kK4)) s.start.K4 = 0.5 * lim.v_max;
-    if (find(s, kKP)) s.start.KP_tau = 0.08 * simc.KP_tau;
-    if (find(s, kKI)) s.start.KI_tau = 0.25 * simc.KI_tau;
+    if (find(s, kKPtau)) s.start.KP_tau = 0.08 * simc.KP_tau;
+    if (find(s, kKItau)) s.start.KI_tau = 0.25 * simc.KI_tau;
     d["seed"] = "deployed: K1 0.1 K3 / tau_m, K2 2 v_max, K4 0.5 v_max, KP_tau 0.08 and KI_tau 0.25 times SIMC's";
   } else {
     d["seed"] = "SIMC: KP_tau, KI_tau of the speed loop, K1 0.5 K3 / tau_m";
@@ -231,11 +229,11 @@ SearchSpace auto_space(const TuningProblem& p, const SearchSpace& given, nlohman
     // Noisy speed readings through KP_tau K3 above SIMC's speed-loop gain make
     // the voltages wander (voltage_variation); an integral path too weak to
     // carry the position loop leaves the proportional gains to amplify the noise.
-    place(find(s, kKP), simc.KP_tau, 1e-3, 1.0);
-    place(find(s, kKI), simc.KI_tau, 1e-3, 1e1);
+    place(find(s, kKPtau), simc.KP_tau, 1e-3, 1.0);
+    place(find(s, kKItau), simc.KI_tau, 1e-3, 1e1);
   } else {
-    place(find(s, kKP), simc.KP_tau, 1e-2, 1e2);
-    place(find(s, kKI), simc.KI_tau, 1e-7, 1e2);
+    place(find(s, kKPtau), simc.KP_tau, 1e-2, 1e2);
+    place(find(s, kKItau), simc.KI_tau, 1e-7, 1e2);
   }
   nlohmann::json bounds = nlohmann::json::object();
   for (FreeGain& f : s.free) {

@@ -108,6 +108,29 @@ struct SearchResult {
 /// 9-point grid (in parallel), then golden section in the bracket formed by the
 /// neighbours of the best candidate. Ties keep the earlier candidate, the start
 /// first, so a flat criterion leaves the gain alone.
+// The golden section's first bracket: of the points inside the bounds, sorted
+// by coordinate (the start, coordinate 0, joins them when it lies strictly
+// inside), the best point's two neighbours.
+std::pair<double, double> grid_bracket(const std::vector<double>& coord, const std::vector<Score>& score, double lo,
+                                       double hi) {
+  std::vector<std::pair<double, Score>> pts;
+  for (std::size_t i = 0; i < coord.size(); ++i)
+    if (i > 0 || (coord[0] > lo && coord[0] < hi)) pts.emplace_back(coord[i], score[i]);
+  std::stable_sort(pts.begin(), pts.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::size_t b = 0;
+  for (std::size_t i = 1; i < pts.size(); ++i)
+    if (better(pts[i].second, pts[b].second)) b = i;
+  return {pts[b > 0 ? b - 1 : 0].first, pts[std::min(b + 1, pts.size() - 1)].first};
+}
+
+// The grid's candidates (the start, candidate 0, left out) as staircase.json records them.
+nlohmann::json grid_json(const std::vector<Gains>& cand, const std::vector<Score>& score, int index) {
+  nlohmann::json grid = nlohmann::json::array();
+  for (std::size_t i = 1; i < cand.size(); ++i)
+    grid.push_back({{"gain", cand[i][index]}, {"cost", score[i].own}, {"merit", score[i].merit}});
+  return grid;
+}
+
 SearchResult search_one_gain(const TuningProblem& p, const Gains& start, int index, long budget) {
   const FreeGain f = default_free_gain(index);
   const double lo = std::log10(f.lower), hi = std::log10(f.upper);
@@ -134,18 +157,8 @@ SearchResult search_one_gain(const TuningProblem& p, const Gains& start, int ind
   Gains best_gains = cand[best];
   Score best_score = score[best];
 
-  // Points inside the bounds, sorted by coordinate (the start joins them when
-  // it lies strictly inside): the bracket is the best point's two neighbours.
-  std::vector<std::pair<double, Score>> pts;
-  for (std::size_t i = 0; i < cand.size(); ++i)
-    if (i > 0 || (coord[0] > lo && coord[0] < hi)) pts.emplace_back(coord[i], score[i]);
-  std::stable_sort(pts.begin(), pts.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-  std::size_t b = 0;
-  for (std::size_t i = 1; i < pts.size(); ++i)
-    if (better(pts[i].second, pts[b].second)) b = i;
-  double a = pts[b > 0 ? b - 1 : 0].first;
-  double c = pts[std::min(b + 1, pts.size() - 1)].first;
-  const nlohmann::json bracket = {a, c};
+  const std::pair<double, double> first_bracket = grid_bracket(coord, score, lo, hi);
+  double a = first_bracket.first, c = first_bracket.second;
 
   // Golden section on [a, c].
   const double r = (std::sqrt(5.0) - 1.0) / 2.0;
@@ -185,17 +198,14 @@ SearchResult search_one_gain(const TuningProblem& p, const Gains& start, int ind
     }
   }
 
-  nlohmann::json grid = nlohmann::json::array();
-  for (std::size_t i = 1; i < cand.size(); ++i)
-    grid.push_back({{"gain", cand[i][index]}, {"cost", score[i].own}, {"merit", score[i].merit}});
   SearchResult res;
   res.gains = best_gains;
   res.before = score[0];
   res.after = best_score;
   res.evaluations = evaluations;
   res.details = {{"bounds", {f.lower, f.upper}},
-                 {"grid", grid},
-                 {"bracket_log10", bracket},
+                 {"grid", grid_json(cand, score, index)},
+                 {"bracket_log10", {first_bracket.first, first_bracket.second}},
                  {"golden_evaluations", golden},
                  {"final_bracket_log10", {a, c}}};
   return res;
@@ -219,15 +229,15 @@ std::vector<StepPlan> plan_steps(const Scenario& base) {
   };
   std::vector<StepPlan> steps;
   const LineTarget slow_line{{1.0, 0.0}, 0.1 * v_max, 0.0};
-  steps.push_back({1, "inner motor loop (KP_tau, KI_tau)", {4, 5},
+  steps.push_back({1, "inner motor loop (KP_tau, KI_tau)", {kKPtau, kKItau},
                    make_criterion(base, slow_line, 10.0, {{MetricId::kRmsError, 1.0, 1.0}},
                                   with_limits({{"target_speed", 0.1 * v_max}}))});
-  steps.push_back({2, "distance error, slow straight line (K1)", {0},
+  steps.push_back({2, "distance error, slow straight line (K1)", {kK1},
                    make_criterion(base, slow_line, 10.0,
                                   {{MetricId::kRmsError, 1.0, 1.0}, {MetricId::kFinalError, 0.5, 1.0}},
                                   with_limits({{"target_speed", 0.1 * v_max}}))});
   const LineTarget fast_line{{1.0, 0.0}, 0.9 * v_max, 0.0};
-  steps.push_back({3, "distance error, fast straight line (K3)", {2},
+  steps.push_back({3, "distance error, fast straight line (K3)", {kK3},
                    make_criterion(base, fast_line, 10.0,
                                   {{MetricId::kRmsError, 1.0, 1.0},
                                    {MetricId::kSaturationFraction, 1.0, 1.0},
@@ -235,7 +245,7 @@ std::vector<StepPlan> plan_steps(const Scenario& base) {
                                   with_limits({{"target_speed", 0.9 * v_max}}))});
   const double theta = kPi / 4;
   const LineTarget angled{{std::cos(theta), std::sin(theta)}, 0.5 * v_max, theta};
-  steps.push_back({4, "straight line at a constant angle (K2)", {1},
+  steps.push_back({4, "straight line at a constant angle (K2)", {kK2},
                    make_criterion(base, angled, 10.0,
                                   {{MetricId::kRmsError, 1.0, 1.0},
                                    {MetricId::kRmsHeadingError, 1.0, 1.0},
@@ -250,7 +260,7 @@ std::vector<StepPlan> plan_steps(const Scenario& base) {
     // only indicative).
     const double rho = rate > 0 ? v_c / rate : 1.0;
     const CircleTarget circle{{0.0, rho}, rho, rate > 0 ? rate : 0.1 * omega_max, -kPi / 2};
-    steps.push_back({5, "constant angular velocity (K4)", {3},
+    steps.push_back({5, "constant angular velocity (K4)", {kK4},
                      make_criterion(base, circle, 10.0,
                                     {{MetricId::kRmsHeadingError, 1.0, 1.0}, {MetricId::kRmsError, 1.0, 1.0}},
                                     with_limits({{"target_speed", v_c}, {"rate_limit", rate_limit}}))});
@@ -259,7 +269,7 @@ std::vector<StepPlan> plan_steps(const Scenario& base) {
     const double x_speed = 0.6 * v_max, w = 0.2 * kPi;
     const double A = std::sqrt(std::pow(0.9 * v_max, 2) - x_speed * x_speed) / w;
     const SineTarget sine{x_speed, A, w, 0.0, 0.0, 0.0};
-    steps.push_back({6, "sinusoidal path, all gains", {0, 1, 2, 3, 4, 5},
+    steps.push_back({6, "sinusoidal path, all gains", {kK1, kK2, kK3, kK4, kKPtau, kKItau},
                      make_criterion(base, sine, kStaircaseLongestStep,
                                     {{MetricId::kRmsError, 1.0, 1.0},
                                      {MetricId::kRmsHeadingError, 0.5, 1.0},
