@@ -265,7 +265,7 @@ void register_export(CLI::App& app, Commands& cmds) {
        .report = false,
        .quiet = false},
       o, run_export);
-  sub->add_option("--gains", o->gains, "export the gains of this tuning.json instead of the config's");
+  sub->add_option("--gains", o->gains, "export the gains of this tuning.json (or staircase.json) instead of the config's");
   sub->add_option_function<double>("--rate", [o](const double& v) { o->rate = v; },
                   "controller rate the code runs at [Hz] (default: the config's controller.period in sampled mode, "
                   "else 1 / simulation.dt); 1/rate must be a whole multiple of simulation.dt");

@@ -52,7 +52,7 @@ void register_rate_check(CLI::App& app, Commands& cmds) {
       "(docs/DEPLOY.md)",
       {.config = kTunedConfigHelp, .no_plots = "skip the gnuplot figure", .report = false, .quiet = false}, o,
       run_rate_check);
-  sub->add_option("--gains", o->gains, "check the gains of this tuning.json instead of the config's");
+  sub->add_option("--gains", o->gains, "check the gains of this tuning.json (or staircase.json) instead of the config's");
   sub->add_option("--rates", o->rates,
                   "controller rates in Hz, comma-separated; each period 1/rate must be a whole multiple of "
                   "simulation.dt")

@@ -43,7 +43,7 @@ void register_sensitivity(CLI::App& app, Commands& cmds) {
         std::fprintf(stderr, "sensitivity: wrote %s/sensitivity.json\n", o.out.c_str());
         return 0;
       });
-  sub->add_option("--gains", o->gains, "analyse the gains of this tuning.json instead of the config's");
+  sub->add_option("--gains", o->gains, "analyse the gains of this tuning.json (or staircase.json) instead of the config's");
   sub->add_flag("--plots", o->plots, "the default, kept for old scripts: draw the figures");
   sub->add_flag("--resume", o->resume,
                 "continue a killed run from the journal in --out (.ddtune-journal): the Monte Carlo, Sobol and Morris "

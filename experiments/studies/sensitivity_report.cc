@@ -86,8 +86,10 @@ Gains gains_from_tuning_json(const std::filesystem::path& path, const Gains& fal
   const json j = read_json_file(path);
   // Errors inside the file name the file as well as the pointer.
   try {
-    if (!j.is_object() || !j.contains("gains")) throw ConfigError("/gains", "required key is missing");
-    const StrictObject g(j.at("gains"), "/gains");
+    // A tuning.json (or tuned_config.json) has "gains"; a staircase.json has "final_gains".
+    const char* key = j.is_object() && !j.contains("gains") && j.contains("final_gains") ? "final_gains" : "gains";
+    if (!j.is_object() || !j.contains(key)) throw ConfigError("/gains", "required key is missing");
+    const StrictObject g(j.at(key), std::string("/") + key);
     Gains out = fallback;
     for (int i = 0; i < Gains::kSize; ++i) out[i] = g.number(Gains::kNames[static_cast<std::size_t>(i)]);
     g.finish();

@@ -26,7 +26,8 @@ nlohmann::ordered_json run_sensitivity(const TuningSetup& setup, const Sensitivi
                                        const std::filesystem::path& out, bool plots, const Config* cfg = nullptr,
                                        const std::function<void(const std::string&)>& stage = {});
 
-/// Gains from a tuning.json (its "gains" object).
+/// Gains from a tuning.json or tuned_config.json (its "gains" object), or from a
+/// staircase.json (its "final_gains"): what `--gains F` reads.
 Gains gains_from_tuning_json(const std::filesystem::path& path, const Gains& fallback);
 
 }  // namespace ddtune
