@@ -189,13 +189,6 @@ void run_chunk(const std::vector<RolloutJob>& jobs, const std::vector<std::size_
   }
 }
 
-namespace {
-ChunkRunner* g_runner = nullptr;
-}  // namespace
-
-void set_chunk_runner(ChunkRunner* runner) { g_runner = runner; }
-ChunkRunner* chunk_runner() { return g_runner; }
-
 void run_chunk_range(const std::vector<RolloutJob>& jobs, const BatchPlan& plan, const std::size_t* chunk_ids,
                      std::size_t count, Metrics* metrics, RolloutStatus* status) {
   const long n = static_cast<long>(count);
@@ -203,8 +196,9 @@ void run_chunk_range(const std::vector<RolloutJob>& jobs, const BatchPlan& plan,
   for (long c = 0; c < n; ++c) run_chunk(jobs, plan[chunk_ids[c]], metrics, status);
 }
 
-void run_chunks(const std::vector<RolloutJob>& jobs, const BatchPlan& plan, Metrics* metrics, RolloutStatus* status) {
-  if (g_runner && !omp_in_parallel() && g_runner->run(jobs, plan, metrics, status)) return;
+void run_chunks(const std::vector<RolloutJob>& jobs, const BatchPlan& plan, Metrics* metrics, RolloutStatus* status,
+                ChunkRunner* runner) {
+  if (runner && !omp_in_parallel() && runner->run(jobs, plan, metrics, status)) return;
   std::vector<std::size_t> ids(plan.size());
   std::iota(ids.begin(), ids.end(), std::size_t{0});
   run_chunk_range(jobs, plan, ids.data(), ids.size(), metrics, status);

@@ -175,12 +175,14 @@ using BatchPlan = std::vector<std::vector<std::size_t>>;
 
 /// Runs every chunk of `plan` (run_chunk), storing results by job index. The
 /// chunks write disjoint entries, so where they run does not change a bit: on
-/// the installed ChunkRunner if there is one and it takes the plan (the MPI
-/// backend of tuner/mpi/, which spreads chunks over ranks), else on OpenMP
+/// `runner` if one is given and it takes the plan (the MPI backend of
+/// tuner/mpi/, which spreads chunks over ranks), else on OpenMP
 /// threads when the caller is not in a parallel region already (a tuner's one
 /// evaluation at a time; under batch_map, as in compare or multistart, the
 /// runs stay on their thread). Every evaluation seam ends here.
-void run_chunks(const std::vector<RolloutJob>& jobs, const BatchPlan& plan, Metrics* metrics, RolloutStatus* status);
+class ChunkRunner;
+void run_chunks(const std::vector<RolloutJob>& jobs, const BatchPlan& plan, Metrics* metrics, RolloutStatus* status,
+                ChunkRunner* runner);
 
 /// What a ChunkRunner has done (for `ddtune bench --mpi`).
 struct ChunkRunnerStats {
@@ -205,11 +207,6 @@ class ChunkRunner {
   virtual void set_enabled(bool on) = 0;
   virtual ChunkRunnerStats stats() const = 0;
 };
-/// Installs `runner` (nullptr: none); not owned. Not thread-safe: set it
-/// before any run.
-void set_chunk_runner(ChunkRunner* runner);
-/// The installed runner, or nullptr.
-ChunkRunner* chunk_runner();
 
 /// The chunks of `plan` with index c, c + stride, ... from `first`: what
 /// run_chunks does locally, exposed for backends that run a share of a plan.

@@ -40,13 +40,13 @@ std::string describe(const RobustObjective& r) {
   }
 }
 
-Evaluation<double> evaluate(const TuningProblem& p, const Gains& g) {
+Evaluation<double> evaluate(const TuningProblem& p, const Gains& g, ChunkRunner* runner) {
   std::vector<RolloutJob> jobs;
   for (const CostScenario& cs : p.scenarios) jobs.push_back({&cs.scenario, g});
   std::vector<Metrics> metrics(jobs.size());
   std::vector<RolloutStatus> status(jobs.size());
   // On threads or ranks where the caller is not parallel already (run_chunks).
-  run_chunks(jobs, plan_batches(jobs), metrics.data(), status.data());
+  run_chunks(jobs, plan_batches(jobs), metrics.data(), status.data(), runner);
   return evaluation_from(p, std::move(metrics), std::move(status));
 }
 

@@ -214,9 +214,10 @@ Evaluation<T> evaluate(const TuningProblem& p, const GainsT<T>& g) {
 /// evaluate<double>(p, g), with the scenarios that can share a batch (the robot
 /// samples of a robust problem) run as lanes of batched rollouts
 /// (core/batch_rollout.h) and the batches on OpenMP threads unless the caller
-/// is parallel already: the same bits. Many gain sets at once go through
-/// evaluate_many (tuner/eval/batch.h).
-Evaluation<double> evaluate(const TuningProblem& p, const Gains& g);
+/// is parallel already, or on `runner` (core/batch_rollout.h; an evaluation
+/// context's MPI backend, tuner/eval/context.h) if one is given: the same
+/// bits. Many gain sets at once go through evaluate_many (tuner/eval/batch.h).
+Evaluation<double> evaluate(const TuningProblem& p, const Gains& g, ChunkRunner* runner = nullptr);
 
 /// Number of constraint values evaluate() produces.
 std::size_t constraint_count(const TuningProblem& p);

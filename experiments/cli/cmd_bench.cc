@@ -123,7 +123,7 @@ void print_rows(const char* label, const BenchRows& r) {
 
 /// `bench --mpi`: one plan of chunks (the batch lanes of perturbed gains)
 /// through run_chunks, first on this process alone, then over every rank of
-/// the installed ChunkRunner (tuner/mpi/), each repeated for `min_seconds`.
+/// the context's ChunkRunner (tuner/mpi/), each repeated for `min_seconds`.
 struct MpiBench {
   int ranks = 1, threads = 1;
   long chunks = 0, rollouts = 0;
@@ -132,9 +132,8 @@ struct MpiBench {
   double efficiency() const { return local_seconds / (ranks * distributed_seconds); }
 };
 
-MpiBench bench_mpi(const Scenario& sc, const Gains& g, double min_seconds) {
+MpiBench bench_mpi(const Scenario& sc, const Gains& g, double min_seconds, ChunkRunner* runner) {
   using clock = std::chrono::steady_clock;
-  ChunkRunner* runner = chunk_runner();
   MpiBench b;
   b.ranks = runner ? runner->processes() : 1;
   b.threads = omp_get_max_threads();
@@ -158,7 +157,7 @@ MpiBench bench_mpi(const Scenario& sc, const Gains& g, double min_seconds) {
     const auto t0 = clock::now();
     double elapsed = 0;
     while (plans == 0 || elapsed < min_seconds) {
-      run_chunks(jobs, plan, m.data(), st.data());
+      run_chunks(jobs, plan, m.data(), st.data(), runner);
       ++plans;
       elapsed = std::chrono::duration<double>(clock::now() - t0).count();
     }
@@ -211,10 +210,10 @@ struct BenchOpts : CommonOptions {
   int threads = 0;
 };
 
-int run_bench(const BenchOpts& o) {
+int run_bench(const BenchOpts& o, const EvalContext& ctx) {
   const Config cfg = bench_config(o.config);
   if (o.mpi) {
-    const MpiBench b = bench_mpi(cfg.scenario, cfg.gains, o.seconds);
+    const MpiBench b = bench_mpi(cfg.scenario, cfg.gains, o.seconds, ctx.chunks);
     if (o.json) {
       nlohmann::json j = {{"scenario", o.config.empty() ? "paper fixed target, 20 s, dt 1 ms" : o.config},
                           {"mpi", to_json(b)}};

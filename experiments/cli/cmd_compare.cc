@@ -32,18 +32,19 @@ void print_outcome(const char* label, const nlohmann::ordered_json& j) {
                j.at("requirements_pass").get<bool>() ? "all pass" : "SOME FAIL",
                requirements_table(j.at("requirements")).c_str());
 }
-int run_controllers(const CompareOpts& o) {
+int run_controllers(const CompareOpts& o, const EvalContext& ctx) {
   const std::vector<ControlLaw> laws = parse_controller_list(o.controllers, "--controllers");
   if (o.overrides.resume) throw ConfigError("--resume", "compare --controllers keeps no journal; run it again instead");
   const Config cfg = load_tuning_config(o.config);
   TuningSetup setup = parse_tuning(cfg);
   apply_overrides(setup, o.overrides);
+  setup.options.context = ctx;
   OutputSet out(o.out, "--out");
   for (const std::string& w : setup.warnings) std::fprintf(stderr, "compare: warning: %s\n", w.c_str());
   std::fprintf(stderr, "compare: %zu controllers, each tuned with %s, budget %ld, in parallel\n", laws.size(),
                setup.options.method.c_str(), setup.options.budget);
-  const auto j = run_controller_comparison(cfg, setup, laws, o.out, o.no_plots);
-  if (o.report) write_run_report(o.out, "compare", !o.no_plots);
+  const auto j = run_controller_comparison(cfg, setup, laws, out.staging(), o.no_plots);
+  if (o.report) write_run_report(out, "compare", !o.no_plots);
   out.commit();
   for (const auto& c : j.at("controllers")) {
     std::string rms;
@@ -58,22 +59,23 @@ int run_controllers(const CompareOpts& o) {
   return 0;
 }
 
-int run_compare(const CompareOpts& o) {
-  if (!o.controllers.empty()) return run_controllers(o);
+int run_compare(const CompareOpts& o, const EvalContext& ctx) {
+  if (!o.controllers.empty()) return run_controllers(o, ctx);
   const Config cfg = load_tuning_config(o.config);
   TuningSetup setup = parse_tuning(cfg);
   apply_overrides(setup, o.overrides, &setup.methods);
   OutputSet out(o.out, "--out");
-  CommandJournal journal(o.out, "compare", cfg, setup, o.overrides.resume, nlohmann::json(setup.methods).dump());
+  CommandJournal journal(out, "compare", cfg, setup, o.overrides.resume, nlohmann::json(setup.methods).dump());
+  setup.options.context = journal.context(ctx);
   for (const std::string& w : setup.warnings) std::fprintf(stderr, "compare: warning: %s\n", w.c_str());
   std::fprintf(stderr, "compare: %zu methods + start gains + staircase, budget %ld each, in parallel\n",
                setup.methods.size(), setup.options.budget);
   // Every method's evaluations add up: the budget times the methods, plus the staircase's.
   CommandMonitor monitor("compare", 0, o.quiet);
   setup.options.monitor = monitor.monitor();
-  const auto j = run_comparison(cfg, setup, o.out, o.no_plots, "start");
+  const auto j = run_comparison(cfg, setup, out.staging(), o.no_plots, "start");
   monitor.end_search();
-  if (o.report) write_run_report(o.out, "compare", !o.no_plots);
+  if (o.report) write_run_report(out, "compare", !o.no_plots);
   out.commit();
   for (const auto& m : j.at("methods"))
     std::fprintf(stderr, "compare: %-12s cost %10.5g  evaluations %5ld  wall %6.2f s  requirements %s\n",
@@ -83,7 +85,7 @@ int run_compare(const CompareOpts& o) {
   return monitor.finish(j.value("interrupted", false));
 }
 
-int run_staircase_command(const StaircaseOpts& o) {
+int run_staircase_command(const StaircaseOpts& o, const EvalContext& ctx) {
   const Config cfg = load_tuning_config(o.config);
   check_staircase_steps(cfg.scenario.sim);
   TuningSetup setup = parse_tuning(cfg);
@@ -94,7 +96,7 @@ int run_staircase_command(const StaircaseOpts& o) {
   const std::vector<std::string> none;
   apply_overrides(setup, ov, &none);
   OutputSet out(o.out, "--out");
-  CommandJournal journal(o.out, "staircase", cfg, setup, ov.resume,
+  CommandJournal journal(out, "staircase", cfg, setup, ov.resume,
                          "per_step " + std::to_string(o.per_step) + " literal " + std::to_string(o.literal) +
                              " sweeps " + std::to_string(o.sweeps) + " cap " + std::to_string(budget.value_or(0)));
   StaircaseOptions opt;
@@ -103,6 +105,7 @@ int run_staircase_command(const StaircaseOpts& o) {
   opt.literal = o.literal;
   opt.max_sweeps = o.sweeps;
   opt.budget = budget.value_or(0);
+  opt.context = journal.context(ctx);
   CommandMonitor monitor("staircase", 0, o.quiet);
   opt.monitor = monitor.monitor();
   if (!o.quiet)
@@ -113,9 +116,9 @@ int run_staircase_command(const StaircaseOpts& o) {
   std::fprintf(stderr, "staircase: %s, %ld evaluations per step%s\n",
                opt.literal ? "the paper's one pass (literal)" : "guarded sweeps", opt.budget_per_step,
                opt.budget > 0 ? (", " + std::to_string(opt.budget) + " in all at most").c_str() : "");
-  const auto j = write_staircase(cfg, setup, opt, o.out, o.no_plots);
+  const auto j = write_staircase(cfg, setup, opt, out.staging(), o.no_plots);
   monitor.end_search();
-  if (o.report) write_run_report(o.out, "staircase", !o.no_plots);
+  if (o.report) write_run_report(out, "staircase", !o.no_plots);
   out.commit();
   for (const auto& s : j.at("steps"))
     std::fprintf(stderr, "staircase: sweep %d step %d %-40s cost %.5g -> %.5g\n", s.at("sweep").get<int>(),

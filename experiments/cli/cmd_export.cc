@@ -239,7 +239,7 @@ int run_export(const ExportOpts& o) {
   out.write(o.prefix + ".json", plain_json(e, o, cfg, date).dump(2) + "\n");
   const ordered_json report = export_report_json(o, cfg, setup, g, rate, date, rc, *at, sat, warnings);
   out.write("export_report.json", report.dump(2) + "\n");
-  write_rate_check(o.out, rc, setup.problem, g, cfg, o.no_plots);
+  write_rate_check(out.staging(), rc, setup.problem, g, cfg, o.no_plots);
   out.commit();
 
   std::fprintf(stderr, "export: at %g Hz: cost %.6g, requirements %s, peak command %.4g V, saturated %.1f %%\n", rate,

@@ -24,7 +24,7 @@ int run_rate_check(const RateCheckOpts& o) {
   std::fprintf(stderr, "rate-check: %zu scenarios, %zu requirements, %zu rates\n", setup.problem.scenarios.size(),
                setup.requirements.size(), rates.size());
   const RateCheck rc = rate_check(setup, g, rates, "--rates");
-  write_rate_check(o.out, rc, setup.problem, g, cfg, o.no_plots);
+  write_rate_check(out.staging(), rc, setup.problem, g, cfg, o.no_plots);
   out.commit();
   std::fprintf(stderr, "rate-check: %12s %12s %6s %18s\n", "rate [Hz]", "cost", "pass", "worst saturation");
   std::fprintf(stderr, "rate-check: %12s %12.6g %6s %18.3f\n", "configured", rc.configured.eval.cost,

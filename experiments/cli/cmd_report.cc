@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "experiments/cli/commands.h"
+#include "experiments/io/output_set.h"
 #include "experiments/report/html_report.h"
 
 namespace ddtune {
@@ -31,14 +32,16 @@ void register_report(CLI::App& app, Commands& cmds) {
   sub->add_option("dir", o->dir, "folder written by tune, compare, staircase, sensitivity or reproduce")->required();
 }
 
-void write_run_report(const std::string& out, const char* command, bool figures) {
+void write_run_report(const OutputSet& out, const char* command, bool figures) {
   // The run's outputs matter more than their page: a report that fails (a
   // broken file of an earlier run in the folder, say) is a warning.
   try {
     ReportOptions ro;
     ro.figures = figures;
-    const ReportResult r = write_report(out, "--report", ro);
-    std::fprintf(stderr, "%s: wrote %s/report.html (%zu sections, %d figures)\n", command, out.c_str(), r.sections.size(),
+    ro.staging = out.staging();
+    const ReportResult r = write_report(out.dir(), "--report", ro);
+    std::fprintf(stderr, "%s: wrote %s/report.html (%zu sections, %d figures)\n", command, out.dir().c_str(),
+                 r.sections.size(),
                  r.figures);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s: warning: report.html not written: %s\n", command, e.what());

@@ -21,8 +21,9 @@ void register_reproduce(CLI::App& app, Commands& cmds) {
   register_command(app, cmds, "reproduce",
                    "Run the paper's experiments (and the checks around them) and write figures, JSON and a README.md "
                    "table into --out",
-                   spec, o, [](const CommonOptions& o) {
+                   spec, o, [](const CommonOptions& o, const EvalContext& ctx) {
                      ReproduceOptions r;
+                     r.context = ctx;
                      r.out = o.out;
                      r.no_plots = o.no_plots;
                      r.quiet = o.quiet;

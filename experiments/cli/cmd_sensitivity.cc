@@ -24,21 +24,22 @@ void register_sensitivity(CLI::App& app, Commands& cmds) {
       "How the cost depends on each gain and on uncertain robot parameters: local derivatives and elasticities, "
       "Gauss-Newton identifiability, one-at-a-time sweeps, Monte Carlo robustness, Sobol and Morris indices; write "
       "sensitivity.json (docs/SENSITIVITY.md)",
-      spec, o, [](const Opts& o) {
+      spec, o, [](const Opts& o, const EvalContext& ctx) {
         const Config cfg = load_tuning_config(o.config);
         const TuningSetup setup = parse_tuning(cfg);
-        const SensitivityOptions so = parse_sensitivity(cfg, setup.problem);
+        SensitivityOptions so = parse_sensitivity(cfg, setup.problem);
         const Gains g = o.gains.empty() ? cfg.gains : gains_from_tuning_json(o.gains, cfg.gains);
         OutputSet out(o.out, "--out", {"sensitivity.json"});
         // The gains analysed (from --gains or the config) are part of the header.
         std::string extra = "gains";
         for (int i = 0; i < Gains::kSize; ++i) extra += " " + format_double(g[i]);
-        CommandJournal journal(o.out, "sensitivity", cfg, setup, o.resume, extra);
+        CommandJournal journal(out, "sensitivity", cfg, setup, o.resume, extra);
+        so.context = journal.context(ctx);
         std::fprintf(stderr, "sensitivity: local, sweeps, %ld Monte Carlo samples, Sobol (%ld base samples), Morris\n",
                      so.samples, so.sobol.base_samples);
         const StageLog stage("sensitivity", o.quiet);
-        run_sensitivity(setup, so, g, o.out, !o.no_plots, &cfg, [&stage](const std::string& t) { stage(t); });
-        if (o.report) write_run_report(o.out, "sensitivity", !o.no_plots);
+        run_sensitivity(setup, so, g, out.staging(), !o.no_plots, &cfg, [&stage](const std::string& t) { stage(t); });
+        if (o.report) write_run_report(out, "sensitivity", !o.no_plots);
         out.commit();
         std::fprintf(stderr, "sensitivity: wrote %s/sensitivity.json\n", o.out.c_str());
         return 0;

@@ -29,12 +29,12 @@ void register_simulate(CLI::App& app, Commands& cmds) {
           parse_sensitivity(tc, parse_tuning(tc).problem);
         }
         OutputSet set(o.out, "--out", {"trajectory.csv", "metrics.json"});  // before computing: an unwritable or busy folder is found at once
-        write_simulation(o.out, run_simulation(cfg), cfg);
+        write_simulation(set.staging(), run_simulation(cfg), cfg);
         if (!o.no_plots)
           draw_figure(paper_figure_script("trajectory.csv", "trajectory",
                                           run_figure_title(std::filesystem::path(o.config).filename().string(), cfg),
                                           cfg.scenario.motor.V_max),
-                      o.out, "trajectory", "simulate");
+                      set.staging(), "trajectory", "simulate");
         set.commit();
         return 0;
       });

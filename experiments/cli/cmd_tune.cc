@@ -64,7 +64,8 @@ struct Searched {
 
 Searched search(const TuneOpts& o, const Config& cfg, const TuningSetup& setup) {
   Searched r;
-  const SensitivityOptions so = parse_sensitivity(cfg, setup.problem);
+  SensitivityOptions so = parse_sensitivity(cfg, setup.problem);
+  so.context = setup.options.context;
   RobustObjective objective;
   objective.kind = o.robust_objective == "cvar" ? RobustObjective::kCvar
                    : o.robust_objective == "worst" ? RobustObjective::kWorst
@@ -206,14 +207,15 @@ void print_outcome(const TuningSetup& setup, const TuneSummary& s, const Judged&
   std::fprintf(stderr, "tune: verdict: %s\n", r.verdict.c_str());
 }
 
-int run_tune(const TuneOpts& o) {
+int run_tune(const TuneOpts& o, const EvalContext& ctx) {
   const Config cfg = with_deployment(load_tuning_config(o.config), o.overrides.deployment);
   TuningSetup setup = parse_tuning(cfg);
   apply_overrides(setup, o.overrides);
   OutputSet out(o.out, "--out", {"tuning.json", "tuned_config.json"});
-  CommandJournal journal(o.out, "tune", cfg, setup, o.overrides.resume,
+  CommandJournal journal(out, "tune", cfg, setup, o.overrides.resume,
                          "robust " + std::to_string(o.robust) + " " + std::to_string(o.robust_samples) + " " +
                              o.robust_objective);
+  setup.options.context = journal.context(ctx);
   std::fprintf(stderr, "tune: controller %s\n", describe_deployment(cfg).c_str());
   for (const std::string& w : setup.warnings) std::fprintf(stderr, "tune: warning: %s\n", w.c_str());
   std::fprintf(stderr, "tune: %s, budget %ld evaluations, %zu scenarios%s, %d free gains, %zu requirements\n",
@@ -243,8 +245,8 @@ int run_tune(const TuneOpts& o) {
   parts.verdict = &r.verdict_json;
   out.write("tuning.json", tuning_json(parts).dump(2) + "\n");
   out.write("tuned_config.json", tuned_config_json(cfg, setup.problem, s.gains).dump(2) + "\n");
-  if (!o.no_plots) write_tune_figure(cfg, setup.problem, setup.space.start, s.gains, o.out);
-  if (o.report) write_run_report(o.out, "tune", true);
+  if (!o.no_plots) write_tune_figure(cfg, setup.problem, setup.space.start, s.gains, out.staging());
+  if (o.report) write_run_report(out, "tune", true);
   out.commit();
   print_outcome(setup, s, r);
   return monitor.finish(s.interrupted, s.evaluations);

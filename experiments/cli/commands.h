@@ -7,6 +7,9 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <type_traits>
+
+#include "tuner/eval/context.h"
 
 namespace ddtune {
 
@@ -14,7 +17,9 @@ struct TuneOverrides;
 struct DeploymentOverride;
 
 struct Commands {
-  std::function<int()> run;  ///< set by the chosen subcommand's callback
+  /// Set by the chosen subcommand's callback; main() calls it with the
+  /// evaluation context of the process (tuner/mpi's under mpirun).
+  std::function<int(const EvalContext&)> run;
 };
 
 void register_commands(CLI::App& app, Commands& cmds);
@@ -50,13 +55,23 @@ inline constexpr CommandSpec kNoSharedOptions{.config = nullptr, .out = false, .
 CLI::App* add_command(CLI::App& app, const std::string& name, const std::string& help, CommonOptions& o,
                       const CommandSpec& spec);
 
-/// add_command, and when the subcommand is chosen, `run(*o)` is what cmds.run
-/// runs (its exit status).
+/// add_command, and when the subcommand is chosen, `run(*o, ctx)` (or
+/// `run(*o)` for a command that evaluates nothing) is what cmds.run runs (its
+/// exit status).
 template <typename Opts, typename Run>
 CLI::App* register_command(CLI::App& app, Commands& cmds, const std::string& name, const std::string& help,
                            const CommandSpec& spec, const std::shared_ptr<Opts>& o, Run run) {
   CLI::App* sub = add_command(app, name, help, *o, spec);
-  sub->callback([&cmds, o, run] { cmds.run = [o, run] { return run(*o); }; });
+  sub->callback([&cmds, o, run] {
+    cmds.run = [o, run](const EvalContext& ctx) {
+      if constexpr (std::is_invocable_v<Run, const Opts&, const EvalContext&>) {
+        return run(*o, ctx);
+      } else {
+        (void)ctx;
+        return run(*o);
+      }
+    };
+  });
   return sub;
 }
 
@@ -77,8 +92,10 @@ void register_schema(CLI::App& app, Commands& cmds);
 void add_quiet_flag(CLI::App* sub, bool& quiet);
 /// --report: also write report.html into --out before the output set is committed.
 void add_report_flag(CLI::App* sub, bool& report);
-/// For --report: write_report(out) into the open output set; a failure is a warning on stderr.
-void write_run_report(const std::string& out, const char* command, bool figures);
+class OutputSet;
+/// For --report: write_report(out.dir()) into the output set's staging folder
+/// (the run's files read first); a failure is a warning on stderr.
+void write_run_report(const OutputSet& out, const char* command, bool figures);
 
 /// --ideal (and --rate when `rate` is true): the deployment of the commands
 /// that simulate (experiments/config/config.h, with_deployment).

@@ -53,7 +53,11 @@ int main(int argc, char** argv) {
   }
   try {
     (void)source_date_epoch();  // a bad value is named before any work
-    return cmds.run();
+    EvalContext ctx;  // evaluations here; under mpirun, spread over the ranks
+#ifdef DDTUNE_MPI
+    ctx = mpi_session.context();
+#endif
+    return cmds.run(ctx);
   } catch (const ConfigError& e) {
     std::fprintf(stderr, "error: %s: %s\n", e.where().c_str(), e.message().c_str());
     return kExitBadInput;

@@ -30,6 +30,7 @@ struct ExitRegistry {
   std::mutex mu;
   std::vector<std::string> paths;
   std::vector<pid_t> children;
+  std::vector<Journal*> journals;  // flushed first
 };
 ExitRegistry& exit_registry() {
   static ExitRegistry* r = new ExitRegistry;  // never destroyed: the signal thread may use it during exit
@@ -47,14 +48,14 @@ void say(const char* text) {
 [[noreturn]] void forced_exit(int status, const char* why) {
   say(why);
   std::lock_guard<std::mutex> publishing(publish_mutex());  // a publish in progress completes first
-  if (Journal* j = current_journal()) {
+  ExitRegistry& r = exit_registry();
+  std::lock_guard<std::mutex> g(r.mu);
+  for (Journal* j : r.journals) {
     try {
       j->flush();
     } catch (...) {
     }
   }
-  ExitRegistry& r = exit_registry();
-  std::lock_guard<std::mutex> g(r.mu);
   for (pid_t pid : r.children) {
     ::kill(-pid, SIGKILL);  // the child's whole process group (run_shell)
     ::kill(pid, SIGKILL);
@@ -110,6 +111,19 @@ void install_signal_handling() {
 std::mutex& publish_mutex() {
   static std::mutex* m = new std::mutex;  // never destroyed (see registry())
   return *m;
+}
+
+FlushAtExit::FlushAtExit(Journal* journal) : journal_(journal) {
+  ExitRegistry& r = exit_registry();
+  std::lock_guard<std::mutex> g(r.mu);
+  r.journals.push_back(journal_);
+}
+
+FlushAtExit::~FlushAtExit() {
+  ExitRegistry& r = exit_registry();
+  std::lock_guard<std::mutex> g(r.mu);
+  const auto it = std::find(r.journals.begin(), r.journals.end(), journal_);
+  if (it != r.journals.end()) r.journals.erase(it);
 }
 
 ExitCleanup::ExitCleanup(std::string path) { reset(std::move(path)); }

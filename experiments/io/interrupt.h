@@ -61,6 +61,20 @@ class ExitCleanup {
   std::string path_;
 };
 
+class Journal;
+/// Registers `journal` to be flushed by a forced exit, for its lifetime (a
+/// command's journal, experiments/io/journal_run.h: what it buffered is kept).
+class FlushAtExit {
+ public:
+  explicit FlushAtExit(Journal* journal);
+  ~FlushAtExit();
+  FlushAtExit(const FlushAtExit&) = delete;
+  FlushAtExit& operator=(const FlushAtExit&) = delete;
+
+ private:
+  Journal* journal_;
+};
+
 /// Held while an output set is being published; a forced exit waits for it.
 std::mutex& publish_mutex();
 

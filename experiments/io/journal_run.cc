@@ -20,11 +20,11 @@ std::string journal_header(const std::string& command, const Config& cfg, const 
          (extra.empty() ? "" : " " + extra);
 }
 
-CommandJournal::CommandJournal(const std::filesystem::path& out, const std::string& command, const Config& cfg,
+CommandJournal::CommandJournal(OutputSet& out, const std::string& command, const Config& cfg,
                                const TuningSetup& setup, bool resume, const std::string& extra)
     : command_(command), resume_(resume) {
   try {
-    journal_ = std::make_unique<Journal>(out / Journal::kFileName, journal_header(command, cfg, setup, extra), resume);
+    journal_ = std::make_unique<Journal>(out.dir() / Journal::kFileName, journal_header(command, cfg, setup, extra), resume);
   } catch (const JournalError& e) {
     throw ConfigError(resume ? "--resume" : "--out", e.what());
   }
@@ -32,11 +32,12 @@ CommandJournal::CommandJournal(const std::filesystem::path& out, const std::stri
     std::fprintf(stderr, "%s: resuming from %ld journaled evaluations%s\n", command.c_str(), journal_->preloaded(),
                  journal_->ignored() ? (" (" + std::to_string(journal_->ignored()) + " torn or bad lines ignored)").c_str()
                                      : "");
-  scope_ = std::make_unique<JournalScope>(journal_.get());
+  flush_ = std::make_unique<FlushAtExit>(journal_.get());
+  out.watch(journal_.get());
 }
 
 CommandJournal::~CommandJournal() {
-  scope_.reset();
+  flush_.reset();
   if (journal_ && resume_)
     std::fprintf(stderr, "%s: journal: %ld evaluations replayed, %ld new%s\n", command_.c_str(), journal_->hits(),
                  journal_->appended(),

@@ -28,26 +28,10 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::mutex& registry_mutex() {
-  static std::mutex m;
-  return m;
-}
-std::vector<OutputSet*>& registry() {
-  static std::vector<OutputSet*> r;
-  return r;
-}
-
 fs::path normal_absolute(const fs::path& p) {
   fs::path n = fs::absolute(p).lexically_normal();
   if (!n.has_filename() && n.has_parent_path() && n != n.root_path()) n = n.parent_path();  // "out/" -> "out"
   return n;
-}
-
-// `p` relative to `dir` if it is below it (lexically), else empty.
-fs::path below(const fs::path& p, const fs::path& dir) {
-  const fs::path rel = normal_absolute(p).lexically_relative(dir);
-  if (rel.empty() || *rel.begin() == "..") return {};
-  return rel;
 }
 
 std::string read_all(const fs::path& p) {
@@ -216,9 +200,7 @@ fs::path write_temp(const fs::path& path, const std::string& content) {
 }  // namespace
 
 void write_files_atomic(const std::vector<std::pair<fs::path, std::string>>& given) {
-  // Below the folder of an open OutputSet, files go into its staging folder.
-  std::vector<std::pair<fs::path, std::string>> files;
-  for (const auto& [path, content] : given) files.emplace_back(OutputSet::staged(path), content);
+  const std::vector<std::pair<fs::path, std::string>>& files = given;
   std::vector<fs::path> temps;
   std::vector<ExitCleanup> cleanup(files.size());  // a forced exit removes the temporaries
   std::error_code ec;
@@ -252,11 +234,6 @@ void write_file_atomic(const fs::path& path, const std::string& content) {
 
 void make_output_dir(const fs::path& dir, const std::string& option) {
   std::error_code ec;
-  if (const fs::path st = OutputSet::staged(dir); st != dir) {  // inside an open output set: its staging folder
-    fs::create_directories(st, ec);
-    if (ec) throw std::runtime_error("cannot create " + st.string() + ": " + ec.message());
-    return;
-  }
   const fs::file_status link = fs::symlink_status(dir, ec);
   if (fs::is_symlink(link) && !fs::exists(fs::status(dir, ec)))
     throw ConfigError(option, dir.string() + " is a symbolic link to " + fs::read_symlink(dir, ec).string() +
@@ -316,34 +293,12 @@ OutputSet::OutputSet(fs::path dir, std::string option, const std::vector<std::st
     ::close(lock_fd_);
     throw;
   }
-  std::lock_guard<std::mutex> g(registry_mutex());
-  registry().push_back(this);
 }
 
 OutputSet::~OutputSet() {
-  {
-    std::lock_guard<std::mutex> g(registry_mutex());
-    auto& r = registry();
-    for (auto it = r.begin(); it != r.end(); ++it)
-      if (*it == this) {
-        r.erase(it);
-        break;
-      }
-  }
   std::error_code ec;
   if (!committed_) fs::remove_all(staging_, ec);
   ::close(lock_fd_);  // releases the lock
-}
-
-fs::path OutputSet::staged(const fs::path& p) {
-  std::lock_guard<std::mutex> g(registry_mutex());
-  for (const OutputSet* s : registry()) {
-    const fs::path rel = below(p, s->dir_);
-    if (rel.empty() && normal_absolute(p) != s->dir_) continue;
-    if (!rel.empty() && rel.begin()->string().rfind(kStagingPrefix, 0) == 0) return p;  // already staged
-    return rel.empty() || rel == "." ? s->staging_ : s->staging_ / rel;
-  }
-  return p;
 }
 
 void OutputSet::write(const std::string& rel, const std::string& content) {
@@ -366,7 +321,7 @@ void OutputSet::commit() {
   std::sort(rels.begin(), rels.end());
   // Before the commit point: a name that cannot be published fails the run
   // here, with the folder's previous set unchanged and the folder usable.
-  if (const Journal* j = current_journal(); j && j->tampered())
+  if (const Journal* j = journal_; j && j->tampered())
     throw ConfigError("--resume", "a record of the journal " + j->file().string() +
                                       " disagrees with its re-evaluation (edited, or written by another build): "
                                       "nothing was published; run without --resume to start afresh");

@@ -5,10 +5,9 @@
 //   out.write("tuning.json", text);    // into the staging folder
 //   out.commit();                      // publishes the set; without it, nothing is published
 //
-// While a set is open, every write_file_atomic / write_files_atomic /
-// make_output_dir / render_gnuplot of a path below `dir` in this process goes
-// into the staging folder instead, so code that writes `dir / name` needs no
-// change to become part of the set.
+// Code that writes files of the set by path writes them below staging() (the
+// command passes that folder, not `dir`, to the studies it runs); nothing is
+// redirected behind its back: there is no process-wide registry of open sets.
 //
 // The folder is locked (flock on the folder itself) from the constructor to the
 // destructor: a second ddtune run writing into it fails at once. The staging
@@ -32,6 +31,8 @@
 
 namespace ddtune {
 
+class Journal;  // tuner/eval/journal.h
+
 class OutputSet {
  public:
   /// make_output_dir(dir, option), then lock, roll forward, stage. Throws
@@ -48,13 +49,12 @@ class OutputSet {
   void write(const std::string& rel, const std::string& content);
   /// Publishes every file staged so far (see the file comment). Once.
   void commit();
+  /// commit() refuses to publish if `journal` (the run's, not owned; it must
+  /// outlive the set's commit) replayed a record that proved forged.
+  void watch(const Journal* journal) { journal_ = journal; }
 
   const std::filesystem::path& dir() const { return dir_; }
   const std::filesystem::path& staging() const { return staging_; }
-
-  /// `p` mapped into the staging folder of the open set whose folder holds it;
-  /// `p` itself if no open set does (or it already is in a staging folder).
-  static std::filesystem::path staged(const std::filesystem::path& p);
 
   static constexpr const char* kManifest = ".ddtune-manifest.json";
   static constexpr const char* kPublish = ".ddtune-publish";
@@ -66,12 +66,12 @@ class OutputSet {
   std::string option_;
   int lock_fd_ = -1;
   bool committed_ = false;
+  const Journal* journal_ = nullptr;
 };
 
 /// Writes `content` to `path` atomically: a temporary name in the same folder
 /// (mkostemp, O_EXCL), renamed when complete, so a reader never sees half a
-/// file. Below the folder of an open OutputSet it goes into the set's staging
-/// folder instead.
+/// file.
 void write_file_atomic(const std::filesystem::path& path, const std::string& content);
 
 /// Writes several files all or nothing: every temporary first, then the

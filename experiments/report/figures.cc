@@ -12,8 +12,7 @@ namespace ddtune {
 
 bool gnuplot_available() { return run_shell("gnuplot --version >/dev/null 2>&1") == 0; }
 
-bool render_gnuplot(const std::string& script, const std::filesystem::path& given_dir, const std::string& name) {
-  const std::filesystem::path dir = OutputSet::staged(given_dir);  // drawn inside an open output set's staging folder
+bool render_gnuplot(const std::string& script, const std::filesystem::path& dir, const std::string& name) {
   const std::string png = name + ".png", tmp_png = "." + name + ".png.tmp", tmp_gp = "." + name + ".gp.tmp";
   std::string run = script;
   const std::string target = gp_string(png);

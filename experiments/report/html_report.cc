@@ -147,15 +147,15 @@ std::string dat_label(std::string s) {
   return "\"" + s + "\"";
 }
 
-// The folder being reported on; files of an open output set are read from its
-// staging folder first. Remembers every file read, for the provenance.
+// The folder being reported on; files of the run being published (its output
+// set's staging folder) are read first. Remembers every file read, for the
+// provenance.
 class Folder {
  public:
-  explicit Folder(fs::path dir) : dir_(std::move(dir)) {}
+  Folder(fs::path dir, fs::path staging) : dir_(std::move(dir)), staging_(std::move(staging)) {}
   fs::path path(const std::string& rel) const {
-    const fs::path staged = OutputSet::staged(dir_ / rel);
     std::error_code ec;
-    if (fs::is_regular_file(staged, ec)) return staged;
+    if (!staging_.empty() && fs::is_regular_file(staging_ / rel, ec)) return staging_ / rel;
     return dir_ / rel;
   }
   // True for a regular file (or a link to one); absent is false; anything else
@@ -211,7 +211,7 @@ class Folder {
     const std::string s = read_prefix(path(rel), kMaxInputBytes);
     read_.push_back({rel, s.size(), fnv1a64_hex(s)});
   }
-  fs::path dir_;
+  fs::path dir_, staging_;
   std::vector<Read> read_;
 };
 
@@ -1211,11 +1211,10 @@ std::string page_html(const fs::path& dir, const std::string& date, const Figure
 
 ReportResult build_report(const fs::path& dir, const std::string& option, const ReportOptions& o) {
   std::error_code ec;
-  const fs::path staged = OutputSet::staged(dir);
-  const bool in_set = staged != dir;
-  if (!fs::is_directory(dir, ec) && !fs::is_directory(staged, ec))
+  const bool in_set = !o.staging.empty();
+  if (!fs::is_directory(dir, ec) && !(in_set && fs::is_directory(o.staging, ec)))
     throw ConfigError(option, "not a folder (or does not exist)");
-  Folder folder(dir);
+  Folder folder(dir, o.staging);
   const std::vector<std::string> known = {"tuning.json",      "comparison.json",        "staircase.json",
                                           "sensitivity.json", "pareto.json",            "paper_experiments.json",
                                           "calibration.json", "own_robot/tuning.json",  "tuned_config.json"};
@@ -1276,7 +1275,7 @@ ReportResult build_report(const fs::path& dir, const std::string& option, const 
 
 ReportResult write_report(const fs::path& dir, const std::string& option, const ReportOptions& o) {
   ReportResult r = build_report(dir, option, o);
-  write_file_atomic(dir / "report.html", r.html);
+  write_file_atomic((o.staging.empty() ? dir : o.staging) / "report.html", r.html);
   return r;
 }
 

@@ -30,6 +30,10 @@ std::string html_escape(std::string_view text);
 struct ReportOptions {
   bool figures = true;     ///< draw figures with gnuplot (if installed)
   std::string date;        ///< generation date on the page; empty: now, UTC
+  /// The staging folder of the output set being written into the folder
+  /// (OutputSet::staging()): its files are read first, and report.html goes
+  /// there. Empty: the folder as it is.
+  std::filesystem::path staging = {};
 };
 
 struct ReportResult {
@@ -39,13 +43,13 @@ struct ReportResult {
   int figures_missing = 0;            ///< figures that could not be drawn
 };
 
-/// The page for folder `dir` (files of an open OutputSet on `dir` are read from
-/// its staging folder first). Throws ConfigError at `option` if `dir` is not a
+/// The page for folder `dir` (files in o.staging, the run's own, are read
+/// first). Throws ConfigError at `option` if `dir` is not a
 /// folder or holds none of the files a report shows.
 ReportResult build_report(const std::filesystem::path& dir, const std::string& option, const ReportOptions& o = {});
 
-/// build_report, then writes DIR/report.html atomically (into the open output
-/// set if there is one). Returns the result.
+/// build_report, then writes DIR/report.html atomically (into o.staging if
+/// set). Returns the result.
 ReportResult write_report(const std::filesystem::path& dir, const std::string& option, const ReportOptions& o = {});
 
 }  // namespace ddtune

@@ -22,6 +22,8 @@ MultistartBench bench_multistart(const TuningProblem& p, const SearchSpace& spac
   o.starts = starts;
   o.budget = starts * per_start;
   o.seed = 1;
+  LockstepStats stats;
+  o.context.lockstep_stats = &stats;  // the last lock-step run's
   const int saved = omp_get_max_threads();
   auto timed = [&](bool lockstep, int t, double& seconds) {
     o.parallel = lockstep;
@@ -34,7 +36,7 @@ MultistartBench bench_multistart(const TuningProblem& p, const SearchSpace& spac
   const TuneSummary seq = timed(false, threads, b.sequential_s);
   const TuneSummary one = timed(true, 1, b.lockstep_one_s);
   const TuneSummary all = timed(true, threads, b.lockstep_all_s);
-  b.rounds = last_lockstep_stats().rounds;
+  b.rounds = stats.rounds;
   omp_set_num_threads(saved);
   b.evaluations = seq.evaluations;
   auto same = [](const TuneSummary& x, const TuneSummary& y) {

@@ -73,7 +73,7 @@ std::string peak_torque_note(const Config& cfg) {
 
 }  // namespace
 
-nlohmann::ordered_json calibrate_to_paper(const Config& cfg) {
+nlohmann::ordered_json calibrate_to_paper(const Config& cfg, const EvalContext& eval) {
   using nlohmann::ordered_json;
   ordered_json out;
   out["targets"] = {{"arrival_time", kArrival}, {"peak_speed", kPeakSpeed}, {"peak_yaw_rate", kPeakYaw},
@@ -93,7 +93,7 @@ nlohmann::ordered_json calibrate_to_paper(const Config& cfg) {
       points.back().KI_tau = std::pow(10.0, -2.0 + 4.0 * static_cast<double>(idx % n) / (n - 1));
     }
     std::vector<double> grid;
-    for (const Metrics& m : simulate_many(ctx.sc, points)) grid.push_back(misfit(m, ctx.sc.sim.duration));
+    for (const Metrics& m : simulate_many(eval, ctx.sc, points)) grid.push_back(misfit(m, ctx.sc.sim.duration));
     std::size_t best = 0;
     for (std::size_t i = 1; i < grid.size(); ++i)
       if (grid[i] < grid[best]) best = i;

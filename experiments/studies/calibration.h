@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "experiments/config/config.h"
+#include "tuner/eval/context.h"
 
 namespace ddtune {
 
@@ -15,6 +16,6 @@ namespace ddtune {
 /// parallel, then Nelder-Mead from the best grid point), and reports how close
 /// each gets. The fit uses arrival time, peak speed and peak yaw rate; the peak
 /// torque is reported but not fitted (see the JSON's notes).
-nlohmann::ordered_json calibrate_to_paper(const Config& cfg);
+nlohmann::ordered_json calibrate_to_paper(const Config& cfg, const EvalContext& ctx = {});
 
 }  // namespace ddtune

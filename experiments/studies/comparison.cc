@@ -171,6 +171,7 @@ ordered_json run_comparison(const Config& cfg, const TuningSetup& setup, const s
                      StaircaseOptions so;
                      so.seed = o.seed;
                      so.monitor = o.monitor;
+                     so.context = o.context;
                      const StaircaseResult r = staircase_for(cfg, setup, so);
                      TuneSummary t = evaluate_fixed(p, r.final_gains, "staircase");
                      t.interrupted = r.interrupted;

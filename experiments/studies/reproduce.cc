@@ -79,11 +79,12 @@ struct DefaultTune {
   Margins margins;
 };
 
-DefaultTune tune_with_defaults(const nlohmann::json& doc) {
+DefaultTune tune_with_defaults(const nlohmann::json& doc, const EvalContext& ctx) {
   DefaultTune r;
   r.cfg = tuning_config_from(doc, ".");
   r.setup = parse_tuning(r.cfg);
   apply_overrides(r.setup, {});
+  r.setup.options.context = ctx;
   r.summary = tune(r.setup.problem, r.setup.space, r.setup.options);
   r.requirements = check_requirements(r.setup.problem, r.setup.requirements, r.summary.evaluation);
   MarginOptions mo;
@@ -187,7 +188,7 @@ ordered_json paper_experiments(const ReproduceOptions& o, const StageProgress& p
 
 // The integrator_init check: with the paper's K1..K4, over a log grid of 99
 // (KP_tau, KI_tau) pairs, how many runs reach the fixed target within 20 s?
-ordered_json integrator_init_check(const StageProgress& progress, std::string& table) {
+ordered_json integrator_init_check(const EvalContext& ctx, const StageProgress& progress, std::string& table) {
   const Config base = bundled_experiment("fixed_target");
   std::vector<double> kp, ki;
   for (int i = 0; i < 9; ++i) kp.push_back(0.1 * std::pow(10.0, 3.0 * i / 8.0));   // 0.1 .. 100
@@ -208,7 +209,7 @@ ordered_json integrator_init_check(const StageProgress& progress, std::string& t
       grid.back().KP_tau = kp[idx / ki.size()];
       grid.back().KI_tau = ki[idx % ki.size()];
     }
-    const std::vector<Metrics> metrics = simulate_many(sc, grid);
+    const std::vector<Metrics> metrics = simulate_many(ctx, sc, grid);
     int arrived = 0;
     double best = INFINITY;
     ordered_json arrival = ordered_json::array(), final_error = ordered_json::array();
@@ -233,7 +234,7 @@ void write_paper_experiments(const ReproduceOptions& o, const StageProgress& pro
                              std::string& table_init) {
   ordered_json summary;
   summary["paper_experiments"] = paper_experiments(o, progress, table_paper);
-  summary["integrator_init_check"] = integrator_init_check(progress, table_init);
+  summary["integrator_init_check"] = integrator_init_check(o.context, progress, table_init);
   // Three configurations (each written whole under its experiment), no random numbers.
   summary["provenance"] = provenance("paper_experiments", nullptr);
   write_file_atomic(std::filesystem::path(o.out) / "paper_experiments.json", summary.dump(2) + "\n");
@@ -266,9 +267,9 @@ ordered_json take_wall_times(ordered_json& comparison, ordered_json& controllers
 
 // Calibration of KP_tau, KI_tau against the paper's reported fixed-target run:
 // calibration.json and the README's table.
-std::string calibration_stage(const std::filesystem::path& out, const StageProgress& progress) {
+std::string calibration_stage(const std::filesystem::path& out, const EvalContext& ctx, const StageProgress& progress) {
   progress("calibration: fitting KP_tau, KI_tau to the paper's fixed-target report (2 x 625 runs + Nelder-Mead)");
-  const ordered_json cal = calibrate_to_paper(bundled_experiment("fixed_target"));
+  const ordered_json cal = calibrate_to_paper(bundled_experiment("fixed_target"), ctx);
   write_file_atomic(out / "calibration.json", cal.dump(2) + "\n");
   std::string table_cal = "| integrator_init | KP_tau | KI_tau | arrival [s] (paper ~13) | peak v [m/s] (2.5) | "
                           "peak omega [rad/s] (1.2) | peak torque [N m] (8) |\n|---|---|---|---|---|---|---|\n";
@@ -293,7 +294,9 @@ std::string staircase_stage(const Config& tcfg, const TuningSetup& setup, const 
                             const StageProgress& progress, ordered_json& stair) {
   const std::filesystem::path out = o.out;
   progress("staircase: guarded sweeps of the six steps on the paper robot (docs/TUNING.md)");
-  stair = write_staircase(tcfg, setup, StaircaseOptions{}, out, o.no_plots);
+  StaircaseOptions so;
+  so.context = o.context;
+  stair = write_staircase(tcfg, setup, so, out, o.no_plots);
   std::string table_stair =
       "| sweep | step | tunes | criterion | cost before | cost after | evaluations |\n|---|---|---|---|---|---|---|\n";
   for (const auto& st : stair.at("steps")) {
@@ -365,7 +368,7 @@ std::string deployed_stage(const Config& tcfg, const ordered_json& cmp, const Re
   const std::filesystem::path out = o.out;
   std::string table_deployed;
   progress("deployed: tune the paper robot for the default deployment (200 Hz, one period late, odometry noise)");
-  const DefaultTune dt = tune_with_defaults({{"base", "paper"}});
+  const DefaultTune dt = tune_with_defaults({{"base", "paper"}}, o.context);
   const Config& dcfg = dt.cfg;
   const TuningSetup& ds = dt.setup;
   const TuneSummary& d = dt.summary;
@@ -426,7 +429,7 @@ std::string own_robot_stage(const ReproduceOptions& o, const StageProgress& prog
   const std::filesystem::path out = o.out;
   std::string table_own;
   progress("own robot: tune (auto, default budget) the bundled example_heavy robot, robot and motor only");
-  const DefaultTune ot = tune_with_defaults({{"base", "example_heavy"}});
+  const DefaultTune ot = tune_with_defaults({{"base", "example_heavy"}}, o.context);
   const Config& ocfg = ot.cfg;
   const TuningSetup& os = ot.setup;
   const TuneSummary& t = ot.summary;
@@ -459,6 +462,7 @@ std::string sensitivity_stage(const Config& tcfg, const TuningSetup& setup, cons
   SensitivityOptions so = parse_sensitivity(tcfg, setup.problem);
   so.sobol.base_samples = 512;
   so.global_scenario = 0;  // fixed_target
+  so.context = o.context;
   progress("sensitivity: local, sweeps, %ld Monte Carlo samples, Sobol (%ld base samples on fixed_target), Morris",
            so.samples, so.sobol.base_samples);
   const ordered_json sens = run_sensitivity(setup, so, tcfg.gains, out, !o.no_plots, &tcfg);
@@ -531,15 +535,19 @@ std::string results_readme(const ReadmeTables& t, const ordered_json& stair, con
   return readme;
 }
 
-int run_reproduce(const ReproduceOptions& o) {
-  const StageProgress progress(o.quiet);
+int run_reproduce(const ReproduceOptions& given) {
+  const StageProgress progress(given.quiet);
+  const std::filesystem::path published = given.out;
+  OutputSet set(published, "--out");
+  // Every stage writes into the set's staging folder; all is published together at the end.
+  ReproduceOptions o = given;
+  o.out = set.staging().string();
   const std::filesystem::path out = o.out;
-  OutputSet set(out, "--out");  // every file below goes into it, published together at the end
   if (!o.no_plots && !gnuplot_available()) progress("gnuplot not found: figures are skipped");
 
   ReadmeTables tables;
   write_paper_experiments(o, progress, tables.paper, tables.init);
-  tables.cal = calibration_stage(out, progress);
+  tables.cal = calibration_stage(out, o.context, progress);
 
   // The staircase and the comparison, on the paper robot and the default tuning
   // problem, with the paper's idealised continuous controller (the deployed
@@ -547,6 +555,7 @@ int run_reproduce(const ReproduceOptions& o) {
   const Config tcfg = tuning_config_from(nlohmann::json{{"base", "paper"}, {"deployment", "ideal"}}, ".");
   TuningSetup setup = parse_tuning(tcfg);
   apply_overrides(setup, {}, &setup.methods);  // every method gets auto's default budget
+  setup.options.context = o.context;
   ordered_json stair;
   tables.stair = staircase_stage(tcfg, setup, o, progress, stair);
   progress("compare: paper gains, staircase and %zu optimisers, budget %ld evaluations each, in parallel "
@@ -574,13 +583,15 @@ int run_reproduce(const ReproduceOptions& o) {
   tables.sens = sensitivity_stage(tcfg, setup, o, progress);
   const std::string readme = results_readme(tables, stair, setup);
   write_file_atomic(out / "README.md", readme);
-  progress("report: %s", (out / "report.html").string().c_str());
-  const ReportResult report = write_report(
-      out, "--out",
-      ReportOptions{!o.no_plots, "by ddtune reproduce (no date, so that results/ changes only when its numbers do)"});
+  progress("report: %s", (published / "report.html").string().c_str());
+  ReportOptions ro;
+  ro.figures = !o.no_plots;
+  ro.date = "by ddtune reproduce (no date, so that results/ changes only when its numbers do)";
+  ro.staging = out;
+  const ReportResult report = write_report(published, "--out", ro);
   progress("report: %zu sections, %d figures", report.sections.size(), report.figures);
   set.commit();
-  progress("done: %s", (out / "README.md").string().c_str());
+  progress("done: %s", (published / "README.md").string().c_str());
   return 0;
 }
 

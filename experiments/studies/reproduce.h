@@ -5,6 +5,8 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "tuner/eval/context.h"
+
 namespace ddtune {
 
 struct Config;
@@ -13,6 +15,7 @@ struct ReproduceOptions {
   std::string out = "results";
   bool no_plots = false;
   bool quiet = false;
+  EvalContext context;  ///< where the evaluations go (tuner/eval/context.h)
 };
 
 /// Runs everything and writes into options.out; returns the exit status.

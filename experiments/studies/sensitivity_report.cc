@@ -185,7 +185,7 @@ void plots(const ordered_json& j, const std::filesystem::path& out) {
 }
 
 // "local": derivatives by the Jets, their check against differences, Gauss-Newton.
-ordered_json local_json(const TuningProblem& p, const SearchSpace& space, const Gains& gains) {
+ordered_json local_json(const TuningProblem& p, const SearchSpace& space, const Gains& gains, const EvalContext& ctx) {
   const LocalSensitivity L = local_sensitivity(p, space, gains);
   ordered_json local;
   local["cost"] = L.cost;
@@ -196,7 +196,7 @@ ordered_json local_json(const TuningProblem& p, const SearchSpace& space, const 
     terms.push_back({{"scenario", t.scenario}, {"metric", t.metric}, {"value", t.value},
                      {"gradient", by_gain(t.gradient)}, {"elasticity", by_gain(t.elasticity)}});
   local["terms"] = terms;
-  const DerivativeCheck D = check_derivatives(p, gains, L);
+  const DerivativeCheck D = check_derivatives(p, gains, L, 1e-4, ctx);
   ordered_json dc;
   dc["rel_step"] = D.rel_step;
   dc["finite_difference"] = by_gain(D.finite_difference);
@@ -331,7 +331,7 @@ ordered_json run_sensitivity(const TuningSetup& setup, const SensitivityOptions&
   j["gains"] = gains_to_json(gains);
   j["problem"] = problem_to_json(p);
 
-  j["local"] = local_json(p, setup.space, gains);
+  j["local"] = local_json(p, setup.space, gains, o.context);
   done("local derivatives, derivative check and Gauss-Newton done");
 
   j["sweeps"] = sweeps_json(p, gains, o);

@@ -357,7 +357,7 @@ TEST_CASE("evaluate_many is evaluate() per gain set, for 1 and 2 threads") {
   std::vector<std::vector<Evaluation<double>>> runs;
   for (int t : {1, 2}) {
     omp_set_num_threads(t);
-    runs.push_back(evaluate_many(p, gains));
+    runs.push_back(evaluate_many(EvalContext{}, p, gains));
   }
   omp_set_num_threads(threads);
   for (std::size_t i = 0; i < gains.size(); ++i) {
@@ -393,7 +393,7 @@ TEST_CASE("Sobol indices through the batch seam equal those computed point by po
     std::vector<Gains> g;
     for (const auto& u : us) g.push_back(gains_at(u));
     std::vector<double> y;
-    for (const auto& e : evaluate_many(p, g)) y.push_back(e.cost);
+    for (const auto& e : evaluate_many(EvalContext{}, p, g)) y.push_back(e.cost);
     return y;
   };
   SobolOptions o;

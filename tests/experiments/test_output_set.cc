@@ -94,14 +94,14 @@ TEST_CASE("output set: an uncommitted set publishes nothing and leaves no stagin
   {
     OutputSet s(out, "--out");
     s.write("a.json", "{}\n");
-    CHECK_THROWS(write_file_atomic(out / "sub" / "b.csv", "1\n"));  // staged, and its folder was not made
+    CHECK_THROWS(write_file_atomic(s.staging() / "sub" / "b.csv", "1\n"));  // its folder was not made
   }
   CHECK(ddtune::test::files_in(out) == 0);
   {
     OutputSet s(out, "--out");
     s.write("a.json", "{}\n");
     s.write("sub/b.csv", "1\n");
-    write_file_atomic(out / "c.txt", "c\n");  // code that writes dir / name joins the set
+    write_file_atomic(s.staging() / "c.txt", "c\n");  // code that writes below staging() joins the set
     CHECK_FALSE(fs::exists(out / "a.json"));
     CHECK_FALSE(fs::exists(out / "c.txt"));
     s.commit();
@@ -461,9 +461,9 @@ TEST_CASE("output set: a run whose journal was found tampered publishes nothing 
     s.commit();
   }
   ddtune::Journal j(out / ddtune::Journal::kFileName, "h", false);
-  ddtune::JournalScope scope(&j);
   j.mark_tampered();
   OutputSet s(out, "--out");
+  s.watch(&j);
   s.write("x.json", "new\n");
   CHECK_THROWS_WITH_AS(s.commit(), doctest::Contains("disagrees with its re-evaluation"), ConfigError);
   CHECK(slurp(out / "x.json") == "old\n");

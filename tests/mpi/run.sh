@@ -97,7 +97,7 @@ run_all par pareto "$work/robot.json" --population 16 --generations 3 --seed 4 -
 for v in np1.t1 np2.t1 np2.t2; do same_unwalled "$work/par.ref/pareto.json" "$work/par.$v/pareto.json"; done
 
 echo "mpi test: a worker killed mid-run"
-sens_config 2048 0 >"$work/big.json"
+sens_config 8192 0 >"$work/big.json"
 mkdir -p "$work/killed"
 set +e
 mpi 2 1 sensitivity "$work/big.json" --quiet --no-plots --out "$work/killed" >"$work/killed.log" 2>&1 &
@@ -111,7 +111,14 @@ for _ in $(seq 1 300); do  # the rank-1 ddtune process, once it exists
   sleep 0.1
 done
 [ -n "$victim" ] || fail "no rank-1 process appeared"
-sleep 4  # into the Sobol stage (about 35 s on one core)
+# Into the Sobol stage: the journal (flushed every 0.5 s) holds the local,
+# sweep and Monte Carlo records, then Sobol's in blocks of 512; kill once a
+# block or so is in. Polled, not slept: how long the stages take depends on
+# the machine (about 2 s on two ranks of one in 2026).
+for _ in $(seq 1 1200); do
+  [ "$(wc -l <"$work/killed/.ddtune-journal" 2>/dev/null || echo 0)" -ge 700 ] && break
+  sleep 0.05
+done
 kill -9 "$victim" || fail "rank 1 had already ended: $(cat "$work/killed.log")"
 wait "$launcher"
 status=$?

@@ -11,6 +11,8 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <thread>
+#include <utility>
 #include <vector>
 
 #include "cost/problem.h"
@@ -67,6 +69,12 @@ void check_same_summary(const TuneSummary& a, const TuneSummary& b) {
   CHECK(a.details.dump() == b.details.dump());
 }
 
+
+// The options with their evaluations going through journal j.
+TunerOptions journaled_options(TunerOptions o, Journal* j) {
+  o.context.journal = j;
+  return o;
+}
 }  // namespace
 
 TEST_CASE("journal: records round trip exactly, torn and damaged lines are rejected") {
@@ -177,16 +185,14 @@ TEST_CASE("journal: a replay from a full or a cut journal gives the bits of the 
     long written = 0;
     {
       Journal j(file, method, false);
-      JournalScope scope(&j);
-      first = tune(p, space, o);
+      first = tune(p, space, journaled_options(o, &j));
       written = j.appended();
     }
     check_same_summary(plain, first);
     CHECK(written > 0);
     {
       Journal j(file, method, true);
-      JournalScope scope(&j);
-      replay = tune(p, space, o);
+      replay = tune(p, space, journaled_options(o, &j));
       CHECK(j.appended() == 0);
       CHECK(j.hits() >= written);
     }
@@ -199,13 +205,53 @@ TEST_CASE("journal: a replay from a full or a cut journal gives the bits of the 
     write_text(file, text);
     {
       Journal j(file, method, true);
-      JournalScope scope(&j);
-      resumed = tune(p, space, o);
+      resumed = tune(p, space, journaled_options(o, &j));
       CHECK(j.appended() > 0);
     }
     check_same_summary(first, resumed);
   }
-  CHECK(current_journal() == nullptr);
+}
+
+TEST_CASE("journal: two runs at once in one process, each with its own context's journal, record only their own") {
+  // The journal is part of the evaluation context a run is given, not of the
+  // process: two searches on two threads, on two problems, each with a journal
+  // of its own, give the bits of plain runs and write only their own records.
+  TempDir tmp("journal_two_contexts");
+  const Config cfg = journal_circle_config(1.5);
+  const TuningProblem pa = one_scenario(cfg.scenario, {{MetricId::kRmsError, 1, 1}});
+  const TuningProblem pb = one_scenario(cfg.scenario, {{MetricId::kRmsError, 1, 1}, {MetricId::kControlEffort, 0.1, 1}});
+  REQUIRE(problem_fingerprint(pa) != problem_fingerprint(pb));
+  const SearchSpace space = make_search_space(cfg.gains, {gain_index("K3"), gain_index("KP_tau")});
+  TunerOptions o;
+  o.method = "LN_BOBYQA";
+  o.budget = 30;
+  const TuneSummary plain_a = tune(pa, space, o), plain_b = tune(pb, space, o);
+  TuneSummary a, b;
+  long appended_a = 0, appended_b = 0;
+  {
+    Journal ja(tmp.path / "a", "a", false), jb(tmp.path / "b", "b", false);
+    std::thread ta([&] { a = tune(pa, space, journaled_options(o, &ja)); });
+    std::thread tb([&] { b = tune(pb, space, journaled_options(o, &jb)); });
+    ta.join();
+    tb.join();
+    appended_a = ja.appended();
+    appended_b = jb.appended();
+  }
+  check_same_summary(plain_a, a);
+  check_same_summary(plain_b, b);
+  CHECK(appended_a > 0);
+  CHECK(appended_b > 0);
+  for (const auto& [file, fp] : {std::pair{tmp.path / "a", problem_fingerprint(pa)},
+                                 std::pair{tmp.path / "b", problem_fingerprint(pb)}}) {
+    const std::vector<std::string> lines = lines_of(file);
+    REQUIRE(lines.size() > 1);
+    for (std::size_t k = 1; k < lines.size(); ++k) {
+      const std::optional<JournalRecord> r = parse_journal_record(lines[k]);
+      REQUIRE(r);
+      CHECK(r->problem == fp);
+    }
+  }
+  CHECK(static_cast<long>(lines_of(tmp.path / "a").size()) == appended_a + 1);  // the header, then one line a record
 }
 
 TEST_CASE("journal: the header hash is FNV-1a 64 with its published offset basis and test vectors") {
@@ -272,11 +318,11 @@ TEST_CASE("journal: forged records (valid checksum) with impossible or wrong val
       j.insert(fp, other, record(truth_other));
     }
     Journal j(file, "h", true);
-    JournalScope scope(&j);
-    const Evaluation<double> e = journaled_evaluate(p, fp, cfg.gains);
+    const EvalContext ctx{.journal = &j};
+    const Evaluation<double> e = journaled_evaluate(ctx, p, fp, cfg.gains);
     CHECK(bits_of(e.cost) == bits_of(truth.cost));
     CHECK(j.refused() >= 1);
-    CHECK(bits_of(journaled_evaluate(p, fp, other).cost) == bits_of(truth_other.cost));
+    CHECK(bits_of(journaled_evaluate(ctx, p, fp, other).cost) == bits_of(truth_other.cost));
   }
   // A plausible but wrong value: the sample re-evaluated before the first
   // replay finds it, and no record of the problem is replayed.
@@ -290,9 +336,9 @@ TEST_CASE("journal: forged records (valid checksum) with impossible or wrong val
   }
   {
     Journal j(file, "h", true);
-    JournalScope scope(&j);
-    CHECK(bits_of(journaled_evaluate(p, fp, other).cost) == bits_of(truth_other.cost));
-    CHECK(bits_of(journaled_evaluate(p, fp, cfg.gains).cost) == bits_of(truth.cost));
+    const EvalContext ctx{.journal = &j};
+    CHECK(bits_of(journaled_evaluate(ctx, p, fp, other).cost) == bits_of(truth_other.cost));
+    CHECK(bits_of(journaled_evaluate(ctx, p, fp, cfg.gains).cost) == bits_of(truth.cost));
     CHECK(j.refused() == 2);
     CHECK(j.hits() == 0);
   }
@@ -303,9 +349,9 @@ TEST_CASE("journal: forged records (valid checksum) with impossible or wrong val
     j.insert(fp, other, record(truth_other));
   }
   Journal j(file, "h", true);
-  JournalScope scope(&j);
-  CHECK(bits_of(journaled_evaluate(p, fp, cfg.gains).cost) == bits_of(truth.cost));
-  CHECK(bits_of(journaled_evaluate(p, fp, other).cost) == bits_of(truth_other.cost));
+  const EvalContext ctx{.journal = &j};
+  CHECK(bits_of(journaled_evaluate(ctx, p, fp, cfg.gains).cost) == bits_of(truth.cost));
+  CHECK(bits_of(journaled_evaluate(ctx, p, fp, other).cost) == bits_of(truth_other.cost));
   CHECK(j.refused() == 0);
   CHECK(j.hits() == 2);
 }
@@ -427,9 +473,9 @@ TEST_CASE("journal: a plausible forged record the search would follow is re-eval
     }
   }
   Journal j(file, "h", true);
-  JournalScope scope(&j);
+  const EvalContext ctx{.journal = &j};
   for (const Gains& g : points) {
-    const Evaluation<double> e = journaled_evaluate(p, fp, g);
+    const Evaluation<double> e = journaled_evaluate(ctx, p, fp, g);
     CHECK(e.cost > 1e-2);  // the forged value is never returned
   }
   CHECK(j.tampered());
@@ -440,8 +486,8 @@ TEST_CASE("journal: a plausible forged record the search would follow is re-eval
     for (const Gains& g : points) h.insert(fp, g, record(g));
   }
   Journal h(file, "h", true);
-  JournalScope scope2(&h);
-  for (const Gains& g : points) (void)journaled_evaluate(p, fp, g);
+  const EvalContext honest{.journal = &h};
+  for (const Gains& g : points) (void)journaled_evaluate(honest, p, fp, g);
   CHECK_FALSE(h.tampered());
   CHECK(h.refused() == 0);
   CHECK(h.hits() == 40);

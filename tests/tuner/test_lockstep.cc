@@ -67,7 +67,7 @@ TEST_CASE("lockstep: chains of dependent evaluations see the same bits as one af
   const std::size_t n = 11;  // more than one batch of 8 lanes, not a multiple of it
   Chain alone;
   alone.trace.resize(n);
-  DirectEvaluator direct(p);
+  DirectEvaluator direct(p, EvalContext{});
   for (std::size_t k = 0; k < n; ++k) alone(k, direct, cfg.gains);
 
   const int saved = omp_get_max_threads();
@@ -76,7 +76,8 @@ TEST_CASE("lockstep: chains of dependent evaluations see the same bits as one af
     omp_set_num_threads(threads);
     Chain together;
     together.trace.resize(n);
-    run_lockstep(p, n, [&](std::size_t k, GainEvaluator& e) { together(k, e, cfg.gains); });
+    LockstepStats stats;
+    run_lockstep(EvalContext{.lockstep_stats = &stats}, p, n, [&](std::size_t k, GainEvaluator& e) { together(k, e, cfg.gains); });
     for (std::size_t k = 0; k < n; ++k) {
       CAPTURE(k);
       REQUIRE(together.trace[k].size() == alone.trace[k].size());
@@ -89,8 +90,8 @@ TEST_CASE("lockstep: chains of dependent evaluations see the same bits as one af
       longest = std::max(longest, Chain::length(k));
     }
     // Every live search posts once a round: rounds = the longest chain.
-    CHECK(last_lockstep_stats().rounds == longest);
-    CHECK(last_lockstep_stats().evaluations == total);
+    CHECK(stats.rounds == longest);
+    CHECK(stats.evaluations == total);
   }
   omp_set_num_threads(saved);
 }
@@ -111,11 +112,14 @@ TEST_CASE("lockstep: the multistart in lock step equals the multistart one start
   for (int threads : {1, 2}) {
     CAPTURE(threads);
     omp_set_num_threads(threads);
+    LockstepStats stats;
+    o.context.lockstep_stats = &stats;
     const TuneSummary ls = tune(p, space, o);
     // Each start posts its evaluations (fewer if it repeats a point: Objective
     // caches the last one) and its summary's full evaluation.
-    CHECK(last_lockstep_stats().evaluations <= ls.evaluations + o.starts);
-    CHECK(last_lockstep_stats().rounds <= o.budget / o.starts + 1);  // a start has budget / starts
+    CHECK(stats.evaluations <= ls.evaluations + o.starts);
+    CHECK(stats.rounds > 0);
+    CHECK(stats.rounds <= o.budget / o.starts + 1);  // a start has budget / starts
     for (int i = 0; i < Gains::kSize; ++i) CHECK(ls.gains[i] == serial.gains[i]);
     CHECK(ls.cost == serial.cost);
     CHECK(ls.merit == serial.merit);
@@ -138,8 +142,9 @@ TEST_CASE("lockstep: a search that throws or evaluates nothing ends the run, the
   Config cfg;
   const TuningProblem p = circle_problem(&cfg);
   std::vector<int> done(6, 0);
+  LockstepStats stats;
   auto run = [&] {
-    run_lockstep(p, done.size(), [&](std::size_t k, GainEvaluator& e) {
+    run_lockstep(EvalContext{.lockstep_stats = &stats}, p, done.size(), [&](std::size_t k, GainEvaluator& e) {
       if (k == 1) return;  // nothing to evaluate
       for (std::size_t i = 0; i < k; ++i) {
         (void)e.evaluate(cfg.gains);
@@ -151,11 +156,11 @@ TEST_CASE("lockstep: a search that throws or evaluates nothing ends the run, the
   };
   CHECK_THROWS_WITH_AS(run(), "search 3", std::logic_error);  // the lowest k's exception
   CHECK(done == std::vector<int>{1, 0, 1, 0, 0, 1});
-  CHECK(last_lockstep_stats().rounds == 5);  // search 5's five evaluations
+  CHECK(stats.rounds == 5);  // search 5's five evaluations
 
-  run_lockstep(p, 0, [](std::size_t, GainEvaluator&) { FAIL("no search to run"); });
+  run_lockstep(EvalContext{}, p, 0, [](std::size_t, GainEvaluator&) { FAIL("no search to run"); });
   int once = 0;
-  run_lockstep(p, 1, [&](std::size_t, GainEvaluator& e) { once += e.evaluate(cfg.gains).cost > 0; });
+  run_lockstep(EvalContext{}, p, 1, [&](std::size_t, GainEvaluator& e) { once += e.evaluate(cfg.gains).cost > 0; });
   CHECK(once == 1);
 }
 

@@ -98,7 +98,7 @@ TEST_CASE("the deployed problem gives the same bits on 1 and 2 threads, and in b
   std::vector<Evaluation<double>> one;
   for (const Gains& g : gains) one.push_back(evaluate(s.problem, g));
   omp_set_num_threads(2);
-  const std::vector<Evaluation<double>> many = evaluate_many(s.problem, gains);  // lanes where the ISA has them
+  const std::vector<Evaluation<double>> many = evaluate_many(EvalContext{}, s.problem, gains);  // lanes where the ISA has them
   std::vector<Evaluation<double>> two;
   for (const Gains& g : gains) two.push_back(evaluate(s.problem, g));
   omp_set_num_threads(threads);

@@ -287,7 +287,9 @@ TEST_CASE("tuner: every method runs on a tiny problem within its budget") {
       CHECK(s.cost == doctest::Approx(evaluate(p, s.gains).cost).epsilon(1e-14));
     }
   }
-  CHECK_THROWS_AS(tune(p, space, TunerOptions{"LN_NOSUCH"}), std::invalid_argument);
+  TunerOptions unknown;
+  unknown.method = "LN_NOSUCH";
+  CHECK_THROWS_AS(tune(p, space, unknown), std::invalid_argument);
 }
 
 TEST_CASE("tuner: compare_methods gives the same bits with 1 and 2 threads") {

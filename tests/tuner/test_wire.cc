@@ -75,8 +75,8 @@ TEST_CASE("wire: every target kind, both motor models and a robust problem run t
     CHECK(back.scenarios[s].scenario.deployment == robust.scenarios[s].scenario.deployment);
   }
   const std::vector<Gains> gains = {cfg.gains, Gains{0.05, 4, 8, 0.2, 2, 0.5}};
-  const auto a = evaluate_many(robust, gains);
-  const auto b = evaluate_many(back, gains);
+  const auto a = evaluate_many(EvalContext{}, robust, gains);
+  const auto b = evaluate_many(EvalContext{}, back, gains);
   for (std::size_t i = 0; i < gains.size(); ++i) {
     CHECK(a[i].cost == b[i].cost);
     CHECK(a[i].scenario_cost == b[i].scenario_cost);

@@ -232,7 +232,7 @@ bool DerivativeCheck::all_agree() const {
 }
 
 DerivativeCheck check_derivatives(const TuningProblem& problem, const Gains& g, const LocalSensitivity& L,
-                                  double rel_step) {
+                                  double rel_step, const EvalContext& ctx) {
   DerivativeCheck D;
   D.rel_step = rel_step;
   std::vector<Gains> points;
@@ -242,9 +242,9 @@ DerivativeCheck check_derivatives(const TuningProblem& problem, const Gains& g, 
     points.push_back(g);
     points.back()[i] = g[i] + (idx % 2 == 0 ? h : -h);
   }
-  const std::uint64_t fingerprint = current_journal() ? problem_fingerprint(problem) : 0;
+  const std::uint64_t fingerprint = ctx.journal ? problem_fingerprint(problem) : 0;
   std::vector<double> costs;
-  for (const Evaluation<double>& e : journaled_evaluate_many(problem, fingerprint, points)) costs.push_back(e.cost);
+  for (const Evaluation<double>& e : journaled_evaluate_many(ctx, problem, fingerprint, points)) costs.push_back(e.cost);
   for (int i = 0; i < Gains::kSize; ++i) {
     const auto k = static_cast<std::size_t>(i);
     const double h = g[i] != 0 ? rel_step * std::abs(g[i]) : rel_step;
@@ -280,7 +280,7 @@ std::vector<Sweep> one_at_a_time(const TuningProblem& problem, const Gains& g, c
     points.push_back(g);
     points.back()[i] = g[i] * std::pow(10.0, t[idx % static_cast<std::size_t>(n)]);
   }
-  const std::vector<Evaluation<double>> evals = evaluate_many(problem, points);
+  const std::vector<Evaluation<double>> evals = evaluate_many(o.context, problem, points);
   std::vector<Sweep> out;
   for (int i = 0; i < Gains::kSize; ++i) {
     Sweep s;
@@ -329,7 +329,7 @@ Robustness robustness(const TuningProblem& problem, const Gains& g, const Sensit
   Robustness R;
   const auto& u = o.uncertain;
   R.factors = draw_factors(u, o.samples, o.seed);
-  R.nominal = evaluate(problem, g).cost;
+  R.nominal = evaluate(problem, g, o.context.chunks).cost;
   // Per sample: cost, diverged (0/1), missed an arrival (0/1). Through the
   // journal when a command has one (a resumed `sensitivity` or `tune --robust`
   // replays the samples it had), keyed by the perturbed problem and the gains.
@@ -343,9 +343,9 @@ Robustness robustness(const TuningProblem& problem, const Gains& g, const Sensit
   for (std::size_t s = 0; s < ns; ++s) {
     for (CostScenario& cs : perturbed[s].scenarios)
       for (std::size_t j = 0; j < u.size(); ++j) scale_parameter(cs.scenario, u[j].name, R.factors[s][j]);
-    key[s] = current_journal() ? problem_fingerprint(perturbed[s]) ^ 0x726f627573746e65ULL : 0;  // "robustne"
+    key[s] = o.context.journal ? problem_fingerprint(perturbed[s]) ^ 0x726f627573746e65ULL : 0;  // "robustne"
     std::vector<double> v;
-    if (key[s] && journal_lookup(key[s], x.data(), Gains::kSize, v) && v.size() == 3) {
+    if (key[s] && journal_lookup(o.context.journal, key[s], x.data(), Gains::kSize, v) && v.size() == 3) {
       samples[s] = {v[0], v[1], v[2]};
     } else {
       todo.push_back(&perturbed[s]);
@@ -353,7 +353,7 @@ Robustness robustness(const TuningProblem& problem, const Gains& g, const Sensit
     }
   }
   // The samples' scenarios differ only in robot parameters, so they share batches.
-  const std::vector<Evaluation<double>> evals = evaluate_many(todo, std::vector<Gains>(todo.size(), g));
+  const std::vector<Evaluation<double>> evals = evaluate_many(o.context, todo, std::vector<Gains>(todo.size(), g));
   for (std::size_t k = 0; k < todo.size(); ++k) {
     const Evaluation<double>& e = evals[k];
     const TuningProblem& p = *todo[k];
@@ -365,7 +365,7 @@ Robustness robustness(const TuningProblem& problem, const Gains& g, const Sensit
       }
     const std::array<double, 3> r{e.cost, e.diverged ? 1.0 : 0.0, missed};
     const std::size_t s = where[k];
-    if (key[s]) journal_insert(key[s], x.data(), Gains::kSize, {r[0], r[1], r[2]});
+    if (key[s]) journal_insert(o.context.journal, key[s], x.data(), Gains::kSize, {r[0], r[1], r[2]});
     samples[s] = r;
   }
   long diverged = 0, missed = 0;
@@ -413,7 +413,7 @@ GlobalSensitivity global_sensitivity(const TuningProblem& problem, const SearchS
     p.constraints.clear();
   }
   const std::vector<double> lo = space.lower(), hi = space.upper();
-  const std::uint64_t fingerprint = current_journal() ? problem_fingerprint(p) : 0;
+  const std::uint64_t fingerprint = o.context.journal ? problem_fingerprint(p) : 0;
   const BatchFunction f = [&](const std::vector<std::vector<double>>& us) {
     std::vector<Gains> gains;
     gains.reserve(us.size());
@@ -424,7 +424,7 @@ GlobalSensitivity global_sensitivity(const TuningProblem& problem, const SearchS
     }
     // ln J: over the whole box the cost spans orders of magnitude (saturating and
     // diverging corners), and variance-based indices of J itself would be those corners'.
-    const std::vector<Evaluation<double>> e = journaled_evaluate_many(p, fingerprint, gains);
+    const std::vector<Evaluation<double>> e = journaled_evaluate_many(o.context, p, fingerprint, gains);
     std::vector<double> y(e.size());
     for (std::size_t k = 0; k < e.size(); ++k) y[k] = std::log(std::max(e[k].cost, 1e-300));
     return y;

@@ -29,6 +29,7 @@
 
 #include "cost/problem.h"
 #include "tuner/analysis/global_sensitivity.h"
+#include "tuner/eval/context.h"
 #include "tuner/eval/search_space.h"
 
 namespace ddtune {
@@ -65,6 +66,7 @@ struct SensitivityOptions {
   SobolOptions sobol;                         ///< base_samples etc.
   MorrisOptions morris;
   int global_scenario = -1;                   ///< Sobol/Morris on this scenario only (-1: the whole problem)
+  EvalContext context;                        ///< where the evaluations go (tuner/eval/context.h)
 };
 
 /// 10 % normal on masses, inertias, wheel radius, half track, R_a, K_t, K_b; 5 % on V_max.
@@ -120,7 +122,7 @@ struct DerivativeCheck {
   bool all_agree() const;
 };
 DerivativeCheck check_derivatives(const TuningProblem& problem, const Gains& g, const LocalSensitivity& L,
-                                  double rel_step = 1e-4);
+                                  double rel_step = 1e-4, const EvalContext& ctx = {});
 
 /// Gauss-Newton covariance from a residual Jacobian (m x p, row-major) and the
 /// residuals: s^2 (J^T J)^-1 with s^2 = |r|^2 / (m - p). Exposed for testing.

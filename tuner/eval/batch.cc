@@ -13,7 +13,7 @@ namespace {
 constexpr std::size_t kJournalBlock = 512;
 }  // namespace
 
-std::vector<Evaluation<double>> evaluate_many(const std::vector<const TuningProblem*>& problems,
+std::vector<Evaluation<double>> evaluate_many(const EvalContext& ctx, const std::vector<const TuningProblem*>& problems,
                                               const std::vector<Gains>& gains) {
   std::vector<RolloutJob> jobs;
   std::vector<std::size_t> first(gains.size() + 1, 0);  // jobs of pair i: [first[i], first[i + 1])
@@ -23,7 +23,7 @@ std::vector<Evaluation<double>> evaluate_many(const std::vector<const TuningProb
   }
   std::vector<Metrics> metrics(jobs.size());
   std::vector<RolloutStatus> status(jobs.size());
-  run_chunks(jobs, plan_batches(jobs), metrics.data(), status.data());
+  run_chunks(jobs, plan_batches(jobs), metrics.data(), status.data(), ctx.chunks);
   std::vector<Evaluation<double>> out;
   out.reserve(gains.size());
   for (std::size_t i = 0; i < gains.size(); ++i) {
@@ -34,27 +34,28 @@ std::vector<Evaluation<double>> evaluate_many(const std::vector<const TuningProb
   return out;
 }
 
-std::vector<Metrics> simulate_many(const Scenario& sc, const std::vector<Gains>& gains) {
+std::vector<Metrics> simulate_many(const EvalContext& ctx, const Scenario& sc, const std::vector<Gains>& gains) {
   std::vector<RolloutJob> jobs;
   for (const Gains& g : gains) jobs.push_back({&sc, g});
   std::vector<Metrics> metrics(jobs.size());
   std::vector<RolloutStatus> status(jobs.size());
-  run_chunks(jobs, plan_batches(jobs), metrics.data(), status.data());
+  run_chunks(jobs, plan_batches(jobs), metrics.data(), status.data(), ctx.chunks);
   return metrics;
 }
 
-std::vector<Evaluation<double>> evaluate_many(const TuningProblem& p, const std::vector<Gains>& gains) {
-  return evaluate_many(std::vector<const TuningProblem*>(gains.size(), &p), gains);
+std::vector<Evaluation<double>> evaluate_many(const EvalContext& ctx, const TuningProblem& p,
+                                              const std::vector<Gains>& gains) {
+  return evaluate_many(ctx, std::vector<const TuningProblem*>(gains.size(), &p), gains);
 }
 
-std::vector<Evaluation<double>> journaled_evaluate_many(const TuningProblem& p, std::uint64_t fingerprint,
-                                                        const std::vector<Gains>& gains) {
-  if (!current_journal()) return evaluate_many(p, gains);
+std::vector<Evaluation<double>> journaled_evaluate_many(const EvalContext& ctx, const TuningProblem& p,
+                                                        std::uint64_t fingerprint, const std::vector<Gains>& gains) {
+  if (!ctx.journal) return evaluate_many(ctx, p, gains);
   std::vector<Evaluation<double>> out(gains.size());
   std::vector<Gains> todo;
   std::vector<std::size_t> where;
   for (std::size_t i = 0; i < gains.size(); ++i) {
-    if (auto hit = journal_lookup_evaluation(p, fingerprint, gains[i])) {
+    if (auto hit = journal_lookup_evaluation(ctx, p, fingerprint, gains[i])) {
       out[i] = std::move(*hit);
     } else {
       todo.push_back(gains[i]);
@@ -67,9 +68,9 @@ std::vector<Evaluation<double>> journaled_evaluate_many(const TuningProblem& p, 
   for (std::size_t a = 0; a < todo.size(); a += kJournalBlock) {
     const std::size_t b = std::min(todo.size(), a + kJournalBlock);
     std::vector<Evaluation<double>> fresh =
-        evaluate_many(p, std::vector<Gains>(todo.begin() + static_cast<long>(a), todo.begin() + static_cast<long>(b)));
+        evaluate_many(ctx, p, std::vector<Gains>(todo.begin() + static_cast<long>(a), todo.begin() + static_cast<long>(b)));
     for (std::size_t k = a; k < b; ++k) {
-      journal_insert_evaluation(fingerprint, todo[k], fresh[k - a]);
+      journal_insert_evaluation(ctx.journal, fingerprint, todo[k], fresh[k - a]);
       out[where[k]] = std::move(fresh[k - a]);
     }
   }

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "cost/problem.h"
+#include "tuner/eval/context.h"
 
 namespace ddtune {
 
@@ -33,24 +34,26 @@ auto batch_map(std::size_t n, const Job& job) -> std::vector<decltype(job(std::s
   return results;
 }
 
-/// evaluate(p, gains[i]) for every i, batched and threaded (see the file comment).
-std::vector<Evaluation<double>> evaluate_many(const TuningProblem& p, const std::vector<Gains>& gains);
+/// evaluate(p, gains[i]) for every i, batched and threaded (see the file
+/// comment), on ctx's chunk runner if it has one (the journal is not used).
+std::vector<Evaluation<double>> evaluate_many(const EvalContext& ctx, const TuningProblem& p,
+                                              const std::vector<Gains>& gains);
 
 /// evaluate(*problems[i], gains[i]) for every i: pairs of problems and gains, e.g.
 /// the same gains on perturbed robots (Monte Carlo robustness), whose
 /// scenarios then share batches.
-std::vector<Evaluation<double>> evaluate_many(const std::vector<const TuningProblem*>& problems,
+std::vector<Evaluation<double>> evaluate_many(const EvalContext& ctx, const std::vector<const TuningProblem*>& problems,
                                               const std::vector<Gains>& gains);
 
 /// The metrics of scenario sc run with each of `gains`, batched and threaded:
 /// result i is simulate_metrics(sc, gains[i]) bit for bit.
-std::vector<Metrics> simulate_many(const Scenario& sc, const std::vector<Gains>& gains);
+std::vector<Metrics> simulate_many(const EvalContext& ctx, const Scenario& sc, const std::vector<Gains>& gains);
 
-/// evaluate_many through the current journal (tuner/eval/journal.h): gain sets the
+/// evaluate_many through ctx's journal (tuner/eval/journal.h): gain sets the
 /// journal holds are answered from it (cost, scenario costs and constraints
 /// only, like journaled_evaluate), the others are evaluated together and
 /// recorded. Without a journal, evaluate_many.
-std::vector<Evaluation<double>> journaled_evaluate_many(const TuningProblem& p, std::uint64_t fingerprint,
-                                                        const std::vector<Gains>& gains);
+std::vector<Evaluation<double>> journaled_evaluate_many(const EvalContext& ctx, const TuningProblem& p,
+                                                        std::uint64_t fingerprint, const std::vector<Gains>& gains);
 
 }  // namespace ddtune

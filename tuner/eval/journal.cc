@@ -138,8 +138,6 @@ std::string read_journal_file(const std::filesystem::path& file) {
   return text;
 }
 
-std::atomic<Journal*> g_current{nullptr};  // see JournalScope; read by batch_map's threads
-
 }  // namespace
 
 std::string format_journal_record(const JournalRecord& r) {
@@ -375,11 +373,6 @@ long Journal::appended() const {
   return appended_;
 }
 
-Journal* current_journal() { return g_current.load(std::memory_order_acquire); }
-
-JournalScope::JournalScope(Journal* j) : previous_(g_current.exchange(j)) {}
-JournalScope::~JournalScope() { g_current.store(previous_); }
-
 std::uint64_t space_fingerprint(const SearchSpace& s, std::uint64_t tag) {
   std::string t = hex16(tag);
   for (int i = 0; i < Gains::kSize; ++i) t += "," + hex16(bits(s.start[i]));
@@ -389,16 +382,14 @@ std::uint64_t space_fingerprint(const SearchSpace& s, std::uint64_t tag) {
   return fnv1a(t);
 }
 
-bool journal_lookup(std::uint64_t key, const double* x, int n, std::vector<double>& values) {
-  Journal* j = current_journal();
+bool journal_lookup(Journal* j, std::uint64_t key, const double* x, int n, std::vector<double>& values) {
   if (!j) return false;
   Gains g;
   for (int i = 0; i < n && i < Gains::kSize; ++i) g[i] = x[i];
   return j->lookup(key, g, values);
 }
 
-void journal_insert(std::uint64_t key, const double* x, int n, const std::vector<double>& values) {
-  Journal* j = current_journal();
+void journal_insert(Journal* j, std::uint64_t key, const double* x, int n, const std::vector<double>& values) {
   if (!j) return;
   Gains g;
   for (int i = 0; i < n && i < Gains::kSize; ++i) g[i] = x[i];
@@ -457,9 +448,9 @@ std::uint64_t problem_fingerprint(const TuningProblem& p) {
   return fnv1a(s);
 }
 
-Evaluation<double> journaled_evaluate(const TuningProblem& p, const Gains& g) {
-  if (!current_journal()) return evaluate(p, g);
-  return journaled_evaluate(p, problem_fingerprint(p), g);
+Evaluation<double> journaled_evaluate(const EvalContext& ctx, const TuningProblem& p, const Gains& g) {
+  if (!ctx.journal) return evaluate(p, g, ctx.chunks);
+  return journaled_evaluate(ctx, p, problem_fingerprint(p), g);
 }
 
 namespace {
@@ -493,12 +484,12 @@ bool plausible_evaluation_record(const TuningProblem& p, const std::vector<doubl
 
 }  // namespace
 
-std::optional<Evaluation<double>> journal_lookup_evaluation(const TuningProblem& p, std::uint64_t fingerprint,
-                                                            const Gains& g) {
-  Journal* j = current_journal();
+std::optional<Evaluation<double>> journal_lookup_evaluation(const EvalContext& ctx, const TuningProblem& p,
+                                                            std::uint64_t fingerprint, const Gains& g) {
+  Journal* j = ctx.journal;
   if (!j) return std::nullopt;
   j->verify_once(fingerprint, kVerifiedSample, [&](const Gains& at, const std::vector<double>& stored) {
-    const std::vector<double> now = evaluation_record(evaluate(p, at));
+    const std::vector<double> now = evaluation_record(evaluate(p, at, ctx.chunks));
     return now.size() == stored.size() && std::memcmp(now.data(), stored.data(), now.size() * sizeof(double)) == 0;
   });
   std::vector<double> v;
@@ -511,7 +502,7 @@ std::optional<Evaluation<double>> journal_lookup_evaluation(const TuningProblem&
   double violation = -1;
   for (std::size_t i = 2 + ns; i < v.size(); ++i) violation = std::max(violation, v[i]);
   if (j->should_verify(fingerprint, v[0], violation)) {
-    Evaluation<double> now = evaluate(p, g);
+    Evaluation<double> now = evaluate(p, g, ctx.chunks);
     const std::vector<double> r = evaluation_record(now);
     if (r.size() != v.size() || std::memcmp(r.data(), v.data(), r.size() * sizeof(double)) != 0) {
       j->mark_tampered();
@@ -527,17 +518,17 @@ std::optional<Evaluation<double>> journal_lookup_evaluation(const TuningProblem&
   return e;
 }
 
-void journal_insert_evaluation(std::uint64_t fingerprint, const Gains& g, const Evaluation<double>& e) {
-  Journal* j = current_journal();
+void journal_insert_evaluation(Journal* j, std::uint64_t fingerprint, const Gains& g, const Evaluation<double>& e) {
   if (!j) return;
   j->insert(fingerprint, g, evaluation_record(e));
 }
 
-Evaluation<double> journaled_evaluate(const TuningProblem& p, std::uint64_t fingerprint, const Gains& g) {
-  if (!current_journal()) return evaluate(p, g);
-  if (auto hit = journal_lookup_evaluation(p, fingerprint, g)) return std::move(*hit);
-  Evaluation<double> e = evaluate(p, g);
-  journal_insert_evaluation(fingerprint, g, e);
+Evaluation<double> journaled_evaluate(const EvalContext& ctx, const TuningProblem& p, std::uint64_t fingerprint,
+                                      const Gains& g) {
+  if (!ctx.journal) return evaluate(p, g, ctx.chunks);
+  if (auto hit = journal_lookup_evaluation(ctx, p, fingerprint, g)) return std::move(*hit);
+  Evaluation<double> e = evaluate(p, g, ctx.chunks);
+  journal_insert_evaluation(ctx.journal, fingerprint, g, e);
   return e;
 }
 

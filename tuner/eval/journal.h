@@ -16,11 +16,11 @@
 // line before appending. Records are buffered and written + fsync'd at most
 // every 0.5 s or every 64 records, and at close.
 //
-// Scope: the journal in use is process-wide (current_journal(), set by the
-// command through JournalScope for the duration of its computation); the
-// tuner's seams (Objective's plain evaluations, the staircase's scores) call
-// journaled_evaluate(). Callers that need metrics (summaries, reports) call
-// evaluate() directly: a memo hit has no metrics.
+// Scope: the journal in use is the evaluation context's (EvalContext::journal,
+// tuner/eval/context.h; a command puts its own there); the tuner's seams
+// (Objective's plain evaluations, the staircase's scores) call
+// journaled_evaluate(ctx, ...). Callers that need metrics (summaries,
+// reports) call evaluate() directly: a memo hit has no metrics.
 #pragma once
 
 #include <array>
@@ -35,6 +35,7 @@
 #include <vector>
 
 #include "cost/problem.h"
+#include "tuner/eval/context.h"
 #include "tuner/eval/search_space.h"
 
 namespace ddtune {
@@ -127,44 +128,31 @@ class Journal {
   std::chrono::steady_clock::time_point last_flush_;
 };
 
-/// The journal evaluations go through; null when none (the default).
-Journal* current_journal();
-
-/// Sets current_journal() for its lifetime (not nested across threads: one command at a time).
-class JournalScope {
- public:
-  explicit JournalScope(Journal* j);
-  ~JournalScope();
-  JournalScope(const JournalScope&) = delete;
-  JournalScope& operator=(const JournalScope&) = delete;
-
- private:
-  Journal* previous_;
-};
-
 /// A 64-bit hash of everything in a problem that an evaluation depends on.
 std::uint64_t problem_fingerprint(const TuningProblem& p);
 
-/// evaluate<double>(p, g) through current_journal(): cost, scenario_cost,
-/// constraints and diverged are exact; metrics and status are empty on a memo
-/// hit (and then must not be used).
-Evaluation<double> journaled_evaluate(const TuningProblem& p, const Gains& g);
+/// evaluate<double>(p, g) through ctx's journal (and on its chunk runner):
+/// cost, scenario_cost, constraints and diverged are exact; metrics and status
+/// are empty on a memo hit (and then must not be used).
+Evaluation<double> journaled_evaluate(const EvalContext& ctx, const TuningProblem& p, const Gains& g);
 /// Memo of any vector-valued function of a point x (n <= 6 search coordinates)
 /// under a key (e.g. problem_fingerprint(p) ^ space_fingerprint(s, tag) for the
 /// gradient evaluations, which depend on the search space): false / nothing
-/// without a current journal.
+/// without a journal (j null).
 std::uint64_t space_fingerprint(const SearchSpace& s, std::uint64_t tag);
-bool journal_lookup(std::uint64_t key, const double* x, int n, std::vector<double>& values);
-void journal_insert(std::uint64_t key, const double* x, int n, const std::vector<double>& values);
+bool journal_lookup(Journal* j, std::uint64_t key, const double* x, int n, std::vector<double>& values);
+void journal_insert(Journal* j, std::uint64_t key, const double* x, int n, const std::vector<double>& values);
 
 /// The same with the problem's fingerprint computed once by the caller.
-Evaluation<double> journaled_evaluate(const TuningProblem& p, std::uint64_t fingerprint, const Gains& g);
+Evaluation<double> journaled_evaluate(const EvalContext& ctx, const TuningProblem& p, std::uint64_t fingerprint,
+                                      const Gains& g);
 
 /// The journal's record of g (cost, diverged, scenario costs, constraints; no
-/// metrics), if the current journal holds one.
-std::optional<Evaluation<double>> journal_lookup_evaluation(const TuningProblem& p, std::uint64_t fingerprint,
-                                                            const Gains& g);
-/// Records e as g's evaluation in the current journal (nothing without one).
-void journal_insert_evaluation(std::uint64_t fingerprint, const Gains& g, const Evaluation<double>& e);
+/// metrics), if ctx's journal holds one (a record checked by re-evaluation
+/// runs on ctx's chunk runner).
+std::optional<Evaluation<double>> journal_lookup_evaluation(const EvalContext& ctx, const TuningProblem& p,
+                                                            std::uint64_t fingerprint, const Gains& g);
+/// Records e as g's evaluation in journal j (nothing if j is null).
+void journal_insert_evaluation(Journal* j, std::uint64_t fingerprint, const Gains& g, const Evaluation<double>& e);
 
 }  // namespace ddtune

@@ -14,12 +14,10 @@
 
 namespace ddtune {
 
-Evaluation<double> DirectEvaluator::evaluate(const Gains& g) { return journaled_evaluate(p_, g); }
-Evaluation<double> DirectEvaluator::evaluate_full(const Gains& g) { return ddtune::evaluate(p_, g); }
+Evaluation<double> DirectEvaluator::evaluate(const Gains& g) { return journaled_evaluate(ctx_, p_, g); }
+Evaluation<double> DirectEvaluator::evaluate_full(const Gains& g) { return ddtune::evaluate(p_, g, ctx_.chunks); }
 
 namespace {
-
-std::atomic<long> g_rounds{0}, g_evaluations{0};
 
 // One search's mailbox.
 struct Slot {
@@ -37,6 +35,7 @@ struct Rounds {
   std::size_t live = 0;     // searches not returned yet
   std::size_t waiting = 0;  // searches with a pending request
   bool go = false;          // every thread exists: start searching
+  LockstepStats stats;      // rounds answered, gain sets posted
   bool failed = false;      // an evaluation threw: no more rounds
 };
 
@@ -66,15 +65,15 @@ class PostingEvaluator final : public GainEvaluator {
 
 // Answers every pending request of one round, in search order: journal hits
 // from the journal, the rest in one evaluate_many.
-void answer(const TuningProblem& p, std::uint64_t fingerprint, std::vector<Slot>& slots,
+void answer(const EvalContext& ctx, const TuningProblem& p, std::uint64_t fingerprint, std::vector<Slot>& slots,
             const std::vector<std::size_t>& pending) {
-  const bool journal = current_journal() != nullptr;
+  const bool journal = ctx.journal != nullptr;
   std::vector<Gains> todo;
   std::vector<std::size_t> where;
   for (std::size_t k : pending) {
     Slot& s = slots[k];
     if (journal && !s.full) {
-      if (auto hit = journal_lookup_evaluation(p, fingerprint, s.gains)) {
+      if (auto hit = journal_lookup_evaluation(ctx, p, fingerprint, s.gains)) {
         s.result = std::move(*hit);
         continue;
       }
@@ -82,17 +81,17 @@ void answer(const TuningProblem& p, std::uint64_t fingerprint, std::vector<Slot>
     todo.push_back(s.gains);
     where.push_back(k);
   }
-  std::vector<Evaluation<double>> fresh = evaluate_many(p, todo);
+  std::vector<Evaluation<double>> fresh = evaluate_many(ctx, p, todo);
   for (std::size_t i = 0; i < where.size(); ++i) {
     Slot& s = slots[where[i]];
-    if (journal && !s.full) journal_insert_evaluation(fingerprint, s.gains, fresh[i]);
+    if (journal && !s.full) journal_insert_evaluation(ctx.journal, fingerprint, s.gains, fresh[i]);
     s.result = std::move(fresh[i]);
   }
 }
 
-void run_one_after_another(const TuningProblem& p, std::size_t first, std::size_t n,
+void run_one_after_another(const EvalContext& ctx, const TuningProblem& p, std::size_t first, std::size_t n,
                            const std::function<void(std::size_t, GainEvaluator&)>& search) {
-  DirectEvaluator direct(p);
+  DirectEvaluator direct(p, ctx);
   std::exception_ptr error;
   for (std::size_t k = first; k < n; ++k) {
     try {
@@ -111,8 +110,8 @@ namespace {
 // The coordinator: releases the searches, then answers each round's pending
 // evaluations together until every search has finished or an evaluation
 // failed. Returns the evaluation's error, if any.
-std::exception_ptr coordinate(const TuningProblem& p, std::size_t n, Rounds& r) {
-  const std::uint64_t fingerprint = current_journal() ? problem_fingerprint(p) : 0;
+std::exception_ptr coordinate(const EvalContext& ctx, const TuningProblem& p, std::size_t n, Rounds& r) {
+  const std::uint64_t fingerprint = ctx.journal ? problem_fingerprint(p) : 0;
   std::exception_ptr eval_error;
   std::vector<std::size_t> pending;
   {
@@ -128,13 +127,13 @@ std::exception_ptr coordinate(const TuningProblem& p, std::size_t n, Rounds& r) 
         if (r.slots[k].pending) pending.push_back(k);
       lock.unlock();
       try {
-        answer(p, fingerprint, r.slots, pending);  // the slots of waiting searches are the coordinator's now
+        answer(ctx, p, fingerprint, r.slots, pending);  // the slots of waiting searches are the coordinator's now
       } catch (...) {
         eval_error = std::current_exception();
       }
       lock.lock();
-      ++g_rounds;
-      g_evaluations += static_cast<long>(pending.size());
+      ++r.stats.rounds;
+      r.stats.evaluations += static_cast<long>(pending.size());
       if (eval_error) {
         r.failed = true;
         r.searches.notify_all();
@@ -151,12 +150,11 @@ std::exception_ptr coordinate(const TuningProblem& p, std::size_t n, Rounds& r) 
 
 }  // namespace
 
-void run_lockstep(const TuningProblem& p, std::size_t n,
+void run_lockstep(const EvalContext& ctx, const TuningProblem& p, std::size_t n,
                   const std::function<void(std::size_t, GainEvaluator&)>& search) {
-  g_rounds = 0;
-  g_evaluations = 0;
+  if (ctx.lockstep_stats) *ctx.lockstep_stats = LockstepStats{};
   if (n == 0) return;
-  if (n == 1) return run_one_after_another(p, 0, 1, search);
+  if (n == 1) return run_one_after_another(ctx, p, 0, 1, search);
 
   Rounds r;
   r.slots.resize(n);
@@ -190,16 +188,15 @@ void run_lockstep(const TuningProblem& p, std::size_t n,
     }
     r.searches.notify_all();
     for (std::thread& t : threads) t.join();
-    return run_one_after_another(p, 0, n, search);
+    return run_one_after_another(ctx, p, 0, n, search);
   }
 
-  const std::exception_ptr eval_error = coordinate(p, n, r);
+  const std::exception_ptr eval_error = coordinate(ctx, p, n, r);
   for (std::thread& t : threads) t.join();
+  if (ctx.lockstep_stats) *ctx.lockstep_stats = r.stats;
   if (eval_error) std::rethrow_exception(eval_error);
   for (const std::exception_ptr& e : errors)
     if (e) std::rethrow_exception(e);
 }
-
-LockstepStats last_lockstep_stats() { return {g_rounds.load(), g_evaluations.load()}; }
 
 }  // namespace ddtune

@@ -8,8 +8,8 @@
 // runs on a thread of its own, but it never evaluates there. It posts the gains
 // it needs to a GainEvaluator and waits; when every search still running has
 // posted, the thread that called run_lockstep() evaluates all posted gain sets
-// at once (evaluate_many: lanes of batches, OpenMP threads or an installed
-// ChunkRunner such as MPI's) and wakes them. The search threads only wait and
+// at once (evaluate_many: lanes of batches, OpenMP threads or the context's
+// ChunkRunner, such as MPI's) and wakes them. The search threads only wait and
 // run the optimiser's arithmetic; rollouts, the journal and MPI stay on the
 // calling thread.
 //
@@ -25,6 +25,7 @@
 #include <functional>
 
 #include "cost/problem.h"
+#include "tuner/eval/context.h"
 
 namespace ddtune {
 
@@ -39,15 +40,16 @@ class GainEvaluator {
   virtual Evaluation<double> evaluate_full(const Gains& g) = 0;
 };
 
-/// The evaluator a search running alone uses: journaled_evaluate / evaluate.
+/// The evaluator a search running alone uses: journaled_evaluate / evaluate, in `ctx`.
 class DirectEvaluator final : public GainEvaluator {
  public:
-  explicit DirectEvaluator(const TuningProblem& p) : p_(p) {}
+  DirectEvaluator(const TuningProblem& p, const EvalContext& ctx) : p_(p), ctx_(ctx) {}
   Evaluation<double> evaluate(const Gains& g) override;
   Evaluation<double> evaluate_full(const Gains& g) override;
 
  private:
   const TuningProblem& p_;
+  EvalContext ctx_;
 };
 
 /// Runs search(k, evaluator) for every k in [0, n) in lock step (see the file
@@ -59,15 +61,16 @@ class DirectEvaluator final : public GainEvaluator {
 /// std::runtime_error from its evaluator and that evaluation's exception is
 /// rethrown. If threads cannot be created, the searches run one after another
 /// on the calling thread (the same results).
-void run_lockstep(const TuningProblem& p, std::size_t n,
+/// The evaluations go through `ctx` (its journal and chunk runner); if
+/// ctx.lockstep_stats is set, the run's statistics are stored there.
+void run_lockstep(const EvalContext& ctx, const TuningProblem& p, std::size_t n,
                   const std::function<void(std::size_t, GainEvaluator&)>& search);
 
-/// Statistics of the last run_lockstep on this process (for tests and bench):
-/// rounds of evaluation and gain sets evaluated (journal hits included).
+/// Statistics of a run_lockstep (EvalContext::lockstep_stats; for tests and
+/// bench): rounds of evaluation and gain sets evaluated (journal hits included).
 struct LockstepStats {
   long rounds = 0;
   long evaluations = 0;
 };
-LockstepStats last_lockstep_stats();
 
 }  // namespace ddtune

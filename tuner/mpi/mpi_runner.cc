@@ -334,8 +334,7 @@ void wait_header(Header& h) {
 void stop_workers() {
   if (!g.installed) return;
   g.installed = false;
-  set_chunk_runner(nullptr);
-  set_method_runner(nullptr);
+  g.enabled = false;  // the runners a context still holds decline from now on
   Header h;
   h.command = kStop;
   send_header(h);
@@ -401,10 +400,17 @@ Session::Session(int& argc, char**& argv) {
   MPI_Win_lock_all(0, g.counter_win);
   if (rank_ == 0) {
     g.installed = true;
-    set_chunk_runner(&g_runner);
-    set_method_runner(&g_method_runner);
   }
   std::atexit(finish);  // a std::exit still lets the workers go and finalizes
+}
+
+EvalContext Session::context() const {
+  EvalContext c;
+  if (g.installed) {
+    c.chunks = &g_runner;
+    c.methods = &g_method_runner;
+  }
+  return c;
 }
 
 Session::~Session() {

@@ -32,6 +32,8 @@
 #include <cstdint>
 #include <string>
 
+#include "tuner/eval/context.h"
+
 namespace ddtune::mpi {
 
 /// Whether an MPI launcher (mpirun, mpiexec, srun) started this process.
@@ -40,8 +42,8 @@ bool launched_by_mpi();
 class Session {
  public:
   /// Initialises MPI when launched by one (MPI_THREAD_FUNNELED: only the main
-  /// thread calls MPI) and, on rank 0 of two or more ranks, installs the
-  /// chunk runner.
+  /// thread calls MPI) and, on rank 0 of two or more ranks, makes the chunk
+  /// and method runners that context() hands out.
   Session(int& argc, char**& argv);
   /// Rank 0: stops the workers; then MPI_Finalize.
   ~Session();
@@ -51,6 +53,12 @@ class Session {
   bool active() const { return active_; }
   int rank() const { return rank_; }
   int size() const { return size_; }
+
+  /// The evaluation context of rank 0's command: its chunk runner spreads
+  /// batches over the ranks, its method runner a comparison's optimisers
+  /// (both decline once the workers are stopped). Without two or more ranks,
+  /// the default context (everything here).
+  EvalContext context() const;
 
   /// A worker rank's life: serves plans until rank 0 says stop. Returns the
   /// process's exit status (0).

@@ -280,7 +280,7 @@ TuneSummary refine(const TuningProblem& p, const SearchSpace& space, const std::
   }
   if (c.empty()) c.push_back(space.start);
   // All candidates at once: lanes of batches (tuner/eval/batch.h), the same bits as one by one.
-  const std::vector<Evaluation<double>> e = journaled_evaluate_many(p, problem_fingerprint(p), c);
+  const std::vector<Evaluation<double>> e = journaled_evaluate_many(o.context, p, problem_fingerprint(p), c);
   const Objective merit(p, space);
   std::size_t b = 0;
   TuneSummary best;
@@ -331,7 +331,7 @@ TuneSummary refine(const TuningProblem& p, const SearchSpace& space, const std::
   if (!polish.method.empty() && best.gains == polish.gains)
     best.evaluation = polish.evaluation;
   else  // a journal record has cost and constraints only: evaluate again for the metrics
-    best.evaluation = e[b].metrics.size() == p.scenarios.size() ? e[b] : evaluate(p, c[b]);
+    best.evaluation = e[b].metrics.size() == p.scenarios.size() ? e[b] : evaluate(p, c[b], o.context.chunks);
   best.local_optima = {best.gains};
   best.wall_time_s = since();
   best.interrupted = o.monitor && o.monitor->stopped();

@@ -30,12 +30,12 @@ class TrackingCost final : public ceres::CostFunction {
     double cost = 0;
     const bool with_jacobian = jacobians && jacobians[0];
     // Journal record: cost, the m residuals, then (with the Jacobian) its m x n entries.
-    const std::uint64_t key = current_journal() ? problem_fingerprint(obj_.problem()) ^
-                                                      space_fingerprint(obj_.space(), with_jacobian ? 4 : 3)
-                                                : 0;
+    Journal* journal = obj_.context().journal;
+    const std::uint64_t key =
+        journal ? problem_fingerprint(obj_.problem()) ^ space_fingerprint(obj_.space(), with_jacobian ? 4 : 3) : 0;
     const std::size_t values = 1 + m + (with_jacobian ? m * static_cast<std::size_t>(n) : 0);
     std::vector<double> memo;
-    if (key && journal_lookup(key, x, n, memo) && memo.size() == values) {
+    if (key && journal_lookup(journal, key, x, n, memo) && memo.size() == values) {
       cost = memo[0];
       std::copy(memo.begin() + 1, memo.begin() + 1 + static_cast<long>(m), residual_out);
       if (with_jacobian) std::copy(memo.begin() + 1 + static_cast<long>(m), memo.end(), jacobians[0]);
@@ -57,7 +57,7 @@ class TrackingCost final : public ceres::CostFunction {
       memo.assign(1, cost);
       memo.insert(memo.end(), residual_out, residual_out + m);
       if (with_jacobian) memo.insert(memo.end(), jacobians[0], jacobians[0] + m * static_cast<std::size_t>(n));
-      journal_insert(key, x, n, memo);
+      journal_insert(journal, key, x, n, memo);
     }
     // Constraints are not part of the least-squares model; the merit recorded
     // for the comparison still charges them (evaluated by the summary).
@@ -85,7 +85,7 @@ class StopCallback final : public ceres::IterationCallback {
 }  // namespace
 
 TuneSummary run_ceres(const TuningProblem& problem, const SearchSpace& space, const TunerOptions& options) {
-  Objective obj(problem, space, options.monitor);
+  Objective obj(problem, space, options.context, options.monitor);
   std::vector<double> x = space.coordinates(space.start);
   ceres::Problem cp;
   cp.AddResidualBlock(new TrackingCost(obj, options.budget), nullptr, x.data());

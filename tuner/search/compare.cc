@@ -7,12 +7,6 @@
 
 namespace ddtune {
 
-namespace {
-MethodRunner* g_method_runner = nullptr;
-}  // namespace
-
-void set_method_runner(MethodRunner* runner) { g_method_runner = runner; }
-
 MethodSpec optimiser_method(const std::string& name) {
   return {name,
           [name](const TuningProblem& p, const SearchSpace& s, const TunerOptions& o) {
@@ -29,8 +23,8 @@ std::vector<CompareEntry> compare_methods(const TuningProblem& problem, const Se
                                           const TunerOptions& options, const std::vector<MethodSpec>& methods) {
   std::vector<CompareEntry> out(methods.size());
   std::vector<TuneSummary> elsewhere;
-  if (g_method_runner && !omp_in_parallel() &&
-      g_method_runner->run(problem, space, options, methods, elsewhere)) {
+  MethodRunner* runner = options.context.methods;
+  if (runner && !omp_in_parallel() && runner->run(problem, space, options, methods, elsewhere)) {
     for (std::size_t i = 0; i < methods.size(); ++i) out[i].summary = std::move(elsewhere[i]);
   } else {
     out = batch_map(methods.size(), [&](std::size_t i) {

@@ -43,10 +43,8 @@ class MethodRunner {
   virtual bool run(const TuningProblem& problem, const SearchSpace& space, const TunerOptions& options,
                    const std::vector<MethodSpec>& methods, std::vector<TuneSummary>& out) = 0;
 };
-/// Installs `runner` (nullptr: none); not owned. Set it before any run.
-void set_method_runner(MethodRunner* runner);
-
-/// Runs every method, then scores the race.
+/// Runs every method, then scores the race: on options.context.methods if
+/// it takes them (MPI ranks), else on threads here.
 std::vector<CompareEntry> compare_methods(const TuningProblem& problem, const SearchSpace& space,
                                           const TunerOptions& options, const std::vector<MethodSpec>& methods);
 

@@ -265,7 +265,7 @@ ParetoResult pareto_search(const PointObjectives& f, const std::vector<double>& 
 
 ParetoResult pareto_search(const TuningProblem& p, const SearchSpace& space, const ParetoOptions& o) {
   const PointObjectives f = [&p, &space, &o](const std::vector<double>& x) {
-    return pareto_objectives(p, o, evaluate(p, space.gains(x)));
+    return pareto_objectives(p, o, evaluate(p, space.gains(x), o.context.chunks));
   };
   // A population at once: its rollouts share SIMD lanes (evaluate_many), the
   // same bits as f point by point.
@@ -273,7 +273,7 @@ ParetoResult pareto_search(const TuningProblem& p, const SearchSpace& space, con
     std::vector<Gains> gains;
     for (const auto& x : xs) gains.push_back(space.gains(x));
     std::vector<std::vector<double>> out;
-    for (const Evaluation<double>& e : evaluate_many(p, gains)) out.push_back(pareto_objectives(p, o, e));
+    for (const Evaluation<double>& e : evaluate_many(o.context, p, gains)) out.push_back(pareto_objectives(p, o, e));
     return out;
   };
   return pareto_search(f, space.lower(), space.upper(), o.objectives.size(), o, fb);

@@ -36,6 +36,7 @@
 #include <vector>
 
 #include "cost/problem.h"
+#include "tuner/eval/context.h"
 #include "tuner/eval/search_space.h"
 
 namespace ddtune {
@@ -59,6 +60,7 @@ struct ParetoOptions {
   bool constraints = false;     ///< penalise the problem's constraints (see the file comment)
   std::vector<double> weights;  ///< per objective, for the weighted point; empty: all 1
   std::vector<double> reference;  ///< hypervolume reference point; empty: automatic
+  EvalContext context;            ///< where the populations are evaluated (tuner/eval/context.h)
 };
 
 /// The algorithms pareto_search accepts.

@@ -87,14 +87,16 @@ Score score_from(const Evaluation<double>& e) {
 
 /// The scores of candidates, evaluated together (batched, through the journal:
 /// cost and constraints only on a memo hit).
-std::vector<Score> scores_of(const TuningProblem& p, const std::vector<Gains>& cand) {
-  const std::uint64_t fingerprint = current_journal() ? problem_fingerprint(p) : 0;
+std::vector<Score> scores_of(const EvalContext& ctx, const TuningProblem& p, const std::vector<Gains>& cand) {
+  const std::uint64_t fingerprint = ctx.journal ? problem_fingerprint(p) : 0;
   std::vector<Score> out;
-  for (const Evaluation<double>& e : journaled_evaluate_many(p, fingerprint, cand)) out.push_back(score_from(e));
+  for (const Evaluation<double>& e : journaled_evaluate_many(ctx, p, fingerprint, cand)) out.push_back(score_from(e));
   return out;
 }
 
-Score score_of(const TuningProblem& p, const Gains& g) { return score_from(journaled_evaluate(p, g)); }
+Score score_of(const EvalContext& ctx, const TuningProblem& p, const Gains& g) {
+  return score_from(journaled_evaluate(ctx, p, g));
+}
 
 /// Result of a search over one or more gains.
 struct SearchResult {
@@ -131,7 +133,8 @@ nlohmann::json grid_json(const std::vector<Gains>& cand, const std::vector<Score
   return grid;
 }
 
-SearchResult search_one_gain(const TuningProblem& p, const Gains& start, int index, long budget) {
+SearchResult search_one_gain(const EvalContext& ctx, const TuningProblem& p, const Gains& start, int index,
+                             long budget) {
   const FreeGain f = default_free_gain(index);
   const double lo = std::log10(f.lower), hi = std::log10(f.upper);
   auto gains_at = [&](double x) {
@@ -148,7 +151,7 @@ SearchResult search_one_gain(const TuningProblem& p, const Gains& start, int ind
     cand.push_back(gains_at(x));
     coord.push_back(x);
   }
-  const std::vector<Score> score = scores_of(p, cand);
+  const std::vector<Score> score = scores_of(ctx, p, cand);
   long evaluations = static_cast<long>(cand.size());
 
   std::size_t best = 0;
@@ -171,7 +174,7 @@ SearchResult search_one_gain(const TuningProblem& p, const Gains& start, int ind
   };
   long golden = 0;
   if (budget - evaluations >= 2 && c - a > kLogTolerance) {
-    const std::vector<Score> f12 = scores_of(p, {gains_at(x1), gains_at(x2)});
+    const std::vector<Score> f12 = scores_of(ctx, p, {gains_at(x1), gains_at(x2)});
     Score f1 = f12[0], f2 = f12[1];
     evaluations += 2;
     golden += 2;
@@ -183,14 +186,14 @@ SearchResult search_one_gain(const TuningProblem& p, const Gains& start, int ind
         x2 = x1;
         f2 = f1;
         x1 = c - r * (c - a);
-        f1 = score_of(p, gains_at(x1));
+        f1 = score_of(ctx, p, gains_at(x1));
         consider(x1, f1);
       } else {  // minimum in [x1, c]
         a = x1;
         x1 = x2;
         f1 = f2;
         x2 = a + r * (c - a);
-        f2 = score_of(p, gains_at(x2));
+        f2 = score_of(ctx, p, gains_at(x2));
         consider(x2, f2);
       }
       ++evaluations;
@@ -327,7 +330,8 @@ StaircaseStep make_step(const StepPlan& plan, int sweep, const Gains& before) {
 }
 
 /// Step 1: the SIMC design for the current K3, kept if it scores better.
-SearchResult simc_step(const Scenario& base, const TuningProblem& p, const Gains& g, nlohmann::json& method) {
+SearchResult simc_step(const EvalContext& ctx, const Scenario& base, const TuningProblem& p, const Gains& g,
+                       nlohmann::json& method) {
   SearchResult r;
   r.gains = g;
   std::vector<Gains> cand{g};
@@ -340,7 +344,7 @@ SearchResult simc_step(const Scenario& base, const TuningProblem& p, const Gains
     r.details = {{"K", d.K},   {"tau_m", d.tau_m},   {"tau_c", d.tau_c},  {"Kc", d.Kc},
                  {"tau_I", d.tau_I}, {"KP_tau", d.KP_tau}, {"KI_tau", d.KI_tau}, {"K3", g.K3}};
   }
-  const std::vector<Score> score = scores_of(p, cand);
+  const std::vector<Score> score = scores_of(ctx, p, cand);
   r.evaluations = static_cast<long>(cand.size());
   r.before = r.after = score[0];
   method = "SIMC PI design (tau_c = tau_m / 2) on the linearised straight-line speed loop";
@@ -358,11 +362,13 @@ SearchResult simc_step(const Scenario& base, const TuningProblem& p, const Gains
 /// Step 6: all gains with LN_BOBYQA.
 SearchResult all_gains_step(const TuningProblem& p, const Gains& g, const StaircaseOptions& o) {
   SearchResult r;
-  r.before = score_of(p, g);
+  const EvalContext& ctx = o.context;
+  r.before = score_of(ctx, p, g);
   TunerOptions to;
   to.method = "LN_BOBYQA";
   to.budget = (o.literal ? 2 : 6) * o.budget_per_step;
   to.seed = o.seed;
+  to.context = ctx;
   // A monitor of its own that stops when the staircase's does: its merits are
   // of this step's criterion, which the caller's progress lines must not mix in.
   // The parent records nothing of the staircase's, so it is polled: its own
@@ -380,7 +386,7 @@ SearchResult all_gains_step(const TuningProblem& p, const Gains& g, const Stairc
   const TuneSummary t = tune(p, make_search_space(g), to);
   r.evaluations = 1 + t.evaluations;
   r.details = t.details;
-  const Score after = score_of(p, t.gains);
+  const Score after = score_of(ctx, p, t.gains);
   r.gains = better(after, r.before) ? t.gains : g;
   r.after = better(after, r.before) ? after : r.before;
   return r;
@@ -420,12 +426,12 @@ StaircaseResult run_staircase(const Scenario& base, const Gains& start, const St
       SearchResult r;
       nlohmann::json method = "log-grid (" + std::to_string(kGridPoints) + " points) + golden section";
       if (plan[k].number == 1) {
-        r = simc_step(base, p, g, method);
+        r = simc_step(o.context, base, p, g, method);
       } else if (plan[k].number == 6) {
         method = "LN_BOBYQA";
         r = all_gains_step(p, g, o);
       } else {
-        r = search_one_gain(p, g, plan[k].gains.front(), o.budget_per_step);
+        r = search_one_gain(o.context, p, g, plan[k].gains.front(), o.budget_per_step);
       }
       s.method = method.get<std::string>();
       s.after = r.gains;

@@ -60,6 +60,7 @@
 #include "core/params.h"
 #include "core/scenario.h"
 #include "cost/problem.h"
+#include "tuner/eval/context.h"
 #include "tuner/eval/progress.h"
 
 namespace ddtune {
@@ -83,6 +84,8 @@ struct StaircaseOptions {
   SearchMonitor* monitor = nullptr;
   /// Called after each step (progress lines); none if empty.
   std::function<void(const StaircaseStep&)> on_step;
+  /// Where the evaluations go (journal, MPI; tuner/eval/context.h).
+  EvalContext context;
 };
 
 struct StaircaseStep {

@@ -164,8 +164,10 @@ bool better_point(double merit, double violation, double other_merit, double oth
 
 // ---------------------------------------------------------------- Objective
 
-Objective::Objective(const TuningProblem& p, const SearchSpace& s, SearchMonitor* monitor, GainEvaluator* evaluator)
-    : problem_(p), space_(s), t0_(std::chrono::steady_clock::now()), monitor_(monitor), evaluator_(evaluator) {}
+Objective::Objective(const TuningProblem& p, const SearchSpace& s, const EvalContext& ctx, SearchMonitor* monitor,
+                     GainEvaluator* evaluator)
+    : problem_(p), space_(s), ctx_(ctx), t0_(std::chrono::steady_clock::now()), monitor_(monitor),
+      evaluator_(evaluator) {}
 
 double Objective::elapsed() const {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
@@ -211,7 +213,7 @@ void Objective::record(const double* x, const Evaluation<double>& e) {
 const Evaluation<double>& Objective::evaluation_at(const double* x) {
   if (cache_x_.size() != static_cast<std::size_t>(space_.dim()) || !std::equal(cache_x_.begin(), cache_x_.end(), x)) {
     // cost and constraints only on a memo hit
-    cache_ = evaluator_ ? evaluator_->evaluate(space_.gains(x)) : journaled_evaluate(problem_, space_.gains(x));
+    cache_ = evaluator_ ? evaluator_->evaluate(space_.gains(x)) : journaled_evaluate(ctx_, problem_, space_.gains(x));
     cache_x_.assign(x, x + space_.dim());
   }
   return cache_;
@@ -226,9 +228,9 @@ double Objective::merit(const double* x) {
 double Objective::merit_and_gradient(const double* x, double* grad) {
   const int n = space_.dim();
   // Journal record: merit, gradient (n), cost, constraints.
-  const std::uint64_t key = current_journal() ? problem_fingerprint(problem_) ^ space_fingerprint(space_, 1) : 0;
+  const std::uint64_t key = ctx_.journal ? problem_fingerprint(problem_) ^ space_fingerprint(space_, 1) : 0;
   std::vector<double> memo;
-  if (key && journal_lookup(key, x, n, memo) && memo.size() >= static_cast<std::size_t>(n) + 2) {
+  if (key && journal_lookup(ctx_.journal, key, x, n, memo) && memo.size() >= static_cast<std::size_t>(n) + 2) {
     std::copy(memo.begin() + 1, memo.begin() + 1 + n, grad);
     const std::vector<double> gv(memo.begin() + 2 + n, memo.end());
     record(x, memo[static_cast<std::size_t>(n) + 1], violation_sq(gv), max_violation(gv), 1 + n);
@@ -248,7 +250,7 @@ double Objective::merit_and_gradient(const double* x, double* grad) {
     memo.insert(memo.end(), grad, grad + n);
     memo.push_back(e.cost.a);
     memo.insert(memo.end(), gv.begin(), gv.end());
-    journal_insert(key, x, n, memo);
+    journal_insert(ctx_.journal, key, x, n, memo);
   }
   record(x, e.cost.a, violation_sq(gv), max_violation(gv), 1 + n);
   return m.a;
@@ -269,7 +271,7 @@ TuneSummary Objective::summary(const std::string& method) const {
   if (best_evaluation_ && !best_x_.empty() && s.gains == space_.gains(best_x_))
     s.evaluation = *best_evaluation_;
   else
-    s.evaluation = evaluator_ ? evaluator_->evaluate_full(s.gains) : evaluate(problem_, s.gains);
+    s.evaluation = evaluator_ ? evaluator_->evaluate_full(s.gains) : evaluate(problem_, s.gains, ctx_.chunks);
   s.cost = s.evaluation.cost;
   s.merit = merit_of(s.evaluation);
   s.max_violation = max_violation(s.evaluation.constraints);
@@ -310,10 +312,11 @@ void nlopt_constraints(unsigned m, double* result, unsigned n, const double* x, 
     return;
   }
   // Journal record: the m constraints, then their m x n gradient.
+  Journal* journal = ctx->obj->context().journal;
   const std::uint64_t key =
-      current_journal() ? problem_fingerprint(ctx->obj->problem()) ^ space_fingerprint(ctx->obj->space(), 2) : 0;
+      journal ? problem_fingerprint(ctx->obj->problem()) ^ space_fingerprint(ctx->obj->space(), 2) : 0;
   std::vector<double> memo;
-  if (key && journal_lookup(key, x, static_cast<int>(n), memo) && memo.size() == m * (n + 1)) {
+  if (key && journal_lookup(journal, key, x, static_cast<int>(n), memo) && memo.size() == m * (n + 1)) {
     std::copy(memo.begin(), memo.begin() + m, result);
     std::copy(memo.begin() + m, memo.end(), grad);
     return;
@@ -328,7 +331,7 @@ void nlopt_constraints(unsigned m, double* result, unsigned n, const double* x, 
   if (key) {
     memo.assign(result, result + m);
     memo.insert(memo.end(), grad, grad + m * n);
-    journal_insert(key, x, static_cast<int>(n), memo);
+    journal_insert(journal, key, x, static_cast<int>(n), memo);
   }
 }
 
@@ -514,7 +517,7 @@ TuneSummary run_multistart(const TuningProblem& p, const SearchSpace& s, const T
     GainEvaluator* e = &evaluator;
     if (racing && !replay) e = &recording.emplace(evaluator, records[k]);
     if (racing && replay) e = &replaying.emplace(evaluator, records[k]);
-    Objective obj(p, s, o.monitor, e);
+    Objective obj(p, s, o.context, o.monitor, e);
     if (replay) obj.replaying(first[k].evaluations);
     TunerOptions lo_opt = o;
     lo_opt.seed = o.seed + k;
@@ -528,10 +531,10 @@ TuneSummary run_multistart(const TuningProblem& p, const SearchSpace& s, const T
   std::vector<TuneSummary> runs(x0.size());
   auto run_all = [&](const std::vector<std::size_t>& which, long budget, bool replay) {
     if (o.parallel && which.size() > 1) {  // in lock step: the starts' evaluations share lanes, threads and ranks; the same bits
-      run_lockstep(p, which.size(),
+      run_lockstep(o.context, p, which.size(),
                    [&](std::size_t i, GainEvaluator& e) { runs[which[i]] = run_one(which[i], e, budget, replay); });
     } else {
-      DirectEvaluator direct(p);
+      DirectEvaluator direct(p, o.context);
       for (std::size_t k : which) runs[k] = run_one(k, direct, budget, replay);
     }
   };
@@ -576,7 +579,7 @@ TuneSummary run_multistart(const TuningProblem& p, const SearchSpace& s, const T
 
 TuneSummary run_nlopt_method(const TuningProblem& problem, const SearchSpace& space, const TunerOptions& options) {
   const AlgorithmInfo* info = find_nlopt(options.method);
-  Objective obj(problem, space, options.monitor);
+  Objective obj(problem, space, options.context, options.monitor);
   const nlohmann::json details = run_nlopt(obj, *info, options, options.budget, space.coordinates(space.start));
   TuneSummary s = obj.summary(options.method);
   s.details = details;

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "cost/problem.h"
+#include "tuner/eval/context.h"
 #include "tuner/eval/progress.h"
 #include "tuner/eval/search_space.h"
 
@@ -47,6 +48,9 @@ struct TunerOptions {
   /// Iteration callbacks and stop requests (not owned; may be shared by runs in
   /// several threads); none if null. See tuner/eval/progress.h.
   SearchMonitor* monitor = nullptr;
+  /// Where evaluations go: the journal, the MPI backends (tuner/eval/context.h;
+  /// not owned). The default evaluates here and now. Never changes a result's bits.
+  EvalContext context;
 
   /// True if tune() can run with these options; else false and, if `error` is
   /// not null, one line saying which option is wrong (as Ceres' Solver::Options).
@@ -135,8 +139,9 @@ class Objective {
   /// `evaluator`: where plain evaluations go (not owned; null: journaled_evaluate
   /// here and now). The lock-step multistart passes one that shares batches
   /// with other searches (tuner/eval/lockstep.h); gradient evaluations stay here.
-  Objective(const TuningProblem& p, const SearchSpace& s, SearchMonitor* monitor = nullptr,
-            GainEvaluator* evaluator = nullptr);
+  /// `ctx`: the journal and chunk runner of the plain and gradient evaluations here.
+  Objective(const TuningProblem& p, const SearchSpace& s, const EvalContext& ctx = {},
+            SearchMonitor* monitor = nullptr, GainEvaluator* evaluator = nullptr);
 
   /// Merit at search coordinates x; records it.
   double merit(const double* x);
@@ -156,6 +161,7 @@ class Objective {
   long evaluations() const { return evaluations_; }
   const TuningProblem& problem() const { return problem_; }
   const SearchSpace& space() const { return space_; }
+  const EvalContext& context() const { return ctx_; }
   TuneSummary summary(const std::string& method) const;
   double elapsed() const;
   /// A callback asked to stop: the method should return what it has. Not while
@@ -166,6 +172,7 @@ class Objective {
  private:
   const TuningProblem& problem_;
   const SearchSpace& space_;
+  EvalContext ctx_;
   std::chrono::steady_clock::time_point t0_;
   long evaluations_ = 0;
   std::vector<double> best_x_;
