@@ -191,189 +191,249 @@ class NoisyReadings {
 /// initial states; a lane that diverges stops being updated and observed while
 /// the others go on). `observe(sample)` for a scalar run, `observe(sample,
 /// active)` for a batch.
+///
+/// A class only to name the loop's parts (set-up, the controller at a step
+/// start, one step's RK4 sub-steps, the end); every member is forced inline, so
+/// the loop compiles to what one function gave (bench; the bit tests of
+/// tests/core compare scalar, Jet and lane runs).
+template <typename T, typename P, typename TG, typename Observer, typename SampleHook>
+class RolloutLoop {
+ public:
+  static constexpr bool kBatch = is_lanes<T>::value;
+
+  DDTUNE_INLINE RolloutLoop(const Scenario& sc, const PlantT<P>& p, const State<T>& X0, const TG& target,
+                            const GainsT<T>& g, Observer& observe, SampleHook* sample_hook, LaneState<T>* lanes)
+      : sc_(sc), p_(p), target_(target), g_(g), observe_(observe), sample_hook_(sample_hook), lanes_(lanes),
+        gc_(g), n_(sc.sim.steps()), dt_(sc.sim.dt), m_(substeps_per_step(sc)), h_(dt_ / m_), v_limit_(10.0 * p.v_max),
+        sampled_(sc.controller.mode == ControllerMode::kSampled),
+        hold_(sampled_ && sc.controller.period > 0 ? std::lround(sc.controller.period / dt_) : 1),
+        dep_(sc.deployment ? &*sc.deployment : nullptr), latency_(sampled_ && dep_ ? latency_steps(*dep_, dt_) : 0),
+        n_pending_(std::min(latency_ / hold_ + 2, kMaxLatencyPeriods + 2)),  // valid scenarios: never clipped
+        X_(X0), tg_(target.at(0.0)) {
+    (void)sample_hook_;
+    (void)lanes_;
+    start_deployment();
+    init_integrators();
+  }
+
+  DDTUNE_INLINE RolloutStatus run() {
+    for (long k = 0; k < n_; ++k) {
+      T c, s;
+      det::sincos(X_[kPhi], s, c);
+      const ControlSignals<T> u = controller_at(k, X_, tg_, c, s);
+      const MotorOutputs<T> mo = motor_outputs(p_, X_, u.V_r, u.V_l);
+      const auto out_bad = outputs_are_bad(u, mo, tg_);
+      if (any(out_bad) && retire(out_bad, k)) return {k, true};
+      emit(Sample<T>{k, static_cast<double>(k) * dt_, true, X_, tg_, u, mo});
+      if (step(k, c, s, u)) return {k, true};
+    }
+    return finish();
+  }
+
+ private:
+  // The deployment (docs/MODEL.md section 6a): latency, noisy readings and the
+  // driver's current limit (PlantT::I_max) on top of the sampled controller.
+  // The first sample's readings are drawn before the integrators start: a
+  // deployed controller initialises them from what it reads.
+  DDTUNE_INLINE void start_deployment() {
+    if (sampled_ && dep_ && dep_->noisy()) {
+      if constexpr (kBatch) {
+        noise_.emplace(*dep_, lanes_->noise_seed);
+      } else {
+        noise_.emplace(*dep_, &dep_->seed);
+      }
+    }
+    if (noise_) first_reading_ = noise_->read(X_);
+  }
+
+  DDTUNE_INLINE void init_integrators() {
+    if (sc_.controller.integrator_init != IntegratorInit::kDerivativeConsistent) return;
+    const State<T>& R = first_reading_ ? *first_reading_ : X_;
+    T s0, c0;
+    det::sincos(R[kPhi], s0, c0);
+    const TrackingErrors<T> e = tracking_errors(p_, tg_, R, c0, s0);
+    X_[kZr] = g_.K3 * (e.e_long + g_.K4 * e.e_phi);
+    X_[kZl] = g_.K3 * (e.e_long - g_.K4 * e.e_phi);
+  }
+
+  // A scalar run stops at the first bad value; a batch retires the bad lanes and
+  // stops when none is left. Returns true when the run is over.
+  template <typename Bad>
+  DDTUNE_INLINE bool retire(const Bad& bad, long k) {
+    if constexpr (kBatch) {
+      const auto now = bad & lanes_->active;
+      for (int i = 0; i < T::kLanes; ++i)
+        if (now[i]) lanes_->status[i] = {k, true};
+      lanes_->active = lanes_->active & !bad;
+      return !any(lanes_->active);
+    } else {
+      return static_cast<bool>(bad);
+    }
+  }
+
+  DDTUNE_INLINE void emit(const Sample<T>& smp) {
+    if constexpr (kBatch) {
+      observe_(smp, lanes_->active);
+    } else {
+      observe_(smp);
+    }
+  }
+
+  // In sampled mode, every `hold` steps: the controller's outputs from the
+  // readings (the true state without noise), held until the next sample, and
+  // the voltages queued for `latency` steps later.
+  DDTUNE_INLINE void sample(long k, const State<T>& Xk, const TargetSample& tk, const ControlSignals<T>& u) {
+    if (noise_) {
+      State<T> R = k == 0 ? *first_reading_ : noise_->read(Xk);
+      if (k == 0) {  // the integrators as initialised
+        R[kZr] = Xk[kZr];
+        R[kZl] = Xk[kZl];
+      }
+      T cr, sr;
+      det::sincos(R[kPhi], sr, cr);
+      const ControlSignals<T> ur = control(p_, gc_, tk, R, cr, sr);
+      held_ = {ur.V_r, ur.V_l, ur.V_cmd_r, ur.V_cmd_l, ur.zdot_r, ur.zdot_l};
+      if constexpr (!std::is_same_v<SampleHook, NoSampleHook>) (*sample_hook_)(k, R, tk, held_);
+    } else {
+      held_ = {u.V_r, u.V_l, u.V_cmd_r, u.V_cmd_l, u.zdot_r, u.zdot_l};
+      if constexpr (!std::is_same_v<SampleHook, NoSampleHook>) (*sample_hook_)(k, Xk, tk, held_);
+    }
+    if (latency_ > 0) pending_[static_cast<std::size_t>((k / hold_) % n_pending_)] = {held_.V_r, held_.V_l};
+  }
+
+  // The controller at a step start: in sampled mode its outputs are replaced by
+  // the held values, refreshed every `hold` steps from the readings, and the
+  // voltage is the one computed `latency` steps before (0 before the first).
+  DDTUNE_INLINE ControlSignals<T> controller_at(long k, const State<T>& Xk, const TargetSample& tk, const T& c,
+                                                const T& s) {
+    ControlSignals<T> u = control(p_, gc_, tk, Xk, c, s);  // on the true state: the metrics' errors
+    if (!sampled_) {
+      asked_r_ = u.V_r;
+      asked_l_ = u.V_l;
+      return u;
+    }
+    if (k % hold_ == 0) sample(k, Xk, tk, u);
+    if (latency_ == 0) {
+      asked_r_ = held_.V_r;
+      asked_l_ = held_.V_l;
+    } else if (k >= latency_ && (k - latency_) % hold_ == 0) {
+      const auto& a = pending_[static_cast<std::size_t>(((k - latency_) / hold_) % n_pending_)];
+      asked_r_ = a[0];
+      asked_l_ = a[1];
+    }
+    u.V_r = asked_r_;
+    u.V_l = asked_l_;
+    driver_voltages(p_, Xk, u.V_r, u.V_l);
+    u.V_cmd_r = held_.V_cmd_r;
+    u.V_cmd_l = held_.V_cmd_l;
+    u.zdot_r = held_.zdot_r;
+    u.zdot_l = held_.zdot_l;
+    return u;
+  }
+
+  // Right-hand side at a stage whose heading has cos c, sin s.
+  DDTUNE_INLINE State<T> rhs(const State<T>& Xs, const TargetSample& ts, const T& c, const T& s) const {
+    if (sampled_) return plant_derivative(p_, Xs, c, s, asked_r_, asked_l_, held_.zdot_r, held_.zdot_l);
+    const ControlSignals<T> u = control(p_, gc_, ts, Xs, c, s);
+    return plant_derivative(p_, Xs, c, s, u.V_r, u.V_l, u.zdot_r, u.zdot_l);
+  }
+
+  // Step k: m classical RK4 sub-steps from t_k, the first stage with the step
+  // start's controller outputs `u` and heading (c, s). Returns true when the
+  // run is over (a bad state).
+  DDTUNE_INLINE bool step(long k, const T& c, const T& s, const ControlSignals<T>& u) {
+    const double t = static_cast<double>(k) * dt_;
+    const double t_next = static_cast<double>(k + 1) * dt_;
+    const double h = h_;
+    TargetSample ts = tg_;  // target at the current sub-step start
+    T cj = c, sj = s;       // heading cos/sin at the sub-step start
+    T cs, ss;               // ... and at the current stage
+    State<T> k1, k2, k3, k4, tmp;
+    for (int j = 0; j < m_; ++j) {
+      const double tj = t + j * h;
+      const TargetSample tmid = target_.at(tj + 0.5 * h);
+      const TargetSample tend = j + 1 == m_ ? target_.at(t_next) : target_.at(tj + h);
+      if (j > 0) det::sincos(X_[kPhi], sj, cj);
+      k1 = j == 0 ? plant_derivative(p_, X_, c, s, asked_r_, asked_l_, u.zdot_r, u.zdot_l) : rhs(X_, ts, cj, sj);
+      // The stages' headings differ from the sub-step start by a small increment;
+      // rotate (cj, sj) by it instead of calling sincos (see stage_heading).
+      axpy(tmp, X_, 0.5 * h, k1);
+      stage_heading(cj, sj, T(0.5 * h * k1[kPhi]), tmp[kPhi], cs, ss);
+      k2 = rhs(tmp, tmid, cs, ss);
+      axpy(tmp, X_, 0.5 * h, k2);
+      stage_heading(cj, sj, T(0.5 * h * k2[kPhi]), tmp[kPhi], cs, ss);
+      k3 = rhs(tmp, tmid, cs, ss);
+      axpy(tmp, X_, h, k3);
+      stage_heading(cj, sj, T(h * k3[kPhi]), tmp[kPhi], cs, ss);
+      k4 = rhs(tmp, tend, cs, ss);
+      for (int i = 0; i < kStateSize; ++i) tmp[i] = X_[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+      const auto bad = state_is_bad(tmp, v_limit_);
+      if (any(bad) && retire(bad, k)) return true;
+      if constexpr (kBatch) {
+        // Retired lanes keep their last good state (they are no longer observed).
+        for (int i = 0; i < kStateSize; ++i) X_[i] = select(lanes_->active, tmp[i], X_[i]);
+      } else {
+        X_ = tmp;
+      }
+      ts = tend;
+    }
+    tg_ = ts;
+    return false;
+  }
+
+  // The last sample, at t = n dt (no step follows it).
+  DDTUNE_INLINE RolloutStatus finish() {
+    T c, s;
+    det::sincos(X_[kPhi], s, c);
+    const ControlSignals<T> u = controller_at(n_, X_, tg_, c, s);
+    const MotorOutputs<T> mo = motor_outputs(p_, X_, u.V_r, u.V_l);
+    const auto out_bad = outputs_are_bad(u, mo, tg_);
+    if (any(out_bad) && retire(out_bad, n_)) return {n_, true};
+    emit(Sample<T>{n_, static_cast<double>(n_) * dt_, false, X_, tg_, u, mo});
+    if constexpr (kBatch) {
+      for (int i = 0; i < T::kLanes; ++i)
+        if (lanes_->active[i]) lanes_->status[i] = {n_, false};
+    }
+    return {n_, false};
+  }
+
+  const Scenario& sc_;
+  const PlantT<P>& p_;
+  const TG& target_;
+  const GainsT<T>& g_;
+  Observer& observe_;
+  SampleHook* sample_hook_;
+  LaneState<T>* lanes_;
+  const LawCoefficients<T> gc_;  // the law dispatch of core/controllers.h
+  const long n_;
+  const double dt_;
+  const int m_;
+  const double h_;
+  const P v_limit_;
+  const bool sampled_;
+  const long hold_;
+  const Deployment* dep_;
+  const long latency_;
+  const long n_pending_;
+  State<T> X_;
+  TargetSample tg_;
+  std::optional<NoisyReadings<T, P, kBatch>> noise_;
+  std::optional<State<T>> first_reading_;
+  // Voltages computed but not yet applied: the one computed at sample j (step
+  // j hold) is applied from step j hold + latency on, until the next takes over.
+  // (A fixed array in the object: a heap block need not have a lane type's alignment.)
+  std::array<std::array<T, 2>, kMaxLatencyPeriods + 2> pending_;
+  Held<T> held_;
+  T asked_r_{0.0}, asked_l_{0.0};  // the voltages the driver is asked for (applied, before its current limit)
+};
+
+/// The rollout of RolloutLoop (see there).
 template <typename T, typename P, typename TG, typename Observer, typename SampleHook = NoSampleHook>
 DDTUNE_INLINE RolloutStatus rollout_impl(const Scenario& sc, const PlantT<P>& p, const State<T>& X0, const TG& target,
                                          const GainsT<T>& g, Observer& observe, SampleHook* sample_hook = nullptr,
                                          LaneState<T>* lanes = nullptr) {
-  (void)sample_hook;
-  (void)lanes;
-  constexpr bool kBatch = is_lanes<T>::value;
-  const LawCoefficients<T> gc(g);  // the law dispatch of core/controllers.h
-  const long n = sc.sim.steps();
-  const double dt = sc.sim.dt;
-  const int m = substeps_per_step(sc);
-  const double h = dt / m;
-  const P v_limit = 10.0 * p.v_max;
-  const bool sampled = sc.controller.mode == ControllerMode::kSampled;
-  const long hold = sampled && sc.controller.period > 0 ? std::lround(sc.controller.period / dt) : 1;
-
-  // A scalar run stops at the first bad value; a batch retires the bad lanes and
-  // stops when none is left. Returns true when the run is over.
-  auto retire = [&](const auto& bad, long k) DDTUNE_LAMBDA_INLINE {
-    if constexpr (kBatch) {
-      const auto now = bad & lanes->active;
-      for (int i = 0; i < T::kLanes; ++i)
-        if (now[i]) lanes->status[i] = {k, true};
-      lanes->active = lanes->active & !bad;
-      return !any(lanes->active);
-    } else {
-      return static_cast<bool>(bad);
-    }
-  };
-  auto emit = [&](const Sample<T>& smp) DDTUNE_LAMBDA_INLINE {
-    if constexpr (kBatch) {
-      observe(smp, lanes->active);
-    } else {
-      observe(smp);
-    }
-  };
-
-  State<T> X = X0;
-  TargetSample tg = target.at(0.0);
-
-  // The deployment (docs/MODEL.md section 6a): latency, noisy readings and the
-  // driver's current limit (PlantT::I_max) on top of the sampled controller.
-  const Deployment* dep = sc.deployment ? &*sc.deployment : nullptr;
-  const long latency = sampled && dep ? latency_steps(*dep, dt) : 0;
-  std::optional<NoisyReadings<T, P, kBatch>> noise;
-  if (sampled && dep && dep->noisy()) {
-    if constexpr (kBatch) {
-      noise.emplace(*dep, lanes->noise_seed);
-    } else {
-      noise.emplace(*dep, &dep->seed);
-    }
-  }
-  // The first sample's readings, drawn before the integrators start: a deployed
-  // controller initialises them from what it reads.
-  std::optional<State<T>> first_reading;
-  if (noise) first_reading = noise->read(X);
-
-  if (sc.controller.integrator_init == IntegratorInit::kDerivativeConsistent) {
-    const State<T>& R = first_reading ? *first_reading : X;
-    T s0, c0;
-    det::sincos(R[kPhi], s0, c0);
-    const TrackingErrors<T> e = tracking_errors(p, tg, R, c0, s0);
-    X[kZr] = g.K3 * (e.e_long + g.K4 * e.e_phi);
-    X[kZl] = g.K3 * (e.e_long - g.K4 * e.e_phi);
-  }
-  // Voltages computed but not yet applied: the one computed at sample j (step
-  // j hold) is applied from step j hold + latency on, until the next takes over.
-  // (A fixed array on the stack: a heap block need not have a lane type's alignment.)
-  std::array<std::array<T, 2>, kMaxLatencyPeriods + 2> pending;
-  const long n_pending = std::min(latency / hold + 2, kMaxLatencyPeriods + 2);  // valid scenarios: never clipped
-
-  Held<T> held;
-  T asked_r(0.0), asked_l(0.0);  // the voltages the driver is asked for (applied, before its current limit)
-  // The controller at a step start: in sampled mode its outputs are replaced by
-  // the held values, refreshed every `hold` steps from the readings, and the
-  // voltage is the one computed `latency` steps before (0 before the first).
-  auto controller_at = [&](long k, const State<T>& Xk, const TargetSample& tk, const T& c, const T& s)
-                           DDTUNE_LAMBDA_INLINE {
-    ControlSignals<T> u = control(p, gc, tk, Xk, c, s);  // on the true state: the metrics' errors
-    if (!sampled) {
-      asked_r = u.V_r;
-      asked_l = u.V_l;
-      return u;
-    }
-    if (k % hold == 0) {
-      if (noise) {
-        State<T> R = k == 0 ? *first_reading : noise->read(Xk);
-        if (k == 0) {  // the integrators as initialised
-          R[kZr] = Xk[kZr];
-          R[kZl] = Xk[kZl];
-        }
-        T cr, sr;
-        det::sincos(R[kPhi], sr, cr);
-        const ControlSignals<T> ur = control(p, gc, tk, R, cr, sr);
-        held = {ur.V_r, ur.V_l, ur.V_cmd_r, ur.V_cmd_l, ur.zdot_r, ur.zdot_l};
-        if constexpr (!std::is_same_v<SampleHook, NoSampleHook>) (*sample_hook)(k, R, tk, held);
-      } else {
-        held = {u.V_r, u.V_l, u.V_cmd_r, u.V_cmd_l, u.zdot_r, u.zdot_l};
-        if constexpr (!std::is_same_v<SampleHook, NoSampleHook>) (*sample_hook)(k, Xk, tk, held);
-      }
-      if (latency > 0) pending[static_cast<std::size_t>((k / hold) % n_pending)] = {held.V_r, held.V_l};
-    }
-    if (latency == 0) {
-      asked_r = held.V_r;
-      asked_l = held.V_l;
-    } else if (k >= latency && (k - latency) % hold == 0) {
-      const auto& a = pending[static_cast<std::size_t>(((k - latency) / hold) % n_pending)];
-      asked_r = a[0];
-      asked_l = a[1];
-    }
-    u.V_r = asked_r;
-    u.V_l = asked_l;
-    driver_voltages(p, Xk, u.V_r, u.V_l);
-    u.V_cmd_r = held.V_cmd_r;
-    u.V_cmd_l = held.V_cmd_l;
-    u.zdot_r = held.zdot_r;
-    u.zdot_l = held.zdot_l;
-    return u;
-  };
-  // Right-hand side at a stage whose heading has cos c, sin s.
-  auto rhs = [&](const State<T>& Xs, const TargetSample& ts, const T& c, const T& s) DDTUNE_LAMBDA_INLINE {
-    if (sampled) return plant_derivative(p, Xs, c, s, asked_r, asked_l, held.zdot_r, held.zdot_l);
-    const ControlSignals<T> u = control(p, gc, ts, Xs, c, s);
-    return plant_derivative(p, Xs, c, s, u.V_r, u.V_l, u.zdot_r, u.zdot_l);
-  };
-
-  State<T> k1, k2, k3, k4, tmp;
-  for (long k = 0; k < n; ++k) {
-    const double t = static_cast<double>(k) * dt;
-    const double t_next = static_cast<double>(k + 1) * dt;
-    T c, s;
-    det::sincos(X[kPhi], s, c);
-    const ControlSignals<T> u = controller_at(k, X, tg, c, s);
-    const MotorOutputs<T> mo = motor_outputs(p, X, u.V_r, u.V_l);
-    const auto out_bad = outputs_are_bad(u, mo, tg);
-    if (any(out_bad) && retire(out_bad, k)) return {k, true};
-    emit(Sample<T>{k, t, true, X, tg, u, mo});
-
-    TargetSample ts = tg;  // target at the current sub-step start
-    T cj = c, sj = s;      // heading cos/sin at the sub-step start
-    T cs, ss;              // ... and at the current stage
-    for (int j = 0; j < m; ++j) {
-      const double tj = t + j * h;
-      const TargetSample tmid = target.at(tj + 0.5 * h);
-      const TargetSample tend = j + 1 == m ? target.at(t_next) : target.at(tj + h);
-      if (j > 0) det::sincos(X[kPhi], sj, cj);
-      k1 = j == 0 ? plant_derivative(p, X, c, s, asked_r, asked_l, u.zdot_r, u.zdot_l) : rhs(X, ts, cj, sj);
-      // The stages' headings differ from the sub-step start by a small increment;
-      // rotate (cj, sj) by it instead of calling sincos (see stage_heading).
-      axpy(tmp, X, 0.5 * h, k1);
-      stage_heading(cj, sj, T(0.5 * h * k1[kPhi]), tmp[kPhi], cs, ss);
-      k2 = rhs(tmp, tmid, cs, ss);
-      axpy(tmp, X, 0.5 * h, k2);
-      stage_heading(cj, sj, T(0.5 * h * k2[kPhi]), tmp[kPhi], cs, ss);
-      k3 = rhs(tmp, tmid, cs, ss);
-      axpy(tmp, X, h, k3);
-      stage_heading(cj, sj, T(h * k3[kPhi]), tmp[kPhi], cs, ss);
-      k4 = rhs(tmp, tend, cs, ss);
-      for (int i = 0; i < kStateSize; ++i) tmp[i] = X[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
-      const auto bad = state_is_bad(tmp, v_limit);
-      if (any(bad) && retire(bad, k)) return {k, true};
-      if constexpr (kBatch) {
-        // Retired lanes keep their last good state (they are no longer observed).
-        for (int i = 0; i < kStateSize; ++i) X[i] = select(lanes->active, tmp[i], X[i]);
-      } else {
-        X = tmp;
-      }
-      ts = tend;
-    }
-    tg = ts;
-  }
-  T c, s;
-  det::sincos(X[kPhi], s, c);
-  const ControlSignals<T> u = controller_at(n, X, tg, c, s);
-  const MotorOutputs<T> mo = motor_outputs(p, X, u.V_r, u.V_l);
-  const auto out_bad = outputs_are_bad(u, mo, tg);
-  if (any(out_bad) && retire(out_bad, n)) return {n, true};
-  emit(Sample<T>{n, static_cast<double>(n) * dt, false, X, tg, u, mo});
-  if constexpr (kBatch) {
-    for (int i = 0; i < T::kLanes; ++i)
-      if (lanes->active[i]) lanes->status[i] = {n, false};
-  }
-  return {n, false};
+  RolloutLoop<T, P, TG, Observer, SampleHook> loop(sc, p, X0, target, g, observe, sample_hook, lanes);
+  return loop.run();
 }
 
 /// The initial state of a scenario (integrators and currents 0).
