@@ -281,6 +281,9 @@ ordered_json write_staircase(const Config& cfg, const TuningSetup& setup, const 
   j["literal"] = o.literal;
   j["provenance"] = provenance("staircase", &cfg);
   write_file_atomic(out / "staircase.json", j.dump(2) + "\n");
+  // The final gains as a configuration, ready for simulate, rate-check and export (as tune's tuned_config.json).
+  write_file_atomic(out / "staircase_tuned_config.json",
+                    tuned_config_json(cfg, setup.problem, r.final_gains).dump(2) + "\n");
   std::string dat = "index label cost_before cost_after\n";
   for (std::size_t i = 0; i < r.steps.size(); ++i) {
     const StaircaseStep& st = r.steps[i];

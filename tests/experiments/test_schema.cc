@@ -194,6 +194,13 @@ TEST_CASE("schema: simulate, tune, compare, staircase and bench outputs validate
   const json staircase = json::parse(slurp(tmp.path / "st" / "staircase.json"));
   check_valid("staircase.schema.json", staircase);
   check_provenance(staircase, "staircase", false);
+  // Its final gains as a configuration: what simulate runs is the staircase's answer.
+  const Config st_cfg = parse_config(json::parse(slurp(tmp.path / "st" / "staircase_tuned_config.json")));
+  for (int i = 0; i < Gains::kSize; ++i)
+    CHECK(st_cfg.gains[i] == staircase.at("final_gains").at(Gains::kNames[static_cast<std::size_t>(i)]).get<double>());
+  CHECK(run_ddtune(tmp, "simulate " + quoted(tmp.path / "st" / "staircase_tuned_config.json") + " --no-plots --out " +
+                            quoted(tmp.path / "st_sim"))
+            .status == 0);
 
   const RunResult bench = run_ddtune(tmp, "bench --json --seconds 0.05 --multistart --config " + c);
   REQUIRE(bench.status == 0);
