@@ -81,6 +81,84 @@
 
 namespace ddtune {
 
+// ---------------------------------------------------------------- the NL-PID (the paper's law)
+
+template <typename T, typename P>
+DDTUNE_INLINE TrackingErrors<T> tracking_errors(const PlantT<P>& p, const TargetSample& tg, const State<T>& X,
+                                                const T& c, const T& s) {
+  TrackingErrors<T> e;
+  e.e_x = tg.x - X[kX];
+  e.e_y = tg.y - X[kY];
+  const T er2 = e.e_x * e.e_x + e.e_y * e.e_y;
+  e.e_r = safe_sqrt(er2);
+  e.e_long = e.e_x * c + e.e_y * s;
+  e.e_lat = -e.e_x * s + e.e_y * c;
+  const T& v = X[kV];
+  const T& omega = X[kOmega];
+  e.e_long_dot = tg.vx * c + tg.vy * s - v + omega * e.e_lat;
+  const T e_lat_dot = -tg.vx * s + tg.vy * c - omega * e.e_long;
+  // Heading gate: strict <, and always at e_r = 0 where atan2 has no direction.
+  const auto gate = mask_or(value_of(e.e_r) < p.opt.heading_gate_radius, value_of(er2) == 0.0);
+  e.e_phi = choose(gate, []() DDTUNE_LAMBDA_INLINE { return T(0.0); },
+                   [&]() DDTUNE_LAMBDA_INLINE { return det::atan2(e.e_lat, e.e_long); });
+  e.e_phi_dot = select(gate, T(-omega), T((e.e_long * e_lat_dot - e.e_lat * e.e_long_dot) / er2));
+  return e;
+}
+
+/// Integrator rate of one motor loop under the anti-windup option.
+template <typename T, typename P>
+DDTUNE_INLINE T integrator_rate(const PlantT<P>& p, const T& Err, const T& V_cmd, const T& V, const T& KI) {
+  switch (p.opt.anti_windup) {
+    case AntiWindup::kClamp:
+      return select(mask_and(value_of(abs_of(V_cmd)) > p.Vmax, value_of(Err) * value_of(V_cmd) > 0.0), T(0.0), Err);
+    case AntiWindup::kBackCalculation:
+      return select(value_of(KI) == 0.0, Err, T(Err + p.opt.K_aw * (V - V_cmd) / KI));
+    default:
+      return Err;
+  }
+}
+
+/// The inner loop every law with a wheel-speed error shares (the NL-PID,
+/// Kanayama, Samson): from u.Err_r, u.Err_l, the PI V_cmd = KP_tau Err +
+/// KI_tau z, the V_max limiter, and the integrator rates under the
+/// anti-windup option.
+template <typename T, typename P>
+DDTUNE_INLINE void wheel_pi_voltages(const PlantT<P>& p, const T& KP_tau, const T& KI_tau, const State<T>& X,
+                                     ControlSignals<T>& u) {
+  u.V_cmd_r = KP_tau * u.Err_r + KI_tau * X[kZr];
+  u.V_cmd_l = KP_tau * u.Err_l + KI_tau * X[kZl];
+  u.V_r = limit_symmetric(u.V_cmd_r, p.Vmax);
+  u.V_l = limit_symmetric(u.V_cmd_l, p.Vmax);
+  u.zdot_r = integrator_rate(p, u.Err_r, u.V_cmd_r, u.V_r, KI_tau);
+  u.zdot_l = integrator_rate(p, u.Err_l, u.V_cmd_l, u.V_l, KI_tau);
+}
+
+/// The gains as the controller uses them, with the products K1 K2 and K3 K4
+/// formed once per rollout rather than at every stage.
+template <typename T>
+struct ControllerCoefficients {
+  T K1, K1K2, K3, K3K4, KP_tau, KI_tau;
+  explicit ControllerCoefficients(const GainsT<T>& g)
+      : K1(g.K1), K1K2(g.K1 * g.K2), K3(g.K3), K3K4(g.K3 * g.K4), KP_tau(g.KP_tau), KI_tau(g.KI_tau) {}
+};
+
+/// The controller (the paper's Eqs. 32-47) at (t, X) with cos/sin of phi given.
+template <typename T, typename P>
+DDTUNE_INLINE ControlSignals<T> control(const PlantT<P>& p, const ControllerCoefficients<T>& g, const TargetSample& tg,
+                          const State<T>& X, const T& c, const T& s) {
+  ControlSignals<T> u;
+  u.err = tracking_errors(p, tg, X, c, s);
+  const TrackingErrors<T>& e = u.err;
+  const T dist = g.K1 * e.e_long + g.K3 * e.e_long_dot;
+  const T head = g.K1K2 * e.e_phi + g.K3K4 * e.e_phi_dot;
+  u.Err_r = dist + head;
+  u.Err_l = dist - head;
+  wheel_pi_voltages(p, g.KP_tau, g.KI_tau, X, u);
+  return u;
+}
+
+// ---------------------------------------------------------------- the other laws
+
 inline constexpr double kReferenceMinSpeed = 1e-6;  ///< [m/s]
 inline constexpr double kFblinMinSpeed = 0.05;      ///< [m/s]
 
@@ -181,12 +259,7 @@ void wheel_pi(const Plant& p, const GainsT<T>& g, const State<T>& X, const Kinem
   const T wl = (X[kV] - p.L * X[kOmega]) * p.inv_R;
   u.Err_r = wr_d - wr;
   u.Err_l = wl_d - wl;
-  u.V_cmd_r = g.KP_tau * u.Err_r + g.KI_tau * X[kZr];
-  u.V_cmd_l = g.KP_tau * u.Err_l + g.KI_tau * X[kZl];
-  u.V_r = limit_symmetric(u.V_cmd_r, p.Vmax);
-  u.V_l = limit_symmetric(u.V_cmd_l, p.Vmax);
-  u.zdot_r = integrator_rate(p, u.Err_r, u.V_cmd_r, u.V_r, g.KI_tau);
-  u.zdot_l = integrator_rate(p, u.Err_l, u.V_cmd_l, u.V_l, g.KI_tau);
+  wheel_pi_voltages(p, g.KP_tau, g.KI_tau, X, u);
 }
 
 template <typename T>

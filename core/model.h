@@ -1,5 +1,8 @@
-// The closed loop: robot dynamics, DC motors and the nonlinear PID controller
-// (MODEL.md sections 2-6), written once for any scalar type T.
+// The plant: robot dynamics, DC motors and the motor driver (MODEL.md sections
+// 2-5, 6a), written once for any scalar type T, with the signals a controller
+// hands it. The control laws, the paper's NL-PID among them, are in
+// core/controllers.h; the equations of the NL-PID are quoted here because the
+// non-smooth points below are the closed loop's.
 //
 // State (MODEL.md section 2), always nine slots; the currents are integrated only
 // with motor.inductance = true (in the 7-state model they stay 0 and the
@@ -124,70 +127,6 @@ struct ControlSignals {
   T V_r, V_l;          ///< applied voltages [V]
   T zdot_r, zdot_l;    ///< integrator rates, anti-windup applied
 };
-
-template <typename T, typename P>
-DDTUNE_INLINE TrackingErrors<T> tracking_errors(const PlantT<P>& p, const TargetSample& tg, const State<T>& X,
-                                                const T& c, const T& s) {
-  TrackingErrors<T> e;
-  e.e_x = tg.x - X[kX];
-  e.e_y = tg.y - X[kY];
-  const T er2 = e.e_x * e.e_x + e.e_y * e.e_y;
-  e.e_r = safe_sqrt(er2);
-  e.e_long = e.e_x * c + e.e_y * s;
-  e.e_lat = -e.e_x * s + e.e_y * c;
-  const T& v = X[kV];
-  const T& omega = X[kOmega];
-  e.e_long_dot = tg.vx * c + tg.vy * s - v + omega * e.e_lat;
-  const T e_lat_dot = -tg.vx * s + tg.vy * c - omega * e.e_long;
-  // Heading gate: strict <, and always at e_r = 0 where atan2 has no direction.
-  const auto gate = mask_or(value_of(e.e_r) < p.opt.heading_gate_radius, value_of(er2) == 0.0);
-  e.e_phi = choose(gate, []() DDTUNE_LAMBDA_INLINE { return T(0.0); },
-                   [&]() DDTUNE_LAMBDA_INLINE { return det::atan2(e.e_lat, e.e_long); });
-  e.e_phi_dot = select(gate, T(-omega), T((e.e_long * e_lat_dot - e.e_lat * e.e_long_dot) / er2));
-  return e;
-}
-
-/// Integrator rate of one motor loop under the anti-windup option.
-template <typename T, typename P>
-DDTUNE_INLINE T integrator_rate(const PlantT<P>& p, const T& Err, const T& V_cmd, const T& V, const T& KI) {
-  switch (p.opt.anti_windup) {
-    case AntiWindup::kClamp:
-      return select(mask_and(value_of(abs_of(V_cmd)) > p.Vmax, value_of(Err) * value_of(V_cmd) > 0.0), T(0.0), Err);
-    case AntiWindup::kBackCalculation:
-      return select(value_of(KI) == 0.0, Err, T(Err + p.opt.K_aw * (V - V_cmd) / KI));
-    default:
-      return Err;
-  }
-}
-
-/// The gains as the controller uses them, with the products K1 K2 and K3 K4
-/// formed once per rollout rather than at every stage.
-template <typename T>
-struct ControllerCoefficients {
-  T K1, K1K2, K3, K3K4, KP_tau, KI_tau;
-  explicit ControllerCoefficients(const GainsT<T>& g)
-      : K1(g.K1), K1K2(g.K1 * g.K2), K3(g.K3), K3K4(g.K3 * g.K4), KP_tau(g.KP_tau), KI_tau(g.KI_tau) {}
-};
-
-/// The controller (the paper's Eqs. 32-47) at (t, X) with cos/sin of phi given.
-template <typename T, typename P>
-DDTUNE_INLINE ControlSignals<T> control(const PlantT<P>& p, const ControllerCoefficients<T>& g, const TargetSample& tg,
-                          const State<T>& X, const T& c, const T& s) {
-  ControlSignals<T> u;
-  u.err = tracking_errors(p, tg, X, c, s);
-  const TrackingErrors<T>& e = u.err;
-  const T dist = g.K1 * e.e_long + g.K3 * e.e_long_dot;
-  const T head = g.K1K2 * e.e_phi + g.K3K4 * e.e_phi_dot;
-  u.Err_r = dist + head;
-  u.Err_l = dist - head;
-  u.V_cmd_r = g.KP_tau * u.Err_r + g.KI_tau * X[kZr];
-  u.V_cmd_l = g.KP_tau * u.Err_l + g.KI_tau * X[kZl];
-  u.V_r = limit_symmetric(u.V_cmd_r, p.Vmax);
-  u.V_l = limit_symmetric(u.V_cmd_l, p.Vmax);
-  u.zdot_r = integrator_rate(p, u.Err_r, u.V_cmd_r, u.V_r, g.KI_tau);
-  u.zdot_l = integrator_rate(p, u.Err_l, u.V_cmd_l, u.V_l, g.KI_tau);
-  return u;
-}
 
 /// Motor currents and motor-side wheel torques N K_t i at a state.
 template <typename T>
