@@ -26,7 +26,7 @@ add_compile_options(-Wall -Wextra -Wno-psabi -fno-math-errno -ffp-contract=off)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_GREATER_EQUAL 12)
   add_compile_options(-Wno-array-bounds -Wno-restrict -Wno-maybe-uninitialized)
 endif()
-# Sanitizers and fuzzing (README, "Fuzzing and sanitizers"); both OFF by default.
+# Sanitizers and fuzzing (docs/DEVELOPING.md, "Fuzzing and sanitizers"); both OFF by default.
 option(DDTUNE_SANITIZE "Build every target with AddressSanitizer and UBSan" OFF)
 option(DDTUNE_FUZZ "Build the libFuzzer harnesses in tests/fuzz (clang only)" OFF)
 option(DDTUNE_CI_EXTRA "Register the fuzz and sanitize CTest entries (experiments/setup.sh --checks sets it)" OFF)

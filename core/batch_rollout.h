@@ -159,7 +159,7 @@ struct RolloutJob {
 std::vector<std::vector<std::size_t>> plan_batches(const std::vector<RolloutJob>& jobs, int lanes = batch_lanes());
 
 /// The fewest jobs worth a batch of `lanes` lanes: W/2 + 1 (5 of 8, 3 of 4).
-/// Measured (README, Benchmarks): an 8-lane AVX-512 batch costs 8 x 97.6 ns
+/// Measured (docs/BENCHMARKS.md): an 8-lane AVX-512 batch costs 8 x 97.6 ns
 /// a step against 177.5 ns for one scalar rollout, so it pays from 4.4 jobs;
 /// a 4-lane AVX2 batch (4 x 115.6 ns) from 2.6.
 std::size_t min_batch_jobs(int lanes);

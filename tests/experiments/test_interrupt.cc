@@ -144,7 +144,7 @@ TEST_CASE("interrupt: SIGTERM, SIGHUP and a SIGINT to a command that cannot publ
     INFO("stderr: " << text);
     REQUIRE(WIFEXITED(result.first));
     CHECK(WEXITSTATUS(result.first) == c.exit);
-    CHECK(result.second < 5.0);  // a hang would be minutes; the measured stop is milliseconds (README, Signals)
+    CHECK(result.second < 5.0);  // a hang would be minutes; the measured stop is milliseconds (docs/GUIDE.md, "Ctrl-C and signals")
     CHECK(text.find("nothing new is published") != std::string::npos);
     CHECK(slurp(out / "tuning.json") == before);
     CHECK(sig_leftovers(out).empty());

@@ -3,7 +3,7 @@
 // input; any other exception escapes and aborts (a finding), as do crashes and
 // sanitizer reports. No simulation runs here: parsing and validation only.
 //
-// Build and run: tests/fuzz/run.sh (README, "Fuzzing and sanitizers").
+// Build and run: tests/fuzz/run.sh (docs/DEVELOPING.md, "Fuzzing and sanitizers").
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>

@@ -6,7 +6,7 @@
 // JournalError is the expected answer to a bad file; any other exception
 // escapes and aborts (a finding), as do crashes, hangs and sanitizer reports.
 //
-// Build and run: tests/fuzz/run.sh (README, "Fuzzing and sanitizers").
+// Build and run: tests/fuzz/run.sh (docs/DEVELOPING.md, "Fuzzing and sanitizers").
 #include <unistd.h>
 
 #include <cstddef>

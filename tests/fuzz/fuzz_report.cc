@@ -8,7 +8,7 @@
 // sanitizer reports. The page must be one that the page's own rules allow: no
 // <script and nothing the input wrote raw.
 //
-// Build and run: tests/fuzz/run.sh (README, "Fuzzing and sanitizers").
+// Build and run: tests/fuzz/run.sh (docs/DEVELOPING.md, "Fuzzing and sanitizers").
 #include <unistd.h>
 
 #include <cstddef>

@@ -4,7 +4,7 @@
 # on the seed corpus (the bundled configurations, listed by CMake in
 # build-fuzz/<fuzzer>.seeds). Fails on the first crash, sanitizer report or
 # uncaught exception; the input that did it is left in build-fuzz/artifacts/.
-# Run from anywhere; README, "Fuzzing and sanitizers".
+# Run from anywhere; docs/DEVELOPING.md, "Fuzzing and sanitizers".
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 seconds="${DDTUNE_FUZZ_SECONDS:-30}"

@@ -1,6 +1,5 @@
 #!/usr/bin/env bash
-# CTest entry `mpi` (registered only in a -DDDTUNE_MPI=ON build; README,
-# "Past one machine: MPI"). Checks the distributed backend of tuner/mpi/:
+# CTest entry `mpi` (registered only in a -DDDTUNE_MPI=ON build; docs/MPI.md). Checks the distributed backend of tuner/mpi/:
 #  1. `mpirun -np 1` and `-np 2` (1 and 2 OpenMP threads per rank) write
 #     byte-identical JSON to the one-process run for sensitivity (Sobol, Morris,
 #     Monte Carlo), robust tuning, a lock-step multistart tune, compare and

@@ -5,7 +5,7 @@
 # (DDTUNE_UNITY_BUILD=OFF): this is also CI's check that every source compiles
 # on its own, which the normal build's unity batches could hide (a missing
 # #include that an earlier file of the batch supplies). Run from anywhere;
-# README, "Fuzzing and sanitizers".
+# docs/DEVELOPING.md, "Fuzzing and sanitizers".
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 # Ninja for a new folder, as experiments/setup.sh does.
