@@ -23,6 +23,7 @@
 
 #include "cost/problem.h"
 #include "tests/support/fixtures.h"
+#include "tests/support/scenarios.h"
 #include "tests/support/problems.h"
 #include "tuner/eval/jet.h"
 #include "tuner/search/tuner.h"
@@ -34,15 +35,9 @@ namespace {
 
 /// The smooth circle scenario, `duration` s at dt 2 ms, with `extra` merged in.
 Config circle_config(double duration, json extra = json::object()) {
-  json patch = {
-      {"simulation",
-       {{"dt", 0.002}, {"duration", duration},
-        {"initial_state", {{"x", 0.8}, {"y", -0.3}, {"phi", 1.2}, {"v", 0.3}}}}},
-      {"target",
-       {{"type", "circle"}, {"position", nullptr}, {"center", {0.0, 0.0}}, {"radius", 1.0}, {"rate", 0.5}, {"phase", 0.0}}},
-      {"controller", {{"KP_tau", 1.0}, {"KI_tau", 0.5}}}};
+  json patch = {{"controller", {{"KP_tau", 1.0}, {"KI_tau", 0.5}}}};
   patch.merge_patch(extra);
-  return test::paper_config(patch);
+  return test::smooth_circle_config(duration, patch);
 }
 
 using test::one_scenario;

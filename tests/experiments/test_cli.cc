@@ -4,11 +4,6 @@
 // Bad input: exit status 2, exactly one line on stderr, "error: <where>: <what>"
 // with <where> the JSON pointer of the field (or the file / option), and no
 // output file. Good input: trajectory.csv and metrics.json as specified.
-// GCC 12 at -O3 reports false -Warray-bounds positives inside libstdc++ where
-// nlohmann::json initializer lists are inlined; they are noise here.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Warray-bounds"
-#endif
 #include <doctest/doctest.h>
 
 #include <algorithm>
@@ -24,24 +19,14 @@
 #include <unistd.h>
 #include <vector>
 
-#include "tests/support/fixtures.h"
-#include "tests/support/process.h"
+#include "tests/support/program.h"
 
 namespace {
 
 using namespace ddtune;
+using namespace ddtune::test::program;
 
-namespace fs = std::filesystem;
-using nlohmann::json;
 
-using ddtune::test::TempDir;
-using ddtune::test::slurp;
-using ddtune::test::quoted;
-using ddtune::test::RunResult;
-using ddtune::test::run_ddtune;
-using ddtune::test::files_in;
-using ddtune::test::check_bad_input;
-using ddtune::test::count_lines;
 
 /// A good configuration over the bundled paper profile, with `patch` merged in.
 std::string paper_config_text(const json& patch = json::object()) {

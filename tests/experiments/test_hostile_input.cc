@@ -3,9 +3,6 @@
 // slow to check; runs that cannot finish; non-finite results; misleading
 // messages. Bad input must give exit status 2 with one line naming the field,
 // file or option, and leave no output file.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Warray-bounds"
-#endif
 #include <doctest/doctest.h>
 
 #include <sys/stat.h>
@@ -24,20 +21,12 @@
 #include "experiments/config/safe_text.h"
 #include "experiments/config/tuning_config.h"
 #include "experiments/deploy/c_export.h"
-#include "tests/support/process.h"
+#include "tests/support/program.h"
 
 namespace {
 
 using namespace ddtune;
-namespace fs = std::filesystem;
-using nlohmann::json;
-using ddtune::test::check_bad_input;
-using ddtune::test::count_lines;
-using ddtune::test::files_in;
-using ddtune::test::quoted;
-using ddtune::test::run_ddtune;
-using ddtune::test::RunResult;
-using ddtune::test::TempDir;
+using namespace ddtune::test::program;
 
 const char* const kInjection = "x'; system 'touch PWNED'; print '";
 

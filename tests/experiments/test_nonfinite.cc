@@ -1,8 +1,5 @@
 // Hostile input, part 3 (review issue 8): gains so large that the controller's
 // outputs overflow. Such a run is diverged, and no file ever holds inf or nan.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Warray-bounds"
-#endif
 #include <doctest/doctest.h>
 
 #include <algorithm>
@@ -16,18 +13,12 @@
 #include "core/rollout.h"
 #include "experiments/config/config.h"
 #include "experiments/io/output.h"
-#include "tests/support/process.h"
+#include "tests/support/program.h"
 
 namespace {
 
 using namespace ddtune;
-namespace fs = std::filesystem;
-using nlohmann::json;
-using ddtune::test::quoted;
-using ddtune::test::run_ddtune;
-using ddtune::test::RunResult;
-using ddtune::test::slurp;
-using ddtune::test::TempDir;
+using namespace ddtune::test::program;
 
 json doc_with(const json& controller) {
   return {{"base", "paper"},

@@ -1,9 +1,6 @@
 // Output sets (review issue 8, item D): a command's files are published all or
 // nothing, concurrent runs into one folder never mix, a killed run leaves a
 // complete set, and planted symbolic links are not followed.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Warray-bounds"
-#endif
 #include <doctest/doctest.h>
 
 #include <signal.h>
@@ -21,19 +18,13 @@
 #include "experiments/config/config.h"
 #include "experiments/io/output.h"
 #include "experiments/io/output_set.h"
-#include "tests/support/process.h"
+#include "tests/support/program.h"
 #include "tuner/eval/journal.h"
 
 namespace {
 
 using namespace ddtune;
-namespace fs = std::filesystem;
-using nlohmann::json;
-using ddtune::test::quoted;
-using ddtune::test::run_ddtune;
-using ddtune::test::RunResult;
-using ddtune::test::slurp;
-using ddtune::test::TempDir;
+using namespace ddtune::test::program;
 
 json sim_doc(double duration) {
   return {{"base", "paper"},

@@ -1,9 +1,6 @@
 // Hostile input, part 2 (review issue 8): runs that cannot finish are refused
 // in validation, before any computing, naming the field (docs/CONFIG.md,
 // "Limits on input").
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Warray-bounds"
-#endif
 #include <doctest/doctest.h>
 
 #include <chrono>
@@ -14,20 +11,13 @@
 #include "core/rollout.h"
 #include "experiments/config/config.h"
 #include "experiments/config/run_limits.h"
-#include "tests/support/process.h"
+#include "tests/support/program.h"
 #include "tuner/search/staircase.h"
 
 namespace {
 
 using namespace ddtune;
-namespace fs = std::filesystem;
-using nlohmann::json;
-using ddtune::test::count_lines;
-using ddtune::test::files_in;
-using ddtune::test::quoted;
-using ddtune::test::run_ddtune;
-using ddtune::test::RunResult;
-using ddtune::test::TempDir;
+using namespace ddtune::test::program;
 
 json limits_paper_doc() {
   return {{"base", "paper"},

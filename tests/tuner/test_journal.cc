@@ -17,6 +17,7 @@
 
 #include "cost/problem.h"
 #include "tests/support/fixtures.h"
+#include "tests/support/scenarios.h"
 #include "tests/support/problems.h"
 #include "tests/support/process.h"
 #include "tuner/eval/journal.h"
@@ -35,15 +36,7 @@ std::vector<std::string> lines_of(const std::filesystem::path& p) {
   return v;
 }
 
-Config journal_circle_config(double duration) {
-  return test::paper_config(
-      {{"simulation",
-        {{"dt", 0.002}, {"duration", duration},
-         {"initial_state", {{"x", 0.8}, {"y", -0.3}, {"phi", 1.2}, {"v", 0.3}}}}},
-       {"target",
-        {{"type", "circle"}, {"position", nullptr}, {"center", {0.0, 0.0}}, {"radius", 1.0}, {"rate", 0.5},
-         {"phase", 0.0}}}});
-}
+Config journal_circle_config(double duration) { return test::smooth_circle_config(duration); }
 
 using test::gain_index;
 

@@ -13,6 +13,7 @@
 
 #include "cost/problem.h"
 #include "tests/support/fixtures.h"
+#include "tests/support/scenarios.h"
 #include "tests/support/problems.h"
 #include "tuner/eval/lockstep.h"
 #include "tuner/search/tuner.h"
@@ -22,11 +23,7 @@ using namespace ddtune;
 namespace {
 
 TuningProblem circle_problem(Config* out = nullptr) {
-  const Config cfg = test::paper_config(
-      {{"simulation", {{"dt", 0.002}, {"duration", 2.0}, {"initial_state", {{"x", 0.8}, {"y", -0.3}, {"phi", 1.2}, {"v", 0.3}}}}},
-       {"target",
-        {{"type", "circle"}, {"position", nullptr}, {"center", {0.0, 0.0}}, {"radius", 1.0}, {"rate", 0.5},
-         {"phase", 0.0}}}});
+  const Config cfg = test::smooth_circle_config(2.0);
   if (out) *out = cfg;
   return test::one_scenario(cfg.scenario, {{MetricId::kRmsError, 1, 1}, {MetricId::kControlEffort, 0.05, 1}});
 }

@@ -15,6 +15,7 @@
 
 #include "cost/problem.h"
 #include "tests/support/fixtures.h"
+#include "tests/support/scenarios.h"
 #include "tests/support/problems.h"
 #include "tuner/eval/batch.h"
 #include "tuner/search/compare.h"
@@ -28,15 +29,7 @@ namespace {
 /// A circle of radius 1 m at 0.5 rad/s; the robot starts 0.36 m behind the
 /// target, already moving, so the RMS error measures tracking rather than the
 /// first approach. Paper gains K1..K4 with integrator_init derivative_consistent.
-Config tuners_circle_config(double duration) {
-  return test::paper_config(
-      {{"simulation",
-        {{"dt", 0.002}, {"duration", duration},
-         {"initial_state", {{"x", 0.8}, {"y", -0.3}, {"phi", 1.2}, {"v", 0.3}}}}},
-       {"target",
-        {{"type", "circle"}, {"position", nullptr}, {"center", {0.0, 0.0}}, {"radius", 1.0}, {"rate", 0.5},
-         {"phase", 0.0}}}});
-}
+Config tuners_circle_config(double duration) { return test::smooth_circle_config(duration); }
 
 using test::one_scenario;
 
