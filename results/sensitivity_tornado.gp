@@ -8,4 +8,7 @@ set title 'Local elasticities d ln J / d ln k at the analysed gains (by magnitud
 set xlabel 'elasticity'
 set ytics nomirror
 set yrange [-0.7:5.7]
-plot 'sensitivity_elasticity.dat' using (0.5*$3):1:(0.5*abs($3)):(0.35):ytic(2) with boxxyerror lc rgb '#1f77b4'
+set label 1 'not available: the forward-mode derivatives disagree with central differences\n(saturated or chattering runs; sensitivity.json, local.not_available)' at graph 0.5,0.5 center
+set xrange [-1:1]
+unset ytics
+plot -10 notitle

@@ -523,7 +523,7 @@ void tuning_gains_section(Page& pg, const json& t, const std::string& rel, const
       std::string v = "-";
       for (std::size_t i = 0; i < names->size(); ++i)
         if ((*names)[i].is_string() && (*names)[i].get<std::string>() == n)
-          if (const auto x = number(&(*id)[i])) v = fmt(100 * *x, "%.3g") + " %";
+          v = number(&(*id)[i]) ? fmt(100 * *number(&(*id)[i]), "%.3g") + " %" : "not available";
       s += "<td>" + v + "</td>";
     }
     pg.body += s + "</tr>\n";
@@ -835,6 +835,13 @@ void sensitivity_elasticity(Page& pg, const json* local) {
       s += "plot 'e.dat' using 1:2:xtic(3) with boxes lc rgb '#1f77b4'\n";
       pg.body += pg.figures.draw("fig-elasticity", "Local elasticity of the combined cost to each gain", 800, 360, s, {{"e.dat", dat}});
     }
+    if (const json* na = at(local, "not_available"); na && na->is_object() && !na->empty()) {
+      pg.body += "<p>Not available (forward-mode derivatives contradicted by central differences):</p>\n<ul>\n";
+      for (const auto& [gain, why] : na->items())
+        pg.body += "<li>" + html_escape(gain) + ": " + (why.is_string() ? html_escape(why.get<std::string>()) : "") +
+                   "</li>\n";
+      pg.body += "</ul>\n";
+    }
   }
 }
 
@@ -842,13 +849,18 @@ void sensitivity_elasticity(Page& pg, const json* local) {
 void sensitivity_identifiability(Page& pg, const json* local) {
   // Gauss-Newton standard errors.
   const json* gn = at(local, "gauss_newton");
+  if (const json* why = at(gn, "not_available"); why && why->is_string()) {
+    pg.body += "<h3>Identifiability (Gauss-Newton)</h3>\n<p>Not available: " + html_escape(why->get<std::string>()) +
+               "</p>\n";
+    return;
+  }
   if (const json* rse = at(gn, "relative_standard_error"); rse && rse->is_array()) {
     const json* g = at(gn, "gains");
     pg.body += "<h3>Identifiability (Gauss-Newton)</h3>\n<table><tr><th>gain</th><th>relative standard error</th></tr>\n";
     for (std::size_t i = 0; i < rse->size(); ++i) {
       const auto x = number(&(*rse)[i]);
       pg.body += "<tr><td>" + (g && g->is_array() && i < g->size() ? cell(&(*g)[i]) : std::to_string(i)) + "</td><td>" +
-                 (x ? fmt(100 * *x, "%.3g") + " %" : "-") + "</td></tr>\n";
+                 (x ? fmt(100 * *x, "%.3g") + " %" : std::string("not available (not identifiable)")) + "</td></tr>\n";
     }
     pg.body += "</table>\n<p>Condition number " + cell(at(gn, "condition_number")) + ".</p>\n";
   }

@@ -471,9 +471,12 @@ std::string sensitivity_stage(const Config& tcfg, const TuningSetup& setup, cons
   for (int i = 0; i < Gains::kSize; ++i) {
     const std::string name = Gains::kNames[static_cast<std::size_t>(i)];
     const auto& sb = sens.at("global").at("sobol").at("indices").at(name);
+    const auto& el = sens.at("local").at("elasticity").at(name);
+    char e[32] = "not available";
+    if (el.is_number()) std::snprintf(e, sizeof e, "%.3g", el.get<double>());
     char row[256];
-    std::snprintf(row, sizeof row, "| %s | %.3g | %.3g [%.3g, %.3g] | %.3g [%.3g, %.3g] | %.3g |\n", name.c_str(),
-                  sens.at("local").at("elasticity").at(name).get<double>(), sb.at("first").get<double>(),
+    std::snprintf(row, sizeof row, "| %s | %s | %.3g [%.3g, %.3g] | %.3g [%.3g, %.3g] | %.3g |\n", name.c_str(), e,
+                  sb.at("first").get<double>(),
                   sb.at("first_interval")[0].get<double>(), sb.at("first_interval")[1].get<double>(),
                   sb.at("total").get<double>(), sb.at("total_interval")[0].get<double>(),
                   sb.at("total_interval")[1].get<double>(),

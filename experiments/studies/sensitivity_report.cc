@@ -112,7 +112,7 @@ void plots(const ordered_json& j, const std::filesystem::path& out) {
   // Sorted by magnitude, the largest at the top.
   std::vector<std::pair<std::string, double>> el;
   for (auto it = j.at("local").at("elasticity").begin(); it != j.at("local").at("elasticity").end(); ++it)
-    el.emplace_back(it.key(), it.value().get<double>());
+    if (it.value().is_number()) el.emplace_back(it.key(), it.value().get<double>());  // null: not available
   std::stable_sort(el.begin(), el.end(),
                    [](const auto& a, const auto& b) { return std::abs(a.second) < std::abs(b.second); });
   std::string dat;
@@ -122,8 +122,15 @@ void plots(const ordered_json& j, const std::filesystem::path& out) {
   std::string s = "set terminal pngcairo size 800,500 font 'Sans,11'\nset output 'sensitivity_tornado.png'\n"
                   "set termoption noenhanced\nset grid x\nset style fill solid 0.7\nunset key\n"
                   "set title 'Local elasticities d ln J / d ln k at the analysed gains (by magnitude)'\n"
-                  "set xlabel 'elasticity'\nset ytics nomirror\nset yrange [-0.7:5.7]\n"
-                  "plot 'sensitivity_elasticity.dat' using (0.5*$3):1:(0.5*abs($3)):(0.35):ytic(2) with boxxyerror lc rgb '#1f77b4'\n";
+                  "set xlabel 'elasticity'\nset ytics nomirror\nset yrange [-0.7:5.7]\n";
+  if (el.empty()) {  // every derivative contradicted by its central difference: say so, draw no bars
+    s += "set label 1 'not available: the forward-mode derivatives disagree with central differences\\n"
+         "(saturated or chattering runs; sensitivity.json, local.not_available)' at graph 0.5,0.5 center\n"
+         "set xrange [-1:1]\nunset ytics\nplot -10 notitle\n";
+  } else {
+    s += "plot 'sensitivity_elasticity.dat' using (0.5*$3):1:(0.5*abs($3)):(0.35):ytic(2) with boxxyerror lc rgb "
+         "'#1f77b4'\n";
+  }
   draw_figure(s, out, "sensitivity_tornado", "sensitivity");
   // Sweeps.
   std::string sw;
@@ -184,19 +191,39 @@ void plots(const ordered_json& j, const std::filesystem::path& out) {
   draw_figure(s, out, "sensitivity_robustness", "sensitivity");
 }
 
+// A number, or null when it is not finite (a standard error that is not available).
+ordered_json finite_or_null(double x) { return std::isfinite(x) ? ordered_json(x) : ordered_json(nullptr); }
+ordered_json finite_or_null(const std::vector<double>& v) {
+  ordered_json a = ordered_json::array();
+  for (double x : v) a.push_back(finite_or_null(x));
+  return a;
+}
+
 // "local": derivatives by the Jets, their check against differences, Gauss-Newton.
 ordered_json local_json(const TuningProblem& p, const SearchSpace& space, const Gains& gains, const EvalContext& ctx) {
   const LocalSensitivity L = local_sensitivity(p, space, gains);
+  const DerivativeCheck D = check_derivatives(p, gains, L, 1e-4, ctx);
+  // A forward-mode derivative that the central difference contradicts is not
+  // reported as a number: null, and `not_available` says why (its warning).
+  auto checked = [&D](const std::vector<double>& v) {
+    ordered_json j;
+    for (std::size_t i = 0; i < v.size(); ++i)
+      j[Gains::kNames[i]] = D.agrees[i] && std::isfinite(v[i]) ? ordered_json(v[i]) : ordered_json(nullptr);
+    return j;
+  };
   ordered_json local;
   local["cost"] = L.cost;
-  local["gradient"] = by_gain(L.gradient);
-  local["elasticity"] = by_gain(L.elasticity);
+  local["gradient"] = checked(L.gradient);
+  local["elasticity"] = checked(L.elasticity);
+  ordered_json why = ordered_json::object();
+  for (std::size_t i = 0, w = 0; i < D.agrees.size(); ++i)
+    if (!D.agrees[i]) why[Gains::kNames[i]] = w < D.warnings.size() ? D.warnings[w++] : std::string("not reliable");
+  local["not_available"] = why;
   ordered_json terms = ordered_json::array();
   for (const auto& t : L.terms)
     terms.push_back({{"scenario", t.scenario}, {"metric", t.metric}, {"value", t.value},
-                     {"gradient", by_gain(t.gradient)}, {"elasticity", by_gain(t.elasticity)}});
+                     {"gradient", checked(t.gradient)}, {"elasticity", checked(t.elasticity)}});
   local["terms"] = terms;
-  const DerivativeCheck D = check_derivatives(p, gains, L, 1e-4, ctx);
   ordered_json dc;
   dc["rel_step"] = D.rel_step;
   dc["finite_difference"] = by_gain(D.finite_difference);
@@ -209,12 +236,16 @@ ordered_json local_json(const TuningProblem& p, const SearchSpace& space, const 
   local["derivative_check"] = dc;
   for (const std::string& w : D.warnings) std::fprintf(stderr, "sensitivity: warning: %s\n", w.c_str());
   ordered_json gn;
+  gn["available"] = L.fit_available;
+  gn["not_available"] = L.fit_available ? ordered_json(nullptr) : ordered_json(L.fit_not_available);
   gn["gains"] = L.fit_gains;
   gn["coordinates"] = "log10 of each gain";
-  gn["residual_variance"] = L.residual_variance;
-  gn["standard_error_log10"] = L.standard_error_log10;
-  gn["relative_standard_error"] = L.relative_standard_error;
-  gn["correlation"] = L.correlation;
+  gn["residual_variance"] = finite_or_null(L.residual_variance);
+  gn["standard_error_log10"] = finite_or_null(L.standard_error_log10);  // null: not identifiable
+  gn["relative_standard_error"] = finite_or_null(L.relative_standard_error);
+  ordered_json corr = ordered_json::array();
+  for (const std::vector<double>& row : L.correlation) corr.push_back(finite_or_null(row));
+  gn["correlation"] = corr;
   gn["eigenvalues"] = L.eigenvalues;
   gn["eigenvectors"] = L.eigenvectors;
   gn["condition_number"] = std::isfinite(L.condition_number) ? ordered_json(L.condition_number) : ordered_json(nullptr);

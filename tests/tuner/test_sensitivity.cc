@@ -391,6 +391,114 @@ TEST_CASE("sensitivity: Gauss-Newton covariance matches the sample covariance of
   }
 }
 
+TEST_CASE("sensitivity: the Gauss-Newton report is honest: not available with the reason, never a negative eigenvalue") {
+  const int m = 40;
+  const std::vector<std::string> names{"a", "b", "c"};
+  std::vector<double> x(m), r(m);
+  for (int i = 0; i < m; ++i) {
+    x[static_cast<std::size_t>(i)] = -1.0 + 2.0 * i / (m - 1);
+    r[static_cast<std::size_t>(i)] = 0.01 * std::sin(7.0 * i);  // small, fixed "noise"
+  }
+  auto design = [&](double ca, double cb, double cc, double scale = 1.0) {
+    std::vector<double> j;
+    for (int i = 0; i < m; ++i) {
+      const double xi = x[static_cast<std::size_t>(i)];
+      j.insert(j.end(), {scale * ca, scale * cb * xi, scale * cc * xi * xi});
+    }
+    return j;
+  };
+  SUBCASE("well posed: the closed-form covariance, eigenvalues ascending and positive") {
+    const std::vector<double> j = design(1, 1, 1);
+    const GaussNewtonFit F = analyse_gauss_newton(j, r, 3, names);
+    REQUIRE(F.available);
+    CHECK(F.not_available.empty());
+    REQUIRE(F.eigenvalues.size() == 3);
+    CHECK(F.eigenvalues[0] > 0);
+    CHECK(F.eigenvalues[0] <= F.eigenvalues[1]);
+    CHECK(F.eigenvalues[1] <= F.eigenvalues[2]);
+    // Against the normal equations solved directly (well conditioned here).
+    double s2 = 0;
+    for (double ri : r) s2 += ri * ri / (m - 3);
+    const auto C = gauss_newton_covariance(j, r, 3);
+    for (int i = 0; i < 3; ++i) {
+      CHECK(F.identifiable[static_cast<std::size_t>(i)]);
+      CHECK(F.standard_error[static_cast<std::size_t>(i)] ==
+            doctest::Approx(std::sqrt(C[static_cast<std::size_t>(i)][static_cast<std::size_t>(i)])).epsilon(1e-12));
+    }
+    // Var(a) for a + b x + c x^2 on a symmetric grid: (Sxx^2 ... ) by Cramer; check one entry and symmetry.
+    double S0 = m, S2 = 0, S4 = 0;
+    for (double xi : x) {
+      S2 += xi * xi;
+      S4 += xi * xi * xi * xi;
+    }
+    const double var_a = s2 * S4 / (S0 * S4 - S2 * S2), var_b = s2 / S2;  // x odd moments vanish on the grid
+    CHECK(C[0][0] == doctest::Approx(var_a).epsilon(1e-9));
+    CHECK(C[1][1] == doctest::Approx(var_b).epsilon(1e-9));
+    CHECK(C[0][1] == doctest::Approx(C[1][0]).epsilon(1e-12));
+    CHECK(std::isfinite(F.condition_number));
+    CHECK(F.condition_number == doctest::Approx(F.eigenvalues[2] / F.eigenvalues[0]).epsilon(1e-12));
+    for (const auto& row : F.correlation)
+      for (double c : row) CHECK((c >= -1 && c <= 1));
+  }
+  SUBCASE("rank deficient: the null direction's parameters have no standard error, not 0") {
+    std::vector<double> j;
+    for (int i = 0; i < m; ++i) j.insert(j.end(), {1.0, 1.0, x[static_cast<std::size_t>(i)]});  // a, b only as a + b
+    const GaussNewtonFit F = analyse_gauss_newton(j, r, 3, names);
+    REQUIRE(F.available);
+    REQUIRE(F.eigenvalues.size() == 3);
+    CHECK(F.eigenvalues[0] >= 0);  // sigma^2: never negative, unlike an eigen-solve of J^T J in rounding
+    CHECK(F.eigenvalues[0] < 1e-8 * F.eigenvalues[2]);
+    CHECK_FALSE(F.identifiable[0]);
+    CHECK_FALSE(F.identifiable[1]);
+    CHECK(F.identifiable[2]);
+    CHECK(std::isnan(F.standard_error[0]));
+    CHECK(std::isnan(F.standard_error[1]));
+    CHECK(F.standard_error[2] > 0);
+    CHECK(std::isinf(F.condition_number));
+    const bool named = std::any_of(F.warnings.begin(), F.warnings.end(), [](const std::string& w) {
+      return w.find("does not determine the combination +a -b") != std::string::npos ||
+             w.find("does not determine the combination -a +b") != std::string::npos;
+    });
+    CHECK(named);
+    for (const std::string& w : F.warnings) CHECK(w.size() < 200);  // no 230-digit fixed-point numbers
+  }
+  SUBCASE("tangents that grew without bound (a chattering run): not available, and why") {
+    const GaussNewtonFit F = analyse_gauss_newton(design(1, 1, 1, 1e125), r, 3, names);
+    CHECK_FALSE(F.available);
+    CHECK(F.not_available.find("tangents reach 1e+125") != std::string::npos);
+    CHECK(F.eigenvalues.empty());
+    CHECK(F.standard_error.empty());
+    REQUIRE(F.warnings.size() == 1);
+    CHECK(F.warnings[0].rfind("Gauss-Newton fit not available: ", 0) == 0);
+  }
+  SUBCASE("a tangent that is not finite: not available") {
+    std::vector<double> j = design(1, 1, 1);
+    j[7] = NAN;
+    const GaussNewtonFit F = analyse_gauss_newton(j, r, 3, names);
+    CHECK_FALSE(F.available);
+    CHECK(F.not_available.find("not finite") != std::string::npos);
+  }
+  SUBCASE("a zero Jacobian: not available (no standard error of 0)") {
+    const GaussNewtonFit F = analyse_gauss_newton(std::vector<double>(3 * m, 0.0), r, 3, names);
+    CHECK_FALSE(F.available);
+    CHECK(F.not_available.find("zero") != std::string::npos);
+    CHECK(F.standard_error.empty());
+  }
+  SUBCASE("no more residuals than parameters: not available") {
+    const std::vector<double> j(9, 1.0), r3(3, 0.1);
+    const GaussNewtonFit F = analyse_gauss_newton(j, r3, 3, names);
+    CHECK_FALSE(F.available);
+    CHECK(F.not_available.find("3 residuals for 3 free gains") != std::string::npos);
+  }
+  SUBCASE("extreme but legitimate column scales: the SVD keeps the well-scaled part") {
+    const GaussNewtonFit F = analyse_gauss_newton(design(1e4, 1, 1e-4), r, 3, names);
+    REQUIRE(F.available);
+    for (double e : F.eigenvalues) CHECK(e >= 0);
+    CHECK(F.identifiable[0]);
+    CHECK(F.standard_error[0] > 0);
+  }
+}
+
 TEST_CASE("sensitivity: robustness is identical for a seed and different for another") {
   const Config cfg = config_with(json::array({approach_scenario()}));
   const TuningSetup setup = parse_tuning(cfg);

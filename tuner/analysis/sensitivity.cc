@@ -111,28 +111,136 @@ TuningProblem robust_problem(const TuningProblem& problem, const std::vector<Unc
 
 // ---------------------------------------------------------------- local
 
+namespace {
+
+using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+// Thresholds of the Gauss-Newton report, relative to the largest eigenvalue
+// sigma_max^2 of H = J^T J: below kPseudoInverseCut a direction is dropped from
+// the pseudo-inverse; below kUnseen the fit cannot see it (a warning, and the
+// gains along it have no standard error).
+constexpr double kPseudoInverseCut = 1e-12;
+constexpr double kUnseen = 1e-8;
+// A tangent larger than this (residual units per unit of the coordinate, i.e.
+// metres per decade of a gain) comes from a run that is not smooth at the scale
+// of one step (saturation, chatter): Jets grow without bound there.
+constexpr double kImplausibleTangent = 1e8;
+
+std::string sci(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", x);
+  return buf;
+}
+
+}  // namespace
+
 std::vector<std::vector<double>> gauss_newton_covariance(const std::vector<double>& jac, const std::vector<double>& r,
                                                          int p, double* s2_out) {
   const long m = static_cast<long>(r.size());
-  Eigen::MatrixXd J = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-      jac.data(), m, p);
+  const Eigen::MatrixXd J = Eigen::Map<const RowMajor>(jac.data(), m, p);
   const Eigen::VectorXd rv = Eigen::Map<const Eigen::VectorXd>(r.data(), m);
   const double s2 = m > p ? rv.squaredNorm() / static_cast<double>(m - p) : NAN;
   if (s2_out) *s2_out = s2;
-  const Eigen::MatrixXd H = J.transpose() * J;
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(H);
-  const double top = es.eigenvalues().maxCoeff();
-  Eigen::VectorXd inv = es.eigenvalues();
-  for (int i = 0; i < p; ++i) inv[i] = inv[i] > 1e-12 * top ? 1.0 / inv[i] : 0.0;  // pseudo-inverse
-  const Eigen::MatrixXd C = s2 * es.eigenvectors() * inv.asDiagonal() * es.eigenvectors().transpose();
+  // From the SVD of J (a stable decomposition; squaring J into J^T J would
+  // square its condition number): H^+ = V diag(1 / sigma^2) V^T over the
+  // singular values above the cut.
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(J, Eigen::ComputeThinV);
+  const Eigen::VectorXd sv = svd.singularValues();
+  const double top = sv.size() ? sv[0] * sv[0] : 0.0;
+  Eigen::VectorXd inv(sv.size());
+  for (long i = 0; i < sv.size(); ++i) inv[i] = sv[i] * sv[i] > kPseudoInverseCut * top ? 1.0 / (sv[i] * sv[i]) : 0.0;
+  const Eigen::MatrixXd C = s2 * svd.matrixV() * inv.asDiagonal() * svd.matrixV().transpose();
   std::vector<std::vector<double>> out(static_cast<std::size_t>(p), std::vector<double>(static_cast<std::size_t>(p)));
   for (int i = 0; i < p; ++i)
     for (int j = 0; j < p; ++j) out[static_cast<std::size_t>(i)][static_cast<std::size_t>(j)] = C(i, j);
   return out;
 }
 
-// The Gauss-Newton fit of the tracking residuals into L: standard errors,
-// correlations, the eigen-decomposition of J^T J and its warnings.
+GaussNewtonFit analyse_gauss_newton(const std::vector<double>& jac, const std::vector<double>& r, int p,
+                                    const std::vector<std::string>& names) {
+  GaussNewtonFit F;
+  const std::size_t m = r.size(), np = static_cast<std::size_t>(p);
+  auto unavailable = [&F](const std::string& why) {
+    F.available = false;
+    F.not_available = why;
+    F.warnings.push_back("Gauss-Newton fit not available: " + why);
+    return F;
+  };
+  if (p <= 0) return unavailable("no free gain with a logarithm (every free gain is 0 or negative)");
+  if (m <= np) return unavailable(std::to_string(m) + " residuals for " + std::to_string(p) +
+                                  " free gains: the residual variance needs more residuals than gains");
+  double largest = 0, largest_r = 0;
+  std::size_t bad = 0;
+  for (double x : jac) {
+    if (!std::isfinite(x)) ++bad;
+    else largest = std::max(largest, std::abs(x));
+  }
+  for (double x : r) largest_r = std::max(largest_r, std::isfinite(x) ? std::abs(x) : INFINITY);
+  if (!std::isfinite(largest_r)) return unavailable("a residual is not finite at these gains (the run diverged)");
+  if (bad) return unavailable(std::to_string(bad) + " of the " + std::to_string(jac.size()) +
+                              " Jacobian entries are not finite: the tangents overflow through saturated or "
+                              "chattering runs; read the sweeps and the global indices instead");
+  if (largest > kImplausibleTangent * std::max(1.0, largest_r))
+    return unavailable("the tangents reach " + sci(largest) + " per decade of a gain while no residual exceeds " +
+                       sci(largest_r) + ": the runs saturate or chatter, J is not smooth at the scale of one step "
+                       "and forward-mode derivatives grow without bound there; read the sweeps and the global "
+                       "indices instead");
+  if (largest == 0) return unavailable("the Jacobian is zero: no free gain changes the tracking residuals at these gains");
+
+  const Eigen::MatrixXd J = Eigen::Map<const RowMajor>(jac.data(), static_cast<long>(m), p);
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(J, Eigen::ComputeThinV);
+  const Eigen::VectorXd sv = svd.singularValues();  // descending, >= 0
+  const Eigen::MatrixXd V = svd.matrixV();
+  const double top = sv[0] * sv[0];
+  F.available = true;
+  const auto C = gauss_newton_covariance(jac, r, p, &F.residual_variance);
+  // Eigenvalues of H = sigma_i^2, ascending, with their unit eigenvectors (sign: largest component positive).
+  std::vector<bool> seen(np, true);
+  for (long k = p - 1; k >= 0; --k) {
+    const double lambda = sv[k] * sv[k];
+    std::vector<double> v(np);
+    std::size_t big = 0;
+    for (std::size_t j = 0; j < np; ++j) {
+      v[j] = V(static_cast<long>(j), k);
+      if (std::abs(v[j]) > std::abs(v[big])) big = j;
+    }
+    if (v[big] < 0)
+      for (double& x : v) x = -x;
+    F.eigenvalues.push_back(lambda);
+    F.eigenvectors.push_back(v);
+    if (lambda < kUnseen * top) {
+      std::string combo;
+      for (std::size_t j = 0; j < np; ++j)
+        if (std::abs(v[j]) > 0.3) {
+          combo += (combo.empty() ? "" : " ") + std::string(v[j] > 0 ? "+" : "-") + names[j];
+          seen[j] = false;
+        }
+      F.warnings.push_back("the tracking fit does not determine the combination " + combo +
+                           " of log10 gains (eigenvalue " + sci(lambda) + " of H, largest " + sci(top) +
+                           "): their standard errors are not available");
+    }
+  }
+  const double bottom = sv[p - 1] * sv[p - 1];
+  F.condition_number = bottom > kPseudoInverseCut * top ? top / bottom : INFINITY;
+  F.identifiable = seen;
+  for (std::size_t i = 0; i < np; ++i)
+    F.standard_error.push_back(seen[i] ? std::sqrt(std::max(0.0, C[i][i])) : NAN);
+  F.correlation.assign(np, std::vector<double>(np, NAN));
+  for (std::size_t i = 0; i < np; ++i)
+    for (std::size_t j = 0; j < np; ++j) {
+      const double d = F.standard_error[i] * F.standard_error[j];
+      if (i == j && seen[i]) F.correlation[i][j] = 1.0;
+      else if (d > 0) F.correlation[i][j] = std::clamp(C[i][j] / d, -1.0, 1.0);
+    }
+  for (std::size_t i = 0; i < np; ++i)
+    for (std::size_t j = i + 1; j < np; ++j)
+      if (std::abs(F.correlation[i][j]) > 0.9)
+        F.warnings.push_back(names[i] + " and " + names[j] + " trade off: correlation " + sci(F.correlation[i][j]) +
+                             " of their log10 estimates");
+  return F;
+}
+
+// The Gauss-Newton fit of the tracking residuals into L (analyse_gauss_newton).
 void gauss_newton_fit(const TuningProblem& problem, const SearchSpace& space, const Gains& g, LocalSensitivity& L) {
   // Gauss-Newton in log10 coordinates of the free gains (whatever the search
   // scale), at the gains as given (no clamping into the tuning bounds); a gain
@@ -147,54 +255,29 @@ void gauss_newton_fit(const TuningProblem& problem, const SearchSpace& space, co
   const int p = at.dim();
   std::vector<double> x;
   for (const FreeGain& f : at.free) x.push_back(std::log10(g[f.index]));
-  if (p == 0) return;
-  Jet6 xj[6];
-  for (int j = 0; j < p; ++j) xj[j] = Jet6(x[static_cast<std::size_t>(j)], j);
-  std::vector<Jet6> r;
-  residuals(problem, at.gains(xj), r);
-  std::vector<double> jac, rv;
-  for (const Jet6& ri : r) {
-    rv.push_back(ri.a);
-    for (int j = 0; j < p; ++j) jac.push_back(std::isfinite(ri.v[j]) ? ri.v[j] : 0.0);
-  }
   for (const FreeGain& f : at.free) L.fit_gains.emplace_back(Gains::kNames[static_cast<std::size_t>(f.index)]);
-  const auto C = gauss_newton_covariance(jac, rv, p, &L.residual_variance);
-  L.correlation.assign(static_cast<std::size_t>(p), std::vector<double>(static_cast<std::size_t>(p)));
-  for (int i = 0; i < p; ++i) {
-    const double se = std::sqrt(std::max(0.0, C[i][i]));
-    L.standard_error_log10.push_back(se);
-    L.relative_standard_error.push_back(M_LN10 * se);
-  }
-  for (int i = 0; i < p; ++i)
-    for (int j = 0; j < p; ++j) {
-      const double d = L.standard_error_log10[i] * L.standard_error_log10[j];
-      L.correlation[i][j] = d > 0 ? C[i][j] / d : (i == j ? 1.0 : 0.0);
-    }
-  Eigen::MatrixXd J = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-      jac.data(), static_cast<long>(rv.size()), p);
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(J.transpose() * J);
-  const double top = es.eigenvalues().maxCoeff(), bottom = es.eigenvalues().minCoeff();
-  L.condition_number = bottom > 0 ? top / bottom : INFINITY;
-  for (int i = 0; i < p; ++i) {
-    L.eigenvalues.push_back(es.eigenvalues()[i]);
-    std::vector<double> v;
-    for (int j = 0; j < p; ++j) v.push_back(es.eigenvectors()(j, i));
-    L.eigenvectors.push_back(v);
-    if (es.eigenvalues()[i] < 1e-8 * top) {
-      std::string combo;
-      for (int j = 0; j < p; ++j)
-        if (std::abs(v[j]) > 0.3)
-          combo += (combo.empty() ? "" : " ") + std::string(v[j] > 0 ? "+" : "-") + L.fit_gains[j];
-      L.warnings.push_back("the tracking fit does not determine the combination " + combo +
-                           " of log10 gains (eigenvalue " + std::to_string(es.eigenvalues()[i]) + " of H, largest " +
-                           std::to_string(top) + ")");
+  std::vector<double> jac, rv;
+  if (p > 0) {
+    Jet6 xj[6];
+    for (int j = 0; j < p; ++j) xj[j] = Jet6(x[static_cast<std::size_t>(j)], j);
+    std::vector<Jet6> r;
+    residuals(problem, at.gains(xj), r);
+    for (const Jet6& ri : r) {
+      rv.push_back(ri.a);
+      for (int j = 0; j < p; ++j) jac.push_back(ri.v[j]);
     }
   }
-  for (int i = 0; i < p; ++i)
-    for (int j = i + 1; j < p; ++j)
-      if (std::abs(L.correlation[i][j]) > 0.9)
-        L.warnings.push_back(L.fit_gains[i] + " and " + L.fit_gains[j] + " trade off: correlation " +
-                             std::to_string(L.correlation[i][j]) + " of their log10 estimates");
+  GaussNewtonFit F = analyse_gauss_newton(jac, rv, p, L.fit_gains);
+  L.fit_available = F.available;
+  L.fit_not_available = F.not_available;
+  L.residual_variance = F.residual_variance;
+  L.standard_error_log10 = F.standard_error;
+  for (double se : F.standard_error) L.relative_standard_error.push_back(M_LN10 * se);
+  L.correlation = std::move(F.correlation);
+  L.eigenvalues = std::move(F.eigenvalues);
+  L.eigenvectors = std::move(F.eigenvectors);
+  L.condition_number = F.condition_number;
+  L.warnings = std::move(F.warnings);
 }
 
 LocalSensitivity local_sensitivity(const TuningProblem& problem, const SearchSpace& space, const Gains& g) {

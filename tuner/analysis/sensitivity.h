@@ -22,6 +22,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <utility>
 #include <string>
@@ -103,6 +104,11 @@ struct LocalSensitivity {
   std::vector<std::vector<double>> eigenvectors;  ///< columns as rows, same order
   double condition_number = 0;
   double residual_variance = 0;
+  /// False when the fit cannot be trusted (fit_not_available says why); the
+  /// vectors above are then empty. Standard errors and correlations are NaN
+  /// for the gains the fit cannot see (JSON null).
+  bool fit_available = false;
+  std::string fit_not_available;
   std::vector<std::string> warnings;
 };
 
@@ -125,9 +131,38 @@ DerivativeCheck check_derivatives(const TuningProblem& problem, const Gains& g, 
                                   double rel_step = 1e-4, const EvalContext& ctx = {});
 
 /// Gauss-Newton covariance from a residual Jacobian (m x p, row-major) and the
-/// residuals: s^2 (J^T J)^-1 with s^2 = |r|^2 / (m - p). Exposed for testing.
+/// residuals: s^2 (J^T J)^+ with s^2 = |r|^2 / (m - p), from the SVD of J (the
+/// pseudo-inverse drops directions below 1e-12 of the largest eigenvalue).
+/// Exposed for testing.
 std::vector<std::vector<double>> gauss_newton_covariance(const std::vector<double>& jac, const std::vector<double>& r,
                                                          int p, double* s2 = nullptr);
+
+/// The Gauss-Newton report of a least-squares fit with residuals r and Jacobian
+/// jac (m x p, row-major; parameter j named names[j]), from the SVD of J, not
+/// an eigen-solve of J^T J. Not available (with the reason, also as the first
+/// warning) when the residuals or the Jacobian are not finite, when a tangent
+/// is implausibly large (over 1e8 times the largest residual, at least 1: a run
+/// that saturates or chatters, where forward-mode derivatives grow without
+/// bound), when J is zero, or when m <= p. Otherwise: the eigenvalues
+/// sigma_i^2 of H = J^T J (ascending, never negative) and eigenvectors, the
+/// condition number (infinite when H is singular), standard errors
+/// sqrt(s^2 H^+_ii) and correlations, except for the parameters of a direction
+/// with eigenvalue below 1e-8 of the largest, whose standard errors are NaN
+/// (not identifiable; a warning names the combination).
+struct GaussNewtonFit {
+  bool available = false;
+  std::string not_available;
+  double residual_variance = NAN;
+  std::vector<double> standard_error;
+  std::vector<std::vector<double>> correlation;
+  std::vector<double> eigenvalues;
+  std::vector<std::vector<double>> eigenvectors;
+  double condition_number = NAN;
+  std::vector<bool> identifiable;
+  std::vector<std::string> warnings;
+};
+GaussNewtonFit analyse_gauss_newton(const std::vector<double>& jac, const std::vector<double>& r, int p,
+                                    const std::vector<std::string>& names);
 
 struct Sweep {
   std::string gain;

@@ -168,12 +168,22 @@ TuneSummary global_and_polish(const TuningProblem& p, const SearchSpace& space, 
 // Step 6: standard errors and identifiability of the tuned gains.
 void add_identifiability(const TuningProblem& p, const SearchSpace& space, const Gains& g, nlohmann::json& details) {
   const LocalSensitivity ls = local_sensitivity(p, space, g);
-  details["identifiability"] = {{"gains", ls.fit_gains},
-                                {"standard_error_log10", ls.standard_error_log10},
-                                {"relative_standard_error", ls.relative_standard_error},
-                                {"eigenvalues", ls.eigenvalues},
-                                {"condition_number", ls.condition_number},
-                                {"warnings", ls.warnings}};
+  // Non-finite numbers (a standard error that is not available, an infinite
+  // condition number) are null.
+  auto finite = [](const std::vector<double>& v) {
+    nlohmann::json a = nlohmann::json::array();
+    for (double x : v) a.push_back(std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr));
+    return a;
+  };
+  details["identifiability"] = {
+      {"available", ls.fit_available},
+      {"not_available", ls.fit_available ? nlohmann::json(nullptr) : nlohmann::json(ls.fit_not_available)},
+      {"gains", ls.fit_gains},
+      {"standard_error_log10", finite(ls.standard_error_log10)},
+      {"relative_standard_error", finite(ls.relative_standard_error)},
+      {"eigenvalues", ls.eigenvalues},
+      {"condition_number", std::isfinite(ls.condition_number) ? nlohmann::json(ls.condition_number) : nlohmann::json(nullptr)},
+      {"warnings", ls.warnings}};
 }
 
 }  // namespace
