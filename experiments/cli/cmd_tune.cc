@@ -105,7 +105,8 @@ struct Judged {
   Margins margins;
   std::vector<double> rates;  ///< the rates checked
   RateCheck rate_check;
-  nlohmann::ordered_json rate_json, verdict_json;
+  nlohmann::ordered_json rate_json, verdict_json, step_json;
+  std::optional<StepCheck> step;  ///< not after a SIGINT
   std::string verdict;
 };
 
@@ -156,10 +157,21 @@ Judged judge(const Config& cfg, const TuningSetup& setup, const TuneSummary& s) 
   MarginOptions mo;
   mo.seed = setup.options.seed;
   if (!s.interrupted) r.margins = deployment_margins(setup.problem, setup.requirements, s.gains, mo);
-  const bool deploy_ok = !s.interrupted && pass && margins_pass(r.margins);
+  // The step check: the answer at dt / 4 must be the answer at dt.
+  if (!s.interrupted) {
+    r.step = step_check(setup.problem, setup.requirements, s.gains);
+    r.step_json = step_check_to_json(*r.step);
+  }
+  const bool resolved = !r.step || r.step->resolved;
+  const bool deploy_ok = !s.interrupted && pass && margins_pass(r.margins) && resolved;
   r.verdict = s.interrupted ? "not decided: the search was interrupted, so the margins and rates were "
                               "not checked (--resume continues it)"
+              : !resolved   ? "not fit to deploy: the tuned run is not resolved by the integration step (" +
+                                r.step->moved.front() + "); set a smaller simulation.dt and tune again"
                             : verdict_text(pass, r.margins, cfg);
+  if (!resolved)
+    r.warnings.push_back("the tuned gains give other numbers at dt / 4 (" + describe_step_check(*r.step) +
+                         "): the search used a step too coarse for them; set a smaller simulation.dt");
   if (r.margins.deployed && !margins_pass(r.margins))
     r.warnings.push_back("the tuned gains have too little margin for the robot (" + describe_margins(r.margins) +
                          "): a larger --budget, or a deployment closer to the robot's");
@@ -176,6 +188,7 @@ Judged judge(const Config& cfg, const TuningSetup& setup, const TuneSummary& s) 
   r.verdict_json = {{"deploy", deploy_ok},
                     {"requirements_pass", pass},
                     {"margins_pass", !s.interrupted && margins_pass(r.margins)},
+                    {"step_resolved", resolved},
                     {"text", r.verdict}};
   return r;
 }
@@ -203,6 +216,7 @@ void print_outcome(const TuningSetup& setup, const TuneSummary& s, const Judged&
   }
   if (r.margins.deployed || r.margins.gain_margin_up)
     std::fprintf(stderr, "tune: margins: %s\n", describe_margins(r.margins).c_str());
+  if (r.step) std::fprintf(stderr, "tune: step check: %s\n", describe_step_check(*r.step).c_str());
   for (const std::string& w : r.warnings) std::fprintf(stderr, "tune: warning: %s\n", w.c_str());
   std::fprintf(stderr, "tune: verdict: %s\n", r.verdict.c_str());
 }
@@ -243,6 +257,7 @@ int run_tune(const TuneOpts& o, const EvalContext& ctx) {
   parts.nominal_cost = r.tuned.cost;
   parts.rate_check = &r.rate_json;
   parts.verdict = &r.verdict_json;
+  parts.step_check = r.step ? &r.step_json : nullptr;
   out.write("tuning.json", tuning_json(parts).dump(2) + "\n");
   out.write("tuned_config.json", tuned_config_json(cfg, setup.problem, s.gains).dump(2) + "\n");
   if (!o.no_plots) write_tune_figure(cfg, setup.problem, setup.space.start, s.gains, out.staging());

@@ -167,6 +167,7 @@ nlohmann::ordered_json tuning_json(const TuningJsonParts& t) {
   j["deployment"] = deployment_to_json(t.cfg->scenario);
   j["deployment_source"] = t.cfg->deployment_source;
   j["margins"] = margins_to_json(*t.margins);
+  if (t.step_check) j["step_check"] = *t.step_check;
   if (t.verdict) j["verdict"] = *t.verdict;
   j["problem"] = problem_to_json(setup.problem);
   j["provenance"] = provenance("tuning", t.cfg, setup.options.seed);

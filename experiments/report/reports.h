@@ -53,6 +53,7 @@ struct TuningJsonParts {
   double nominal_cost = 0;
   const nlohmann::ordered_json* rate_check = nullptr;
   const nlohmann::ordered_json* verdict = nullptr;
+  const nlohmann::ordered_json* step_check = nullptr;  ///< the tuned gains at dt / 4 (tuner/analysis/margins.h)
 };
 /// tuning.json, the one place it is assembled: the keys in their order.
 nlohmann::ordered_json tuning_json(const TuningJsonParts& parts);

@@ -77,6 +77,7 @@ struct DefaultTune {
   TuneSummary summary;
   std::vector<RequirementResult> requirements;
   Margins margins;
+  StepCheck step;  ///< the tuned gains at dt / 4
 };
 
 DefaultTune tune_with_defaults(const nlohmann::json& doc, const EvalContext& ctx) {
@@ -90,13 +91,15 @@ DefaultTune tune_with_defaults(const nlohmann::json& doc, const EvalContext& ctx
   MarginOptions mo;
   mo.seed = r.setup.options.seed;
   r.margins = deployment_margins(r.setup.problem, r.setup.requirements, r.summary.gains, mo);
+  r.step = step_check(r.setup.problem, r.setup.requirements, r.summary.gains);
   return r;
 }
 
 // The keys of `ddtune tune`'s tuning.json (docs/tuning.schema.json) but the
 // rate check and the measured times (wall_times.json holds those).
 ordered_json results_tuning_json(const Config& cfg, const TuningSetup& setup, const TuneSummary& t,
-                                 const std::vector<RequirementResult>& req, const Margins& m) {
+                                 const std::vector<RequirementResult>& req, const Margins& m, const StepCheck& step) {
+  const ordered_json step_json = step_check_to_json(step);
   TuningJsonParts parts;
   parts.cfg = &cfg;
   parts.setup = &setup;
@@ -105,6 +108,7 @@ ordered_json results_tuning_json(const Config& cfg, const TuningSetup& setup, co
   parts.requirements = &req;
   parts.warnings = &t.warnings;
   parts.margins = &m;
+  parts.step_check = &step_json;
   ordered_json j = tuning_json(parts);
   strip_wall(j);
   return j;
@@ -383,7 +387,7 @@ std::string deployed_stage(const Config& tcfg, const ordered_json& cmp, const Re
   const std::vector<RequirementResult>& dreq = dt.requirements;
   const Evaluation<double> ie = evaluate(ds.problem, ideal);
   const auto ireq = check_requirements(ds.problem, ds.requirements, ie);
-  ordered_json j = results_tuning_json(dcfg, ds, d, dreq, dm);
+  ordered_json j = results_tuning_json(dcfg, ds, d, dreq, dm, dt.step);
   j["ideal_tuned_gains_at_deployment"] = {{"gains", gains_to_json(ideal)},
                                           {"cost", ie.cost},
                                           {"requirements", requirements_to_json(ireq)},
@@ -434,7 +438,7 @@ std::string own_robot_stage(const ReproduceOptions& o, const StageProgress& prog
   const TuningSetup& os = ot.setup;
   const TuneSummary& t = ot.summary;
   const std::vector<RequirementResult>& req = ot.requirements;
-  const ordered_json j = results_tuning_json(ocfg, os, t, req, ot.margins);
+  const ordered_json j = results_tuning_json(ocfg, os, t, req, ot.margins, ot.step);
   make_output_dir(out / "own_robot", "--out");
   write_file_atomic(out / "own_robot" / "tuning.json", j.dump(2) + "\n");
   const ordered_json tuned = tuned_config_json(ocfg, os.problem, t.gains);

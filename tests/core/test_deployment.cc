@@ -4,6 +4,7 @@
 // noise or limit is the plain sampled run, bit for bit.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <vector>
@@ -144,6 +145,44 @@ TEST_CASE("current limit: the driver clips the voltage to e +- R_a I_max (quasi-
     double free_peak = 0;
     for (double i : free.i_r) free_peak = std::max(free_peak, std::abs(i));
     CHECK(free_peak > 10.0);
+  }
+}
+
+TEST_CASE("current limit: both bounds are e +- R_a I_max, also for a motor whose R_a is not 1") {
+  // The paper's R_a is 1.01, where R_a I_max and I_max nearly coincide; at
+  // R_a = 0.5 a bound without R_a would let the current reach 2 I_max.
+  const Config cfg = test::paper_config({{"motor", {{"R_a", 0.5}}}});
+  Deployment d = quiet_deployment(1000, 0.0);
+  d.current_limit = 4.0;
+  const Scenario sc = deployed(cfg.scenario, d);
+  for (const bool inductive : {false, true}) {
+    CAPTURE(inductive);
+    Scenario s = sc;
+    s.motor.inductance = inductive;
+    const Plant p = plant_of(s);
+    REQUIRE(p.I_max == 4.0);
+    REQUIRE(p.Ra == 0.5);
+    for (const double w : {0.0, 20.0, -20.0}) {
+      CAPTURE(w);
+      const double e = p.Kbg * w;
+      const double hi = std::clamp(e + 0.5 * 4.0, -p.Vmax, p.Vmax), lo = std::clamp(e - 0.5 * 4.0, -p.Vmax, p.Vmax);
+      if (!inductive) {
+        // Quasi-static: the voltage asked is clipped to [e - R_a I_max, e + R_a I_max], then to the supply.
+        CHECK(driver_voltage(p, 100.0, w, 0.0) == doctest::Approx(hi).epsilon(1e-15));
+        CHECK(driver_voltage(p, -100.0, w, 0.0) == doctest::Approx(lo).epsilon(1e-15));
+        CHECK(driver_voltage(p, e + 0.5, w, 0.0) == e + 0.5);  // inside the band: as asked
+        // The current that voltage drives, (V - e) / R_a: I_max in either direction.
+        if (std::abs(e) + 2.0 < p.Vmax) {
+          CHECK((driver_voltage(p, 100.0, w, 0.0) - e) / p.Ra == doctest::Approx(4.0).epsilon(1e-12));
+          CHECK((driver_voltage(p, -100.0, w, 0.0) - e) / p.Ra == doctest::Approx(-4.0).epsilon(1e-12));
+        }
+      } else {
+        // Inductive: held at the band's edge only while the current is at the limit.
+        CHECK(driver_voltage(p, 100.0, w, 4.0) == e + 2.0);
+        CHECK(driver_voltage(p, -100.0, w, -4.0) == e - 2.0);
+        CHECK(driver_voltage(p, -100.0, w, 3.9) == -100.0);
+      }
+    }
   }
 }
 

@@ -156,3 +156,44 @@ TEST_CASE("robust objectives: mean, CVaR and worst of per-sample costs by hand")
   CHECK(detail::robust_cost(p, c) == doctest::Approx(11.0));
   CHECK(describe(p.robust) == "CVaR(0.9)");
 }
+
+TEST_CASE("default requirements of a deployed problem: no relay (chatter <= 1 reversal/s, variation <= 3 %), the current limit with 5 %") {
+  // The values docs/TUNING.md states, written out here so that a changed
+  // constant fails a test rather than silently moving every verdict.
+  const Config cfg = test::paper_config(nlohmann::json::object());
+  const RobotLimits lim = robot_limits(cfg.scenario.robot, cfg.scenario.motor);
+  TuningProblem ideal = robot_relative_problem(cfg.scenario);
+  TuningProblem deployed_p = ideal;
+  Deployment d;
+  d.rate_hz = 200;
+  d.latency_s = 0.005;
+  d.current_limit = 20.0;
+  for (CostScenario& cs : deployed_p.scenarios) cs.scenario = deployed(cs.scenario, d);
+  auto limits_of = [](const std::vector<Requirement>& rs, const std::string& metric) {
+    std::vector<std::pair<int, double>> v;
+    for (const Requirement& r : rs)
+      if (r.metric == metric) v.emplace_back(r.scenario, r.limit);
+    return v;
+  };
+  const auto ri = default_requirements(ideal, lim), rd = default_requirements(deployed_p, lim);
+  CHECK(limits_of(ri, "chatter").empty());  // the idealised controller has no such requirement
+  CHECK(limits_of(ri, "voltage_variation").empty());
+  CHECK(limits_of(ri, "peak_current").empty());
+  const std::size_t n = deployed_p.scenarios.size();
+  for (const char* metric : {"chatter", "voltage_variation", "peak_current"}) {
+    CAPTURE(metric);
+    const auto v = limits_of(rd, metric);
+    REQUIRE(v.size() == n);  // one per scenario
+    for (std::size_t i = 0; i < n; ++i) {
+      CHECK(v[i].first == static_cast<int>(i));
+      const double expected = std::string(metric) == "chatter" ? 1.0 : std::string(metric) == "voltage_variation" ? 0.03 : 21.0;
+      CHECK(v[i].second == doctest::Approx(expected).epsilon(1e-15));
+    }
+  }
+  // Without a current limit, no peak_current requirement.
+  d.current_limit = 0;
+  TuningProblem no_limit = ideal;
+  for (CostScenario& cs : no_limit.scenarios) cs.scenario = deployed(cs.scenario, d);
+  CHECK(limits_of(default_requirements(no_limit, lim), "peak_current").empty());
+  CHECK(limits_of(default_requirements(no_limit, lim), "chatter").size() == n);
+}

@@ -4,10 +4,13 @@
 #include <doctest/doctest.h>
 #include <omp.h>
 
+#include <algorithm>
 #include <cstring>
 
 #include "experiments/config/tuning_config.h"
 #include "tests/support/fixtures.h"
+#include "tests/support/problems.h"
+#include "tests/support/scenarios.h"
 #include "tuner/eval/batch.h"
 #include "tuner/analysis/margins.h"
 
@@ -126,4 +129,49 @@ TEST_CASE("margins: the verdict needs every fresh noise stream and the check at 
   m.passes_at_twice_latency = true;
   m.noise_seeds_passing = 7;  // the doubled latency passes, one stream does not
   CHECK_FALSE(margins_pass(m));
+}
+
+TEST_CASE("step check: dt / 4 keeps the deployment's samples; a resolved run passes, an RK4-unstable step does not") {
+  const TuningSetup s = deployed_setup("small12");
+  const auto fine = with_step(s.problem, 4);
+  REQUIRE(fine);
+  for (std::size_t i = 0; i < s.problem.scenarios.size(); ++i) {
+    const Scenario& a = s.problem.scenarios[i].scenario;
+    const Scenario& b = fine->scenarios[i].scenario;
+    CHECK(b.sim.dt == a.sim.dt / 4);
+    CHECK(b.sim.steps() == 4 * a.sim.steps());
+    CHECK(b.deployment->rate_hz == a.deployment->rate_hz);      // the same controller samples
+    CHECK(b.deployment->latency_s == a.deployment->latency_s);  // the same latency in seconds
+    CHECK(b.deployment->seed == a.deployment->seed);            // the same noise draws
+    CHECK_FALSE(validate(b));
+  }
+  SUBCASE("the smooth circle at dt = 2 ms: resolved") {
+    const Config cfg = test::smooth_circle_config(2.0, {{"controller", {{"KP_tau", 1.0}, {"KI_tau", 0.5}}}});
+    const TuningProblem p = test::one_scenario(cfg.scenario, {{MetricId::kRmsError, 1, 1}, {MetricId::kControlEffort, 0.05, 1}});
+    const StepCheck c = step_check(p, {}, cfg.gains);
+    CHECK(c.dt == 2e-3);
+    CHECK(c.fine_dt == 0.5e-3);
+    CHECK(c.resolved);
+    CHECK(c.moved.empty());
+    CHECK(std::abs(c.relative_change) <= 0.005);  // the metrics' first-order quadratures: 0.24 % at 2 ms
+    CHECK(describe_step_check(c).find("; resolved") != std::string::npos);
+    const nlohmann::ordered_json j = step_check_to_json(c);
+    CHECK(j.at("resolved") == true);
+    CHECK(j.at("fine_dt") == 0.5e-3);
+  }
+  SUBCASE("the inductive current at one RK4 step of 4 ms (lambda dt = -4.6, beyond RK4's -2.79): not resolved") {
+    Config cfg = test::paper_config({{"motor", {{"inductance", true}}},
+                                     {"simulation", {{"dt", 0.004}, {"duration", 2.0}, {"substeps", 1}}},
+                                     {"deployment", "ideal"}});
+    TuningProblem p;
+    CostScenario cs;
+    cs.name = "coarse";
+    cs.scenario = cfg.scenario;
+    cs.terms = {{MetricId::kRmsError, 1, 1}, {MetricId::kControlEffort, 0.01, 1}};
+    p.scenarios.push_back(cs);
+    const StepCheck c = step_check(p, {}, cfg.gains);
+    CHECK_FALSE(c.resolved);
+    REQUIRE_FALSE(c.moved.empty());
+    CHECK(describe_step_check(c).find("NOT RESOLVED") != std::string::npos);
+  }
 }

@@ -209,6 +209,93 @@ nlohmann::ordered_json margins_to_json(const Margins& m) {
   return j;
 }
 
+std::optional<TuningProblem> with_step(const TuningProblem& p, int factor) {
+  if (factor < 1) return std::nullopt;
+  TuningProblem q = p;
+  for (CostScenario& cs : q.scenarios) {
+    SimOptions& sim = cs.scenario.sim;
+    sim.dt /= factor;
+    sim.output_every *= factor;  // the same trajectory rows (metrics do not depend on them)
+    if (cs.scenario.deployment && validate(*cs.scenario.deployment, sim)) return std::nullopt;
+  }
+  return q;
+}
+
+StepCheck step_check(const TuningProblem& p, const std::vector<Requirement>& reqs, const Gains& g, int factor) {
+  StepCheck c;
+  c.factor = factor;
+  c.dt = smallest_dt(p);
+  c.fine_dt = c.dt / factor;
+  const std::optional<TuningProblem> fine = with_step(p, factor);
+  const Evaluation<double> e = evaluate(p, g);
+  const std::vector<RequirementResult> r = check_requirements(p, reqs, e);
+  c.cost = e.cost;
+  c.requirements_pass = all_pass(r);
+  if (!fine) {
+    c.resolved = false;
+    c.moved.push_back("a deployment cannot take dt / " + std::to_string(factor));
+    return c;
+  }
+  const Evaluation<double> f = evaluate(*fine, g);
+  const std::vector<RequirementResult> rf = check_requirements(*fine, reqs, f);
+  c.fine_cost = f.cost;
+  c.fine_requirements_pass = all_pass(rf);
+  c.relative_change = (f.cost - e.cost) / std::max(std::abs(f.cost), 1e-12);
+  char buf[256];
+  if (!(std::abs(c.relative_change) <= kStepCostTolerance)) {
+    std::snprintf(buf, sizeof buf, "cost %.6g at dt, %.6g at dt / %d (%+.1f %%)", e.cost, f.cost, factor,
+                  100 * c.relative_change);
+    c.moved.emplace_back(buf);
+  }
+  for (std::size_t i = 0; i < r.size() && i < rf.size(); ++i)
+    if (r[i].pass != rf[i].pass)
+      c.moved.push_back(r[i].scenario + " " + r[i].metric + " " + (r[i].pass ? "passes" : "fails") + " at dt, " +
+                        (rf[i].pass ? "passes" : "fails") + " at dt / " + std::to_string(factor));
+  for (std::size_t s = 0; s < p.scenarios.size() && s < e.metrics.size() && s < f.metrics.size(); ++s) {
+    const SimOptions& sim = p.scenarios[s].scenario.sim;
+    for (const MetricId id : {MetricId::kControlEffort}) {
+      const auto a = metric_value(e.metrics[s], id, sim.duration, sim.arrival_radius);
+      const auto b = metric_value(f.metrics[s], id, sim.duration, sim.arrival_radius);
+      if (!a || !b) continue;
+      const double rel = (*a - *b) / std::max(std::abs(*b), 1e-9);
+      if (std::abs(rel) > kStepMetricTolerance) {
+        std::snprintf(buf, sizeof buf, "%s %s %.4g at dt, %.4g at dt / %d (%+.0f %%)",
+                      p.scenarios[s].name.c_str(), metric_name(id), *a, *b, factor, 100 * rel);
+        c.moved.emplace_back(buf);
+      }
+    }
+  }
+  c.resolved = c.moved.empty();
+  return c;
+}
+
+nlohmann::ordered_json step_check_to_json(const StepCheck& s) {
+  nlohmann::ordered_json j;
+  j["dt"] = s.dt;
+  j["fine_dt"] = s.fine_dt;
+  j["cost"] = s.cost;
+  j["fine_cost"] = s.fine_cost;
+  j["relative_change"] = std::isfinite(s.relative_change) ? nlohmann::ordered_json(s.relative_change)
+                                                          : nlohmann::ordered_json(nullptr);
+  j["requirements_pass"] = s.requirements_pass;
+  j["fine_requirements_pass"] = s.fine_requirements_pass;
+  j["resolved"] = s.resolved;
+  j["moved"] = s.moved;
+  return j;
+}
+
+std::string describe_step_check(const StepCheck& s) {
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "dt %g ms against %g ms: cost %.6g against %.6g (%+.2f %%), requirements %s", 1e3 * s.dt,
+                1e3 * s.fine_dt, s.cost, s.fine_cost, 100 * s.relative_change,
+                s.requirements_pass == s.fine_requirements_pass ? "alike" : "differ");
+  std::string out = buf;
+  if (s.resolved) return out + "; resolved";
+  out += "; NOT RESOLVED:";
+  for (std::size_t i = 0; i < s.moved.size(); ++i) out += (i ? "; " : " ") + s.moved[i];
+  return out;
+}
+
 std::string describe_margins(const Margins& m) {
   char buf[400];
   std::string out;

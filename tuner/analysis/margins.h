@@ -29,6 +29,7 @@
 #include <cstdint>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "cost/problem.h"
@@ -55,6 +56,36 @@ struct Margins {
   std::vector<std::pair<double, bool>> scales;     ///< (factor, pass) as checked
   int noise_seeds = 0, noise_seeds_passing = 0;
 };
+
+/// Whether the answer is a property of the model or of the integration step
+/// (issue 25): the same gains on the problem with every scenario's dt divided
+/// by `factor` (latencies and controller periods kept in seconds, so a sampled
+/// controller sees the same samples and the same noise draws). Resolved when
+/// the cost moves by at most kStepCostTolerance (relative), every
+/// requirement passes or fails alike, and no scenario's control effort moves
+/// by more than kStepMetricTolerance: a run whose motors fight at the step's
+/// own frequency (an unstable stage of RK4 at that step) costs far more effort
+/// at dt than at dt / 4. The energy is not compared: net electrical energy,
+/// with regeneration, is a difference of large terms that the metric's
+/// first-order quadrature moves by several per cent on runs that are converged
+/// (7 % on the tests' smooth circle at 2 ms against 0.5 ms).
+inline constexpr double kStepCostTolerance = 0.02;
+inline constexpr double kStepMetricTolerance = 0.05;
+struct StepCheck {
+  int factor = 4;
+  double dt = 0, fine_dt = 0;  ///< the smallest scenario dt, and it divided by factor
+  double cost = 0, fine_cost = 0, relative_change = 0;
+  bool requirements_pass = false, fine_requirements_pass = false;
+  std::vector<std::string> moved;  ///< what moved beyond its tolerance, one line each
+  bool resolved = true;
+};
+/// The problem with every scenario's dt divided by factor (nullopt if a
+/// deployment cannot take it).
+std::optional<TuningProblem> with_step(const TuningProblem& p, int factor);
+StepCheck step_check(const TuningProblem& p, const std::vector<Requirement>& reqs, const Gains& g, int factor = 4);
+nlohmann::ordered_json step_check_to_json(const StepCheck& s);
+/// One line: "dt 1 ms against 0.25 ms: cost a against b (+x %), ...; resolved".
+std::string describe_step_check(const StepCheck& s);
 
 /// The problem with every deployment's latency set to `latency_s` (a whole
 /// number of steps, at most kMaxLatencyPeriods periods); nullopt if some
