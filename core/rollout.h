@@ -219,15 +219,17 @@ class RolloutLoop {
   DDTUNE_INLINE RolloutStatus run() {
     for (long k = 0; k < n_; ++k) {
       T c, s;
-      det::sincos(X_[kPhi], s, c);
-      const ControlSignals<T> u = controller_at(k, X_, tg_, c, s);
-      const MotorOutputs<T> mo = motor_outputs(p_, X_, u.V_r, u.V_l);
-      const auto out_bad = outputs_are_bad(u, mo, tg_);
-      if (any(out_bad) && retire(out_bad, k)) return {k, true};
-      emit(Sample<T>{k, static_cast<double>(k) * dt_, true, X_, tg_, u, mo});
-      if (step(k, c, s, u)) return {k, true};
+      ControlSignals<T> u;
+      if (sample_at(k, true, c, s, u) || step(k, c, s, u)) return {k, true};
     }
-    return finish();
+    T c, s;
+    ControlSignals<T> u;
+    if (sample_at(n_, false, c, s, u)) return {n_, true};  // the last sample, at t = n dt (no step follows it)
+    if constexpr (kBatch) {
+      for (int i = 0; i < T::kLanes; ++i)
+        if (lanes_->active[i]) lanes_->status[i] = {n_, false};
+    }
+    return {n_, false};
   }
 
  private:
@@ -381,20 +383,17 @@ class RolloutLoop {
     return false;
   }
 
-  // The last sample, at t = n dt (no step follows it).
-  DDTUNE_INLINE RolloutStatus finish() {
-    T c, s;
+  // The sample at step k (t = k dt, followed by a step when `more`): the
+  // heading's cos and sin, the controller's outputs u and the motors', checked
+  // and observed. Returns true when the run is over (bad outputs).
+  DDTUNE_INLINE bool sample_at(long k, bool more, T& c, T& s, ControlSignals<T>& u) {
     det::sincos(X_[kPhi], s, c);
-    const ControlSignals<T> u = controller_at(n_, X_, tg_, c, s);
+    u = controller_at(k, X_, tg_, c, s);
     const MotorOutputs<T> mo = motor_outputs(p_, X_, u.V_r, u.V_l);
     const auto out_bad = outputs_are_bad(u, mo, tg_);
-    if (any(out_bad) && retire(out_bad, n_)) return {n_, true};
-    emit(Sample<T>{n_, static_cast<double>(n_) * dt_, false, X_, tg_, u, mo});
-    if constexpr (kBatch) {
-      for (int i = 0; i < T::kLanes; ++i)
-        if (lanes_->active[i]) lanes_->status[i] = {n_, false};
-    }
-    return {n_, false};
+    if (any(out_bad) && retire(out_bad, k)) return true;
+    emit(Sample<T>{k, static_cast<double>(k) * dt_, more, X_, tg_, u, mo});
+    return false;
   }
 
   const Scenario& sc_;

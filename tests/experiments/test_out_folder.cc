@@ -1,8 +1,5 @@
 // The --out folder (review issues 6 and 8): a folder that cannot be written is
 // found before any computing, with a message naming the option.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Warray-bounds"
-#endif
 #include <doctest/doctest.h>
 
 #include <chrono>
@@ -10,17 +7,11 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "tests/support/process.h"
+#include "tests/support/program.h"
 
 namespace {
 
-namespace fs = std::filesystem;
-using nlohmann::json;
-using ddtune::test::count_lines;
-using ddtune::test::quoted;
-using ddtune::test::run_ddtune;
-using ddtune::test::RunResult;
-using ddtune::test::TempDir;
+using namespace ddtune::test::program;
 
 /// A configuration whose commands would each compute for minutes.
 json slow_doc() {
