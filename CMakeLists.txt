@@ -116,7 +116,8 @@ add_custom_command(
 #   cli/      main and one thin file a command (CLI11 stays private to the program)
 add_library(ddtune_config
   experiments/config/config.cc experiments/config/config_schema.cc experiments/config/json_input.cc
-  experiments/config/run_limits.cc experiments/config/safe_text.cc experiments/config/tuning_config.cc
+  experiments/config/run_limits.cc experiments/config/safe_text.cc experiments/config/section_keys.cc
+  experiments/config/study_sections.cc experiments/config/tuning_config.cc
   ${DDTUNE_PROFILES_CC})
 target_link_libraries(ddtune_config PUBLIC ddtune_tuner nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX)
 add_library(ddtune_io

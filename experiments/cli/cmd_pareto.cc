@@ -9,6 +9,7 @@
 #include "cost/requirements.h"
 #include "experiments/cli/commands.h"
 #include "experiments/config/safe_text.h"
+#include "experiments/config/study_sections.h"
 #include "experiments/config/tuning_config.h"
 #include "experiments/io/output.h"
 #include "experiments/io/output_set.h"
@@ -30,51 +31,6 @@ struct ParetoOpts : CommonOptions {
   std::optional<std::string> algorithm;
   bool no_single = false;
 };
-
-/// The `pareto` section (docs/PARETO.md); errors name their JSON pointer.
-ParetoOptions parse_pareto(const Config& cfg, const TuningSetup& setup) {
-  ParetoOptions o;
-  o.seed = setup.options.seed;
-  if (cfg.pareto.is_null()) return o;
-  const StrictObject p(cfg.pareto, "/pareto");
-  if (p.has("objectives")) {
-    const nlohmann::json& a = p.raw("objectives");
-    if (!a.is_array() || a.size() < 2 || a.size() > 6)
-      throw ConfigError(p.pointer("objectives"), "must be an array of 2 to 6 objectives");
-    o.objectives.clear();
-    for (std::size_t i = 0; i < a.size(); ++i) {
-      const StrictObject ob(a[i], p.pointer("objectives") + "/" + std::to_string(i));
-      ParetoObjective x;
-      const std::string metric = ob.string("metric");
-      x.metric = metric_from_name(metric);
-      if (x.metric == MetricId::kInvalid) {
-        std::string list;
-        for (const auto& n : metric_names()) list += (list.empty() ? "" : ", ") + n;
-        throw ConfigError(ob.pointer("metric"), "unknown metric \"" + metric + "\" (one of " + list + ")");
-      }
-      x.name = ob.string("name", metric);
-      check_name(x.name, ob.pointer("name"));
-      for (const ParetoObjective& y : o.objectives)
-        if (y.name == x.name) throw ConfigError(ob.pointer("name"), "objective \"" + x.name + "\" named twice");
-      x.aggregate = ob.choice("aggregate", {"mean", "max"}, 0) == 0 ? ParetoObjective::kMean : ParetoObjective::kMax;
-      ob.finish();
-      o.objectives.push_back(x);
-    }
-  }
-  o.algorithm = pareto_algorithms()[static_cast<std::size_t>(p.choice("algorithm", pareto_algorithms(), 0))];
-  o.population = p.integer("population", o.population, 8, 10000);
-  o.generations = p.integer("generations", o.generations, 1, 100000);
-  if (p.has("seed")) o.seed = static_cast<std::uint64_t>(p.integer("seed", 1, 0, 4294967295L));
-  o.constraints = p.boolean("constraints", false);
-  if (p.has("weights")) {
-    o.weights = p.numbers("weights", o.objectives.size(), o.objectives.size());
-    for (double w : o.weights)
-      if (!(w >= 0)) throw ConfigError(p.pointer("weights"), "every weight must be >= 0");
-  }
-  if (p.has("reference")) o.reference = p.numbers("reference", o.objectives.size(), o.objectives.size());
-  p.finish();
-  return o;
-}
 
 void check_options(const ParetoOptions& o, const std::string& where) {
   if (o.algorithm == "nsga2" && o.population % 4 != 0)

@@ -6,6 +6,7 @@
 #include "core/target_fields.h"
 #include "cost/metric_table.h"
 #include "experiments/config/safe_text.h"
+#include "experiments/config/section_keys.h"
 
 namespace ddtune {
 
@@ -231,8 +232,9 @@ ordered_json config_schema() {
       {"target", target_schema()},
       {"metrics", metrics},
       {"deployment", deployment},
-      {"tuning", {{"type", "object"}, {"description", "read by tune, staircase, compare (docs/TUNING.md)"}}},
-      {"sensitivity", {{"type", "object"}, {"description", "read by sensitivity (docs/SENSITIVITY.md)"}}},
+      {"tuning", key_schema(tuning_keys())},
+      {"sensitivity", key_schema(sensitivity_keys())},
+      {"pareto", key_schema(pareto_keys())},
   };
   return s;
 }

@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include "experiments/config/run_limits.h"
+#include "experiments/config/section_keys.h"
 #include "experiments/config/safe_text.h"
 
 #include "core/controllers.h"
@@ -40,8 +41,12 @@ MetricId metric_at(const std::string& name, const std::string& where) {
   return id;
 }
 
-std::vector<CostTerm> parse_terms(const StrictObject& o, const std::string& key) {
-  const StrictObject t = o.object(key);
+const SectionKey& tk(const std::string& key) { return tuning_keys().at(key); }
+
+std::vector<CostTerm> parse_terms(const StrictObject& o) {
+  const SectionKey& table = tk("terms");
+  const SectionKey &weight = table.alternatives.at(0), &scaled = table.alternatives.at(1);
+  const StrictObject t = o.object(table.name);
   std::vector<CostTerm> terms;
   const json& raw = t.raw_object();
   for (auto it = raw.begin(); it != raw.end(); ++it) {
@@ -49,18 +54,16 @@ std::vector<CostTerm> parse_terms(const StrictObject& o, const std::string& key)
     term.metric = metric_at(it.key(), t.pointer(it.key()));
     if (it.value().is_number()) {
       term.weight = t.number(it.key());
-      if (!(term.weight >= 0)) throw ConfigError(t.pointer(it.key()), "weight must be >= 0");
+      if (!weight.in_range(term.weight)) throw ConfigError(t.pointer(it.key()), "weight must be " + weight.range_text());
     } else {
       const StrictObject w = t.object(it.key());
-      term.weight = w.number("weight", 1.0);
-      if (!(term.weight >= 0)) throw ConfigError(w.pointer("weight"), "must be >= 0");
-      term.scale = w.number("scale", 1.0);
-      if (!(term.scale > 0)) throw ConfigError(w.pointer("scale"), "must be > 0");
+      term.weight = read_number(w, scaled.at("weight"));
+      term.scale = read_number(w, scaled.at("scale"));
       w.finish();
     }
     terms.push_back(term);
   }
-  if (terms.empty()) throw ConfigError(o.pointer(key), "must name at least one metric");
+  if (terms.empty()) throw ConfigError(o.pointer(table.name), "must name at least one metric");
   t.finish();
   return terms;
 }
@@ -72,8 +75,7 @@ CostScenario parse_scenario(const Config& cfg, const StrictObject& o, std::size_
   CostScenario cs;
   cs.name = o.string("name", "scenario_" + std::to_string(i));
   check_name(cs.name, o.pointer("name"));
-  cs.weight = o.number("weight", 1.0);
-  if (!(cs.weight >= 0)) throw ConfigError(o.pointer("weight"), "must be >= 0");
+  cs.weight = read_number(o, tk("scenarios").keys.at(0).at("weight"));
   json doc = {{"robot", cfg.resolved.at("robot")},
               {"motor", cfg.resolved.at("motor")},
               {"controller", cfg.resolved.at("controller")},
@@ -88,7 +90,7 @@ CostScenario parse_scenario(const Config& cfg, const StrictObject& o, std::size_
   }
   check_tuning_steps(cs.scenario.sim, o.pointer());
   if (o.has("terms")) {
-    cs.terms = parse_terms(o, "terms");
+    cs.terms = parse_terms(o);
   } else if (default_terms) {
     cs.terms = *default_terms;
   } else {
@@ -154,12 +156,14 @@ void apply_overrides(TuningSetup& setup, const TuneOverrides& o, const std::vect
     opt.method = *o.method;
   }
   if (o.seed) {
-    if (*o.seed < 0 || *o.seed > (1L << 53)) throw ConfigError("--seed", "must be in [0, 2^53]");
+    const SectionKey& k = tk("seed");
+    if (!k.in_range(static_cast<double>(*o.seed))) throw ConfigError("--seed", "must be " + k.range_text());
     opt.seed = static_cast<std::uint64_t>(*o.seed);
   }
   std::string where = "/tuning/budget";
   if (o.budget) {
-    if (*o.budget < 1 || *o.budget > 100000000) throw ConfigError("--budget", "must be in [1, 100000000]");
+    const SectionKey& k = tk("budget");
+    if (!k.in_range(static_cast<double>(*o.budget))) throw ConfigError("--budget", "must be " + k.range_text());
     opt.budget = *o.budget;
     where = "--budget";
   } else if (!setup.budget_given) {
@@ -236,8 +240,7 @@ void parse_constraints(const StrictObject& t, TuningSetup& setup) {
       const StrictObject o(cons[i], "/tuning/constraints/" + std::to_string(i));
       Constraint c;
       c.metric = metric_at(o.string("metric"), o.pointer("metric"));
-      c.max = o.number("max");
-      if (!(c.max > 0)) throw ConfigError(o.pointer("max"), "must be > 0");
+      c.max = read_number(o, tk("constraints").keys.at(0).at("max"));
       if (o.has("scenario")) c.scenario = scenario_index(setup.problem, o.string("scenario"), o.pointer("scenario"));
       o.finish();
       setup.problem.constraints.push_back(c);
@@ -259,8 +262,7 @@ void parse_requirements(const StrictObject& t, TuningSetup& setup) {
         for (const auto& n : metric_names()) list += ", " + n;
         throw ConfigError(o.pointer("metric"), "unknown metric \"" + r.metric + "\" (one of " + list + ")");
       }
-      r.limit = o.number("limit");
-      if (!(r.limit >= 0)) throw ConfigError(o.pointer("limit"), "must be >= 0");
+      r.limit = read_number(o, tk("requirements").keys.at(0).at("limit"));
       if (r.metric != "diverged" && !(r.limit > 0)) throw ConfigError(o.pointer("limit"), "must be > 0");
       if (o.has("scenario")) r.scenario = scenario_index(setup.problem, o.string("scenario"), o.pointer("scenario"));
       o.finish();
@@ -288,17 +290,15 @@ SearchSpace parse_space(const Config& cfg, const StrictObject& t) {
   // Another law than the NL-PID leaves some slots unused (core/controllers.h): not searched.
   if (free.empty() && cfg.scenario.controller.law != ControlLaw::kNlpid) free = law_free_gains(cfg.scenario.controller.law);
   SearchSpace space = make_search_space(cfg.gains, free);
-  GainScale scale_all = GainScale::kLog;
-  if (t.has("scale")) {
-    scale_all = static_cast<GainScale>(1 + t.choice("scale", enum_names<GainScale>(), 0));
-  }
+  const GainScale scale_all = static_cast<GainScale>(1 + read_choice(t, tk("scale")));
   for (FreeGain& g : space.free) g.scale = scale_all;
   if (t.has("bounds")) {
     const StrictObject b = t.object("bounds");
     for (FreeGain& g : space.free) {
       const std::string name = Gains::kNames[static_cast<std::size_t>(g.index)];
       if (!b.has(name)) continue;
-      const std::vector<double> v = b.numbers(name, 2, 2);
+      const SectionKey& pair = tk("bounds").keys.at(0);
+      const std::vector<double> v = b.numbers(name, pair.min_items, pair.max_items);
       g.lower = v[0];
       g.upper = v[1];
       g.user_bounds = true;
@@ -313,12 +313,10 @@ SearchSpace parse_space(const Config& cfg, const StrictObject& t) {
 // The tuner's options: "method", "budget", "seed", "methods".
 void parse_tuner_options(const StrictObject& t, TuningSetup& setup) {
   TunerOptions& opt = setup.options;
-  const auto& methods = tuner_methods();
-  opt.method = t.has("method") ? methods[static_cast<std::size_t>(t.choice("method", methods, 0))] : "auto";
+  opt.method = tk("method").choices.at(static_cast<std::size_t>(read_choice(t, tk("method"))));
   setup.budget_given = t.has("budget");
-  opt.budget = t.integer("budget", default_budget(opt.method), 1, 100000000);
-  const long seed = t.integer("seed", 1, 0, 1L << 53);
-  opt.seed = static_cast<std::uint64_t>(seed);
+  opt.budget = read_integer(t, tk("budget"), default_budget(opt.method));
+  opt.seed = static_cast<std::uint64_t>(read_integer(t, tk("seed")));
   if (t.has("methods")) {
     const json& m = t.raw("methods");
     if (!m.is_array()) throw ConfigError("/tuning/methods", "must be an array of method names");
@@ -329,7 +327,7 @@ void parse_tuner_options(const StrictObject& t, TuningSetup& setup) {
       setup.methods.push_back(m[i].get<std::string>());
     }
   } else {
-    setup.methods = {"auto", "GN_CRS2_LM", "GN_ISRES", "multistart", "LN_BOBYQA", "LN_SBPLX", "LD_LBFGS", "ceres"};
+    setup.methods = tk("methods").fallback.get<std::vector<std::string>>();
   }
 }
 
@@ -343,7 +341,7 @@ TuningSetup parse_tuning(const Config& cfg) {
 
   std::vector<CostTerm> default_terms;
   const bool has_default_terms = t.has("terms");
-  if (has_default_terms) default_terms = parse_terms(t, "terms");
+  if (has_default_terms) default_terms = parse_terms(t);
 
   parse_scenarios(cfg, t, has_default_terms ? &default_terms : nullptr, setup);
   // Each scenario reads its own measurement noise: streams derived from the
@@ -352,16 +350,12 @@ TuningSetup parse_tuning(const Config& cfg) {
     if (auto& d = setup.problem.scenarios[i].scenario.deployment) d->seed = noise_seed(d->seed, i);
 
   parse_constraints(t, setup);
-  setup.requirement_margin = t.number("requirement_margin", 0.15);
-  if (!(setup.requirement_margin >= 0 && setup.requirement_margin < 1))
-    throw ConfigError("/tuning/requirement_margin", "must be in [0, 1)");
+  setup.requirement_margin = read_number(t, tk("requirement_margin"));
   parse_requirements(t, setup);
   for (const Constraint& c : requirement_constraints(setup.requirements, setup.requirement_margin))
     setup.problem.constraints.push_back(c);
-  setup.problem.divergence_penalty = t.number("divergence_penalty", 100.0);
-  if (!(setup.problem.divergence_penalty > 0)) throw ConfigError("/tuning/divergence_penalty", "must be > 0");
-  setup.problem.residual_period = t.number("residual_period", 0.1);
-  if (!(setup.problem.residual_period > 0)) throw ConfigError("/tuning/residual_period", "must be > 0");
+  setup.problem.divergence_penalty = read_number(t, tk("divergence_penalty"));
+  setup.problem.residual_period = read_number(t, tk("residual_period"));
 
   setup.space = parse_space(cfg, t);
   parse_tuner_options(t, setup);

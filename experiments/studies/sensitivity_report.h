@@ -1,11 +1,13 @@
-// `ddtune sensitivity`: the `sensitivity` config section (docs/SENSITIVITY.md),
-// the analysis, sensitivity.json (docs/sensitivity.schema.json) and its figures.
+// `ddtune sensitivity`: the analysis, sensitivity.json
+// (docs/sensitivity.schema.json) and its figures. The config section is
+// parsed by experiments/config/study_sections.h, included here.
 #pragma once
 
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
 #include "experiments/config/config.h"
+#include "experiments/config/study_sections.h"
 #include "experiments/config/tuning_config.h"
 #include "tuner/analysis/sensitivity.h"
 
@@ -13,9 +15,6 @@
 #include <string>
 
 namespace ddtune {
-
-/// Parses cfg.sensitivity (null: all defaults). The problem is for scenario names.
-SensitivityOptions parse_sensitivity(const Config& cfg, const TuningProblem& problem);
 
 /// Runs every analysis at `gains` and writes DIR/sensitivity.json (+ figures
 /// if `plots`). Returns the JSON. `cfg`: the configuration read, for the

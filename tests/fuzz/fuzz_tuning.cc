@@ -15,7 +15,7 @@
 #include "experiments/config/config.h"
 #include "experiments/config/json_input.h"
 #include "experiments/config/tuning_config.h"
-#include "experiments/studies/sensitivity_report.h"
+#include "experiments/config/study_sections.h"
 
 namespace {
 

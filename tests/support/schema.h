@@ -19,7 +19,8 @@ using nlohmann::json;
 
 /// Validates `v` against `schema` (a subset of draft 2020-12: $ref to local
 /// pointers, type (string or array), enum, const, required, properties,
-/// patternProperties, additionalProperties (false or a schema), items,
+/// patternProperties, additionalProperties (false or a schema), propertyNames,
+/// minProperties, exclusiveMaximum, items,
 /// minItems, maxItems, minimum, maximum, exclusiveMinimum, oneOf; annotations
 /// are ignored). An
 /// unsupported keyword is itself an error, so nothing is skipped silently.
@@ -57,7 +58,8 @@ class SchemaValidator {
     static const std::set<std::string> known = {
         "$schema", "$id", "$defs", "$comment", "title", "description", "examples", "default",
         "$ref", "type", "enum", "const", "required", "properties", "patternProperties",
-        "additionalProperties", "items", "minItems", "maxItems", "minimum", "maximum", "exclusiveMinimum", "oneOf"};
+        "additionalProperties", "items", "minItems", "maxItems", "minimum", "maximum", "exclusiveMinimum",
+        "exclusiveMaximum", "oneOf", "propertyNames", "minProperties"};
     if (s.is_boolean()) {
       if (!s.get<bool>()) err.push_back(at + ": not allowed (schema false)");
       return;
@@ -92,6 +94,8 @@ class SchemaValidator {
         err.push_back(at + ": " + v.dump() + " above maximum " + s["maximum"].dump());
       if (s.contains("exclusiveMinimum") && !(x > s["exclusiveMinimum"].get<double>()))
         err.push_back(at + ": " + v.dump() + " not above " + s["exclusiveMinimum"].dump());
+      if (s.contains("exclusiveMaximum") && !(x < s["exclusiveMaximum"].get<double>()))
+        err.push_back(at + ": " + v.dump() + " not below " + s["exclusiveMaximum"].dump());
     }
     if (s.contains("oneOf")) {
       int passing = 0;
@@ -106,6 +110,10 @@ class SchemaValidator {
       if (s.contains("required"))
         for (const auto& k : s["required"])
           if (!v.contains(k.get<std::string>())) err.push_back(at + ": required key \"" + k.get<std::string>() + "\" is missing");
+      if (s.contains("minProperties") && v.size() < s["minProperties"].get<std::size_t>())
+        err.push_back(at + ": fewer than " + s["minProperties"].dump() + " keys");
+      if (s.contains("propertyNames"))
+        for (auto it = v.begin(); it != v.end(); ++it) check(s["propertyNames"], it.key(), at + "/" + it.key(), err);
       for (auto it = v.begin(); it != v.end(); ++it) {
         const std::string child = at + "/" + it.key();
         bool matched = false;
