@@ -159,7 +159,7 @@ ordered_json plain_json(const ControllerExport& e, const ExportOpts& o, const Co
   plain["rate_hz"] = e.rate_hz;
   plain["period_s"] = 1.0 / e.rate_hz;
   plain["deployment"] = deployment_to_json(cfg.scenario);
-  plain["gains"] = gains_to_json(e.gains);
+  plain["gains"] = to_json(e.gains);
   plain["limits"] = {{"V_max", e.V_max}};
   plain["heading_gate_radius"] = e.options.heading_gate_radius;
   plain["anti_windup"] = enum_name(e.options.anti_windup);
@@ -182,7 +182,7 @@ ordered_json export_report_json(const ExportOpts& o, const Config& cfg, const Tu
   report["rate_hz"] = rate;
   report["period_s"] = 1.0 / rate;
   report["deployment"] = deployment_to_json(cfg.scenario);
-  report["gains"] = gains_to_json(g);
+  report["gains"] = to_json(g);
   report["peak_command"] = rate_point_to_json(at, setup.problem)["peak_command"];
   report["saturated_fraction"] = sat;
   report["passes_at_rate"] = at.pass;

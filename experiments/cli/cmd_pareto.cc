@@ -55,9 +55,9 @@ ordered_json point_json(const ParetoOptions& o, const std::vector<double>& f, co
   const auto req = check_requirements(setup.problem, setup.requirements, e);
   j["requirements_pass"] = all_pass(req);
   j["diverged"] = e.diverged;
-  for (int k = 0; k < Gains::kSize; ++k) j[Gains::kNames[static_cast<std::size_t>(k)]] = g[k];
-  j["requirements"] = requirements_to_json(req);
-  j["per_scenario"] = evaluation_to_json(e, setup.problem);
+  j.update(to_json(g));  // the gains inline, beside the objectives
+  j["requirements"] = to_json(req);
+  j["per_scenario"] = to_json(e, setup.problem);
   return j;
 }
 
@@ -208,7 +208,7 @@ void pareto_json_rest(const ParetoOptions& o, const TuningSetup& setup, const Co
   for (const Marked& m : mp.marks) mj[m.label] = point_json(o, m.f, m.gains, m.eval, setup);
   if (mp.single) mj["single_objective"]["method"] = mp.single->method;
   j["marked"] = mj;
-  j["problem"] = problem_to_json(setup.problem);
+  j["problem"] = to_json(setup.problem);
   j["provenance"] = provenance("pareto", &cfg, o.seed);
 }
 

@@ -87,8 +87,8 @@ Searched search(const TuneOpts& o, const Config& cfg, const TuningSetup& setup) 
   r.robust_report = {{"robust_samples", o.robust_samples},
                      {"evaluation_samples", so.samples},
                      {"objective", describe(objective) + " over the robust samples"},
-                     {"nominal_gains", gains_to_json(nominal.gains)},
-                     {"robust_gains", gains_to_json(r.summary.gains)},
+                     {"nominal_gains", to_json(nominal.gains)},
+                     {"robust_gains", to_json(r.summary.gains)},
                      {"nominal_gains_on_samples", robust_stats(rn)},
                      {"robust_gains_on_samples", robust_stats(rr)}};
   std::fprintf(stderr, "tune: on %ld fresh samples: nominal gains mean %.4g cvar %.4g worst %.4g; robust gains mean %.4g cvar %.4g worst %.4g\n",
@@ -160,7 +160,7 @@ Judged judge(const Config& cfg, const TuningSetup& setup, const TuneSummary& s) 
   // The step check: the answer at dt / 4 must be the answer at dt.
   if (!s.interrupted) {
     r.step = step_check(setup.problem, setup.requirements, s.gains);
-    r.step_json = step_check_to_json(*r.step);
+    r.step_json = to_json(*r.step);
   }
   const bool resolved = !r.step || r.step->resolved;
   const bool deploy_ok = !s.interrupted && pass && margins_pass(r.margins) && resolved;

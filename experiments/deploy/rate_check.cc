@@ -129,7 +129,7 @@ ordered_json rate_point_to_json(const RatePoint& r, const TuningProblem& p) {
   j["cost"] = r.eval.cost;
   j["diverged"] = r.eval.diverged;
   j["requirements_pass"] = r.pass;
-  j["requirements"] = requirements_to_json(r.requirements);
+  j["requirements"] = to_json(r.requirements);
   j["worst_saturation_fraction"] = worst_saturation(r);
   double peak = 0;
   for (double v : r.peak_command) peak = std::max(peak, v);
@@ -141,7 +141,7 @@ ordered_json rate_point_to_json(const RatePoint& r, const TuningProblem& p) {
                   {"cost", r.eval.scenario_cost[s]},
                   {"diverged", r.eval.status[s].diverged},
                   {"peak_command", std::isfinite(pc) ? ordered_json(pc) : ordered_json(nullptr)},
-                  {"metrics", ordered_json::parse(metrics_to_json(r.eval.metrics[s]).dump())}});
+                  {"metrics", ordered_json::parse(to_json(r.eval.metrics[s]).dump())}});
   }
   j["scenarios"] = sc;
   return j;
@@ -149,7 +149,7 @@ ordered_json rate_point_to_json(const RatePoint& r, const TuningProblem& p) {
 
 ordered_json rate_check_to_json(const RateCheck& r, const TuningProblem& p, const Gains& g) {
   ordered_json j;
-  j["gains"] = gains_to_json(g);
+  j["gains"] = to_json(g);
   j["configured"] = rate_point_to_json(r.configured, p);
   ordered_json rates = ordered_json::array();
   for (const RatePoint& pt : r.rates) rates.push_back(rate_point_to_json(pt, p));

@@ -38,19 +38,6 @@ std::string utc_now(const char* format) {
   return buf;
 }
 
-nlohmann::json metrics_to_json(const Metrics& m) {
-  using nlohmann::json;
-  // A number that is not finite (a metric of a diverged run, a sum that
-  // overflowed) is written as null, like a metric that does not apply.
-  json j;
-  for_each_metric([&](const auto& row) {
-    const std::optional<double> v = metric_as<double>(row.get(m));
-    j[row.name] = v && std::isfinite(*v) ? json(*v) : json(nullptr);
-  });
-  j["diverged"] = m.diverged;
-  return j;
-}
-
 TrajectoryWriter::TrajectoryWriter(long output_every) : every_(output_every) {
   csv_ = kTrajectoryColumns;
   csv_ += '\n';

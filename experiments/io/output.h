@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/metrics.h"
+#include "tuner/eval/result_json.h"
 #include "experiments/config/safe_text.h"  // format_double, which every writer of numbers uses
 
 namespace ddtune {
@@ -26,9 +27,7 @@ inline constexpr long long kMaxSourceDateEpoch = 253402300799LL;
 /// decimal seconds in [0, kMaxSourceDateEpoch]. main() checks it first.
 std::optional<long long> source_date_epoch();
 
-/// metrics.json: every key of docs/MODEL.md section 9, null where a metric does not
-/// apply or is not finite.
-nlohmann::json metrics_to_json(const Metrics& m);
+/// metrics.json's content is to_json(const Metrics&), tuner/eval/result_json.h.
 
 /// Observer that renders trajectory.csv rows (docs/INTERFACE.md column order).
 class TrajectoryWriter {

@@ -1,6 +1,8 @@
-// JSON renderings of tuner results (tuning.json, comparison.json). Keys whose
-// names contain "wall" are measured times: the only values that differ between
-// two runs of the same configuration.
+// tuning.json assembled, tuned_config.json, and the requirements table for
+// stderr. Each result type's own JSON is beside it: tuner/eval/result_json.h
+// for the core's and cost's types, tuner/search/tuner.h, tuner/analysis/margins.h.
+// Keys whose names contain "wall" are measured times: the only values that
+// differ between two runs of the same configuration.
 #pragma once
 
 #include <nlohmann/json.hpp>
@@ -13,20 +15,14 @@
 #include "experiments/config/config.h"
 #include "experiments/config/tuning_config.h"
 #include "tuner/analysis/margins.h"
+#include "tuner/eval/result_json.h"
 #include "tuner/search/tuner.h"
 
 namespace ddtune {
 
-nlohmann::ordered_json gains_to_json(const Gains& g);
-nlohmann::ordered_json evaluation_to_json(const Evaluation<double>& e, const TuningProblem& p);
-nlohmann::ordered_json summary_to_json(const TuneSummary& s, const TuningProblem& p);
-/// The problem itself (scenarios, terms, constraints), for the record.
-nlohmann::ordered_json problem_to_json(const TuningProblem& p);
 /// The configuration document with `gains` filled in (ready for `simulate`).
 nlohmann::json config_with_gains(const nlohmann::json& resolved, const Gains& g);
 
-/// The requirement results as docs/INTERFACE.md fixes them: {metric, scenario, limit, value, margin, pass}.
-nlohmann::ordered_json requirements_to_json(const std::vector<RequirementResult>& r);
 /// The same as an aligned text table, one requirement a line, for stderr.
 std::string requirements_table(const std::vector<RequirementResult>& r);
 std::string requirements_table(const nlohmann::ordered_json& requirements);

@@ -124,7 +124,7 @@ nlohmann::ordered_json calibrate_to_paper(const Config& cfg, const EvalContext& 
                   {"peak_speed", m.peak_speed},
                   {"peak_yaw_rate", m.peak_yaw_rate},
                   {"peak_torque", m.peak_torque},
-                  {"metrics", ordered_json::parse(metrics_to_json(m).dump())}};
+                  {"metrics", ordered_json::parse(to_json(m).dump())}};
   }
   out["notes"] = {{"peak_torque", peak_torque_note(cfg)}};
   out["provenance"] = provenance("calibration", &cfg);  // a grid and Nelder-Mead: no random numbers

@@ -24,7 +24,7 @@ StaircaseResult staircase_for(const Config& cfg, const TuningSetup& setup, Stair
 
 void add_requirements(ordered_json& j, const TuningSetup& setup, const Evaluation<double>& e) {
   const std::vector<RequirementResult> r = check_requirements(setup.problem, setup.requirements, e);
-  j["requirements"] = requirements_to_json(r);
+  j["requirements"] = to_json(r);
   j["requirements_pass"] = all_pass(r);
 }
 
@@ -40,8 +40,8 @@ ordered_json staircase_to_json(const StaircaseResult& r, const TuningSetup& setu
     j["scenario"] = ordered_json::parse(s.scenario.dump());
     j["criterion"] = s.criterion;
     j["method"] = s.method;
-    j["gains_before"] = gains_to_json(s.before);
-    j["gains_after"] = gains_to_json(s.after);
+    j["gains_before"] = to_json(s.before);
+    j["gains_after"] = to_json(s.after);
     j["cost_before"] = s.cost_before;
     j["cost_after"] = s.cost_after;
     j["evaluations"] = s.evaluations;
@@ -51,15 +51,15 @@ ordered_json staircase_to_json(const StaircaseResult& r, const TuningSetup& setu
   ordered_json j;
   j["steps"] = steps;
   j["sweeps"] = r.sweeps;
-  j["start_gains"] = gains_to_json(start);
+  j["start_gains"] = to_json(start);
   j["start_cost"] = evaluate(setup.problem, start).cost;
-  j["final_gains"] = gains_to_json(r.final_gains);
+  j["final_gains"] = to_json(r.final_gains);
   j["evaluations"] = r.evaluations;
   j["interrupted"] = r.interrupted;
   const Evaluation<double> e = evaluate(setup.problem, r.final_gains);
   j["final_cost"] = e.cost;
   add_requirements(j, setup, e);
-  j["final_per_scenario"] = evaluation_to_json(e, setup.problem);
+  j["final_per_scenario"] = to_json(e, setup.problem);
   return j;
 }
 
@@ -192,10 +192,10 @@ ordered_json run_comparison(const Config& cfg, const TuningSetup& setup, const s
   const std::vector<CompareEntry> entries = compare_methods(setup.problem, setup.space, setup.options, specs);
 
   ordered_json j;
-  j["problem"] = problem_to_json(setup.problem);
+  j["problem"] = to_json(setup.problem);
   j["budget"] = setup.options.budget;
   j["seed"] = setup.options.seed;
-  j["start_gains"] = gains_to_json(setup.space.start);
+  j["start_gains"] = to_json(setup.space.start);
   std::size_t best = 0;
   for (std::size_t i = 0; i < entries.size(); ++i)
     if (entries[i].summary.merit < entries[best].summary.merit) best = i;
@@ -206,7 +206,7 @@ ordered_json run_comparison(const Config& cfg, const TuningSetup& setup, const s
   ordered_json list = ordered_json::array();
   std::string history;
   for (const CompareEntry& e : entries) {
-    ordered_json s = summary_to_json(e.summary, setup.problem);
+    ordered_json s = to_json(e.summary, setup.problem);
     add_requirements(s, setup, e.summary.evaluation);
     s["warnings"] = e.summary.warnings;
     s["evaluations_to_within_1pct"] = e.evaluations_to_within_1pct;

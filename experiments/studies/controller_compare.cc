@@ -112,20 +112,20 @@ ordered_json law_json(const LawRun& r, const std::vector<RequirementResult>& req
   const Evaluation<double>& e = r.tuned.evaluation;
   ordered_json x;
   x["law"] = control_law_name(r.law);
-  x["gains"] = gains_to_json(r.tuned.gains);
+  x["gains"] = to_json(r.tuned.gains);
   x["free_gains"] = [&] {
     std::vector<std::string> n;
     for (const FreeGain& f : r.space.free) n.push_back(Gains::kNames[static_cast<std::size_t>(f.index)]);
     return n;
   }();
-  x["start_gains"] = gains_to_json(r.space.start);
+  x["start_gains"] = to_json(r.space.start);
   x["start_cost"] = r.start.cost;
   x["cost"] = r.tuned.cost;
   x["merit"] = r.tuned.merit;
   x["evaluations"] = r.tuned.evaluations;
   x["wall_time_s"] = r.tuned.wall_time_s;
   x["requirements_pass"] = all_pass(req);
-  x["requirements"] = requirements_to_json(req);
+  x["requirements"] = to_json(req);
   if (r.integrator_changed) x["note"] = "integrator_init zero (derivative_consistent is the NL-PID's)";
   peak_v = 0;
   sat = 0;
@@ -192,7 +192,7 @@ ordered_json run_controller_comparison(const Config& cfg, const TuningSetup& set
                      runs[best].tuned.max_violation))
       best = k;
   j["best"] = control_law_name(runs[best].law);
-  j["problem"] = problem_to_json(setup.problem);
+  j["problem"] = to_json(setup.problem);
   j["provenance"] = provenance("controllers", &cfg, setup.options.seed);
   write_file_atomic(out / "controllers.json", j.dump(2) + "\n");
   write_file_atomic(out / "controllers.csv", csv);

@@ -99,7 +99,7 @@ DefaultTune tune_with_defaults(const nlohmann::json& doc, const EvalContext& ctx
 // rate check and the measured times (wall_times.json holds those).
 ordered_json results_tuning_json(const Config& cfg, const TuningSetup& setup, const TuneSummary& t,
                                  const std::vector<RequirementResult>& req, const Margins& m, const StepCheck& step) {
-  const ordered_json step_json = step_check_to_json(step);
+  const ordered_json step_json = to_json(step);
   TuningJsonParts parts;
   parts.cfg = &cfg;
   parts.setup = &setup;
@@ -178,7 +178,7 @@ ordered_json paper_experiments(const ReproduceOptions& o, const StageProgress& p
     ordered_json e;
     e["description"] = cfg.description;
     e["config"] = cfg.resolved;
-    e["metrics"] = metrics_to_json(res.metrics);
+    e["metrics"] = to_json(res.metrics);
     e["figure"] = drawn ? ordered_json(name + ".png") : ordered_json(nullptr);
     all[name] = e;
     const Metrics& m = res.metrics;
@@ -388,11 +388,11 @@ std::string deployed_stage(const Config& tcfg, const ordered_json& cmp, const Re
   const Evaluation<double> ie = evaluate(ds.problem, ideal);
   const auto ireq = check_requirements(ds.problem, ds.requirements, ie);
   ordered_json j = results_tuning_json(dcfg, ds, d, dreq, dm, dt.step);
-  j["ideal_tuned_gains_at_deployment"] = {{"gains", gains_to_json(ideal)},
+  j["ideal_tuned_gains_at_deployment"] = {{"gains", to_json(ideal)},
                                           {"cost", ie.cost},
-                                          {"requirements", requirements_to_json(ireq)},
+                                          {"requirements", to_json(ireq)},
                                           {"requirements_pass", all_pass(ireq)},
-                                          {"margins", margins_to_json(im)}};
+                                          {"margins", to_json(im)}};
   make_output_dir(out / "deployed", "--out");
   write_file_atomic(out / "deployed" / "tuning.json", j.dump(2) + "\n");
   write_file_atomic(out / "deployed" / "tuned_config.json", tuned_config_json(dcfg, ds.problem, d.gains).dump(2) + "\n");

@@ -41,9 +41,8 @@ ordered_json by_gain(const std::vector<double>& v) {
   return j;
 }
 
-void plots(const ordered_json& j, const std::filesystem::path& out) {
-  // Tornado of elasticities.
-  // Sorted by magnitude, the largest at the top.
+// Tornado of elasticities, sorted by magnitude, the largest at the top.
+void tornado_figure(const ordered_json& j, const std::filesystem::path& out) {
   std::vector<std::pair<std::string, double>> el;
   for (auto it = j.at("local").at("elasticity").begin(); it != j.at("local").at("elasticity").end(); ++it)
     if (it.value().is_number()) el.emplace_back(it.key(), it.value().get<double>());  // null: not available
@@ -66,7 +65,9 @@ void plots(const ordered_json& j, const std::filesystem::path& out) {
          "'#1f77b4'\n";
   }
   draw_figure(s, out, "sensitivity_tornado", "sensitivity");
-  // Sweeps.
+}
+
+void sweeps_figure(const ordered_json& j, const std::filesystem::path& out) {
   std::string sw;
   for (const auto& g : j.at("sweeps")) {
     sw += "# " + g.at("gain").get<std::string>() + "\n";
@@ -75,14 +76,17 @@ void plots(const ordered_json& j, const std::filesystem::path& out) {
     sw += "\n\n";
   }
   write_file_atomic(out / "sensitivity_sweeps.dat", sw);
-  s = "set terminal pngcairo size 900,550 font 'Sans,11'\nset output 'sensitivity_sweeps.png'\nset termoption noenhanced\n"
+  const std::string s = "set terminal pngcairo size 900,550 font 'Sans,11'\nset output 'sensitivity_sweeps.png'\nset termoption noenhanced\n"
       "set grid\nset logscale xy\nset key outside right\nset xlabel 'gain / analysed value'\nset ylabel 'cost J'\n"
       "set title 'One-at-a-time sweeps (the others fixed)'\nnames = 'K1 K2 K3 K4 KP_tau KI_tau'\n"
       "plot for [i=0:5] 'sensitivity_sweeps.dat' index i using 1:2 with linespoints pt 7 ps 0.5 lw 2 title word(names, i+1)\n";
   draw_figure(s, out, "sensitivity_sweeps", "sensitivity");
-  // Sobol bars with intervals.
+}
+
+// Sobol bars with their intervals.
+void sobol_figure(const ordered_json& j, const std::filesystem::path& out) {
   std::string sb;
-  row = 0;
+  int row = 0;
   double ylo = -0.1, yhi = 1.1;  // the y range holds every interval (bootstrap ends can pass 0 and 1)
   for (auto it = j.at("global").at("sobol").at("indices").begin(); it != j.at("global").at("sobol").at("indices").end();
        ++it, ++row) {
@@ -100,7 +104,7 @@ void plots(const ordered_json& j, const std::filesystem::path& out) {
         }
   }
   write_file_atomic(out / "sensitivity_sobol.dat", sb);
-  s = "set terminal pngcairo size 900,500 font 'Sans,11'\nset output 'sensitivity_sobol.png'\nset termoption noenhanced\n"
+  const std::string s = "set terminal pngcairo size 900,500 font 'Sans,11'\nset output 'sensitivity_sobol.png'\nset termoption noenhanced\n"
       "set grid y\nset style fill solid 0.6\nset boxwidth 0.35\nset key outside top center horizontal\n"
       "set yrange [" + format_double(ylo) + ":" + format_double(yhi) + "]\n"
       "set ylabel 'Sobol index of ln J (share of its variance)'\nset xlabel 'gain'\n"
@@ -111,11 +115,14 @@ void plots(const ordered_json& j, const std::filesystem::path& out) {
       "     '' using ($1+0.18):6 with boxes title 'total', \\\n"
       "     '' using ($1+0.18):6:7:8 with yerrorbars lc rgb 'black' pt 0 notitle\n";
   draw_figure(s, out, "sensitivity_sobol", "sensitivity");
-  // Histogram of the robustness cost.
+}
+
+// Histogram of the robustness cost.
+void robustness_figure(const ordered_json& j, const std::filesystem::path& out) {
   std::string hc;
   for (const auto& c : j.at("robustness").at("cost_samples")) hc += format_double(c.get<double>()) + "\n";
   write_file_atomic(out / "sensitivity_robustness.dat", hc);
-  s = "set terminal pngcairo size 800,500 font 'Sans,11'\nset output 'sensitivity_robustness.png'\n"
+  const std::string s = "set terminal pngcairo size 800,500 font 'Sans,11'\nset output 'sensitivity_robustness.png'\n"
       "set termoption noenhanced\nset grid\nset style fill solid 0.6\nunset key\n"
       "stats 'sensitivity_robustness.dat' using 1 nooutput\nbw = (STATS_max - STATS_min) / 30.0 + 1e-12\n"
       "bin(x) = bw * floor(x / bw) + bw / 2\nset boxwidth bw\nset xlabel 'cost J'\nset ylabel 'samples'\n"
@@ -123,6 +130,13 @@ void plots(const ordered_json& j, const std::filesystem::path& out) {
       format_double(j.at("robustness").at("nominal_cost").get<double>()) +
       ")\nplot 'sensitivity_robustness.dat' using (bin($1)):(1.0) smooth frequency with boxes\n";
   draw_figure(s, out, "sensitivity_robustness", "sensitivity");
+}
+
+void plots(const ordered_json& j, const std::filesystem::path& out) {
+  tornado_figure(j, out);
+  sweeps_figure(j, out);
+  sobol_figure(j, out);
+  robustness_figure(j, out);
 }
 
 // A number, or null when it is not finite (a standard error that is not available).
@@ -293,8 +307,8 @@ ordered_json run_sensitivity(const TuningSetup& setup, const SensitivityOptions&
   };
   const TuningProblem& p = setup.problem;
   ordered_json j;
-  j["gains"] = gains_to_json(gains);
-  j["problem"] = problem_to_json(p);
+  j["gains"] = to_json(gains);
+  j["problem"] = to_json(p);
 
   j["local"] = local_json(p, setup.space, gains, o.context);
   done("local derivatives, derivative check and Gauss-Newton done");

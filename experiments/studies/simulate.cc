@@ -26,7 +26,7 @@ SimulationOutput run_simulation(const Config& cfg) {
 
 void write_simulation(const std::filesystem::path& dir, const SimulationOutput& out, const Config& cfg) {
   make_output_dir(dir, "--out");
-  nlohmann::ordered_json metrics = nlohmann::ordered_json::parse(metrics_to_json(out.metrics).dump());
+  nlohmann::ordered_json metrics = nlohmann::ordered_json::parse(to_json(out.metrics).dump());
   metrics["provenance"] = provenance("metrics", &cfg);
   write_files_atomic({{dir / "trajectory.csv", out.trajectory_csv}, {dir / "metrics.json", metrics.dump(2) + "\n"}});
 }

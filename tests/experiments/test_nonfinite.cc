@@ -58,7 +58,7 @@ TEST_CASE("rollout: non-finite controller outputs end the run as diverged; no ba
     CHECK(samples == st.steps_done);
     const Metrics m = simulate_metrics(cfg.scenario, cfg.gains);
     CHECK(m.diverged);
-    const json j = metrics_to_json(m);
+    const json j = to_json(m);
     for (const auto& item : j.items()) {
       const std::string key = item.key();
       const json& v = item.value();
@@ -77,7 +77,7 @@ TEST_CASE("rollout: a run that diverges at step 0 observes nothing; its optional
   CHECK_FALSE(m.rms_error);
   CHECK_FALSE(m.final_error);
   CHECK_FALSE(m.max_error);
-  CHECK(metrics_to_json(m)["rms_error"].is_null());
+  CHECK(to_json(m)["rms_error"].is_null());
 }
 
 TEST_CASE("output: a number that is not finite is never printed") {
@@ -90,7 +90,7 @@ TEST_CASE("output: a number that is not finite is never printed") {
   m.saturation_excess = inf;  // e.g. a sum of finite excesses that overflowed
   m.energy = std::nan("");
   m.rms_error = -inf;
-  const json j = metrics_to_json(m);
+  const json j = to_json(m);
   CHECK(j["saturation_excess"].is_null());
   CHECK(j["energy"].is_null());
   CHECK(j["rms_error"].is_null());

@@ -155,7 +155,7 @@ TEST_CASE("step check: dt / 4 keeps the deployment's samples; a resolved run pas
     CHECK(c.moved.empty());
     CHECK(std::abs(c.relative_change) <= 0.005);  // the metrics' first-order quadratures: 0.24 % at 2 ms
     CHECK(describe_step_check(c).find("; resolved") != std::string::npos);
-    const nlohmann::ordered_json j = step_check_to_json(c);
+    const nlohmann::ordered_json j = to_json(c);
     CHECK(j.at("resolved") == true);
     CHECK(j.at("fine_dt") == 0.5e-3);
   }

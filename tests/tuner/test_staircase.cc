@@ -9,7 +9,7 @@
 #include "core/model.h"
 #include "experiments/config/tuning_config.h"
 #include "tests/support/fixtures.h"
-#include "tuner/eval/target_json.h"
+#include "tuner/eval/result_json.h"
 #include "tuner/search/staircase.h"
 
 using namespace ddtune;
@@ -239,18 +239,18 @@ TEST_CASE("staircase: target_to_json writes every target kind by its field table
   for (const auto& c : cases) {
     const std::string& expected = c.second;
     CAPTURE(expected);
-    CHECK(target_to_json(c.first).dump() == expected);
+    CHECK(to_json(c.first).dump() == expected);
   }
   // Every kind, a zigzag too (as the polyline it made), parses back to the same target.
   std::vector<Target> all;
   for (const auto& c : cases) all.push_back(c.first);
   all.push_back(PolylineTarget(zigzag_waypoints(zz), zz.speed));
   for (const Target& t : all) {
-    const std::string text = target_to_json(t).dump();
+    const std::string text = to_json(t).dump();
     CAPTURE(text);
     const nlohmann::json doc = {
         {"base", "paper"}, {"deployment", "ideal"}, {"simulation", {{"dt", 0.01}, {"duration", 1.0}}},
-        {"target", target_to_json(t)}};
+        {"target", to_json(t)}};
     const Config cfg = parse_config(resolve_base(doc, "."));
     CHECK(cfg.scenario.target == t);
   }

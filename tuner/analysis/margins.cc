@@ -181,7 +181,7 @@ bool margins_pass(const Margins& m) {
   return m.noise_seeds_passing == m.noise_seeds && m.passes_at_twice_latency;
 }
 
-nlohmann::ordered_json margins_to_json(const Margins& m) {
+nlohmann::ordered_json to_json(const Margins& m) {
   using J = nlohmann::ordered_json;
   auto opt = [](const std::optional<double>& x) { return x ? J(*x) : J(nullptr); };
   auto pairs = [](const std::vector<std::pair<double, bool>>& v, const char* key) {
@@ -269,7 +269,7 @@ StepCheck step_check(const TuningProblem& p, const std::vector<Requirement>& req
   return c;
 }
 
-nlohmann::ordered_json step_check_to_json(const StepCheck& s) {
+nlohmann::ordered_json to_json(const StepCheck& s) {
   nlohmann::ordered_json j;
   j["dt"] = s.dt;
   j["fine_dt"] = s.fine_dt;

@@ -83,7 +83,7 @@ struct StepCheck {
 /// deployment cannot take it).
 std::optional<TuningProblem> with_step(const TuningProblem& p, int factor);
 StepCheck step_check(const TuningProblem& p, const std::vector<Requirement>& reqs, const Gains& g, int factor = 4);
-nlohmann::ordered_json step_check_to_json(const StepCheck& s);
+nlohmann::ordered_json to_json(const StepCheck& s);
 /// One line: "dt 1 ms against 0.25 ms: cost a against b (+x %), ...; resolved".
 std::string describe_step_check(const StepCheck& s);
 
@@ -105,7 +105,7 @@ Margins deployment_margins(const TuningProblem& p, const std::vector<Requirement
                            const MarginOptions& o = {});
 
 /// tuning.json's "margins" object (docs/TUNING.md).
-nlohmann::ordered_json margins_to_json(const Margins& m);
+nlohmann::ordered_json to_json(const Margins& m);
 /// One line for stderr: "delay margin 12 ms (2.4x the 5 ms latency), passes down to 100 Hz, gains x0.5-1.8, 8 of 8 noise seeds".
 std::string describe_margins(const Margins& m);
 

@@ -16,7 +16,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "tuner/eval/target_json.h"
+#include "tuner/eval/result_json.h"
 
 namespace ddtune {
 
@@ -432,7 +432,7 @@ std::uint64_t problem_fingerprint(const TuningProblem& p) {
     fields(sc.sim.initial_state);
     if (sc.deployment) fields(*sc.deployment);
     else s += "no deployment|";
-    s += target_to_json(sc.target).dump() + "|";
+    s += to_json(sc.target).dump() + "|";
   }
   for (const Constraint& c : p.constraints) {
     num(static_cast<double>(c.metric));

@@ -13,7 +13,7 @@
 #include "tuner/eval/batch.h"
 #include "tuner/eval/journal.h"
 #include "tuner/eval/search_space.h"
-#include "tuner/eval/target_json.h"
+#include "tuner/eval/result_json.h"
 #include "tuner/search/tuner.h"
 
 namespace ddtune {
@@ -59,7 +59,7 @@ Criterion make_criterion(const Scenario& base, const Target& target, double dura
   Criterion c;
   c.text = describe(terms);
   c.problem.scenarios.push_back(CostScenario{"staircase", sc, 1.0, std::move(terms)});
-  c.scenario = {{"target", target_to_json(target)}, {"duration", duration}, {"dt", sc.sim.dt},
+  c.scenario = {{"target", to_json(target)}, {"duration", duration}, {"dt", sc.sim.dt},
                 {"initial_state", {0, 0, 0, 0, 0}}};
   c.scenario.update(extra);
   return c;

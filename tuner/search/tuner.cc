@@ -16,6 +16,7 @@
 #include "tuner/eval/jet.h"
 #include "tuner/eval/journal.h"
 #include "tuner/eval/lockstep.h"
+#include "tuner/eval/result_json.h"
 
 namespace ddtune {
 
@@ -650,6 +651,30 @@ TuneSummary evaluate_fixed(const TuningProblem& problem, const Gains& gains, con
   out.cost = out.evaluation.cost;
   out.merit = obj.merit_of(out.evaluation);
   return out;
+}
+
+using nlohmann::ordered_json;
+
+ordered_json to_json(const TuneSummary& s, const TuningProblem& p) {
+  ordered_json j;
+  j["method"] = s.method;
+  j["gains"] = to_json(s.gains);
+  j["cost"] = s.cost;
+  j["merit"] = s.merit;
+  j["max_constraint_violation"] = s.max_violation;
+  j["constraints"] = s.evaluation.constraints;
+  j["evaluations"] = s.evaluations;
+  j["evaluations_to_best"] = s.evaluations_to_best;
+  j["wall_time_s"] = s.wall_time_s;
+  j["wall_to_best_s"] = s.wall_to_best_s;
+  j["interrupted"] = s.interrupted;
+  ordered_json h = ordered_json::array();
+  for (const HistoryPoint& pt : s.history) h.push_back({{"evaluations", pt.evaluations}, {"best_merit", pt.best_merit},
+                                                        {"wall_s", pt.wall_s}});
+  j["history"] = h;
+  j["per_scenario"] = to_json(s.evaluation, p);
+  j["details"] = ordered_json::parse(s.details.is_null() ? "{}" : s.details.dump());
+  return j;
 }
 
 }  // namespace ddtune

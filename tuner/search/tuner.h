@@ -130,6 +130,12 @@ struct TuneSummary {
   std::string FullReport() const;
 };
 
+/// tuning.json's `best` and comparison.json's method entries: method, gains,
+/// cost, merit, constraints, evaluations, wall times, history, per_scenario
+/// (by `p`'s scenario names), details. Keys with "wall" in their names are the
+/// measured times, the only values that differ between two runs.
+nlohmann::ordered_json to_json(const TuneSummary& s, const TuningProblem& p);
+
 /// Counts evaluations and tracks the best point; one per tuner run, single-threaded
 /// unless a method evaluates a batch (then it records results in index order).
 class Objective {
