@@ -102,7 +102,7 @@ const FieldTable<SimOptions>& field_table<SimOptions>() {
                                    "the distance of `arrival_time` and `settling_time`"),
         integer<&S::output_every>("output_every", 1, 1000000000L, "write every n-th step to `trajectory.csv`: rows k = 0, n, 2n, ... up to the last step"),
         integer<&S::electrical_substeps>("substeps", 0, kMaxSubsteps,
-                                         "RK4 sub-steps per dt; 0 = automatic: 1 for the quasi-static motor, ceil(10 dt R_a / L_a) with the inductive motor (12 for the paper's motor at dt = 1 ms)")}},
+                                         "sub-steps per dt; 0 = automatic: 1 for the quasi-static motor; with the inductive motor max(2, ceil(2 dt R_a / L_a)) exponential RK4 sub-steps under a sampled controller without a current limit (the default deployment; 3 for the paper's motor at dt = 1 ms), otherwise ceil(10 dt R_a / L_a) classical ones (12)")}},
       {{"metrics"},
        {number<&S::metrics_from>("from", "s", Range::kNonNegative, kOptional,
                                  "t0: the RMS metrics use only samples with t >= t0; at most `simulation.duration` - 10 `simulation.dt`, so that the window holds at least 10 steps")}}};
@@ -155,7 +155,9 @@ std::optional<FieldError> validate(const Deployment& d, const SimOptions& s) {
 
 long SimOptions::steps() const { return std::lround(duration / dt); }
 
-double automatic_substeps(const MotorParams& m, double dt) { return std::ceil(dt * m.R_a / m.L_a / 0.1); }
+double automatic_substeps(const MotorParams& m, double dt, bool exponential) {
+  return exponential ? std::max(2.0, std::ceil(2 * dt * m.R_a / m.L_a)) : std::ceil(dt * m.R_a / m.L_a / 0.1);
+}
 
 namespace {
 

@@ -181,9 +181,11 @@ inline constexpr double kMinSteps = 10;
 /// Fewest steps in the metrics window: metrics.from <= duration - kMinMetricsSteps dt.
 inline constexpr double kMinMetricsSteps = 10;
 
-/// The automatic RK4 sub-step count of the inductive motor, ceil(10 dt R_a / L_a)
-/// (see core/rollout.h), as a double: it may be huge or not finite for bad input.
-double automatic_substeps(const MotorParams& m, double dt);
+/// The automatic sub-step count of the inductive motor (see core/rollout.h),
+/// as a double (it may be huge or not finite for bad input): with exponential
+/// stages (core/exponential.h) max(2, ceil(2 dt R_a / L_a)), 3 for the
+/// paper's motor at dt = 1 ms; with classical RK4 ceil(10 dt R_a / L_a), 12.
+double automatic_substeps(const MotorParams& m, double dt, bool exponential);
 
 std::optional<FieldError> validate(const RobotParams& r);
 std::optional<FieldError> validate(const MotorParams& m);

@@ -7,11 +7,13 @@
 // V and the integrator rates are computed at t_k = j T_c and held.
 //
 // The inductive motor (9 states) has the electrical time constant L_a / R_a =
-// 0.87 ms, comparable to dt = 1 ms, where one RK4 step per dt is stable but not
-// accurate. Each dt step is then split into m equal RK4 sub-steps of the whole
-// closed loop, m = ceil(dt R_a / (L_a h_max)) with h_max R_a / L_a = 0.1 (m = 12 for
-// the paper's motor at dt = 1 ms). Samples (metrics, trajectory) stay on the dt
-// grid. `simulation.substeps` overrides m for any model.
+// 0.87 ms, comparable to dt = 1 ms. Each dt step is split into m equal
+// sub-steps; samples (metrics, trajectory) stay on the dt grid. Under a
+// sampled controller without a current limit (exponential_motor) the fast
+// states (v, omega, i_r, i_l) take exponential RK4 stages (core/exponential.h),
+// m = max(2, ceil(2 dt R_a / L_a)) (3 for the paper's motor at 1 ms);
+// otherwise classical RK4 on the whole closed loop, m = ceil(10 dt R_a / L_a)
+// (12). `simulation.substeps` overrides m for any model.
 //
 // The rollout is a pure function of (scenario, gains): no globals, no allocation
 // in the time loop, safe to call from many threads at once.
@@ -26,6 +28,7 @@
 #include <variant>
 
 #include "core/controllers.h"
+#include "core/exponential.h"
 #include "core/base/function_ref.h"
 #include "core/metrics.h"
 #include "core/model.h"
@@ -46,7 +49,7 @@ inline int substeps_per_step(const Scenario& sc) {
   if (!sc.motor.inductance) return 1;
   // validate() bounds m by kMaxSubsteps; clamped here too, so that the
   // conversion is defined for any input (huge, infinite or NaN).
-  const double m = automatic_substeps(sc.motor, sc.sim.dt);
+  const double m = automatic_substeps(sc.motor, sc.sim.dt, exponential_motor(sc));
   if (!(m >= 1)) return 1;
   return m < kMaxSubsteps ? static_cast<int>(m) : kMaxSubsteps;
 }
@@ -205,7 +208,7 @@ class RolloutLoop {
                             const GainsT<T>& g, Observer& observe, SampleHook* sample_hook, LaneState<T>* lanes)
       : sc_(sc), p_(p), target_(target), g_(g), observe_(observe), sample_hook_(sample_hook), lanes_(lanes),
         gc_(g), n_(sc.sim.steps()), dt_(sc.sim.dt), m_(substeps_per_step(sc)), h_(dt_ / m_), v_limit_(10.0 * p.v_max),
-        sampled_(sc.controller.mode == ControllerMode::kSampled),
+        sampled_(sc.controller.mode == ControllerMode::kSampled), exponential_(exponential_motor(sc)),
         hold_(sampled_ && sc.controller.period > 0 ? std::lround(sc.controller.period / dt_) : 1),
         dep_(sc.deployment ? &*sc.deployment : nullptr), latency_(sampled_ && dep_ ? latency_steps(*dep_, dt_) : 0),
         n_pending_(std::min(latency_ / hold_ + 2, kMaxLatencyPeriods + 2)),  // valid scenarios: never clipped
@@ -214,7 +217,18 @@ class RolloutLoop {
     (void)lanes_;
     start_deployment();
     init_integrators();
+    if (exponential_) init_fast();
   }
+
+  /// The inductive motor's fast subsystem (core/exponential.h): its linear
+  /// part A and ETDRK4's weights, lane by lane.
+  struct Fast {
+    P A[kFastStates][kFastStates], E[kFastStates][kFastStates], E2[kFastStates][kFastStates],
+        H[kFastStates][kFastStates], W1[kFastStates][kFastStates], W2[kFastStates][kFastStates],
+        W3[kFastStates][kFastStates];
+  };
+  using Vec = std::array<T, kFastStates>;
+  static constexpr int kFast[kFastStates] = {kV, kOmega, kIr, kIl};
 
   DDTUNE_INLINE RolloutStatus run() {
     for (long k = 0; k < n_; ++k) {
@@ -246,6 +260,80 @@ class RolloutLoop {
       }
     }
     if (noise_) first_reading_ = noise_->read(X_);
+  }
+
+  // A by central differences of plant_derivative at rest, one fast state at
+  // +-1 (exact: the rest of the model is quadratic in them, and cancels), then
+  // the weights from each lane's A (a lane with the previous lane's A reuses them).
+  void init_fast() {
+    PlantT<P> q = p_;
+    q.I_max = 0;
+    const P zero(0.0), one(1.0);
+    for (int c = 0; c < kFastStates; ++c) {
+      State<P> Xp, Xm;
+      Xp.fill(zero);
+      Xm.fill(zero);
+      Xp[kFast[c]] = one;
+      Xm[kFast[c]] = -one;
+      const State<P> fp = plant_derivative(q, Xp, one, zero, zero, zero, zero, zero);
+      const State<P> fm = plant_derivative(q, Xm, one, zero, zero, zero, zero, zero);
+      for (int r = 0; r < kFastStates; ++r) fast_.A[r][c] = 0.5 * (fp[kFast[r]] - fm[kFast[r]]);
+    }
+    auto put = [&](const ExponentialWeights& w, auto&& set) {
+      for (int r = 0; r < kFastStates; ++r)
+        for (int c = 0; c < kFastStates; ++c) {
+          set(fast_.E[r][c], w.E[r][c]), set(fast_.E2[r][c], w.E2[r][c]), set(fast_.H[r][c], w.H[r][c]);
+          set(fast_.W1[r][c], w.W1[r][c]), set(fast_.W2[r][c], w.W2[r][c]), set(fast_.W3[r][c], w.W3[r][c]);
+        }
+    };
+    if constexpr (kBatch) {
+      Mat4 last{};
+      ExponentialWeights w;
+      for (int i = 0; i < T::kLanes; ++i) {
+        Mat4 a;
+        for (int r = 0; r < kFastStates; ++r)
+          for (int c = 0; c < kFastStates; ++c) a[r][c] = fast_.A[r][c][i];
+        if (i == 0 || a != last) w = exponential_weights(a, h_);
+        last = a;
+        put(w, [i](P& x, double v) { x.set(i, v); });
+      }
+    } else {
+      Mat4 a;
+      for (int r = 0; r < kFastStates; ++r)
+        for (int c = 0; c < kFastStates; ++c) a[r][c] = fast_.A[r][c];
+      put(exponential_weights(a, h_), [](P& x, double v) { x = v; });
+    }
+  }
+
+  // M y for a weight matrix M of fast_ (P entries) and fast states y.
+  static DDTUNE_INLINE Vec mul(const P (&M)[kFastStates][kFastStates], const Vec& y) {
+    Vec out;
+    for (int r = 0; r < kFastStates; ++r) {
+      T s = M[r][0] * y[0];
+      for (int c = 1; c < kFastStates; ++c) s += M[r][c] * y[c];
+      out[r] = s;
+    }
+    return out;
+  }
+
+  static DDTUNE_INLINE Vec fast_of(const State<T>& X) { return {X[kV], X[kOmega], X[kIr], X[kIl]}; }
+
+  // N = y' - A y at a stage: its state Xs and derivative dXs.
+  DDTUNE_INLINE Vec remainder(const State<T>& Xs, const State<T>& dXs) const {
+    const Vec Ay = mul(fast_.A, fast_of(Xs));
+    Vec n;
+    for (int r = 0; r < kFastStates; ++r) n[r] = dXs[kFast[r]] - Ay[r];
+    return n;
+  }
+
+  static DDTUNE_INLINE Vec add(const Vec& a, const Vec& b) {
+    Vec c;
+    for (int r = 0; r < kFastStates; ++r) c[r] = a[r] + b[r];
+    return c;
+  }
+
+  static DDTUNE_INLINE void put_fast(State<T>& X, const Vec& y) {
+    for (int r = 0; r < kFastStates; ++r) X[kFast[r]] = y[r];
   }
 
   DDTUNE_INLINE void init_integrators() {
@@ -359,16 +447,44 @@ class RolloutLoop {
       k1 = j == 0 ? plant_derivative(p_, X_, c, s, asked_r_, asked_l_, u.zdot_r, u.zdot_l) : rhs(X_, ts, cj, sj);
       // The stages' headings differ from the sub-step start by a small increment;
       // rotate (cj, sj) by it instead of calling sincos (see stage_heading).
+      // The inductive motor's fast states take the exponential stages
+      // (core/exponential.h); the others classical RK4's.
+      const bool fast = exponential_;
+      Vec y0, E2y0, N1, N2, N3, ya;
+      if (fast) {
+        y0 = fast_of(X_);
+        E2y0 = mul(fast_.E2, y0);
+        N1 = remainder(X_, k1);
+      }
       axpy(tmp, X_, 0.5 * h, k1);
+      if (fast) {
+        ya = add(E2y0, mul(fast_.H, N1));
+        put_fast(tmp, ya);
+      }
       stage_heading(cj, sj, T(0.5 * h * k1[kPhi]), tmp[kPhi], cs, ss);
       k2 = rhs(tmp, tmid, cs, ss);
+      if (fast) N2 = remainder(tmp, k2);
       axpy(tmp, X_, 0.5 * h, k2);
+      if (fast) put_fast(tmp, add(E2y0, mul(fast_.H, N2)));
       stage_heading(cj, sj, T(0.5 * h * k2[kPhi]), tmp[kPhi], cs, ss);
       k3 = rhs(tmp, tmid, cs, ss);
+      if (fast) N3 = remainder(tmp, k3);
       axpy(tmp, X_, h, k3);
+      if (fast) {
+        Vec d;
+        for (int r = 0; r < kFastStates; ++r) d[r] = 2.0 * N3[r] - N1[r];
+        put_fast(tmp, add(mul(fast_.E2, ya), mul(fast_.H, d)));
+      }
       stage_heading(cj, sj, T(h * k3[kPhi]), tmp[kPhi], cs, ss);
       k4 = rhs(tmp, tend, cs, ss);
+      Vec N4;
+      if (fast) N4 = remainder(tmp, k4);
       for (int i = 0; i < kStateSize; ++i) tmp[i] = X_[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+      if (fast) {
+        Vec n23;
+        for (int r = 0; r < kFastStates; ++r) n23[r] = N2[r] + N3[r];
+        put_fast(tmp, add(add(mul(fast_.E, y0), mul(fast_.W1, N1)), add(mul(fast_.W2, n23), mul(fast_.W3, N4))));
+      }
       const auto bad = state_is_bad(tmp, v_limit_);
       if (any(bad) && retire(bad, k)) return true;
       if constexpr (kBatch) {
@@ -410,10 +526,12 @@ class RolloutLoop {
   const double h_;
   const P v_limit_;
   const bool sampled_;
+  const bool exponential_;  // the inductive motor's fast states by exponential RK4 (core/exponential.h)
   const long hold_;
   const Deployment* dep_;
   const long latency_;
   const long n_pending_;
+  Fast fast_;
   State<T> X_;
   TargetSample tg_;
   std::optional<NoisyReadings<T, P, kBatch>> noise_;

@@ -15,8 +15,9 @@ std::optional<FieldError> validate(const Scenario& s) {
       return FieldError{{"controller", "mode"}, "must be sampled with period 1 / deployment.rate_hz when a deployment is given"};
   }
   if (auto e = validate(s.controller, s.sim)) return e;
-  if (s.motor.inductance && s.sim.electrical_substeps == 0 && !(automatic_substeps(s.motor, s.sim.dt) <= kMaxSubsteps))
-    return FieldError{{"motor", "L_a"}, "with inductance, the automatic RK4 sub-step count ceil(10 dt R_a / L_a) must be at most " +
+  if (s.motor.inductance && s.sim.electrical_substeps == 0 &&
+      !(automatic_substeps(s.motor, s.sim.dt, exponential_motor(s)) <= kMaxSubsteps))
+    return FieldError{{"motor", "L_a"}, "with inductance, the automatic sub-step count (docs/MODEL.md section 8) must be at most " +
                                         std::to_string(kMaxSubsteps) + " (raise L_a, lower simulation.dt or set simulation.substeps)"};
   return std::nullopt;
 }

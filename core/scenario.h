@@ -21,6 +21,15 @@ struct Scenario {
   std::optional<Deployment> deployment;
 };
 
+/// The inductive motor's fast states take exponential RK4 stages
+/// (core/exponential.h): under a sampled controller, whose voltage is held
+/// over each step, and without a driver current limit (which switches the
+/// voltage inside a step: those runs keep classical RK4 sub-steps).
+inline bool exponential_motor(const Scenario& s) {
+  return s.motor.inductance && s.controller.mode == ControllerMode::kSampled &&
+         !(s.deployment && s.deployment->current_limit > 0);
+}
+
 /// The scenario with the controller deployed as `d`: sampled every 1 / rate_hz.
 Scenario deployed(Scenario s, const Deployment& d);
 /// The scenario with the idealised controller: no deployment, the controller continuous.

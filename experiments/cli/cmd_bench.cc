@@ -255,7 +255,7 @@ int run_bench(const BenchOpts& o, const EvalContext& ctx) {
     print_rows(cfg.scenario.motor.inductance ? "inductive motor:" : "quasi-static motor:", base);
     if (has_inductive) {
       char label[96];
-      std::snprintf(label, sizeof label, "inductive motor (%d RK4 sub-steps per dt):", substeps_per_step(ind));
+      std::snprintf(label, sizeof label, "inductive motor (%d %s sub-steps per dt):", substeps_per_step(ind), exponential_motor(ind) ? "exponential RK4" : "RK4");
       print_rows(label, inductive);
     }
     if (ms) print(*ms);

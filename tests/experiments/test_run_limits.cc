@@ -81,7 +81,7 @@ TEST_CASE("limits: simulate's trajectory rows are bounded, named at /simulation/
 TEST_CASE("limits: the inductive motor's automatic sub-steps at most 1000, named at /motor/L_a") {
   json d = limits_paper_doc();
   d["motor"] = {{"inductance", true}};
-  CHECK(limits_where_of(d).empty());  // the paper's motor: 12 sub-steps
+  CHECK(limits_where_of(d).empty());  // the paper's motor: 3 exponential sub-steps
   for (double L : {1e-300, 5e-324}) {
     d["motor"]["L_a"] = L;  // ceil(10 dt R_a / L_a) is 1e298 or inf
     CAPTURE(L);
@@ -105,7 +105,21 @@ TEST_CASE("limits: the inductive motor's automatic sub-steps at most 1000, named
     CHECK(m <= kMaxSubsteps);
   }
   sc.motor.L_a = 8.7e-4 * sc.motor.R_a / 1.0;  // tau_e = 0.87 ms
-  CHECK(substeps_per_step(sc) == static_cast<int>(std::ceil(sc.sim.dt * sc.motor.R_a / sc.motor.L_a / 0.1)));
+  // Sampled without a current limit: exponential stages, max(2, ceil(2 dt R_a / L_a)) = 3 at dt = 1 ms.
+  REQUIRE(exponential_motor(sc));
+  CHECK(substeps_per_step(sc) == std::max(2, static_cast<int>(std::ceil(2 * sc.sim.dt * sc.motor.R_a / sc.motor.L_a))));
+  CHECK(substeps_per_step(sc) == 3);
+  // The continuous controller (or a current limit): classical RK4, ceil(10 dt R_a / L_a) = 12.
+  Scenario ideal = sc;
+  ideal.deployment.reset();
+  ideal.controller.mode = ControllerMode::kContinuous;
+  CHECK_FALSE(exponential_motor(ideal));
+  CHECK(substeps_per_step(ideal) == static_cast<int>(std::ceil(sc.sim.dt * sc.motor.R_a / sc.motor.L_a / 0.1)));
+  CHECK(substeps_per_step(ideal) == 12);
+  Scenario limited = sc;
+  limited.deployment->current_limit = 5;
+  CHECK_FALSE(exponential_motor(limited));
+  CHECK(substeps_per_step(limited) == 12);
 }
 
 TEST_CASE("limits: a sampled period must be finite, at most the duration and a whole multiple of dt") {
