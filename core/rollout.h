@@ -265,7 +265,7 @@ class RolloutLoop {
   // A by central differences of plant_derivative at rest, one fast state at
   // +-1 (exact: the rest of the model is quadratic in them, and cancels), then
   // the weights from each lane's A (a lane with the previous lane's A reuses them).
-  void init_fast() {
+  DDTUNE_INLINE void init_fast() {
     PlantT<P> q = p_;
     q.I_max = 0;
     const P zero(0.0), one(1.0);
@@ -531,7 +531,7 @@ class RolloutLoop {
   const Deployment* dep_;
   const long latency_;
   const long n_pending_;
-  Fast fast_;
+  Fast fast_{};
   State<T> X_;
   TargetSample tg_;
   std::optional<NoisyReadings<T, P, kBatch>> noise_;

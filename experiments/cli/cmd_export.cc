@@ -108,7 +108,10 @@ ControllerExport controller_export(const ExportOpts& o, const Config& cfg, const
   e.V_max = first.motor.V_max;
   e.rate_hz = rate;
   e.z_steps = std::lround((1.0 / rate) / first.sim.dt);
-  e.substeps = substeps_per_step(first);
+  // The sub-steps of the run the export reproduces: the scenario sampled at `rate`
+  // (the continuous configured one may take classical sub-steps where the sampled
+  // one takes exponential ones; core/rollout.h).
+  e.substeps = substeps_per_step(sampled_problem(setup.problem, rate, "--rate").scenarios.front().scenario);
   e.version = DDTUNE_VERSION;
   e.date = date;
   const RobotParams& rb = first.robot;

@@ -58,6 +58,10 @@ struct K {
     k.max_items = hi;
     return *this;
   }
+  K& unique() {
+    k.unique = true;
+    return *this;
+  }
   operator SectionKey() const { return k; }  // NOLINT: a builder converts to what it builds
 };
 
@@ -81,9 +85,10 @@ K array_of(std::string name, std::string doc, SectionKey item) {
   return K(std::move(name), Kind::kArray, std::move(doc)).keys({std::move(item)});
 }
 
-K ref(std::string name, std::string doc, std::string pointer) {
+K ref(std::string name, std::string doc, std::string pointer, std::vector<std::string> required_keys = {}) {
   K k(std::move(name), Kind::kRef, std::move(doc));
   k.k.ref = std::move(pointer);
+  k.k.ref_required = std::move(required_keys);
   return k;
 }
 
@@ -113,7 +118,9 @@ SectionKey scenario_key() {
   return K("", Kind::kObject, "one scenario: the configuration's robot, motor and controller with this run")
       .keys({K("name", Kind::kString, "unique; becomes a file name; default scenario_<index>"),
              K("weight", Kind::kNumber, "the scenario's weight in the cost").at_least(0).fallback(1.0),
-             ref("simulation", "the run's integration and output", "#/properties/simulation").required(),
+             ref("simulation", "the run's integration and output; its duration is required", "#/properties/simulation",
+                 {"duration"})
+                 .required(),
              ref("target", "what the robot follows", "#/properties/target").required(),
              ref("metrics", "the metric options", "#/properties/metrics"),
              terms_key()});
@@ -152,9 +159,11 @@ SectionKey make_tuning_keys() {
               .fallback(0.1),
           array_of("free", "the gains searched, each once; absent: every gain the control law uses",
                    choice("", "a gain", gain_names(), ""))
-              .items(1),
+              .items(1)
+              .unique(),
           choice("scale", "how the free gains are searched", enum_names<GainScale>(), enum_names<GainScale>()[0]),
-          K("bounds", Kind::kMap, "gain name -> [lower, upper]; absent: a box around the start gains")
+          K("bounds", Kind::kMap,
+            "free gain name -> [lower, upper] (only gains in `free`); absent: a box around the start gains")
               .choices(gain_names())
               .keys({K("", Kind::kNumbers, "[lower, upper]").items(2, 2)}),
           choice("method", "the search method (ddtune tune --help)", all_methods, "auto"),
@@ -202,7 +211,11 @@ SectionKey make_sensitivity_keys() {
                      K("scenario", Kind::kString, "a tuning scenario's name; absent: the whole problem")}),
           K("morris", Kind::kObject, "the Morris screening")
               .keys({integer("trajectories", "r", 2, 100000, morris.trajectories),
-                     integer("levels", "p, even", 2, 100, morris.levels)}),
+                     [&] {
+                       K levels = integer("levels", "p, even", 2, 100, morris.levels);
+                       levels.k.multiple_of = 2;
+                       return levels;
+                     }()}),
       });
 }
 
@@ -222,7 +235,8 @@ SectionKey make_pareto_keys() {
           integer("generations", "generations", 1, 100000, d.generations),
           integer("seed", "default: tuning.seed", 0, 4294967295L, std::nullopt),
           K("constraints", Kind::kBoolean, "penalise the tuning problem's constraints").fallback(d.constraints),
-          K("weights", Kind::kNumbers, "one weight (>= 0) an objective, for the weighted point; default all 1"),
+          K("weights", Kind::kNumbers, "one weight (>= 0) an objective, for the weighted point; default all 1")
+              .at_least(0),
           K("reference", Kind::kNumbers, "the hypervolume's reference point, one value an objective; default: "
                                          "automatic"),
       });
@@ -295,16 +309,17 @@ double read_number(const StrictObject& o, const SectionKey& k) {
 
 long read_integer(const StrictObject& o, const SectionKey& k, std::optional<long> fallback) {
   const long lo = static_cast<long>(*k.lo), hi = static_cast<long>(*k.hi);
+  if (k.fallback.is_number() && fallback) throw std::logic_error(k.name + ": a default in the table and from the caller");
   if (k.fallback.is_number()) fallback = k.fallback.get<long>();
   if (!fallback && !o.has(k.name)) throw ConfigError(o.pointer(k.name), "required key is missing");
   return o.integer(k.name, fallback.value_or(lo), lo, hi);
 }
 
 int read_choice(const StrictObject& o, const SectionKey& k) {
-  int index = 0;
+  if (!k.fallback.is_string()) return o.choice(k.name, k.choices, -1);  // required
   for (std::size_t i = 0; i < k.choices.size(); ++i)
-    if (k.fallback.is_string() && k.choices[i] == k.fallback.get<std::string>()) index = static_cast<int>(i);
-  return o.choice(k.name, k.choices, index);
+    if (k.choices[i] == k.fallback.get<std::string>()) return o.choice(k.name, k.choices, static_cast<int>(i));
+  throw std::logic_error(k.name + ": the default \"" + k.fallback.get<std::string>() + "\" is not one of the choices");
 }
 
 bool read_boolean(const StrictObject& o, const SectionKey& k) {
@@ -319,6 +334,7 @@ ordered_json key_schema(const SectionKey& k) {
       break;
     case Kind::kInteger:
       j = number_schema(k, "integer");
+      if (k.multiple_of) j["multipleOf"] = static_cast<long>(*k.multiple_of);
       break;
     case Kind::kBoolean:
       j = {{"type", "boolean"}};
@@ -329,9 +345,12 @@ ordered_json key_schema(const SectionKey& k) {
     case Kind::kChoice:
       j = {{"enum", k.choices}};
       break;
-    case Kind::kNumbers:
-      j = items_bounds({{"type", "array"}, {"items", {{"type", "number"}}}}, k, "minItems", "maxItems");
+    case Kind::kNumbers: {
+      ordered_json item = {{"type", "number"}};
+      if (k.lo) item[k.lo_open ? "exclusiveMinimum" : "minimum"] = *k.lo;
+      j = items_bounds({{"type", "array"}, {"items", item}}, k, "minItems", "maxItems");
       break;
+    }
     case Kind::kObject: {
       j = {{"type", "object"}, {"additionalProperties", false}, {"properties", ordered_json::object()}};
       std::vector<std::string> required;
@@ -344,6 +363,7 @@ ordered_json key_schema(const SectionKey& k) {
     }
     case Kind::kArray:
       j = items_bounds({{"type", "array"}, {"items", key_schema(k.keys.at(0))}}, k, "minItems", "maxItems");
+      if (k.unique) j["uniqueItems"] = true;
       break;
     case Kind::kMap: {
       ordered_json value;
@@ -359,6 +379,7 @@ ordered_json key_schema(const SectionKey& k) {
     }
     case Kind::kRef:
       j = {{"$ref", k.ref}};
+      if (!k.ref_required.empty()) j["required"] = k.ref_required;
       break;
   }
   if (!k.fallback.is_null()) j["default"] = k.fallback;

@@ -45,7 +45,10 @@ struct SectionKey {
   std::vector<SectionKey> keys;
   std::vector<SectionKey> alternatives;  ///< kMap: the value is one of these (kNumber or kObject)
   std::size_t min_items = 0, max_items = 0;  ///< kArray, kNumbers, kMap; 0: no bound
+  bool unique = false;                       ///< kArray: no item twice
+  std::optional<double> multiple_of;         ///< kInteger: a multiple of this
   std::string ref;
+  std::vector<std::string> ref_required;  ///< kRef: keys the referenced section must have here
 
   /// The key named `key` of an object; throws std::logic_error when there is none.
   const SectionKey& at(const std::string& key) const;

@@ -156,14 +156,16 @@ void apply_overrides(TuningSetup& setup, const TuneOverrides& o, const std::vect
     opt.method = *o.method;
   }
   if (o.seed) {
-    const SectionKey& k = tk("seed");
-    if (!k.in_range(static_cast<double>(*o.seed))) throw ConfigError("--seed", "must be " + k.range_text());
+    const SectionKey& k = tk("seed");  // compared as integers: 2^53 + 1 is not 2^53
+    if (*o.seed < static_cast<long>(*k.lo) || *o.seed > static_cast<long>(*k.hi))
+      throw ConfigError("--seed", "must be " + k.range_text());
     opt.seed = static_cast<std::uint64_t>(*o.seed);
   }
   std::string where = "/tuning/budget";
   if (o.budget) {
     const SectionKey& k = tk("budget");
-    if (!k.in_range(static_cast<double>(*o.budget))) throw ConfigError("--budget", "must be " + k.range_text());
+    if (*o.budget < static_cast<long>(*k.lo) || *o.budget > static_cast<long>(*k.hi))
+      throw ConfigError("--budget", "must be " + k.range_text());
     opt.budget = *o.budget;
     where = "--budget";
   } else if (!setup.budget_given) {

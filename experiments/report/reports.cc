@@ -13,7 +13,8 @@ using nlohmann::ordered_json;
 
 nlohmann::json config_with_gains(const nlohmann::json& resolved, const Gains& g) {
   nlohmann::json j = resolved;
-  for (const auto& [name, value] : to_json(g).items()) j["controller"][name] = value;
+  const nlohmann::ordered_json gains = to_json(g);  // items() keeps a pointer: not to a temporary
+  for (const auto& [name, value] : gains.items()) j["controller"][name] = value;
   return j;
 }
 

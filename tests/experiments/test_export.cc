@@ -410,6 +410,14 @@ TEST_CASE("export: the command writes code, parameter files and the report") {
                                              quoted((tmp.path / "a" / "tracker.c").string()));
     CHECK_MESSAGE(err.empty(), err);
   }
+  // The inductive motor from an idealised (continuous) configuration: the
+  // export reproduces the run sampled at --rate, whose fast states take 3
+  // exponential sub-steps (docs/MODEL.md section 8), not the continuous run's 12.
+  const auto ind = tmp.write("inductive.json", json{{"base", "paper"}, {"controller", ctl}, {"deployment", "ideal"},
+                                                    {"motor", {{"inductance", true}}}}.dump());
+  const std::string ind_args = "export " + quoted(ind.string()) + " --rate 500 --prefix tracker --no-plots --out ";
+  REQUIRE(run_ddtune(tmp, ind_args + quoted((tmp.path / "i").string())).status == 0);
+  CHECK(slurp(tmp.path / "i" / "tracker.h").find("#define TRACKER_Z_SUBSTEPS (3)") != std::string::npos);
 }
 
 TEST_CASE("export: warns when the gains saturate or fail at the rate; rate-check finds the lowest rate") {

@@ -208,6 +208,10 @@ TEST_CASE("section keys: each refusal of the parser is one of the schema, at the
       {"/pareto/constraints", 1, "/pareto/constraints"},
       {"/pareto/seed", 4294967296LL, "/pareto/seed"},
       {"/pareto/extra", 1, "/pareto/extra"},
+      {"/tuning/free/1", "KP_tau", "/tuning/free/1"},
+      {"/tuning/scenarios/0/simulation", json{{"dt", 0.0025}}, "/tuning/scenarios/0/simulation/duration"},
+      {"/sensitivity/morris/levels", 5, "/sensitivity/morris/levels"},
+      {"/pareto/weights/0", -1, "/pareto/weights"},
   };
   for (const Case& c : cases) {
     json doc = full_sections();

@@ -20,7 +20,7 @@ using nlohmann::json;
 /// Validates `v` against `schema` (a subset of draft 2020-12: $ref to local
 /// pointers, type (string or array), enum, const, required, properties,
 /// patternProperties, additionalProperties (false or a schema), propertyNames,
-/// minProperties, exclusiveMaximum, items,
+/// minProperties, exclusiveMaximum, uniqueItems, multipleOf, items,
 /// minItems, maxItems, minimum, maximum, exclusiveMinimum, oneOf; annotations
 /// are ignored). An
 /// unsupported keyword is itself an error, so nothing is skipped silently.
@@ -59,7 +59,7 @@ class SchemaValidator {
         "$schema", "$id", "$defs", "$comment", "title", "description", "examples", "default",
         "$ref", "type", "enum", "const", "required", "properties", "patternProperties",
         "additionalProperties", "items", "minItems", "maxItems", "minimum", "maximum", "exclusiveMinimum",
-        "exclusiveMaximum", "oneOf", "propertyNames", "minProperties"};
+        "exclusiveMaximum", "oneOf", "propertyNames", "minProperties", "uniqueItems", "multipleOf"};
     if (s.is_boolean()) {
       if (!s.get<bool>()) err.push_back(at + ": not allowed (schema false)");
       return;
@@ -96,6 +96,8 @@ class SchemaValidator {
         err.push_back(at + ": " + v.dump() + " not above " + s["exclusiveMinimum"].dump());
       if (s.contains("exclusiveMaximum") && !(x < s["exclusiveMaximum"].get<double>()))
         err.push_back(at + ": " + v.dump() + " not below " + s["exclusiveMaximum"].dump());
+      if (s.contains("multipleOf") && std::fmod(x, s["multipleOf"].get<double>()) != 0)
+        err.push_back(at + ": " + v.dump() + " not a multiple of " + s["multipleOf"].dump());
     }
     if (s.contains("oneOf")) {
       int passing = 0;
@@ -139,6 +141,10 @@ class SchemaValidator {
         err.push_back(at + ": more than " + s["maxItems"].dump() + " items");
       if (s.contains("items"))
         for (std::size_t i = 0; i < v.size(); ++i) check(s["items"], v[i], at + "/" + std::to_string(i), err);
+      if (s.value("uniqueItems", false))
+        for (std::size_t i = 0; i < v.size(); ++i)
+          for (std::size_t k = 0; k < i; ++k)
+            if (v[i] == v[k]) err.push_back(at + "/" + std::to_string(i) + ": the same as item " + std::to_string(k));
     }
   }
 
