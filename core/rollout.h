@@ -62,6 +62,30 @@ inline Plant plant_of(const Scenario& sc) {
   return p;
 }
 
+/// The inductive motor's fast states (core/exponential.h), in the order of
+/// the rows and columns of their linear part.
+inline constexpr int kFastIndex[kFastStates] = {kV, kOmega, kIr, kIl};
+
+/// The linear part A of plant_derivative in the fast states, by central
+/// differences at rest, one fast state at +-1 (exact: the rest of the model is
+/// quadratic in them and cancels), without a current limit.
+template <typename P>
+DDTUNE_INLINE void fast_linear_part(const PlantT<P>& p, P (&A)[kFastStates][kFastStates]) {
+  PlantT<P> q = p;
+  q.I_max = 0;
+  const P zero(0.0), one(1.0);
+  for (int c = 0; c < kFastStates; ++c) {
+    State<P> Xp, Xm;
+    Xp.fill(zero);
+    Xm.fill(zero);
+    Xp[kFastIndex[c]] = one;
+    Xm[kFastIndex[c]] = -one;
+    const State<P> fp = plant_derivative(q, Xp, one, zero, zero, zero, zero, zero);
+    const State<P> fm = plant_derivative(q, Xm, one, zero, zero, zero, zero, zero);
+    for (int r = 0; r < kFastStates; ++r) A[r][c] = 0.5 * (fp[kFastIndex[r]] - fm[kFastIndex[r]]);
+  }
+}
+
 namespace detail {
 
 /// Lanes (or the one scalar) whose state is not finite or whose |v| exceeds v_limit.
@@ -228,7 +252,6 @@ class RolloutLoop {
         W3[kFastStates][kFastStates];
   };
   using Vec = std::array<T, kFastStates>;
-  static constexpr int kFast[kFastStates] = {kV, kOmega, kIr, kIl};
 
   DDTUNE_INLINE RolloutStatus run() {
     for (long k = 0; k < n_; ++k) {
@@ -262,23 +285,10 @@ class RolloutLoop {
     if (noise_) first_reading_ = noise_->read(X_);
   }
 
-  // A by central differences of plant_derivative at rest, one fast state at
-  // +-1 (exact: the rest of the model is quadratic in them, and cancels), then
-  // the weights from each lane's A (a lane with the previous lane's A reuses them).
+  // A (fast_linear_part), then the weights from each lane's A (a lane with
+  // the previous lane's A reuses them).
   DDTUNE_INLINE void init_fast() {
-    PlantT<P> q = p_;
-    q.I_max = 0;
-    const P zero(0.0), one(1.0);
-    for (int c = 0; c < kFastStates; ++c) {
-      State<P> Xp, Xm;
-      Xp.fill(zero);
-      Xm.fill(zero);
-      Xp[kFast[c]] = one;
-      Xm[kFast[c]] = -one;
-      const State<P> fp = plant_derivative(q, Xp, one, zero, zero, zero, zero, zero);
-      const State<P> fm = plant_derivative(q, Xm, one, zero, zero, zero, zero, zero);
-      for (int r = 0; r < kFastStates; ++r) fast_.A[r][c] = 0.5 * (fp[kFast[r]] - fm[kFast[r]]);
-    }
+    fast_linear_part(p_, fast_.A);
     auto put = [&](const ExponentialWeights& w, auto&& set) {
       for (int r = 0; r < kFastStates; ++r)
         for (int c = 0; c < kFastStates; ++c) {
@@ -322,7 +332,7 @@ class RolloutLoop {
   DDTUNE_INLINE Vec remainder(const State<T>& Xs, const State<T>& dXs) const {
     const Vec Ay = mul(fast_.A, fast_of(Xs));
     Vec n;
-    for (int r = 0; r < kFastStates; ++r) n[r] = dXs[kFast[r]] - Ay[r];
+    for (int r = 0; r < kFastStates; ++r) n[r] = dXs[kFastIndex[r]] - Ay[r];
     return n;
   }
 
@@ -333,7 +343,7 @@ class RolloutLoop {
   }
 
   static DDTUNE_INLINE void put_fast(State<T>& X, const Vec& y) {
-    for (int r = 0; r < kFastStates; ++r) X[kFast[r]] = y[r];
+    for (int r = 0; r < kFastStates; ++r) X[kFastIndex[r]] = y[r];
   }
 
   DDTUNE_INLINE void init_integrators() {

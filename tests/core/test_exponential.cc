@@ -110,16 +110,11 @@ TEST_CASE("exponential weights: a coupled A (the paper's motor and wheels) obeys
   // The paper's inductive plant's linear part, as the rollout builds it.
   const Config cfg = test::paper_config({{"motor", {{"inductance", true}}}});
   const Plant p = plant_of(cfg.scenario);
-  const int fast[4] = {kV, kOmega, kIr, kIl};
+  double linear[kFastStates][kFastStates];
+  fast_linear_part(p, linear);
   Mat4 A{};
-  for (int c = 0; c < 4; ++c) {
-    State<double> Xp{}, Xm{};
-    Xp[fast[c]] = 1;
-    Xm[fast[c]] = -1;
-    const State<double> fp = plant_derivative(p, Xp, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0);
-    const State<double> fm = plant_derivative(p, Xm, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0);
-    for (int r = 0; r < 4; ++r) A[r][c] = 0.5 * (fp[fast[r]] - fm[fast[r]]);
-  }
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) A[r][c] = linear[r][c];
   CHECK(A[2][2] == doctest::Approx(-p.Ra / p.La));  // the electrical pole
   CHECK(A[0][2] != 0.0);                            // the current's torque moves v
   CHECK(A[2][0] != 0.0);                            // the back-EMF of v
