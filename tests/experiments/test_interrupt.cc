@@ -117,6 +117,12 @@ std::pair<int, double> run_and_signal(const std::vector<std::string>& args, int 
 TEST_CASE("interrupt: SIGTERM, SIGHUP and a SIGINT to a command that cannot publish a partial result stop at once") {
   TempDir tmp("interrupt_term");
   const fs::path cfg = tmp.write("c.json", ddtune::test::kLineTuningConfig);
+  // The default sensitivity study of this problem takes about 1.3 s on 2 cores,
+  // close to the signal's delay: a faster host finished it first (exit 0). This
+  // one's Monte Carlo study alone takes many minutes.
+  nlohmann::json long_study = nlohmann::json::parse(ddtune::test::kLineTuningConfig);
+  long_study["sensitivity"] = {{"samples", 1000000}};
+  const fs::path long_cfg = tmp.write("long.json", long_study.dump());
   const fs::path err = tmp.path / "err.txt";
   struct Case {
     std::vector<std::string> args;
@@ -132,8 +138,8 @@ TEST_CASE("interrupt: SIGTERM, SIGHUP and a SIGINT to a command that cannot publ
        143},
       {{"tune", cfg.string(), "--method", "GN_ISRES", "--budget", "100000", "--quiet", "--out", out.string()}, SIGHUP,
        129},
-      {{"sensitivity", cfg.string(), "--quiet", "--out", out.string()}, SIGINT, 130},
-      {{"sensitivity", cfg.string(), "--quiet", "--out", out.string()}, SIGTERM, 143},
+      {{"sensitivity", long_cfg.string(), "--quiet", "--out", out.string()}, SIGINT, 130},
+      {{"sensitivity", long_cfg.string(), "--quiet", "--out", out.string()}, SIGTERM, 143},
       {{"compare", cfg.string(), "--budget", "100000", "--quiet", "--out", out.string()}, SIGTERM, 143},
   };
   for (const Case& c : cases) {
