@@ -285,6 +285,34 @@ TEST_CASE("tuner: every method runs on a tiny problem within its budget") {
   CHECK_THROWS_AS(tune(p, space, unknown), std::invalid_argument);
 }
 
+TEST_CASE("tuner: GN_CRS2_LM stops at its budget, which NLopt's maxeval alone does not guarantee") {
+  // CRS2-LM can follow a failed trial point with a mutation in the same
+  // iteration, one evaluation past maxeval (seen: 121 of 120 on this problem);
+  // the objective's own count stops it, and the run says MAXEVAL_REACHED, not
+  // interrupted.
+  const Config cfg = tuners_circle_config(2.0);
+  TuningProblem p = one_scenario(cfg.scenario, {{MetricId::kRmsError, 1, 1}, {MetricId::kControlEffort, 0.05, 1}});
+  p.constraints = {{MetricId::kPeakVoltage, 10.0, -1}};
+  SearchSpace space = make_search_space(cfg.gains, {gain_index("K3"), gain_index("KP_tau"), gain_index("KI_tau")});
+  int at_budget = 0;
+  for (long budget = 100; budget <= 124; ++budget) {
+    CAPTURE(budget);
+    TunerOptions o;
+    o.method = "GN_CRS2_LM";
+    o.budget = budget;
+    o.seed = 5;
+    const TuneSummary s = tune(p, space, o);
+    CHECK(s.evaluations <= budget);
+    CHECK_FALSE(s.interrupted);
+    CHECK(s.details.at("nlopt_result") != "interrupted");
+    if (s.evaluations == budget) {
+      ++at_budget;
+      CHECK(s.details.at("nlopt_result") == "MAXEVAL_REACHED");
+    }
+  }
+  CHECK(at_budget > 0);
+}
+
 TEST_CASE("tuner: compare_methods gives the same bits with 1 and 2 threads") {
   const Config cfg = tuners_circle_config(2.0);
   TuningProblem p = one_scenario(cfg.scenario, {{MetricId::kRmsError, 1, 1}, {MetricId::kControlEffort, 0.05, 1}});

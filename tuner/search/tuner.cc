@@ -293,12 +293,19 @@ struct NloptContext {
   Objective* obj;
   std::size_t constraint_index;
   bool gradient;
+  long budget;                // evaluations this run may use (a gradient call costs 1 + n)
+  bool budget_spent = false;  // the run was stopped at the budget, not interrupted
 };
 
 double nlopt_objective(unsigned n, const double* x, double* grad, void* data) {
   auto* ctx = static_cast<NloptContext*>(data);
-  (void)n;
   if (ctx->obj->stopped()) throw nlopt::forced_stop();  // nothing more is evaluated
+  // NLopt's maxeval is not a hard limit everywhere: CRS2-LM can follow a failed
+  // trial point with a mutation in the same iteration, one evaluation past it.
+  if (ctx->obj->evaluations() + (grad ? 1 + static_cast<long>(n) : 1) > ctx->budget) {
+    ctx->budget_spent = true;
+    throw nlopt::forced_stop();
+  }
   if (grad) return ctx->obj->merit_and_gradient(x, grad);
   return ctx->obj->merit(x);
 }
@@ -344,7 +351,7 @@ nlohmann::json run_nlopt(Objective& obj, const AlgorithmInfo& info, const TunerO
   nlopt::opt opt(info.algorithm, n);
   opt.set_lower_bounds(s.lower());
   opt.set_upper_bounds(s.upper());
-  NloptContext ctx{&obj, 0, info.gradient};
+  NloptContext ctx{&obj, 0, info.gradient, obj.evaluations() + budget};
   opt.set_min_objective(nlopt_objective, &ctx);
   const std::size_t m = constraint_count(obj.problem());
   if (info.constraints && m > 0)
@@ -367,7 +374,9 @@ nlohmann::json run_nlopt(Objective& obj, const AlgorithmInfo& info, const TunerO
     code = static_cast<int>(r);
     result = nlopt_result_to_string(static_cast<nlopt_result>(r));  // "XTOL_REACHED", ...
   } catch (const nlopt::forced_stop&) {
-    result = "interrupted";  // a callback asked to stop; the best point so far is kept by Objective
+    // The budget, or a callback asked to stop; the best point so far is kept by Objective.
+    result = ctx.budget_spent ? nlopt_result_to_string(NLOPT_MAXEVAL_REACHED) : "interrupted";
+    if (ctx.budget_spent) code = static_cast<int>(NLOPT_MAXEVAL_REACHED);
   } catch (const std::exception& e) {
     result = std::string("stopped: ") + e.what();  // the best point so far is kept by Objective
   }
