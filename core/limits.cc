@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "core/base/detmath.h"
 #include "core/model.h"
 
 namespace ddtune {
@@ -61,8 +62,8 @@ double time_to_cover(const RobotLimits& lim, double distance) {
   const double v = lim.v_max, tau = lim.tau_m;
   double t = distance / v + tau;
   for (int k = 0; k < 50; ++k) {
-    const double s = v * (t - tau * (1.0 - std::exp(-t / tau)));
-    const double ds = v * (1.0 - std::exp(-t / tau));
+    const double s = v * (t - tau * (1.0 - det::exp(-t / tau)));
+    const double ds = v * (1.0 - det::exp(-t / tau));
     const double step = (s - distance) / ds;
     t -= step;
     if (std::abs(step) < 1e-12 * t) break;

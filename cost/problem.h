@@ -30,10 +30,11 @@
 #include <utility>
 #include <vector>
 
+#include "core/base/detmath.h"
+#include "core/base/scalar.h"
 #include "core/batch_rollout.h"
 #include "core/metrics.h"
 #include "core/rollout.h"
-#include "core/base/scalar.h"
 #include "core/scenario.h"
 #include "cost/metric_table.h"
 
@@ -101,8 +102,7 @@ std::optional<T> metric_value(const MetricsT<T>& m, MetricId id, double duration
     if constexpr (std::is_same_v<std::decay_t<decltype(t)>, std::optional<double>>) {
       if (t) return T(*t);
       if (radius > 0 && m.final_error && value_of(*m.final_error) > radius) {
-        using std::log10;
-        return T(duration) * (T(1.0) + log10(*m.final_error / radius));
+        return T(duration) * (T(1.0) + det::log10(*m.final_error / radius));
       }
       return T(duration);
     } else {

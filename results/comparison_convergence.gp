@@ -9,7 +9,7 @@ set xrange [1:1500]
 set xlabel 'cost evaluations'
 set ylabel 'best merit (combined cost) so far'
 set title 'Best cost against evaluations, same problem and budget for every optimiser'
-set yrange [3.0271401351263285:558966.6316916009]
+set yrange [3.107298059516383:558966.6316916009]
 names = 'paper staircase auto GN_CRS2_LM GN_ISRES multistart LN_BOBYQA LN_SBPLX LD_LBFGS ceres'
 colors = '#1f77b4 #ff7f0e #2ca02c #d62728 #9467bd #8c564b #e377c2 #7f7f7f #bcbd22 #17becf'
 plot for [i=0:9] 'comparison_history.dat' index i using 1:2 with steps lw 2 lc rgb word(colors, i % 10 + 1) dt 1+i/10 title word(names, i+1), \

@@ -12,5 +12,5 @@ set key outside right
 set xtics rotate by -20
 set format y '%g'
 set ylabel 'RMS tracking error [m] (log; bars end at 1e-6)'
-set title 'Tracking laws tuned alike (auto, budget 1500): RMS error per scenario; cost nlpid 3.239 kanayama 22.59 samson 13.04 fblin 3.657'
+set title 'Tracking laws tuned alike (auto, budget 1500): RMS error per scenario; cost nlpid 3.288 kanayama 22.59 samson 13.04 fblin 3.681'
 plot 'controllers_rms.dat' using 2:xtic(1) title 'nlpid', '' using 3 title 'kanayama', '' using 4 title 'samson', '' using 5 title 'fblin'

@@ -5,7 +5,7 @@ set grid y
 set style fill solid 0.6
 set boxwidth 0.35
 set key outside top center horizontal
-set yrange [-0.24414008933757658:1.1]
+set yrange [-0.24842875570506945:1.1]
 set ylabel 'Sobol index of ln J (share of its variance)'
 set xlabel 'gain'
 set title 'Sobol indices of ln J over the gain bounds (bars: bootstrap intervals)'

@@ -2,7 +2,7 @@
 set terminal pngcairo size 1200,560 font 'Sans,11'
 set output 'staircase.png'
 set termoption noenhanced
-set multiplot title "Automated staircase (guarded sweeps): each step's criterion before and after its search\ncombined cost 39.52 at the start gains, 9.927 at the final gains; requirements some fail"
+set multiplot title "Automated staircase (guarded sweeps): each step's criterion before and after its search\ncombined cost 39.52 at the start gains, 9.822 at the final gains; requirements some fail"
 set size 0.8,0.9
 set origin 0,0
 set grid
@@ -27,7 +27,7 @@ set boxwidth 0.6
 set title 'combined cost'
 $combined << EOD
 0 start 39.5160174923179
-1 final 9.927237057167757
+1 final 9.822198438515686
 EOD
 plot $combined using 1:3:xtic(2) with boxes lc rgb '#2ca02c', \
      $combined using 1:3:(sprintf('%.4g', $3)) with labels offset 0,0.7 notitle

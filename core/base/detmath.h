@@ -1,4 +1,5 @@
-// Deterministic sin, cos and atan2, written once for double and for lanes (Vd<W>).
+// Deterministic sin, cos and atan2, written once for double and for lanes (Vd<W>);
+// exp, log, log10 and 10^x for double (and Jets).
 //
 // Why: the simulation's results must be the same bits on every machine and in
 // every code path. libm's sin/cos/atan2 are not specified to the last bit and
@@ -39,6 +40,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 #include <type_traits>
 
 #include "core/base/scalar.h"
@@ -158,6 +160,170 @@ DDTUNE_INLINE T atan2_value(const T& y, const T& x) {
   return select(signbit_of(y), -a, a);
 }
 
+// ---- exp, log, log10 and 10^x (double only) ---------------------------------
+//
+// glibc picks an FMA version of exp, log and pow at run time where the CPU has
+// one, and those differ from the plain versions in the last bit for about 1 in
+// 1400 arguments (measured on glibc 2.36). These are the fdlibm algorithms, its
+// published coefficients, with the same discipline as above.
+
+DDTUNE_INLINE std::uint64_t bits_of(double x) {
+  std::uint64_t b;
+  std::memcpy(&b, &x, sizeof b);
+  return b;
+}
+DDTUNE_INLINE double from_bits(std::uint64_t b) {
+  double x;
+  std::memcpy(&x, &b, sizeof x);
+  return x;
+}
+
+// y 2^k for y in [0.5, 2] and k in [-1080, 1025], rounded once.
+DDTUNE_INLINE double scale_by_power_of_two(double y, int k) {
+  if (k > 1023) return y * from_bits(std::uint64_t{2046} << 52) * 2.0;
+  if (k < -1021) return (y * from_bits(static_cast<std::uint64_t>(k + 54 + 1023) << 52)) * 5.5511151231257827e-17;  // 2^-54
+  return y * from_bits(static_cast<std::uint64_t>(k + 1023) << 52);
+}
+
+// e^(hi - lo) for |hi - lo| <= 0.35 (fdlibm's e_exp kernel: a degree-10 rational
+// approximation in r^2 written as c = r - r^2 P(r^2)).
+DDTUNE_INLINE double exp_kernel(double hi, double lo) {
+  constexpr double P1 = 1.66666666666666019037e-01, P2 = -2.77777777770155933842e-03,
+                   P3 = 6.61375632143793436117e-05, P4 = -1.65339022054652515390e-06,
+                   P5 = 4.13813679705723846039e-08;
+  const double r = hi - lo;
+  const double t = r * r;
+  const double c = r - t * (P1 + t * (P2 + t * (P3 + t * (P4 + t * P5))));
+  return 1.0 - ((lo - (r * c) / (2.0 - c)) - hi);
+}
+
+inline constexpr double kRound52 = 6755399441055744.0;  // 1.5 2^52: x + it - it rounds x to an integer
+inline constexpr double kLn2Hi = 6.93147180369123816490e-01, kLn2Lo = 1.90821492927058770002e-10;
+
+DDTUNE_INLINE double exp_value(double x) {
+  if (x != x) return x;
+  if (x > 7.09782712893383973096e+02) return HUGE_VAL;
+  if (x < -7.45133219101941108420e+02) return 0.0;
+  constexpr double kInvLn2 = 1.44269504088896338700e+00;
+  const double k = (x * kInvLn2 + kRound52) - kRound52;  // |k| <= 1075
+  const double hi = x - k * kLn2Hi;                        // exact: k kLn2Hi has at most 43 bits
+  const double lo = k * kLn2Lo;
+  return scale_by_power_of_two(exp_kernel(hi, lo), static_cast<int>(k));
+}
+
+// x = 2^e m with m in [sqrt(2)/2, sqrt(2)); f = m - 1 (exact).
+DDTUNE_INLINE void split_log_argument(double x, int& e, double& f) {
+  e = 0;
+  if (x < 2.2250738585072014e-308) {  // subnormal: make it normal first
+    x *= 18014398509481984.0;         // 2^54
+    e = -54;
+  }
+  const std::uint64_t b = bits_of(x);
+  e += static_cast<int>(b >> 52) - 1023;
+  double m = from_bits((b & 0x000fffffffffffffULL) | 0x3ff0000000000000ULL);
+  if (m > 1.4142135623730951) {
+    m *= 0.5;
+    e += 1;
+  }
+  f = m - 1.0;
+}
+
+// log(1 + f) - f + f^2/2 = s (f^2/2 + R(s^2)) with s = f / (2 + f) (fdlibm's e_log).
+DDTUNE_INLINE double log1p_tail(double f, double hfsq) {
+  constexpr double Lg1 = 6.666666666666735130e-01, Lg2 = 3.999999999940941908e-01,
+                   Lg3 = 2.857142874366239149e-01, Lg4 = 2.222219843214978396e-01,
+                   Lg5 = 1.818357216161805012e-01, Lg6 = 1.531383769920937332e-01,
+                   Lg7 = 1.479819860511658591e-01;
+  const double s = f / (2.0 + f);
+  const double z = s * s;
+  const double w = z * z;
+  const double R = z * (Lg1 + w * (Lg3 + w * (Lg5 + w * Lg7))) + w * (Lg2 + w * (Lg4 + w * Lg6));
+  return s * (hfsq + R);
+}
+
+// NaN, zero, negative and infinite arguments: the C99 Annex F values; false otherwise.
+DDTUNE_INLINE bool log_special(double x, double& out) {
+  if (x > 0 && x < HUGE_VAL) return false;
+  out = x == 0 ? -HUGE_VAL : (x == HUGE_VAL ? x : std::numeric_limits<double>::quiet_NaN());
+  return true;
+}
+
+DDTUNE_INLINE double log_value(double x) {
+  double out;
+  if (log_special(x, out)) return out;
+  int e;
+  double f;
+  split_log_argument(x, e, f);
+  const double dk = e;
+  const double hfsq = 0.5 * f * f;
+  return dk * kLn2Hi - ((hfsq - (log1p_tail(f, hfsq) + dk * kLn2Lo)) - f);
+}
+
+// 10^n for the integers n in [-22, 22], correctly rounded (the compiler rounds the literals).
+inline constexpr double kPowersOfTen[45] = {
+    1e-22, 1e-21, 1e-20, 1e-19, 1e-18, 1e-17, 1e-16, 1e-15, 1e-14, 1e-13, 1e-12, 1e-11, 1e-10, 1e-9, 1e-8,
+    1e-7,  1e-6,  1e-5,  1e-4,  1e-3,  1e-2,  1e-1,  1e0,   1e1,   1e2,   1e3,   1e4,   1e5,   1e6,  1e7,
+    1e8,   1e9,   1e10,  1e11,  1e12,  1e13,  1e14,  1e15,  1e16,  1e17,  1e18,  1e19,  1e20,  1e21, 1e22};
+
+// log10 x = e log10(2) + log(m) / ln 10, the last in two pieces (FreeBSD's e_log10
+// split: hi keeps 32 bits, so hi ivln10hi is exact).
+DDTUNE_INLINE double log10_value(double x) {
+  double out;
+  if (log_special(x, out)) return out;
+  constexpr double kIvln10Hi = 4.34294481878168880939e-01, kIvln10Lo = 2.50829467116452752298e-11;
+  constexpr double kLog10Of2Hi = 3.01029995663611771306e-01, kLog10Of2Lo = 3.69423907715893078616e-13;
+  int e;
+  double f;
+  split_log_argument(x, e, f);
+  const double hfsq = 0.5 * f * f;
+  const double r = log1p_tail(f, hfsq);
+  const double hi = from_bits(bits_of(f - hfsq) & 0xffffffff00000000ULL);
+  const double lo = ((f - hi) - hfsq) + r;
+  const double y = e;
+  const double y2 = y * kLog10Of2Hi;
+  double val_hi = hi * kIvln10Hi;
+  double val_lo = y * kLog10Of2Lo + (lo + hi) * kIvln10Lo + lo * kIvln10Hi;
+  const double w = y2 + val_hi;
+  val_lo += (y2 - w) + val_hi;
+  val_hi = w;
+  const double v = val_lo + val_hi;
+  // An integer power of ten (as the double nearest it) gives its exponent exactly.
+  const double n = (v + kRound52) - kRound52;
+  if (n >= -22 && n <= 22 && x == kPowersOfTen[static_cast<int>(n) + 22]) return n;
+  return v;
+}
+
+// a b = p + err exactly (Dekker's product with Veltkamp's split; no FMA).
+DDTUNE_INLINE void two_product(double a, double b, double& p, double& err) {
+  constexpr double kSplit = 134217729.0;  // 2^27 + 1
+  const double ca = kSplit * a, cb = kSplit * b;
+  const double ah = ca - (ca - a), al = a - ah;
+  const double bh = cb - (cb - b), bl = b - bh;
+  p = a * b;
+  err = ((ah * bh - p) + ah * bl + al * bh) + al * bl;
+}
+
+// 10^x: x = k log10(2) + r, 10^r = e^(r ln 10) with r ln 10 as a double-double.
+DDTUNE_INLINE double exp10_value(double x) {
+  if (x != x) return x;
+  if (x > 308.25471555991675) return HUGE_VAL;
+  if (x < -323.60724533877976) return 0.0;
+  const double n = (x + kRound52) - kRound52;
+  if (n == x && n >= -22 && n <= 22) return kPowersOfTen[static_cast<int>(n) + 22];
+  constexpr double kLog2Of10 = 3.32192809488736218171e+00;
+  constexpr double kLog10Of2Hi = 3.01029995663611771306e-01, kLog10Of2Lo = 3.69423907715893078616e-13;
+  constexpr double kLn10 = 2.30258509299404590109e+00, kLn10Lo = -2.1707562233822494e-16;
+  const double k = (x * kLog2Of10 + kRound52) - kRound52;  // |k| <= 1075
+  const double rh = x - k * kLog10Of2Hi;                    // exact: k kLog10Of2Hi has at most 51 bits
+  const double rl = k * kLog10Of2Lo;
+  const double r = rh - rl, r_tail = (rh - r) - rl;          // r + r_tail = x - k log10(2)
+  double p, err;
+  two_product(r, kLn10, p, err);
+  err += r * kLn10Lo + r_tail * kLn10;
+  const double hi = p + err, lo = (hi - p) - err;  // hi - lo = p + err
+  return scale_by_power_of_two(exp_kernel(hi, lo), static_cast<int>(k));
+}
+
 template <typename T>
 constexpr bool is_value_v = std::is_arithmetic_v<T> || is_lanes<T>::value;
 
@@ -204,6 +370,61 @@ DDTUNE_INLINE T atan2(const T& y, const T& x) {
     r.a = detail::atan2_value(y.a, x.a);
     const double inv = 1.0 / (x.a * x.a + y.a * y.a);
     r.v = (inv * x.a) * y.v - (inv * y.a) * x.v;
+    return r;
+  }
+}
+
+/// e^x, log x, log10 x and 10^x within 1 ulp of the correctly rounded value
+/// (tests/core/test_detmath.cc), C99 Annex F special values; log10 of the double
+/// nearest 10^n (|n| <= 22) is n exactly and 10^n for such an integer n is the
+/// double nearest it. A Jet takes the value of the double function and the
+/// analytic derivative.
+template <typename T>
+DDTUNE_INLINE T exp(const T& x) {
+  if constexpr (std::is_arithmetic_v<T>) {
+    return detail::exp_value(x);
+  } else {
+    T r = x;
+    r.a = detail::exp_value(x.a);
+    r.v = r.a * x.v;
+    return r;
+  }
+}
+
+template <typename T>
+DDTUNE_INLINE T log(const T& x) {
+  if constexpr (std::is_arithmetic_v<T>) {
+    return detail::log_value(x);
+  } else {
+    T r = x;
+    r.a = detail::log_value(x.a);
+    r.v = x.v / x.a;
+    return r;
+  }
+}
+
+template <typename T>
+DDTUNE_INLINE T log10(const T& x) {
+  if constexpr (std::is_arithmetic_v<T>) {
+    return detail::log10_value(x);
+  } else {
+    constexpr double kInvLn10 = 4.34294481903251827651e-01;
+    T r = x;
+    r.a = detail::log10_value(x.a);
+    r.v = x.v * (kInvLn10 / x.a);
+    return r;
+  }
+}
+
+template <typename T>
+DDTUNE_INLINE T exp10(const T& x) {
+  if constexpr (std::is_arithmetic_v<T>) {
+    return detail::exp10_value(x);
+  } else {
+    constexpr double kLn10 = 2.30258509299404568402e+00;
+    T r = x;
+    r.a = detail::exp10_value(x.a);
+    r.v = (kLn10 * r.a) * x.v;
     return r;
   }
 }

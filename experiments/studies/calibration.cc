@@ -5,6 +5,7 @@
 #include <nlopt.hpp>
 #include <string>
 
+#include "core/base/detmath.h"
 #include "core/rollout.h"
 #include "experiments/config/tuning_config.h"
 #include "experiments/io/output.h"
@@ -34,8 +35,8 @@ struct FitContext {
 double nm_objective(unsigned, const double* x, double*, void* data) {
   auto* c = static_cast<FitContext*>(data);
   Gains g = c->g;
-  g.KP_tau = std::pow(10.0, x[0]);
-  g.KI_tau = std::pow(10.0, x[1]);
+  g.KP_tau = det::exp10(x[0]);
+  g.KI_tau = det::exp10(x[1]);
   return misfit(simulate_metrics(c->sc, g), c->sc.sim.duration);
 }
 
@@ -89,8 +90,8 @@ nlohmann::ordered_json calibrate_to_paper(const Config& cfg, const EvalContext& 
     std::vector<Gains> points;
     for (std::size_t idx = 0; idx < static_cast<std::size_t>(n * n); ++idx) {
       points.push_back(ctx.g);
-      points.back().KP_tau = std::pow(10.0, -1.0 + 3.0 * static_cast<double>(idx / n) / (n - 1));
-      points.back().KI_tau = std::pow(10.0, -2.0 + 4.0 * static_cast<double>(idx % n) / (n - 1));
+      points.back().KP_tau = det::exp10(-1.0 + 3.0 * static_cast<double>(idx / n) / (n - 1));
+      points.back().KI_tau = det::exp10(-2.0 + 4.0 * static_cast<double>(idx % n) / (n - 1));
     }
     std::vector<double> grid;
     for (const Metrics& m : simulate_many(eval, ctx.sc, points)) grid.push_back(misfit(m, ctx.sc.sim.duration));
@@ -112,8 +113,8 @@ nlohmann::ordered_json calibrate_to_paper(const Config& cfg, const EvalContext& 
       f = nm_objective(2, x.data(), nullptr, &ctx);
     }
     Gains g = cfg.gains;
-    g.KP_tau = std::pow(10.0, x[0]);
-    g.KI_tau = std::pow(10.0, x[1]);
+    g.KP_tau = det::exp10(x[0]);
+    g.KI_tau = det::exp10(x[1]);
     const Metrics m = simulate_metrics(ctx.sc, g);
     out[label] = {{"KP_tau", g.KP_tau},
                   {"KI_tau", g.KI_tau},

@@ -1,5 +1,6 @@
 #include "experiments/studies/reproduce.h"
 
+#include "core/base/detmath.h"
 #include "tuner/analysis/margins.h"
 
 #include <chrono>
@@ -195,8 +196,8 @@ ordered_json paper_experiments(const ReproduceOptions& o, const StageProgress& p
 ordered_json integrator_init_check(const EvalContext& ctx, const StageProgress& progress, std::string& table) {
   const Config base = bundled_experiment("fixed_target");
   std::vector<double> kp, ki;
-  for (int i = 0; i < 9; ++i) kp.push_back(0.1 * std::pow(10.0, 3.0 * i / 8.0));   // 0.1 .. 100
-  for (int j = 0; j < 11; ++j) ki.push_back(0.01 * std::pow(10.0, 4.0 * j / 10.0)); // 0.01 .. 100
+  for (int i = 0; i < 9; ++i) kp.push_back(0.1 * det::exp10(3.0 * i / 8.0));   // 0.1 .. 100
+  for (int j = 0; j < 11; ++j) ki.push_back(0.01 * det::exp10(4.0 * j / 10.0)); // 0.01 .. 100
   ordered_json out;
   out["description"] =
       "Fixed target (5, 5), 20 s, paper K1..K4; KP_tau on 9 log-spaced values in [0.1, 100], KI_tau on 11 in "

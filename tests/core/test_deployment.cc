@@ -202,9 +202,6 @@ TEST_CASE("noise: readings are the state plus seeded Gaussian draws; the same se
   const double mean = sum / (5.0 * n), var = sum2 / (5.0 * n) - mean * mean;
   CHECK(std::abs(mean) < 0.01);  // 4.5 standard errors of 1 / sqrt(1e6)
   CHECK(std::abs(var - 1.0) < 0.01);
-  // ln as written out against libm over many decades (it only needs to be the same bits everywhere).
-  for (double x = 1e-16; x <= 1.0; x *= 1.37) CHECK(det::log_normal_positive(x) == doctest::Approx(std::log(x)).epsilon(1e-15));
-  CHECK(det::log_normal_positive(1.0) == 0.0);
 
   const Config cfg = ahead_target_config(2.0);
   Deployment d = quiet_deployment(200, 0.005);

@@ -8,7 +8,9 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <cstdlib>
 #include <limits>
+#include <string>
 #include <vector>
 
 #include "core/base/detmath.h"
@@ -178,4 +180,103 @@ TEST_CASE("Jets: values of the double functions, analytic derivatives") {
   const double r2 = 0.7 * 0.7 + 1.3 * 1.3;
   CHECK(a.v[0] == doctest::Approx(1.3 / r2).epsilon(1e-14));
   CHECK(a.v[1] == doctest::Approx(0.7 / r2).epsilon(1e-14));
+}
+
+namespace {
+
+/// The error of `got` in ulps of the double nearest `ref` (a long-double value:
+/// glibc's x87 functions, 64-bit significands, the same on every x86-64 host).
+double ulp_error(double got, long double ref) {
+  const double r = static_cast<double>(ref);
+  if (got == r) return 0;
+  const double ulp = std::nextafter(std::fabs(r), HUGE_VAL) - std::fabs(r);
+  return static_cast<double>(std::fabs(static_cast<long double>(got) - ref) / ulp);
+}
+
+/// Positive doubles over every binade from `lo_exp` to `hi_exp` (seeded random
+/// significands), plus the powers of two.
+std::vector<double> binades(int lo_exp, int hi_exp, int per_binade, std::uint64_t seed) {
+  std::vector<double> x;
+  Rng rng(seed);
+  for (int e = lo_exp; e <= hi_exp; ++e) {
+    x.push_back(std::ldexp(1.0, e));
+    for (int i = 0; i < per_binade; ++i) x.push_back(std::ldexp(1.0 + rng.uniform(), e));
+  }
+  return x;
+}
+
+}  // namespace
+
+TEST_CASE("exp and 10^x are within 1 ulp over their whole range, subnormal results included") {
+  double worst_e = 0, worst_t = 0;
+  for (const double lim : {1e-6, 0.35, 1.0, 30.0, 700.0}) {
+    for (double x : points(lim, 50000, 50000, 13)) {
+      worst_e = std::max(worst_e, ulp_error(det::exp(x), std::exp(static_cast<long double>(x))));
+      const double t = x * (308.0 / 709.0);
+      worst_t = std::max(worst_t, ulp_error(det::exp10(t), std::pow(10.0L, static_cast<long double>(t))));
+    }
+  }
+  // Near overflow and deep in the subnormal results.
+  for (double x : {709.0, 709.78, 709.782712893383, -708.0, -720.0, -740.0, -745.0}) {
+    CAPTURE(x);
+    if (std::exp(static_cast<long double>(x)) >= 2.2250738585072014e-308L)
+      CHECK(ulp_error(det::exp(x), std::exp(static_cast<long double>(x))) < 1);
+    else  // a subnormal: rounded once, to an absolute error below the smallest subnormal
+      CHECK(std::fabs(det::exp(x) - static_cast<double>(std::exp(static_cast<long double>(x)))) <= 4.9406564584124654e-324);
+  }
+  MESSAGE("exp: worst " << worst_e << " ulp; 10^x: worst " << worst_t << " ulp");
+  CHECK(worst_e < 1);
+  CHECK(worst_t < 1);
+}
+
+TEST_CASE("log and log10 are within 1 ulp on every binade, subnormals included") {
+  double worst_l = 0, worst_t = 0;
+  for (double x : binades(-1074, 1023, 200, 17)) {
+    worst_l = std::max(worst_l, ulp_error(det::log(x), std::log(static_cast<long double>(x))));
+    worst_t = std::max(worst_t, ulp_error(det::log10(x), std::log10(static_cast<long double>(x))));
+  }
+  // Close to 1, where log x ~ x - 1 and the cancellation is worst.
+  for (double x : points(1e-3, 20000, 20000, 19)) {
+    worst_l = std::max(worst_l, ulp_error(det::log(1.0 + x), std::log(static_cast<long double>(1.0 + x))));
+    worst_t = std::max(worst_t, ulp_error(det::log10(1.0 + x), std::log10(static_cast<long double>(1.0 + x))));
+  }
+  MESSAGE("log: worst " << worst_l << " ulp; log10: worst " << worst_t << " ulp");
+  CHECK(worst_l < 1);
+  CHECK(worst_t < 1);
+}
+
+TEST_CASE("exp, log, log10 and 10^x: powers of ten, special values, Jets") {
+  for (int n = -22; n <= 22; ++n) {
+    CAPTURE(n);
+    const double p = std::strtod(("1e" + std::to_string(n)).c_str(), nullptr);  // correctly rounded
+    CHECK(det::exp10(static_cast<double>(n)) == p);
+    CHECK(det::log10(p) == n);
+  }
+  CHECK(det::exp(0.0) == 1.0);
+  CHECK(det::log(1.0) == 0.0);
+  CHECK(det::exp(-HUGE_VAL) == 0.0);
+  CHECK(det::exp(HUGE_VAL) == HUGE_VAL);
+  CHECK(det::exp(710.0) == HUGE_VAL);
+  CHECK(det::exp(-746.0) == 0.0);
+  CHECK(det::exp10(309.0) == HUGE_VAL);
+  CHECK(det::exp10(-324.0) == 0.0);
+  CHECK(std::isnan(det::exp(std::nan(""))));
+  CHECK(std::isnan(det::exp10(std::nan(""))));
+  for (double (*f)(const double&) : {&det::log<double>, &det::log10<double>}) {
+    CHECK(f(0.0) == -HUGE_VAL);
+    CHECK(f(-0.0) == -HUGE_VAL);
+    CHECK(f(HUGE_VAL) == HUGE_VAL);
+    CHECK(std::isnan(f(-1.0)));
+    CHECK(std::isnan(f(-HUGE_VAL)));
+    CHECK(std::isnan(f(std::nan(""))));
+  }
+  CHECK(det::log(4.9406564584124654e-324) == doctest::Approx(-744.4400719213812).epsilon(1e-15));
+  using J = ceres::Jet<double, 1>;
+  const J x(0.37, 0);
+  CHECK(same_bits(det::exp(x).a, det::exp(0.37)));
+  CHECK(same_bits(det::log(x).a, det::log(0.37)));
+  CHECK(det::exp(x).v[0] == doctest::Approx(std::exp(0.37)).epsilon(1e-15));
+  CHECK(det::log(x).v[0] == doctest::Approx(1 / 0.37).epsilon(1e-15));
+  CHECK(det::log10(x).v[0] == doctest::Approx(1 / (0.37 * std::log(10.0))).epsilon(1e-15));
+  CHECK(det::exp10(x).v[0] == doctest::Approx(std::log(10.0) * std::pow(10.0, 0.37)).epsilon(1e-15));
 }

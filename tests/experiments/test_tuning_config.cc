@@ -90,22 +90,7 @@ using test::RunResult;
 using test::run_ddtune;
 using test::files_in;
 using test::count_lines;
-
-/// `j` without every object key whose name contains "wall" (measured times).
-json without_wall_times(const json& j) {
-  if (j.is_object()) {
-    json out = json::object();
-    for (auto it = j.begin(); it != j.end(); ++it)
-      if (it.key().find("wall") == std::string::npos) out[it.key()] = without_wall_times(it.value());
-    return out;
-  }
-  if (j.is_array()) {
-    json out = json::array();
-    for (const json& v : j) out.push_back(without_wall_times(v));
-    return out;
-  }
-  return j;
-}
+using test::without_wall_times;
 
 }  // namespace
 

@@ -28,6 +28,22 @@ inline Config paper_config(nlohmann::json patch) {
 /// A file of the source tree (tests run from any directory).
 inline std::string source_path(const std::string& relative) { return std::string(DDTUNE_SOURCE_DIR) + "/" + relative; }
 
+/// `j` without every object key whose name contains "wall" (measured times).
+inline nlohmann::json without_wall_times(const nlohmann::json& j) {
+  if (j.is_object()) {
+    nlohmann::json out = nlohmann::json::object();
+    for (auto it = j.begin(); it != j.end(); ++it)
+      if (it.key().find("wall") == std::string::npos) out[it.key()] = without_wall_times(it.value());
+    return out;
+  }
+  if (j.is_array()) {
+    nlohmann::json out = nlohmann::json::array();
+    for (const nlohmann::json& v : j) out.push_back(without_wall_times(v));
+    return out;
+  }
+  return j;
+}
+
 /// The paper robot tuned on one 8 s line (the kill, resume and interrupt tests).
 inline constexpr const char* kLineTuningConfig = R"({"base": "paper", "tuning": {
     "scenarios": [{"name": "line", "simulation": {"duration": 8, "dt": 0.0025},

@@ -1,3 +1,4 @@
+#include "core/base/detmath.h"
 #include "tuner/analysis/margins.h"
 
 #include <algorithm>
@@ -156,7 +157,7 @@ Margins deployment_margins(const TuningProblem& p, const std::vector<Requirement
       if (fail < 0) return last;
       // Bisect the factor (geometrically) to 1 %.
       double a = last, b = fail;
-      while (std::abs(std::log(b / a)) > 0.01) {
+      while (std::abs(det::log(b / a)) > 0.01) {
         const double mid = std::sqrt(a * b);
         const bool ok = passes(p, reqs, scaled(g, mid));
         m.scales.push_back({mid, ok});

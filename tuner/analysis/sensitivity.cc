@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <numeric>
 
+#include "core/base/detmath.h"
 #include "core/base/rng.h"
 #include "tuner/eval/batch.h"
 #include "tuner/eval/jet.h"
@@ -254,7 +255,7 @@ void gauss_newton_fit(const TuningProblem& problem, const SearchSpace& space, co
   }
   const int p = at.dim();
   std::vector<double> x;
-  for (const FreeGain& f : at.free) x.push_back(std::log10(g[f.index]));
+  for (const FreeGain& f : at.free) x.push_back(det::log10(g[f.index]));
   for (const FreeGain& f : at.free) L.fit_gains.emplace_back(Gains::kNames[static_cast<std::size_t>(f.index)]);
   std::vector<double> jac, rv;
   if (p > 0) {
@@ -361,7 +362,7 @@ std::vector<Sweep> one_at_a_time(const TuningProblem& problem, const Gains& g, c
   for (std::size_t idx = 0; idx < static_cast<std::size_t>(Gains::kSize * n); ++idx) {
     const int i = static_cast<int>(idx) / n;
     points.push_back(g);
-    points.back()[i] = g[i] * std::pow(10.0, t[idx % static_cast<std::size_t>(n)]);
+    points.back()[i] = g[i] * det::exp10(t[idx % static_cast<std::size_t>(n)]);
   }
   const std::vector<Evaluation<double>> evals = evaluate_many(o.context, problem, points);
   std::vector<Sweep> out;
@@ -369,7 +370,7 @@ std::vector<Sweep> one_at_a_time(const TuningProblem& problem, const Gains& g, c
     Sweep s;
     s.gain = Gains::kNames[static_cast<std::size_t>(i)];
     for (int k = 0; k < n; ++k) {
-      s.factor.push_back(std::pow(10.0, t[static_cast<std::size_t>(k)]));
+      s.factor.push_back(det::exp10(t[static_cast<std::size_t>(k)]));
       s.value.push_back(g[i] * s.factor.back());
       const auto& e = evals[static_cast<std::size_t>(i * n + k)];
       s.cost.push_back(e.cost);
@@ -509,7 +510,7 @@ GlobalSensitivity global_sensitivity(const TuningProblem& problem, const SearchS
     // diverging corners), and variance-based indices of J itself would be those corners'.
     const std::vector<Evaluation<double>> e = journaled_evaluate_many(o.context, p, fingerprint, gains);
     std::vector<double> y(e.size());
-    for (std::size_t k = 0; k < e.size(); ++k) y[k] = std::log(std::max(e[k].cost, 1e-300));
+    for (std::size_t k = 0; k < e.size(); ++k) y[k] = det::log(std::max(e[k].cost, 1e-300));
     return y;
   };
   G.sobol = sobol_indices(f, space.dim(), o.sobol);

@@ -1,3 +1,4 @@
+#include "core/base/detmath.h"
 #include "tuner/eval/search_space.h"
 
 #include <algorithm>
@@ -8,7 +9,7 @@ namespace ddtune {
 namespace {
 double to_coord(const FreeGain& f, double g) {
   g = std::clamp(g, f.lower, f.upper);
-  return f.scale == GainScale::kLog ? std::log10(g) : g;
+  return f.scale == GainScale::kLog ? det::log10(g) : g;
 }
 }  // namespace
 

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "core/base/detmath.h"
 #include "core/params.h"
 
 namespace ddtune {
@@ -37,11 +38,10 @@ struct SearchSpace {
   /// Gains at search coordinates x (dim() values); the fixed gains from `start`.
   template <typename T>
   GainsT<T> gains(const T* x) const {
-    using std::exp;
     GainsT<T> g;
     for (int i = 0; i < Gains::kSize; ++i) g[i] = T(start[i]);
     for (std::size_t j = 0; j < free.size(); ++j)
-      g[free[j].index] = free[j].scale == GainScale::kLog ? T(exp(x[j] * M_LN10)) : x[j];
+      g[free[j].index] = free[j].scale == GainScale::kLog ? det::exp10(x[j]) : x[j];
     return g;
   }
   Gains gains(const std::vector<double>& x) const { return gains(x.data()); }

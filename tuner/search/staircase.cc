@@ -7,13 +7,14 @@
 #include <type_traits>
 #include <variant>
 
+#include "core/base/detmath.h"
 #include "core/model.h"
 #include "core/target_fields.h"
 #include "cost/problem.h"
 #include "tuner/eval/batch.h"
 #include "tuner/eval/journal.h"
-#include "tuner/eval/search_space.h"
 #include "tuner/eval/result_json.h"
+#include "tuner/eval/search_space.h"
 #include "tuner/search/tuner.h"
 
 namespace ddtune {
@@ -136,16 +137,16 @@ nlohmann::json grid_json(const std::vector<Gains>& cand, const std::vector<Score
 SearchResult search_one_gain(const EvalContext& ctx, const TuningProblem& p, const Gains& start, int index,
                              long budget) {
   const FreeGain f = default_free_gain(index);
-  const double lo = std::log10(f.lower), hi = std::log10(f.upper);
+  const double lo = det::log10(f.lower), hi = det::log10(f.upper);
   auto gains_at = [&](double x) {
     Gains g = start;
-    g[index] = std::pow(10.0, x);
+    g[index] = det::exp10(x);
     return g;
   };
 
   // Candidate 0 is the start exactly; then the grid.
   std::vector<Gains> cand{start};
-  std::vector<double> coord{start[index] > 0 ? std::log10(start[index]) : -std::numeric_limits<double>::infinity()};
+  std::vector<double> coord{start[index] > 0 ? det::log10(start[index]) : -std::numeric_limits<double>::infinity()};
   for (int i = 0; i < kGridPoints; ++i) {
     const double x = lo + (hi - lo) * i / (kGridPoints - 1);
     cand.push_back(gains_at(x));
@@ -247,7 +248,7 @@ std::vector<StepPlan> plan_steps(const Scenario& base) {
                                    {MetricId::kMaxError, 0.1, 1.0}},
                                   with_limits({{"target_speed", 0.9 * v_max}}))});
   const double theta = kPi / 4;
-  const LineTarget angled{{std::cos(theta), std::sin(theta)}, 0.5 * v_max, theta};
+  const LineTarget angled{{det::cos(theta), det::sin(theta)}, 0.5 * v_max, theta};
   steps.push_back({4, "straight line at a constant angle (K2)", {kK2},
                    make_criterion(base, angled, 10.0,
                                   {{MetricId::kRmsError, 1.0, 1.0},
@@ -270,7 +271,7 @@ std::vector<StepPlan> plan_steps(const Scenario& base) {
   }
   {
     const double x_speed = 0.6 * v_max, w = 0.2 * kPi;
-    const double A = std::sqrt(std::pow(0.9 * v_max, 2) - x_speed * x_speed) / w;
+    const double A = std::sqrt((0.9 * v_max) * (0.9 * v_max) - x_speed * x_speed) / w;
     const SineTarget sine{x_speed, A, w, 0.0, 0.0, 0.0};
     steps.push_back({6, "sinusoidal path, all gains", {kK1, kK2, kK3, kK4, kKPtau, kKItau},
                      make_criterion(base, sine, kStaircaseLongestStep,
