@@ -26,23 +26,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-/// `j` without the keys whose names contain "wall", recursively.
-nlohmann::json without_wall(const nlohmann::json& j) {
-  if (j.is_object()) {
-    nlohmann::json o = nlohmann::json::object();
-    for (auto it = j.begin(); it != j.end(); ++it)
-      if (it.key().find("wall") == std::string::npos) o[it.key()] = without_wall(it.value());
-    return o;
-  }
-  if (j.is_array()) {
-    nlohmann::json a = nlohmann::json::array();
-    for (const auto& v : j) a.push_back(without_wall(v));
-    return a;
-  }
-  return j;
+std::string stripped(const fs::path& p) {
+  return ddtune::test::without_wall_times(nlohmann::json::parse(slurp(p))).dump(1);
 }
-
-std::string stripped(const fs::path& p) { return without_wall(nlohmann::json::parse(slurp(p))).dump(1); }
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
