@@ -27,7 +27,13 @@ struct TuneOpts : CommonOptions {
   bool robust = false;
   long robust_samples = 8;
   std::string robust_objective = "mean";
+  bool fixed_step = false;  ///< --fixed-step: report an unresolved run, do not tune it again at a finer step
 };
+
+/// How many times `tune` divides dt by kStepRefinement when the tuned run is not
+/// resolved (docs/TUNING.md, "The step check"): 1 ms becomes at most 62.5 us.
+inline constexpr int kMaxStepRefinements = 2;
+inline constexpr int kStepRefinement = 4;
 
 /// The controller rates `tune` checks its gains at after tuning (as `ddtune
 /// rate-check` does); rates whose period does not fit a scenario's dt are skipped.
@@ -221,6 +227,57 @@ void print_outcome(const TuningSetup& setup, const TuneSummary& s, const Judged&
   std::fprintf(stderr, "tune: verdict: %s\n", r.verdict.c_str());
 }
 
+// The tuned config of a problem whose steps were refined: every scenario's dt
+// is the refined problem's (the default problem's scenarios take the config's
+// simulation.dt; a tuning scenario its own simulation.dt).
+void write_refined_steps(nlohmann::ordered_json& tuned, const TuningSetup& setup) {
+  if (setup.problem.scenarios.empty()) return;
+  if (setup.from_default) {
+    tuned["simulation"]["dt"] = setup.problem.scenarios.front().scenario.sim.dt;
+    return;
+  }
+  nlohmann::ordered_json& list = tuned["tuning"]["scenarios"];
+  for (std::size_t i = 0; i < list.size() && i < setup.problem.scenarios.size(); ++i)
+    list[i]["simulation"]["dt"] = setup.problem.scenarios[i].scenario.sim.dt;
+}
+
+// While the tuned run is not resolved by its step (and the search was not
+// interrupted), the problem's dt is divided by kStepRefinement and the search
+// runs again from the tuned gains, with the same budget: the answer is tuned at
+// a step that resolves it, not only judged there (issue 25, item 1). Returns
+// one record per refinement.
+nlohmann::ordered_json refine_step(const TuneOpts& o, const Config& cfg, TuningSetup& setup, Searched& found,
+                                   Judged& r) {
+  nlohmann::ordered_json done = nlohmann::ordered_json::array();
+  if (o.fixed_step || o.robust) return done;
+  const Gains start = setup.space.start;
+  long used = 0;
+  for (int k = 0; k < kMaxStepRefinements && r.step && !r.step->resolved && !found.summary.interrupted; ++k) {
+    std::optional<TuningProblem> fine = with_step(setup.problem, kStepRefinement);
+    if (!fine) break;
+    std::fprintf(stderr, "tune: the tuned run is not resolved at dt %g ms (%s); tuning again at dt %g ms from these gains\n",
+                 1e3 * r.step->dt, r.step->moved.front().c_str(), 1e3 * r.step->dt / kStepRefinement);
+    done.push_back({{"dt", r.step->dt},
+                    {"cost", found.summary.cost},
+                    {"evaluations", found.summary.evaluations},
+                    {"gains", to_json(found.summary.gains)},
+                    {"moved", r.step->moved}});
+    used += found.summary.evaluations;
+    setup.problem = std::move(*fine);
+    setup.space.start = found.summary.gains;
+    found = search(o, cfg, setup);
+    setup.space.start = start;  // reported as the configured start
+    r = judge(cfg, setup, found.summary);
+  }
+  if (!done.empty()) {
+    found.summary.evaluations += used;  // all the searches'
+    std::fprintf(stderr, "tune: step used: dt %g ms (%zu refinement%s)\n",
+                 1e3 * setup.problem.scenarios.front().scenario.sim.dt,
+                 done.size(), done.size() == 1 ? "" : "s");
+  }
+  return done;
+}
+
 int run_tune(const TuneOpts& o, const EvalContext& ctx) {
   const Config cfg = with_deployment(load_tuning_config(o.config), o.overrides.deployment);
   TuningSetup setup = parse_tuning(cfg);
@@ -241,8 +298,10 @@ int run_tune(const TuneOpts& o, const EvalContext& ctx) {
   Searched found = search(o, cfg, setup);
   TuneSummary& s = found.summary;
   s.interrupted = s.interrupted || monitor.interrupted();
+  Judged r = judge(cfg, setup, s);
+  const nlohmann::ordered_json refinements = refine_step(o, cfg, setup, found, r);
+  s.interrupted = s.interrupted || monitor.interrupted();
   monitor.end_search();
-  const Judged r = judge(cfg, setup, s);
 
   TuningJsonParts parts;
   parts.cfg = &cfg;
@@ -258,8 +317,11 @@ int run_tune(const TuneOpts& o, const EvalContext& ctx) {
   parts.rate_check = &r.rate_json;
   parts.verdict = &r.verdict_json;
   parts.step_check = r.step ? &r.step_json : nullptr;
+  parts.step_refinements = &refinements;
   out.write("tuning.json", tuning_json(parts).dump(2) + "\n");
-  out.write("tuned_config.json", tuned_config_json(cfg, setup.problem, s.gains).dump(2) + "\n");
+  nlohmann::ordered_json tuned = tuned_config_json(cfg, setup.problem, s.gains);
+  if (!refinements.empty()) write_refined_steps(tuned, setup);
+  out.write("tuned_config.json", tuned.dump(2) + "\n");
   if (!o.no_plots) write_tune_figure(cfg, setup.problem, setup.space.start, s.gains, out.staging());
   if (o.report) write_run_report(out, "tune", true);
   out.commit();
@@ -288,6 +350,10 @@ void register_tune(CLI::App& app, Commands& cmds) {
                   "mean, cvar (the mean of the worst (1 - sensitivity.cvar_alpha) fraction of samples) or worst")
       ->capture_default_str()
       ->check(CLI::IsMember({"mean", "cvar", "worst"}));
+  sub->add_flag("--fixed-step", o->fixed_step,
+                "keep every scenario's dt: when the tuned run is not resolved at dt / 4 (the step check), only say so; "
+                "by default the search runs again from the tuned gains at dt / 4 (at most twice), and tuned_config.json "
+                "gets the step used");
 }
 
 }  // namespace ddtune

@@ -99,6 +99,7 @@ nlohmann::ordered_json tuning_json(const TuningJsonParts& t) {
   j["deployment_source"] = t.cfg->deployment_source;
   j["margins"] = to_json(*t.margins);
   if (t.step_check) j["step_check"] = *t.step_check;
+  if (t.step_refinements && !t.step_refinements->empty()) j["step_refinements"] = *t.step_refinements;
   if (t.verdict) j["verdict"] = *t.verdict;
   j["problem"] = to_json(setup.problem);
   j["provenance"] = provenance("tuning", t.cfg, setup.options.seed);

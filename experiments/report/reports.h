@@ -50,6 +50,8 @@ struct TuningJsonParts {
   const nlohmann::ordered_json* rate_check = nullptr;
   const nlohmann::ordered_json* verdict = nullptr;
   const nlohmann::ordered_json* step_check = nullptr;  ///< the tuned gains at dt / 4 (tuner/analysis/margins.h)
+  /// `tune`'s searches at a coarser step, before the one reported (empty or null: none)
+  const nlohmann::ordered_json* step_refinements = nullptr;
 };
 /// tuning.json, the one place it is assembled: the keys in their order.
 nlohmann::ordered_json tuning_json(const TuningJsonParts& parts);
