@@ -3,7 +3,9 @@
 #include <doctest/doctest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <string>
 #include <vector>
 
 #include "core/rollout.h"
@@ -295,5 +297,58 @@ TEST_CASE("the inductive motor at dt = 1 ms is within 1e-6 m of a 100 times fine
       CHECK(dev_one > 10 * dev_auto);
       if (var.one_step_must_fail) CHECK(dev_one > 1e-6);
     }
+  }
+}
+
+TEST_CASE("deployed at tuned gains, robots other than the paper's are within 1e-8 m of a 100 times finer step") {
+  // The gains `ddtune tune tests/data/robots/R.json` gave on 2026-12-25 (the
+  // default problem and deployment: 200 Hz, 5 ms late, odometry noise), on
+  // their fixed_target scenario; the finer run keeps the controller's samples,
+  // latency and noise draws (all in seconds), so only the integration differs.
+  // Measured: 2.2e-10 (tiny6), 2.3e-10 (cart12, inductive: 2 exponential
+  // sub-steps), 7.4e-12 (small12), 2.6e-12 (heavy24).
+  struct Case {
+    const char* robot;
+    double K1, K2, K4, KP_tau, KI_tau, target;
+  };
+  const std::vector<Case> cases = {
+      {"tiny6", 12.51950108820173, 0.9353961413620325, 0.14849458203481883, 0.20507836298522047, 7.86128417925694,
+       0.33177450173272804},
+      {"cart12", 9.250450861673821, 1.5814505586795287, 0.5105605692238371, 0.206978150645684, 4.424969737821341,
+       0.5560616019671919},
+      {"small12", 11.672170248472614, 4.805710036132736, 0.6403995361850565, 0.19586613117956975, 2.790328263682765,
+       1.1612107560645486},
+      {"heavy24", 11.737706709892588, 3.0872527325017836, 0.2821158987832596, 1.0582307460538463, 7.424995159407049,
+       1.3270980069309124},
+  };
+  for (const Case& c : cases) {
+    const std::string robot = c.robot;
+    CAPTURE(robot);
+    const json doc = {{"base", test::source_path("tests/data/robots/" + robot + ".json")},
+                      {"controller",
+                       {{"K1", c.K1}, {"K2", c.K2}, {"K3", 10.0}, {"K4", c.K4}, {"KP_tau", c.KP_tau}, {"KI_tau", c.KI_tau},
+                        {"anti_windup", "clamp"}, {"integrator_init", "derivative_consistent"}}},
+                      {"simulation", {{"dt", 0.001}, {"duration", 4.455}}},
+                      {"target", {{"type", "stationary"}, {"position", {c.target, c.target}}}}};
+    const Config cfg = parse_config(resolve_base(doc, "."));
+    REQUIRE(cfg.scenario.deployment);  // the default deployment
+    Scenario fine = cfg.scenario;
+    fine.sim.dt = cfg.scenario.sim.dt / 100;
+    REQUIRE_FALSE(validate(fine));
+    std::vector<std::array<double, 2>> a, b;
+    const RolloutStatus sa = rollout_observed(cfg.scenario, cfg.gains, [&](const Sample<double>& s) {
+      a.push_back({s.X[kX], s.X[kY]});
+    });
+    const RolloutStatus sb = rollout_observed(fine, cfg.gains, [&](const Sample<double>& s) {
+      if (s.k % 100 == 0) b.push_back({s.X[kX], s.X[kY]});
+    });
+    REQUIRE_FALSE(sa.diverged);
+    REQUIRE_FALSE(sb.diverged);
+    REQUIRE(a.size() == b.size());
+    double dev = 0;
+    for (std::size_t k = 0; k < a.size(); ++k) dev = std::max(dev, std::hypot(a[k][0] - b[k][0], a[k][1] - b[k][1]));
+    CHECK(std::hypot(a.back()[0], a.back()[1]) > c.target);  // it went to the target
+    MESSAGE(robot << ": " << dev << " m");
+    CHECK(dev < 1e-8);
   }
 }
