@@ -178,7 +178,7 @@ DDTUNE_INLINE double from_bits(std::uint64_t b) {
   return x;
 }
 
-// y 2^k for y in [0.5, 2] and k in [-1080, 1025], rounded once.
+// y 2^k for y in [0.5, 2] and k in [-1077, 1024] (exp and 10^x give k in [-1075, 1024]), rounded once.
 DDTUNE_INLINE double scale_by_power_of_two(double y, int k) {
   if (k > 1023) return y * from_bits(std::uint64_t{2046} << 52) * 2.0;
   if (k < -1021) return (y * from_bits(static_cast<std::uint64_t>(k + 54 + 1023) << 52)) * 5.5511151231257827e-17;  // 2^-54
@@ -381,6 +381,7 @@ DDTUNE_INLINE T atan2(const T& y, const T& x) {
 /// analytic derivative.
 template <typename T>
 DDTUNE_INLINE T exp(const T& x) {
+  static_assert(!std::is_integral_v<T>, "det::exp of an integer: convert it to double first");
   if constexpr (std::is_arithmetic_v<T>) {
     return detail::exp_value(x);
   } else {
@@ -393,6 +394,7 @@ DDTUNE_INLINE T exp(const T& x) {
 
 template <typename T>
 DDTUNE_INLINE T log(const T& x) {
+  static_assert(!std::is_integral_v<T>, "det::log of an integer: convert it to double first");
   if constexpr (std::is_arithmetic_v<T>) {
     return detail::log_value(x);
   } else {
@@ -405,6 +407,7 @@ DDTUNE_INLINE T log(const T& x) {
 
 template <typename T>
 DDTUNE_INLINE T log10(const T& x) {
+  static_assert(!std::is_integral_v<T>, "det::log10 of an integer: convert it to double first");
   if constexpr (std::is_arithmetic_v<T>) {
     return detail::log10_value(x);
   } else {
@@ -418,6 +421,7 @@ DDTUNE_INLINE T log10(const T& x) {
 
 template <typename T>
 DDTUNE_INLINE T exp10(const T& x) {
+  static_assert(!std::is_integral_v<T>, "det::exp10 of an integer: convert it to double first");
   if constexpr (std::is_arithmetic_v<T>) {
     return detail::exp10_value(x);
   } else {

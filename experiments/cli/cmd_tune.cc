@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "experiments/cli/commands.h"
+#include "experiments/config/run_limits.h"
 #include "experiments/config/tuning_config.h"
 #include "experiments/deploy/rate_check.h"
 #include "experiments/io/interrupt.h"
@@ -230,15 +231,53 @@ void print_outcome(const TuningSetup& setup, const TuneSummary& s, const Judged&
 // The tuned config of a problem whose steps were refined: every scenario's dt
 // is the refined problem's (the default problem's scenarios take the config's
 // simulation.dt; a tuning scenario its own simulation.dt).
+// (output_every follows dt, as in with_step, so a trajectory keeps its rows.)
 void write_refined_steps(nlohmann::ordered_json& tuned, const TuningSetup& setup) {
   if (setup.problem.scenarios.empty()) return;
+  auto put = [](nlohmann::ordered_json& sim, const SimOptions& o) {
+    sim["dt"] = o.dt;
+    sim["output_every"] = o.output_every;
+  };
   if (setup.from_default) {
-    tuned["simulation"]["dt"] = setup.problem.scenarios.front().scenario.sim.dt;
+    put(tuned["simulation"], setup.problem.scenarios.front().scenario.sim);
     return;
   }
   nlohmann::ordered_json& list = tuned["tuning"]["scenarios"];
   for (std::size_t i = 0; i < list.size() && i < setup.problem.scenarios.size(); ++i)
-    list[i]["simulation"]["dt"] = setup.problem.scenarios[i].scenario.sim.dt;
+    put(list[i]["simulation"], setup.problem.scenarios[i].scenario.sim);
+}
+
+// `g` on setup's problem as a one-evaluation summary.
+TuneSummary evaluated_at(const TuningSetup& setup, const Gains& g) {
+  Objective obj(setup.problem, setup.space, setup.options.context);
+  const std::vector<double> x = setup.space.coordinates(g);
+  obj.merit(x.data());
+  return obj.summary("");
+}
+
+// The previous step's answer, evaluated at the finer step, replaces the new
+// search's when it is better there (feasible first, then merit): auto seeds its
+// own start, so the gains a refinement starts from need not be among the points
+// it evaluates, and the answer must not get worse by being refined.
+void keep_better(const TuningSetup& setup, const Gains& previous, TuneSummary& found) {
+  const TuneSummary p = evaluated_at(setup, previous);
+  found.evaluations += 1;
+  if (!better_point(p.merit, p.max_violation, found.merit, found.max_violation)) return;
+  found.gains = p.gains;
+  found.cost = p.cost;
+  found.merit = p.merit;
+  found.max_violation = p.max_violation;
+  found.evaluation = p.evaluation;
+  found.evaluations_to_best = found.evaluations;
+  found.warnings.push_back("at the finer step the gains it started from beat the new search's; they are kept");
+}
+
+// Whether every scenario of `p` refined by kStepRefinement stays within the
+// steps a tuning run may take (experiments/config/run_limits.h).
+bool refinable(const TuningProblem& p) {
+  for (const CostScenario& cs : p.scenarios)
+    if (cs.scenario.sim.steps() > kMaxTuningSteps / kStepRefinement) return false;
+  return true;
 }
 
 // While the tuned run is not resolved by its step (and the search was not
@@ -252,7 +291,14 @@ nlohmann::ordered_json refine_step(const TuneOpts& o, const Config& cfg, TuningS
   if (o.fixed_step || o.robust) return done;
   const Gains start = setup.space.start;
   long used = 0;
-  for (int k = 0; k < kMaxStepRefinements && r.step && !r.step->resolved && !found.summary.interrupted; ++k) {
+  for (int k = 0; k < kMaxStepRefinements && r.step && !r.step->resolved && !found.summary.interrupted &&
+                  !interrupt_requested();
+       ++k) {
+    if (!refinable(setup.problem)) {
+      r.warnings.push_back("not refined: a scenario at dt / " + std::to_string(kStepRefinement) + " would take more than " +
+                           std::to_string(kMaxTuningSteps) + " steps");
+      break;
+    }
     std::optional<TuningProblem> fine = with_step(setup.problem, kStepRefinement);
     if (!fine) break;
     std::fprintf(stderr, "tune: the tuned run is not resolved at dt %g ms (%s); tuning again at dt %g ms from these gains\n",
@@ -266,6 +312,8 @@ nlohmann::ordered_json refine_step(const TuneOpts& o, const Config& cfg, TuningS
     setup.problem = std::move(*fine);
     setup.space.start = found.summary.gains;
     found = search(o, cfg, setup);
+    found.summary.interrupted = found.summary.interrupted || interrupt_requested();
+    if (!found.summary.interrupted) keep_better(setup, setup.space.start, found.summary);
     setup.space.start = start;  // reported as the configured start
     r = judge(cfg, setup, found.summary);
   }
@@ -300,7 +348,6 @@ int run_tune(const TuneOpts& o, const EvalContext& ctx) {
   s.interrupted = s.interrupted || monitor.interrupted();
   Judged r = judge(cfg, setup, s);
   const nlohmann::ordered_json refinements = refine_step(o, cfg, setup, found, r);
-  s.interrupted = s.interrupted || monitor.interrupted();
   monitor.end_search();
 
   TuningJsonParts parts;

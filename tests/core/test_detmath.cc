@@ -224,6 +224,15 @@ TEST_CASE("exp and 10^x are within 1 ulp over their whole range, subnormal resul
     else  // a subnormal: rounded once, to an absolute error below the smallest subnormal
       CHECK(std::fabs(det::exp(x) - static_cast<double>(std::exp(static_cast<long double>(x)))) <= 4.9406564584124654e-324);
   }
+  // 10^x near overflow and in the subnormal results.
+  for (double t : {307.9, 308.2, 308.25, -307.6, -308.1, -310.5, -315.0, -320.2, -323.3}) {
+    CAPTURE(t);
+    const long double ref = std::pow(10.0L, static_cast<long double>(t));
+    if (ref >= 2.2250738585072014e-308L)
+      CHECK(ulp_error(det::exp10(t), ref) < 1);
+    else
+      CHECK(std::fabs(det::exp10(t) - static_cast<double>(ref)) <= 4.9406564584124654e-324);
+  }
   MESSAGE("exp: worst " << worst_e << " ulp; 10^x: worst " << worst_t << " ulp");
   CHECK(worst_e < 1);
   CHECK(worst_t < 1);

@@ -347,7 +347,7 @@ TEST_CASE("deployed at tuned gains, robots other than the paper's are within 1e-
     REQUIRE(a.size() == b.size());
     double dev = 0;
     for (std::size_t k = 0; k < a.size(); ++k) dev = std::max(dev, std::hypot(a[k][0] - b[k][0], a[k][1] - b[k][1]));
-    CHECK(std::hypot(a.back()[0], a.back()[1]) > c.target);  // it went to the target
+    CHECK(std::hypot(a.back()[0] - c.target, a.back()[1] - c.target) < 0.05);  // it went to the target
     MESSAGE(robot << ": " << dev << " m");
     CHECK(dev < 1e-8);
   }

@@ -122,6 +122,26 @@ TEST_CASE("host bits: ddtune's own libraries call no libm function whose last bi
     }
     CHECK(::pclose(pipe) == 0);
   }
+  // The program's own sources (experiments/cli, main) are compiled into the
+  // executable, which also holds Ceres (linked statically): their objects.
+  int objects = 0;
+  const fs::path exe_objects = dir / "CMakeFiles" / "ddtune.dir";
+  if (fs::exists(exe_objects)) {
+    for (const auto& e : fs::recursive_directory_iterator(exe_objects)) {
+      if (e.path().extension() != ".o") continue;
+      ++objects;
+      FILE* pipe = ::popen(("nm --undefined-only -A " + ddtune::test::quoted(e.path()) + " 2>/dev/null").c_str(), "r");
+      REQUIRE(pipe != nullptr);
+      char line[4096];
+      while (std::fgets(line, sizeof line, pipe)) {
+        std::string l(line);
+        while (!l.empty() && (l.back() == '\n' || l.back() == ' ')) l.pop_back();
+        if (banned.count(l.substr(l.find_last_of(' ') + 1))) found.push_back(l);
+      }
+      CHECK(::pclose(pipe) == 0);
+    }
+  }
+  MESSAGE(archives << " libraries and " << objects << " objects of the program checked");
   CHECK(archives >= 5);  // core, cost, tuner, config, studies, ...
   CHECK_MESSAGE(found.empty(), found.size() << " imports, the first " << (found.empty() ? "" : found.front()));
 }

@@ -119,9 +119,10 @@ TEST_CASE("interrupt: SIGTERM, SIGHUP and a SIGINT to a command that cannot publ
   const fs::path cfg = tmp.write("c.json", ddtune::test::kLineTuningConfig);
   // The default sensitivity study of this problem takes about 1.3 s on 2 cores,
   // close to the signal's delay: a faster host finished it first (exit 0). This
-  // one's Monte Carlo study alone takes many minutes.
+  // one's Morris screening alone takes about a minute on 2 cores (50000
+  // trajectories, 350000 runs of 8 s; 170 MB at most), and it comes last.
   nlohmann::json long_study = nlohmann::json::parse(ddtune::test::kLineTuningConfig);
-  long_study["sensitivity"] = {{"samples", 1000000}};
+  long_study["sensitivity"] = {{"morris", {{"trajectories", 50000}}}};
   const fs::path long_cfg = tmp.write("long.json", long_study.dump());
   const fs::path err = tmp.path / "err.txt";
   struct Case {

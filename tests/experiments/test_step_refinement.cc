@@ -13,6 +13,7 @@
 
 #include "cost/problem.h"
 #include "experiments/config/tuning_config.h"
+#include "tuner/search/tuner.h"
 #include "tests/support/fixtures.h"
 #include "tests/support/process.h"
 #include "tests/support/schema.h"
@@ -72,6 +73,15 @@ TEST_CASE("step refinement: an unresolved tune is tuned again at dt / 4, and its
   CHECK(tc.at("tuning").at("scenarios")[0].at("simulation").at("dt") == 0.001);
   CHECK(tc.at("tuning").at("scenarios")[0].at("simulation").at("substeps") == 1);  // the rest as configured
   CHECK(cost_on_tuned_config(tmp.path / "a") == t.at("cost").get<double>());
+  {  // Refining never loses: the gains it started from are no better at the finer step.
+    const TuningSetup fine = parse_tuning(load_tuning_config((tmp.path / "a" / "tuned_config.json").string()));
+    Objective obj(fine.problem, fine.space);
+    const std::vector<double> x = fine.space.coordinates(gains_of(first.at("gains")));
+    obj.merit(x.data());
+    const TuneSummary before = obj.summary("");
+    CHECK_FALSE(better_point(before.merit, before.max_violation, t.at("merit").get<double>(),
+                             t.at("max_constraint_violation").get<double>()));
+  }
 
   // --fixed-step: the old behaviour, judged only.
   const test::RunResult f =
