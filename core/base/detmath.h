@@ -199,6 +199,8 @@ DDTUNE_INLINE double exp_kernel(double hi, double lo) {
 
 inline constexpr double kRound52 = 6755399441055744.0;  // 1.5 2^52: x + it - it rounds x to an integer
 inline constexpr double kLn2Hi = 6.93147180369123816490e-01, kLn2Lo = 1.90821492927058770002e-10;
+// log10(2) = hi + lo, hi with 40 significant bits (k hi is exact for |k| < 2^13).
+inline constexpr double kLog10Of2Hi = 3.01029995663611771306e-01, kLog10Of2Lo = 3.69423907715893078616e-13;
 
 DDTUNE_INLINE double exp_value(double x) {
   if (x != x) return x;
@@ -271,7 +273,6 @@ DDTUNE_INLINE double log10_value(double x) {
   double out;
   if (log_special(x, out)) return out;
   constexpr double kIvln10Hi = 4.34294481878168880939e-01, kIvln10Lo = 2.50829467116452752298e-11;
-  constexpr double kLog10Of2Hi = 3.01029995663611771306e-01, kLog10Of2Lo = 3.69423907715893078616e-13;
   int e;
   double f;
   split_log_argument(x, e, f);
@@ -311,7 +312,6 @@ DDTUNE_INLINE double exp10_value(double x) {
   const double n = (x + kRound52) - kRound52;
   if (n == x && n >= -22 && n <= 22) return kPowersOfTen[static_cast<int>(n) + 22];
   constexpr double kLog2Of10 = 3.32192809488736218171e+00;
-  constexpr double kLog10Of2Hi = 3.01029995663611771306e-01, kLog10Of2Lo = 3.69423907715893078616e-13;
   constexpr double kLn10 = 2.30258509299404590109e+00, kLn10Lo = -2.1707562233822494e-16;
   const double k = (x * kLog2Of10 + kRound52) - kRound52;  // |k| <= 1075
   const double rh = x - k * kLog10Of2Hi;                    // exact: k kLog10Of2Hi has at most 51 bits

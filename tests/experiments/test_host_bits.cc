@@ -104,43 +104,36 @@ TEST_CASE("host bits: ddtune's own libraries call no libm function whose last bi
     MESSAGE("nm (binutils) not found: the import check is skipped");
     return;
   }
-  int archives = 0;
   std::vector<std::string> found;
-  for (const auto& e : fs::directory_iterator(dir)) {
-    const std::string name = e.path().filename().string();
-    if (name.rfind("libddtune_", 0) != 0 || e.path().extension() != ".a") continue;
-    ++archives;
-    const std::string cmd = "nm --undefined-only -A " + ddtune::test::quoted(e.path()) + " 2>/dev/null";
-    FILE* pipe = ::popen(cmd.c_str(), "r");
+  // nm's lines "file:object: U symbol" for the banned symbols `file` imports.
+  auto scan = [&](const fs::path& file) {
+    FILE* pipe = ::popen(("nm --undefined-only -A " + ddtune::test::quoted(file) + " 2>/dev/null").c_str(), "r");
     REQUIRE(pipe != nullptr);
     char line[4096];
     while (std::fgets(line, sizeof line, pipe)) {
       std::string l(line);
       while (!l.empty() && (l.back() == '\n' || l.back() == ' ')) l.pop_back();
-      const std::string symbol = l.substr(l.find_last_of(' ') + 1);
-      if (banned.count(symbol)) found.push_back(l);
+      if (banned.count(l.substr(l.find_last_of(' ') + 1))) found.push_back(l);
     }
     CHECK(::pclose(pipe) == 0);
+  };
+  int archives = 0;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    if (name.rfind("libddtune_", 0) != 0 || e.path().extension() != ".a") continue;
+    ++archives;
+    scan(e.path());
   }
   // The program's own sources (experiments/cli, main) are compiled into the
   // executable, which also holds Ceres (linked statically): their objects.
   int objects = 0;
   const fs::path exe_objects = dir / "CMakeFiles" / "ddtune.dir";
-  if (fs::exists(exe_objects)) {
-    for (const auto& e : fs::recursive_directory_iterator(exe_objects)) {
-      if (e.path().extension() != ".o") continue;
-      ++objects;
-      FILE* pipe = ::popen(("nm --undefined-only -A " + ddtune::test::quoted(e.path()) + " 2>/dev/null").c_str(), "r");
-      REQUIRE(pipe != nullptr);
-      char line[4096];
-      while (std::fgets(line, sizeof line, pipe)) {
-        std::string l(line);
-        while (!l.empty() && (l.back() == '\n' || l.back() == ' ')) l.pop_back();
-        if (banned.count(l.substr(l.find_last_of(' ') + 1))) found.push_back(l);
+  if (fs::exists(exe_objects))
+    for (const auto& e : fs::recursive_directory_iterator(exe_objects))
+      if (e.path().extension() == ".o") {
+        ++objects;
+        scan(e.path());
       }
-      CHECK(::pclose(pipe) == 0);
-    }
-  }
   MESSAGE(archives << " libraries and " << objects << " objects of the program checked");
   CHECK(archives >= 5);  // core, cost, tuner, config, studies, ...
   CHECK_MESSAGE(found.empty(), found.size() << " imports, the first " << (found.empty() ? "" : found.front()));
