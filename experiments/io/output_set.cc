@@ -158,6 +158,13 @@ std::string fnv1a64_hex(const std::string& s) {
   return buf;
 }
 
+// write_temp's names, `.NAME.tmp-XXXXXX`: a run killed between writing and
+// renaming (the journal, the manifest written into the folder itself) leaves one.
+bool is_stale_temporary(const std::string& name) {
+  const std::size_t t = name.rfind(".tmp-");
+  return name.size() > 1 && name[0] == '.' && t != std::string::npos && t > 0 && t + 11 == name.size();
+}
+
 void recover_output_dir(const fs::path& dir) {
   std::error_code ec;
   const fs::path publish = dir / OutputSet::kPublish;
@@ -167,6 +174,7 @@ void recover_output_dir(const fs::path& dir) {
   for (const auto& e : fs::directory_iterator(dir, ec)) {
     const std::string name = e.path().filename().string();
     if (name.rfind(OutputSet::kStagingPrefix, 0) == 0) fs::remove_all(e.path(), ec);  // never follows links
+    else if (is_stale_temporary(name)) fs::remove(e.path(), ec);  // a link itself, never its target
   }
 }
 

@@ -97,7 +97,10 @@ std::string publish_collision(const std::filesystem::path& dir, const std::files
 std::string fnv1a64_hex(const std::string& s);
 
 /// Finishes a publish that a killed run left in `dir` (dir/.ddtune-publish) and
-/// removes stale staging folders. Call only while holding the folder's lock.
+/// removes stale staging folders and atomic-write temporaries (`.NAME.tmp-XXXXXX`,
+/// is_stale_temporary). Call only while holding the folder's lock.
 void recover_output_dir(const std::filesystem::path& dir);
+/// Whether `name` is one of write_file_atomic's temporaries.
+bool is_stale_temporary(const std::string& name);
 
 }  // namespace ddtune

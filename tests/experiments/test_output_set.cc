@@ -63,6 +63,26 @@ bool no_leftovers(const fs::path& dir) {
 
 }  // namespace
 
+TEST_CASE("output set: a temporary a killed run left in the folder is removed by the next set, nothing else") {
+  // kill -9 between writing `.NAME.tmp-XXXXXX` and renaming it (the journal or
+  // the manifest, written into the folder itself) left one (seen once in CI).
+  TempDir tmp("oset_temps");
+  const fs::path out = tmp.path / "out";
+  fs::create_directories(out);
+  for (const char* n : {".tuning.json.tmp-a1B2c3", ".ddtune-manifest.json.tmp-XyZ789", "notes.tmp", ".tmp-abcdef",
+                        "data.tmp-abcdef", ".x.tmp-abc"})
+    tmp.write(std::string("out/") + n, "x");
+  CHECK(is_stale_temporary(".tuning.json.tmp-a1B2c3"));
+  CHECK_FALSE(is_stale_temporary("data.tmp-abcdef"));  // not a hidden name: not ours
+  { OutputSet next(out, "--out"); }
+  for (const char* n : {"notes.tmp", ".tmp-abcdef", "data.tmp-abcdef", ".x.tmp-abc"}) {
+    CAPTURE(n);
+    CHECK(fs::exists(out / n));  // a user's files stay
+  }
+  CHECK_FALSE(fs::exists(out / ".tuning.json.tmp-a1B2c3"));
+  CHECK_FALSE(fs::exists(out / ".ddtune-manifest.json.tmp-XyZ789"));
+}
+
 TEST_CASE("output set: a second run into a folder that is being written fails at once, naming it") {
   TempDir tmp("oset_lock");
   const fs::path cfg = tmp.write("c.json", sim_doc(1.0).dump());
