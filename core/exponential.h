@@ -34,62 +34,75 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstddef>
 
 namespace ddtune {
 
-/// The fast states, in the order of A's rows and columns.
+/// The fast states.
 inline constexpr int kFastStates = 4;
 
-using Mat4 = std::array<std::array<double, kFastStates>, kFastStates>;
+/// An N x N matrix of doubles (row-major).
+template <std::size_t N>
+using MatN = std::array<std::array<double, N>, N>;
+using Mat4 = MatN<kFastStates>;
+using Mat2 = MatN<2>;
 
 /// ETDRK4's weights for a step h (see the file comment).
-struct ExponentialWeights {
-  Mat4 E{}, E2{}, H{}, W1{}, W2{}, W3{};
+template <std::size_t N>
+struct ExponentialWeightsN {
+  MatN<N> E{}, E2{}, H{}, W1{}, W2{}, W3{};
 };
+using ExponentialWeights = ExponentialWeightsN<kFastStates>;
 
 namespace detail {
 
-inline Mat4 mat_mul(const Mat4& a, const Mat4& b) {
-  Mat4 c{};
-  for (int i = 0; i < kFastStates; ++i)
-    for (int j = 0; j < kFastStates; ++j) {
+template <std::size_t N>
+inline MatN<N> mat_mul(const MatN<N>& a, const MatN<N>& b) {
+  MatN<N> c{};
+  for (std::size_t i = 0; i < N; ++i)
+    for (std::size_t j = 0; j < N; ++j) {
       double s = 0;
-      for (int k = 0; k < kFastStates; ++k) s += a[i][k] * b[k][j];
+      for (std::size_t k = 0; k < N; ++k) s += a[i][k] * b[k][j];
       c[i][j] = s;
     }
   return c;
 }
 
-inline Mat4 mat_lin(double a, const Mat4& x, double b, const Mat4& y) {
-  Mat4 c{};
-  for (int i = 0; i < kFastStates; ++i)
-    for (int j = 0; j < kFastStates; ++j) c[i][j] = a * x[i][j] + b * y[i][j];
+template <std::size_t N>
+inline MatN<N> mat_lin(double a, const MatN<N>& x, double b, const MatN<N>& y) {
+  MatN<N> c{};
+  for (std::size_t i = 0; i < N; ++i)
+    for (std::size_t j = 0; j < N; ++j) c[i][j] = a * x[i][j] + b * y[i][j];
   return c;
 }
 
-inline Mat4 mat_scale(double a, const Mat4& x) {
-  Mat4 c{};
-  for (int i = 0; i < kFastStates; ++i)
-    for (int j = 0; j < kFastStates; ++j) c[i][j] = a * x[i][j];
+template <std::size_t N>
+inline MatN<N> mat_scale(double a, const MatN<N>& x) {
+  MatN<N> c{};
+  for (std::size_t i = 0; i < N; ++i)
+    for (std::size_t j = 0; j < N; ++j) c[i][j] = a * x[i][j];
   return c;
 }
 
-inline Mat4 mat_identity() {
-  Mat4 c{};
-  for (int i = 0; i < kFastStates; ++i) c[i][i] = 1;
+template <std::size_t N>
+inline MatN<N> mat_identity() {
+  MatN<N> c{};
+  for (std::size_t i = 0; i < N; ++i) c[i][i] = 1;
   return c;
 }
 
 /// The top row (e^(tZ), t phi1(tZ), t^2 phi2(tZ), t^3 phi3(tZ)) of the
 /// exponential of t times the augmented matrix.
+template <std::size_t N>
 struct AugmentedRow {
-  Mat4 E, Q1, Q2, Q3;
+  MatN<N> E, Q1, Q2, Q3;
 };
 
 /// The row at 2t from the row at t: the square of the augmented exponential,
 /// whose lower block rows are (I, tI, t^2/2 I), (0, I, tI), (0, 0, I).
-inline AugmentedRow doubled(const AugmentedRow& r, double t) {
-  AugmentedRow d;
+template <std::size_t N>
+inline AugmentedRow<N> doubled(const AugmentedRow<N>& r, double t) {
+  AugmentedRow<N> d;
   d.E = mat_mul(r.E, r.E);
   d.Q1 = mat_lin(1, mat_mul(r.E, r.Q1), 1, r.Q1);
   d.Q2 = mat_lin(1, mat_mul(r.E, r.Q2), 1, mat_lin(t, r.Q1, 1, r.Q2));
@@ -100,14 +113,15 @@ inline AugmentedRow doubled(const AugmentedRow& r, double t) {
 }  // namespace detail
 
 /// ETDRK4's weights for the linear part A over a step h.
-inline ExponentialWeights exponential_weights(const Mat4& A, double h) {
+template <std::size_t N>
+inline ExponentialWeightsN<N> exponential_weights(const MatN<N>& A, double h) {
   using namespace detail;
   // Z = hA / 2, scaled by 2^-s to a 1-norm of at most 1/2.
-  const Mat4 Z = mat_scale(0.5 * h, A);
+  const MatN<N> Z = mat_scale(0.5 * h, A);
   double norm = 0;
-  for (int j = 0; j < kFastStates; ++j) {
+  for (std::size_t j = 0; j < N; ++j) {
     double col = 0;
-    for (int i = 0; i < kFastStates; ++i) col += std::abs(Z[i][j]);
+    for (std::size_t i = 0; i < N; ++i) col += std::abs(Z[i][j]);
     norm = std::max(norm, col);
   }
   int s = 0;
@@ -116,12 +130,11 @@ inline ExponentialWeights exponential_weights(const Mat4& A, double h) {
     t *= 0.5;
     ++s;
   }
-  const Mat4 Y = mat_scale(t, Z);
+  const MatN<N> Y = mat_scale(t, Z);
   // phi_k(Y) = sum_{j >= 0} Y^j / (j + k)!, 24 terms (the remainder is below
   // 1e-30 at norm 1/2); phi_0 is e^Y.
-  const Mat4 I = mat_identity();
-  Mat4 power = I;
-  Mat4 phi[4] = {{}, {}, {}, {}};
+  MatN<N> power = mat_identity<N>();
+  MatN<N> phi[4] = {{}, {}, {}, {}};
   double fact[28];
   fact[0] = 1;
   for (int j = 1; j < 28; ++j) fact[j] = fact[j - 1] * j;
@@ -129,15 +142,15 @@ inline ExponentialWeights exponential_weights(const Mat4& A, double h) {
     for (int k = 0; k < 4; ++k) phi[k] = mat_lin(1, phi[k], 1.0 / fact[j + k], power);
     power = mat_mul(power, Y);
   }
-  AugmentedRow row{phi[0], mat_scale(t, phi[1]), mat_scale(t * t, phi[2]), mat_scale(t * t * t, phi[3])};
+  AugmentedRow<N> row{phi[0], mat_scale(t, phi[1]), mat_scale(t * t, phi[2]), mat_scale(t * t * t, phi[3])};
   for (int i = 0; i < s; ++i, t *= 2) row = doubled(row, t);
   // t = 1: the row at Z = hA / 2; one more doubling gives hA, where Q_k = 2^k phi_k(hA).
-  ExponentialWeights w;
+  ExponentialWeightsN<N> w;
   w.E2 = row.E;
   w.H = mat_scale(0.5 * h, row.Q1);
-  const AugmentedRow full = doubled(row, 1.0);
+  const AugmentedRow<N> full = doubled(row, 1.0);
   w.E = full.E;
-  const Mat4 p1 = mat_scale(0.5, full.Q1), p2 = mat_scale(0.25, full.Q2), p3 = mat_scale(0.125, full.Q3);
+  const MatN<N> p1 = mat_scale(0.5, full.Q1), p2 = mat_scale(0.25, full.Q2), p3 = mat_scale(0.125, full.Q3);
   w.W1 = mat_scale(h, mat_lin(1, p1, 1, mat_lin(-3, p2, 4, p3)));
   w.W2 = mat_scale(h, mat_lin(2, p2, -4, p3));
   w.W3 = mat_scale(h, mat_lin(4, p3, -1, p2));

@@ -86,6 +86,57 @@ DDTUNE_INLINE void fast_linear_part(const PlantT<P>& p, P (&A)[kFastStates][kFas
   }
 }
 
+/// The fast states in the coordinates that make A block diagonal
+/// (core/exponential.h): y = (v, i_s, omega, i_d) with i_s = i_r + i_l and
+/// i_d = i_r - i_l. The sum of the currents drives v and the difference omega
+/// (the robot is symmetric about its centre line), so block 0 is (v, i_s) and
+/// block 1 (omega, i_d).
+template <typename T>
+using FastVec = std::array<T, kFastStates>;
+
+template <typename T>
+DDTUNE_INLINE FastVec<T> fast_coordinates(const State<T>& X) {
+  return {X[kV], X[kIr] + X[kIl], X[kOmega], X[kIr] - X[kIl]};
+}
+
+template <typename T>
+DDTUNE_INLINE void put_fast_coordinates(State<T>& X, const FastVec<T>& y) {
+  X[kV] = y[0];
+  X[kOmega] = y[2];
+  X[kIr] = 0.5 * (y[1] + y[3]);
+  X[kIl] = 0.5 * (y[1] - y[3]);
+}
+
+/// The two 2 x 2 blocks of A in fast_coordinates, B[b][r][c], from
+/// fast_linear_part: A' = S A S^-1 with S the change of coordinates. The
+/// entries between the blocks are zero for any symmetric robot (test_exponential
+/// checks it) and are not kept.
+template <typename P>
+DDTUNE_INLINE void fast_blocks(const PlantT<P>& p, P (&B)[2][2][2]) {
+  P A[kFastStates][kFastStates];
+  fast_linear_part(p, A);
+  // Original order (v, omega, i_r, i_l) = rows 0..3 of A.
+  B[0][0][0] = A[0][0];
+  B[0][0][1] = 0.5 * (A[0][2] + A[0][3]);
+  B[0][1][0] = A[2][0] + A[3][0];
+  B[0][1][1] = 0.5 * ((A[2][2] + A[2][3]) + (A[3][2] + A[3][3]));
+  B[1][0][0] = A[1][1];
+  B[1][0][1] = 0.5 * (A[1][2] - A[1][3]);
+  B[1][1][0] = A[2][1] - A[3][1];
+  B[1][1][1] = 0.5 * ((A[2][2] - A[2][3]) - (A[3][2] - A[3][3]));
+}
+
+/// The rest N = y' - A' y of the fast states in fast_coordinates at state X:
+/// the cg offset's m_d d omega^2 and -m_d d omega v terms, and the applied
+/// voltages' (V_r + V_l) / L_a = `n_s` and (V_r - V_l) / L_a = `n_d` (held
+/// over a step, so the caller computes them once). Without a current limit.
+template <typename T, typename P>
+DDTUNE_INLINE FastVec<T> fast_remainder(const PlantT<P>& p, const State<T>& X, const T& n_s, const T& n_d) {
+  const T& v = X[kV];
+  const T& omega = X[kOmega];
+  return {p.d_md * omega * omega * p.inv_mass_eff, n_s, -(p.d_md * omega * v) * p.inv_inertia_eff, n_d};
+}
+
 namespace detail {
 
 /// Lanes (or the one scalar) whose state is not finite or whose |v| exceeds v_limit.
@@ -103,7 +154,9 @@ DDTUNE_INLINE auto state_is_bad(const State<T>& X, const P& v_limit) {
 /// exact value to within a few ulps); larger increments call sincos of
 /// phi_stage. One RK4 step turns the robot by omega dt / 2 or omega dt, well
 /// inside 0.05 rad below 50 rad/s at dt = 1 ms, so 3 of the 4 sincos calls per
-/// step are saved. Valid for Jets too (the polynomials carry derivatives).
+/// step are saved; with sub-steps, a sub-step's start heading is the previous
+/// one's rotated by its turn in the same way, so one sincos a step remains.
+/// Valid for Jets too (the polynomials carry derivatives).
 template <typename T>
 DDTUNE_INLINE void stage_heading(const T& c0, const T& s0, const T& d, const T& phi_stage, T& c, T& s) {
   const auto big = fabs_of(value_of(d)) > 0.05;
@@ -244,14 +297,12 @@ class RolloutLoop {
     if (exponential_) init_fast();
   }
 
-  /// The inductive motor's fast subsystem (core/exponential.h): its linear
-  /// part A and ETDRK4's weights, lane by lane.
+  /// The inductive motor's fast subsystem (core/exponential.h): ETDRK4's
+  /// weights for the two blocks of A in fast_coordinates, M[b][r][c], lane by lane.
   struct Fast {
-    P A[kFastStates][kFastStates], E[kFastStates][kFastStates], E2[kFastStates][kFastStates],
-        H[kFastStates][kFastStates], W1[kFastStates][kFastStates], W2[kFastStates][kFastStates],
-        W3[kFastStates][kFastStates];
+    P E[2][2][2], E2[2][2][2], H[2][2][2], W1[2][2][2], W2[2][2][2], W3[2][2][2];
   };
-  using Vec = std::array<T, kFastStates>;
+  using Vec = FastVec<T>;
 
   DDTUNE_INLINE RolloutStatus run() {
     for (long k = 0; k < n_; ++k) {
@@ -285,65 +336,49 @@ class RolloutLoop {
     if (noise_) first_reading_ = noise_->read(X_);
   }
 
-  // A (fast_linear_part), then the weights from each lane's A (a lane with
-  // the previous lane's A reuses them).
+  // The blocks of A (fast_blocks), then each block's weights, lane by lane
+  // (a lane with the previous lane's blocks reuses them).
   DDTUNE_INLINE void init_fast() {
-    fast_linear_part(p_, fast_.A);
-    auto put = [&](const ExponentialWeights& w, auto&& set) {
-      for (int r = 0; r < kFastStates; ++r)
-        for (int c = 0; c < kFastStates; ++c) {
-          set(fast_.E[r][c], w.E[r][c]), set(fast_.E2[r][c], w.E2[r][c]), set(fast_.H[r][c], w.H[r][c]);
-          set(fast_.W1[r][c], w.W1[r][c]), set(fast_.W2[r][c], w.W2[r][c]), set(fast_.W3[r][c], w.W3[r][c]);
+    P B[2][2][2];
+    fast_blocks(p_, B);
+    auto put = [&](int b, const ExponentialWeightsN<2>& w, auto&& set) {
+      for (int r = 0; r < 2; ++r)
+        for (int c = 0; c < 2; ++c) {
+          set(fast_.E[b][r][c], w.E[r][c]), set(fast_.E2[b][r][c], w.E2[r][c]), set(fast_.H[b][r][c], w.H[r][c]);
+          set(fast_.W1[b][r][c], w.W1[r][c]), set(fast_.W2[b][r][c], w.W2[r][c]), set(fast_.W3[b][r][c], w.W3[r][c]);
         }
     };
-    if constexpr (kBatch) {
-      Mat4 last{};
-      ExponentialWeights w;
-      for (int i = 0; i < T::kLanes; ++i) {
-        Mat4 a;
-        for (int r = 0; r < kFastStates; ++r)
-          for (int c = 0; c < kFastStates; ++c) a[r][c] = fast_.A[r][c][i];
-        if (i == 0 || a != last) w = exponential_weights(a, h_);
-        last = a;
-        put(w, [i](P& x, double v) { x.set(i, v); });
+    for (int b = 0; b < 2; ++b) {
+      if constexpr (kBatch) {
+        Mat2 last{};
+        ExponentialWeightsN<2> w;
+        for (int i = 0; i < T::kLanes; ++i) {
+          Mat2 a;
+          for (int r = 0; r < 2; ++r)
+            for (int c = 0; c < 2; ++c) a[r][c] = B[b][r][c][i];
+          if (i == 0 || a != last) w = exponential_weights(a, h_);
+          last = a;
+          put(b, w, [i](P& x, double v) { x.set(i, v); });
+        }
+      } else {
+        const Mat2 a{{{B[b][0][0], B[b][0][1]}, {B[b][1][0], B[b][1][1]}}};
+        put(b, exponential_weights(a, h_), [](P& x, double v) { x = v; });
       }
-    } else {
-      Mat4 a;
-      for (int r = 0; r < kFastStates; ++r)
-        for (int c = 0; c < kFastStates; ++c) a[r][c] = fast_.A[r][c];
-      put(exponential_weights(a, h_), [](P& x, double v) { x = v; });
     }
   }
 
-  // M y for a weight matrix M of fast_ (P entries) and fast states y.
-  static DDTUNE_INLINE Vec mul(const P (&M)[kFastStates][kFastStates], const Vec& y) {
+  // M y for the weight blocks M of fast_ and fast states y (fast_coordinates).
+  static DDTUNE_INLINE Vec mul(const P (&M)[2][2][2], const Vec& y) {
     Vec out;
-    for (int r = 0; r < kFastStates; ++r) {
-      T s = M[r][0] * y[0];
-      for (int c = 1; c < kFastStates; ++c) s += M[r][c] * y[c];
-      out[r] = s;
-    }
+    for (int b = 0; b < 2; ++b)
+      for (int r = 0; r < 2; ++r) out[2 * b + r] = M[b][r][0] * y[2 * b] + M[b][r][1] * y[2 * b + 1];
     return out;
-  }
-
-  static DDTUNE_INLINE Vec fast_of(const State<T>& X) { return {X[kV], X[kOmega], X[kIr], X[kIl]}; }
-
-  // N = y' - A y at a stage: its state Xs and derivative dXs.
-  DDTUNE_INLINE Vec remainder(const State<T>& Xs, const State<T>& dXs) const {
-    const Vec Ay = mul(fast_.A, fast_of(Xs));
-    Vec n;
-    for (int r = 0; r < kFastStates; ++r) n[r] = dXs[kFastIndex[r]] - Ay[r];
-    return n;
   }
 
   static DDTUNE_INLINE Vec add(const Vec& a, const Vec& b) {
     Vec c;
     for (int r = 0; r < kFastStates; ++r) c[r] = a[r] + b[r];
     return c;
-  }
-
-  static DDTUNE_INLINE void put_fast(State<T>& X, const Vec& y) {
-    for (int r = 0; r < kFastStates; ++r) X[kFastIndex[r]] = y[r];
   }
 
   DDTUNE_INLINE void init_integrators() {
@@ -449,11 +484,16 @@ class RolloutLoop {
     T cj = c, sj = s;       // heading cos/sin at the sub-step start
     T cs, ss;               // ... and at the current stage
     State<T> k1, k2, k3, k4, tmp;
+    // The fast states' voltage terms (fast_remainder), held over the step.
+    T n_s{0.0}, n_d{0.0};
+    if (exponential_) {
+      n_s = (asked_r_ + asked_l_) * p_.inv_La;
+      n_d = (asked_r_ - asked_l_) * p_.inv_La;
+    }
     for (int j = 0; j < m_; ++j) {
       const double tj = t + j * h;
       const TargetSample tmid = target_.at(tj + 0.5 * h);
       const TargetSample tend = j + 1 == m_ ? target_.at(t_next) : target_.at(tj + h);
-      if (j > 0) det::sincos(X_[kPhi], sj, cj);
       k1 = j == 0 ? plant_derivative(p_, X_, c, s, asked_r_, asked_l_, u.zdot_r, u.zdot_l) : rhs(X_, ts, cj, sj);
       // The stages' headings differ from the sub-step start by a small increment;
       // rotate (cj, sj) by it instead of calling sincos (see stage_heading).
@@ -462,46 +502,54 @@ class RolloutLoop {
       const bool fast = exponential_;
       Vec y0, E2y0, N1, N2, N3, ya;
       if (fast) {
-        y0 = fast_of(X_);
+        y0 = fast_coordinates(X_);
         E2y0 = mul(fast_.E2, y0);
-        N1 = remainder(X_, k1);
+        N1 = fast_remainder(p_, X_, n_s, n_d);
       }
       axpy(tmp, X_, 0.5 * h, k1);
       if (fast) {
         ya = add(E2y0, mul(fast_.H, N1));
-        put_fast(tmp, ya);
+        put_fast_coordinates(tmp, ya);
       }
       stage_heading(cj, sj, T(0.5 * h * k1[kPhi]), tmp[kPhi], cs, ss);
       k2 = rhs(tmp, tmid, cs, ss);
-      if (fast) N2 = remainder(tmp, k2);
+      if (fast) N2 = fast_remainder(p_, tmp, n_s, n_d);
       axpy(tmp, X_, 0.5 * h, k2);
-      if (fast) put_fast(tmp, add(E2y0, mul(fast_.H, N2)));
+      if (fast) put_fast_coordinates(tmp, add(E2y0, mul(fast_.H, N2)));
       stage_heading(cj, sj, T(0.5 * h * k2[kPhi]), tmp[kPhi], cs, ss);
       k3 = rhs(tmp, tmid, cs, ss);
-      if (fast) N3 = remainder(tmp, k3);
+      if (fast) N3 = fast_remainder(p_, tmp, n_s, n_d);
       axpy(tmp, X_, h, k3);
       if (fast) {
         Vec d;
         for (int r = 0; r < kFastStates; ++r) d[r] = 2.0 * N3[r] - N1[r];
-        put_fast(tmp, add(mul(fast_.E2, ya), mul(fast_.H, d)));
+        put_fast_coordinates(tmp, add(mul(fast_.E2, ya), mul(fast_.H, d)));
       }
       stage_heading(cj, sj, T(h * k3[kPhi]), tmp[kPhi], cs, ss);
       k4 = rhs(tmp, tend, cs, ss);
       Vec N4;
-      if (fast) N4 = remainder(tmp, k4);
+      if (fast) N4 = fast_remainder(p_, tmp, n_s, n_d);
       for (int i = 0; i < kStateSize; ++i) tmp[i] = X_[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
       if (fast) {
         Vec n23;
         for (int r = 0; r < kFastStates; ++r) n23[r] = N2[r] + N3[r];
-        put_fast(tmp, add(add(mul(fast_.E, y0), mul(fast_.W1, N1)), add(mul(fast_.W2, n23), mul(fast_.W3, N4))));
+        put_fast_coordinates(tmp, add(add(mul(fast_.E, y0), mul(fast_.W1, N1)), add(mul(fast_.W2, n23), mul(fast_.W3, N4))));
       }
       const auto bad = state_is_bad(tmp, v_limit_);
       if (any(bad) && retire(bad, k)) return true;
+      T turn = tmp[kPhi] - X_[kPhi];  // this sub-step's, for the next one's heading
       if constexpr (kBatch) {
         // Retired lanes keep their last good state (they are no longer observed).
         for (int i = 0; i < kStateSize; ++i) X_[i] = select(lanes_->active, tmp[i], X_[i]);
+        turn = select(lanes_->active, turn, T(0.0));
       } else {
         X_ = tmp;
+      }
+      if (j + 1 < m_) {  // the next sub-step's heading: (cj, sj) rotated by the turn, as a stage's
+        T cn, sn;
+        stage_heading(cj, sj, turn, X_[kPhi], cn, sn);
+        cj = cn;
+        sj = sn;
       }
       ts = tend;
     }

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "core/base/rng.h"
 #include "core/exponential.h"
 #include "core/rollout.h"
 #include "experiments/config/tuning_config.h"
@@ -185,4 +186,59 @@ TEST_CASE("the inductive motor under the default deployment: within 1e-6 m of a 
       CHECK(gap_auto < 1e-6);
       CHECK(gap_two > 8 * gap_four);  // order 4 (at least 3 asked)
     }
+}
+
+TEST_CASE("the fast states' block form: A' y + N equals plant_derivative's fast rows, and the blocks do not couple") {
+  // fast_blocks and fast_remainder (core/rollout.h) split the inductive
+  // plant's fast rows into (v, i_r + i_l) and (omega, i_r - i_l) blocks and
+  // the rest; the rollout integrates them in that form. At random states of
+  // each inductive robot (a cg offset included), the form must give the rows
+  // plant_derivative computes, and the full A must have no entry between the blocks.
+  for (const std::string& robot : {std::string("paper"), test::source_path("tests/data/robots/agv24i.json"),
+                                  test::source_path("tests/data/robots/cart12.json")}) {
+    CAPTURE(robot);
+    const Config cfg = tuning_config_from({{"base", robot}, {"motor", {{"inductance", true}}}, {"robot", {{"cg_offset", 0.03}}}}, ".");
+    const Plant p = plant_of(cfg.scenario);
+    REQUIRE(p.d_md != 0.0);
+    double A[kFastStates][kFastStates];
+    fast_linear_part(p, A);
+    // In the coordinates (v, i_s, omega, i_d): S A S^-1 between the blocks.
+    CHECK(A[0][2] == A[0][3]);  // v sees i_r and i_l alike
+    CHECK(A[1][2] == -A[1][3]);  // omega their difference
+    CHECK(A[2][0] == A[3][0]);  // the back-EMF of v in both
+    CHECK(A[2][1] == -A[3][1]);  // omega's opposite
+    CHECK(A[0][1] == 0.0);
+    CHECK(A[1][0] == 0.0);
+    CHECK(A[2][3] == 0.0);
+    CHECK(A[3][2] == 0.0);
+    double B[2][2][2];
+    fast_blocks(p, B);
+    Rng rng(7);
+    for (int trial = 0; trial < 200; ++trial) {
+      State<double> X{};
+      for (double& x : X) x = rng.uniform(-3.0, 3.0);
+      const double V_r = rng.uniform(-12.0, 12.0), V_l = rng.uniform(-12.0, 12.0);
+      const double c = std::cos(X[kPhi]), s = std::sin(X[kPhi]);
+      const State<double> f = plant_derivative(p, X, c, s, V_r, V_l, 0.0, 0.0);
+      const FastVec<double> want = {f[kV], f[kIr] + f[kIl], f[kOmega], f[kIr] - f[kIl]};
+      const FastVec<double> y = fast_coordinates(X);
+      const FastVec<double> n = fast_remainder(p, X, (V_r + V_l) * p.inv_La, (V_r - V_l) * p.inv_La);
+      for (int b = 0; b < 2; ++b)
+        for (int r = 0; r < 2; ++r) {
+          const int i = 2 * b + r;
+          const double got = B[b][r][0] * y[2 * b] + B[b][r][1] * y[2 * b + 1] + n[i];
+          CAPTURE(i);
+          CHECK(got == doctest::Approx(want[i]).epsilon(1e-12).scale(1e-6 * std::abs(p.inv_La)));
+        }
+      // And the change of coordinates round-trips the state to the last bits
+      // of the larger current (the sum and difference round at its scale).
+      State<double> back = X;
+      put_fast_coordinates(back, y);
+      const double larger = std::max(std::abs(X[kIr]), std::abs(X[kIl]));
+      CHECK(std::abs(back[kIr] - X[kIr]) <= 0x1p-52 * larger);
+      CHECK(std::abs(back[kIl] - X[kIl]) <= 0x1p-52 * larger);
+      CHECK(back[kV] == X[kV]);
+      CHECK(back[kOmega] == X[kOmega]);
+    }
+  }
 }
