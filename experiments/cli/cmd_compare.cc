@@ -110,8 +110,9 @@ int run_staircase_command(const StaircaseOpts& o, const EvalContext& ctx) {
   opt.monitor = monitor.monitor();
   if (!o.quiet)
     opt.on_step = [](const StaircaseStep& s) {
-      std::fprintf(stderr, "staircase: sweep %d step %d done: cost %.5g -> %.5g, %ld evaluations\n", s.sweep,
-                   s.number, s.cost_before, s.cost_after, s.evaluations);
+      std::fprintf(stderr, "staircase: sweep %d step %d done: cost %.5g -> %.5g, %ld evaluations%s%s\n", s.sweep,
+                   s.number, s.cost_before, s.cost_after, s.evaluations, s.accepted_because.empty() ? "" : "; accepted: ",
+                   s.accepted_because.c_str());
     };
   std::fprintf(stderr, "staircase: %s, %ld evaluations per step%s\n",
                opt.literal ? "the paper's one pass (literal)" : "guarded sweeps", opt.budget_per_step,
@@ -120,10 +121,13 @@ int run_staircase_command(const StaircaseOpts& o, const EvalContext& ctx) {
   monitor.end_search();
   if (o.report) write_run_report(out, "staircase", !o.no_plots);
   out.commit();
-  for (const auto& s : j.at("steps"))
+  for (const auto& s : j.at("steps")) {
     std::fprintf(stderr, "staircase: sweep %d step %d %-40s cost %.5g -> %.5g\n", s.at("sweep").get<int>(),
                  s.at("step").get<int>(), s.at("title").get<std::string>().c_str(),
                  s.at("cost_before").get<double>(), s.at("cost_after").get<double>());
+    if (s.contains("accepted_because"))
+      std::fprintf(stderr, "staircase:   accepted: %s\n", s.at("accepted_because").get<std::string>().c_str());
+  }
   std::fprintf(stderr, "staircase: combined cost %.6g at the start gains, %.6g at the final gains\n",
                j.at("start_cost").get<double>(), j.at("final_cost").get<double>());
   print_outcome("staircase", j);

@@ -795,7 +795,8 @@ void staircase_section(Page& pg, const json& st) {
         for (const json& x : *g) gains += (gains.empty() ? "" : ", ") + cell(&x);
       const std::string label = cell(at(s, "sweep")) + "." + cell(at(s, "step"));
       pg.body += "<tr><td>" + label + "</td><td>" + cell(at(s, "title")) + "</td><td>" + gains + "</td><td>" +
-                 cell(at(s, "criterion")) + "</td><td>" + cell(at(s, "accepted")) + "</td><td>" +
+                 cell(at(s, "criterion")) + "</td><td>" + cell(at(s, "accepted")) +
+                 (at(s, "accepted_because") ? " (" + cell(at(s, "accepted_because")) + ")" : std::string()) + "</td><td>" +
                  cell(at(s, "cost_before")) + "</td><td>" + cell(at(s, "cost_after")) + "</td><td>" +
                  cell(at(s, "evaluations")) + "</td></tr>\n";
       ++k;

@@ -36,6 +36,7 @@ ordered_json staircase_to_json(const StaircaseResult& r, const TuningSetup& setu
     j["step"] = s.number;
     j["title"] = s.title;
     j["accepted"] = s.accepted;
+    if (!s.accepted_because.empty()) j["accepted_because"] = s.accepted_because;
     j["gains_tuned"] = s.gains_tuned;
     j["scenario"] = ordered_json::parse(s.scenario.dump());
     j["criterion"] = s.criterion;

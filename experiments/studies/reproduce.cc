@@ -315,6 +315,12 @@ std::string staircase_stage(const Config& tcfg, const TuningSetup& setup, const 
                   st.at("cost_after").get<double>(), st.at("evaluations").get<long>());
     table_stair += row;
   }
+  std::string because;
+  for (const auto& st : stair.at("steps"))
+    if (st.contains("accepted_because"))
+      because += "- Sweep " + std::to_string(st.at("sweep").get<int>()) + ", step " + std::to_string(st.at("step").get<int>()) +
+                 ", accepted: " + st.at("accepted_because").get<std::string>() + ".\n";
+  if (!because.empty()) table_stair += "\n" + because;
   progress("staircase: done, combined cost of its gains %.4g", stair.at("final_cost").get<double>());
   return table_stair;
 }

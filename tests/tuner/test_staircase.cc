@@ -1,5 +1,7 @@
 // The automated six-step procedure (tuner/search/staircase.h, docs/MODEL.md section 10).
 #include <doctest/doctest.h>
+
+#include <algorithm>
 #include <omp.h>
 
 #include <cmath>
@@ -202,7 +204,24 @@ TEST_CASE("the guarded staircase beats the paper's gains on the paper robot's co
     // A step never makes its guarded score worse: feasible first, then merit.
     const nlohmann::json& d = guarded.steps[i].details;
     CHECK(d.at("guarded_merit_after").get<double>() <= d.at("guarded_merit_before").get<double>() * (1 + 1e-12));
+    // A step that raised its own cost says which guard made up for it, and only then.
+    const StaircaseStep& st = guarded.steps[i];
+    CAPTURE(st.accepted_because);
+    const bool rose = st.accepted && st.cost_after > st.cost_before;
+    CHECK(st.accepted_because.empty() == !rose);
+    if (rose) {
+      CHECK(st.accepted_because.rfind("its own cost rose by ", 0) == 0);
+      CHECK(st.accepted_because.find("the penalty on the guards' violations fell by") != std::string::npos);
+      // The guard is named: an earlier step's criterion or one of the check's requirements.
+      CHECK((st.accepted_because.find("the check's ") != std::string::npos ||
+             st.accepted_because.find("'s criterion (") != std::string::npos));
+    }
   }
+  // On this robot some step does rise (the check's overshoot guards): the case is exercised.
+  CHECK(std::any_of(guarded.steps.begin(), guarded.steps.end(),
+                    [](const StaircaseStep& st) { return !st.accepted_because.empty(); }));
+  // The literal pass has no guards: its steps never rise, and say nothing.
+  for (const StaircaseStep& st : paper_staircase(20).steps) CHECK(st.accepted_because.empty());
   // The check is the difference: the literal pass ends chattering on the limiter.
   const StaircaseResult literal = paper_staircase(40);
   const Evaluation<double> lit = evaluate(setup.problem, literal.final_gains);

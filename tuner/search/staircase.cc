@@ -72,6 +72,8 @@ struct Score {
   double own = 0;        ///< the step's own criterion
   double merit = 0;      ///< own + penalty of the guards' violations
   double violation = 0;  ///< max(0, max_i g_i) over the guards
+  int worst = -1;        ///< the guard of that violation (index into the problem's constraints), -1 if none
+  double penalty = 0;    ///< the guards' part of the merit
 };
 bool better(const Score& a, const Score& b) { return better_point(a.merit, a.violation, b.merit, b.violation); }
 
@@ -79,10 +81,15 @@ Score score_from(const Evaluation<double>& e) {
   Score s;
   s.own = e.scenario_cost.front();
   s.merit = e.cost;
-  for (double c : e.constraints) {
-    s.merit += Objective::kPenaltyWeight * (c > 0 ? c * c : 0);
-    s.violation = std::max(s.violation, c);
+  for (std::size_t i = 0; i < e.constraints.size(); ++i) {
+    const double c = e.constraints[i];
+    s.penalty += Objective::kPenaltyWeight * (c > 0 ? c * c : 0);
+    if (c > s.violation) {
+      s.violation = c;
+      s.worst = static_cast<int>(i);
+    }
   }
+  s.merit += s.penalty;
   return s;
 }
 
@@ -286,10 +293,13 @@ std::vector<StepPlan> plan_steps(const Scenario& base) {
 /// Step `k`'s criterion guarded: scenario 0 its own (weight 1); then, with
 /// weight 0, every other step's criterion that has a reference cost, held to
 /// (1 + tolerance) times it, and the check's scenarios with its constraints.
+/// `labels` gets each constraint's description, in the order of p.constraints.
 TuningProblem guarded(const std::vector<StepPlan>& plan, std::size_t k, const std::vector<double>& ref,
-                      const StaircaseOptions& o) {
+                      const StaircaseOptions& o, std::vector<std::string>& labels) {
   TuningProblem p = plan[k].criterion.problem;
+  labels.assign(p.constraints.size(), "a constraint of this step's criterion");
   if (o.literal) return p;
+  char limit[64];
   for (std::size_t j = 0; j < plan.size(); ++j) {
     if (j == k || !(ref[j] >= 0)) continue;
     CostScenario cs = plan[j].criterion.problem.scenarios.front();
@@ -297,8 +307,11 @@ TuningProblem guarded(const std::vector<StepPlan>& plan, std::size_t k, const st
     cs.name = "step" + std::to_string(plan[j].number);
     p.scenarios.push_back(cs);
     // A criterion at 0 cannot get worse by a fraction; allow a small absolute slack.
-    p.constraints.push_back({MetricId::kScenarioCost, std::max((1 + o.tolerance) * ref[j], 1e-9),
-                             static_cast<int>(p.scenarios.size() - 1)});
+    const double held = std::max((1 + o.tolerance) * ref[j], 1e-9);
+    p.constraints.push_back({MetricId::kScenarioCost, held, static_cast<int>(p.scenarios.size() - 1)});
+    std::snprintf(limit, sizeof limit, "%.4g", held);
+    labels.push_back("step " + std::to_string(plan[j].number) + "'s criterion (" + plan[j].criterion.text + ") held to " +
+                     limit);
   }
   if (o.check) {
     const int offset = static_cast<int>(p.scenarios.size());
@@ -306,16 +319,47 @@ TuningProblem guarded(const std::vector<StepPlan>& plan, std::size_t k, const st
       cs.weight = 0;
       p.scenarios.push_back(cs);
     }
+    auto add = [&](const Constraint& c, std::size_t s) {
+      p.constraints.push_back({c.metric, c.max, offset + static_cast<int>(s)});
+      std::snprintf(limit, sizeof limit, "%.4g", c.max);
+      labels.push_back(std::string("the check's ") + metric_name(c.metric) + " on " + o.check->scenarios[s].name +
+                       " <= " + limit);
+    };
     for (const Constraint& c : o.check->constraints) {
       if (c.scenario >= 0) {
-        p.constraints.push_back({c.metric, c.max, offset + c.scenario});
+        add(c, static_cast<std::size_t>(c.scenario));
       } else {
-        for (std::size_t s = 0; s < o.check->scenarios.size(); ++s)
-          p.constraints.push_back({c.metric, c.max, offset + static_cast<int>(s)});
+        for (std::size_t s = 0; s < o.check->scenarios.size(); ++s) add(c, s);
       }
     }
   }
   return p;
+}
+
+/// Why a step that changed the gains was accepted although its own criterion
+/// rose: the guarded merit (own cost + the penalty on the guards' violations)
+/// decides, a point that meets every guard first (better_point), so the
+/// penalty fell by more than the own cost rose. Empty when its own cost did not rise.
+std::string acceptance_reason(const Score& before, const Score& after, const std::vector<std::string>& labels) {
+  if (!(after.own > before.own)) return "";
+  auto worst = [&](const Score& s) {
+    char v[64];
+    std::snprintf(v, sizeof v, "%.4g", s.violation);
+    const std::string name = s.worst >= 0 && static_cast<std::size_t>(s.worst) < labels.size()
+                                 ? labels[static_cast<std::size_t>(s.worst)]
+                                 : std::string("?");
+    return std::string(v) + ", " + name;
+  };
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "its own cost rose by %.3g, but the penalty on the guards' violations fell by %.3g",
+                after.own - before.own, before.penalty - after.penalty);
+  std::string out = buf;
+  if (after.violation > 0) {
+    out += " (largest relative violation " + worst(before) + "; now " + worst(after) + ")";
+  } else {
+    out += ": every guard is met now (the largest relative violation was " + worst(before) + ")";
+  }
+  return out;
 }
 
 StaircaseStep make_step(const StepPlan& plan, int sweep, const Gains& before) {
@@ -422,7 +466,8 @@ StaircaseResult run_staircase(const Scenario& base, const Gains& start, const St
     for (std::size_t k = 0; k < plan.size(); ++k) {
       if (o.budget > 0 && out.evaluations >= o.budget) break;
       if (o.monitor && o.monitor->poll()) break;
-      const TuningProblem p = guarded(plan, k, ref, o);
+      std::vector<std::string> labels;
+      const TuningProblem p = guarded(plan, k, ref, o, labels);
       StaircaseStep s = make_step(plan[k], sweep, g);
       SearchResult r;
       nlohmann::json method = "log-grid (" + std::to_string(kGridPoints) + " points) + golden section";
@@ -445,6 +490,7 @@ StaircaseResult run_staircase(const Scenario& base, const Gains& start, const St
       s.details["guard_violation_after"] = r.after.violation;
       const bool changed = !(s.after == s.before);
       s.accepted = changed;
+      if (changed) s.accepted_because = acceptance_reason(r.before, r.after, labels);
       if (changed && r.after.merit < r.before.merit * (1 - 1e-6)) improved = true;
       // A step whose guards were already violated may raise its own cost to meet them.
       if (changed || ref[k] < 0) ref[k] = r.after.own;

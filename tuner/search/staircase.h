@@ -92,6 +92,9 @@ struct StaircaseStep {
   int number = 0;                        ///< 1..6
   int sweep = 1;                         ///< 1, 2, ...
   bool accepted = false;                 ///< the step changed the gains
+  /// When it changed them although its own criterion rose: which guard's
+  /// violation fell (acceptance is by the guarded merit); empty otherwise.
+  std::string accepted_because;
   std::string title;                     ///< e.g. "inner motor loop (KP_tau, KI_tau)"
   std::vector<std::string> gains_tuned;  ///< e.g. {"K1"}
   std::string criterion;                 ///< the terms and weights, e.g. "rms_error + 0.5 final_error"
