@@ -84,9 +84,11 @@ target_link_libraries(ddtune_cost PUBLIC ddtune_core OpenMP::OpenMP_CXX)
 #   eval/      the evaluation seam: search spaces, batches, the journal, lockstep lanes, Jets, progress
 #   analysis/  sensitivity (local and global) and stability margins
 #   search/    the tuner registry and its methods: NLopt, Ceres, auto, the staircase, comparisons, Pareto
+#   identify/  system identification: a logged run replayed open loop, the robot's parameters fitted (Ceres)
 #   mpi/       the wire format (in this library) and the MPI backend (ddtune_mpi, below)
 file(GLOB DDTUNE_TUNER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tuner/eval/*.cc
-     ${CMAKE_CURRENT_SOURCE_DIR}/tuner/analysis/*.cc ${CMAKE_CURRENT_SOURCE_DIR}/tuner/search/*.cc)
+     ${CMAKE_CURRENT_SOURCE_DIR}/tuner/analysis/*.cc ${CMAKE_CURRENT_SOURCE_DIR}/tuner/search/*.cc
+     ${CMAKE_CURRENT_SOURCE_DIR}/tuner/identify/*.cc)
 list(APPEND DDTUNE_TUNER_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/tuner/mpi/wire.cc)
 add_library(ddtune_tuner ${DDTUNE_TUNER_SOURCES})
 target_link_libraries(ddtune_tuner PUBLIC ddtune_cost NLopt::nlopt Ceres::ceres OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json
@@ -131,7 +133,8 @@ add_library(ddtune_deploy experiments/deploy/c_export.cc experiments/deploy/rate
 target_link_libraries(ddtune_deploy PUBLIC ddtune_report)
 add_library(ddtune_studies
   experiments/studies/bench_multistart.cc experiments/studies/calibration.cc experiments/studies/comparison.cc
-  experiments/studies/controller_compare.cc experiments/studies/reproduce.cc experiments/studies/sensitivity_report.cc
+  experiments/studies/controller_compare.cc experiments/studies/identification.cc experiments/studies/reproduce.cc
+  experiments/studies/sensitivity_report.cc
   experiments/studies/simulate.cc)
 target_link_libraries(ddtune_studies PUBLIC ddtune_deploy)
 set(DDTUNE_EXPERIMENTS_LIBS ddtune_config ddtune_io ddtune_report ddtune_deploy ddtune_studies)
@@ -153,7 +156,7 @@ set(DDTUNE_UNITY_BATCH 8)
 set_target_properties(ddtune_core ddtune_cost ddtune_tuner ${DDTUNE_EXPERIMENTS_LIBS} PROPERTIES
                       UNITY_BUILD ${DDTUNE_UNITY_BUILD} UNITY_BUILD_BATCH_SIZE ${DDTUNE_UNITY_BATCH})
 set_source_files_properties(core/batch_rollout.cc core/observed.cc core/observed_lanes.cc tuner/eval/jet.cc tuner/eval/jet_residuals.cc
-                            tuner/analysis/sensitivity.cc cost/problem.cc ${DDTUNE_PROFILES_CC}
+                            tuner/analysis/sensitivity.cc tuner/identify/identify.cc cost/problem.cc ${DDTUNE_PROFILES_CC}
                             PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 # The command line, configuration, output and report layer (experiments/) and
 # the tests compile at -O1 in Release: none of their code is on a hot path

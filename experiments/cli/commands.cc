@@ -11,6 +11,7 @@ void register_commands(CLI::App& app, Commands& cmds) {
   register_compare(app, cmds);
   register_pareto(app, cmds);
   register_sensitivity(app, cmds);
+  register_identify(app, cmds);
   register_rate_check(app, cmds);
   register_export(app, cmds);
   register_report(app, cmds);

@@ -78,6 +78,7 @@ CLI::App* register_command(CLI::App& app, Commands& cmds, const std::string& nam
 // One function per subcommand (experiments/cli/cmd_*.cc).
 void register_simulate(CLI::App& app, Commands& cmds);
 void register_bench(CLI::App& app, Commands& cmds);
+void register_identify(CLI::App& app, Commands& cmds);
 void register_reproduce(CLI::App& app, Commands& cmds);
 void register_tune(CLI::App& app, Commands& cmds);
 void register_compare(CLI::App& app, Commands& cmds);

@@ -1,0 +1,154 @@
+// System identification (`ddtune identify`, docs/IDENTIFY.md): the robot's
+// and motors' parameters from a logged run.
+//
+// The log's voltages are replayed open loop through the plant of
+// core/model.h (no controller): each logged V_r, V_l is held until the next
+// row, as a sampled controller applies it, and the plant is integrated by
+// classical RK4 at a step of at most 1 ms (and 0.2 L_a / R_a for the
+// inductive motor) between the rows. Multiple shooting: the fitted rows are
+// cut into segments of about IdentifyOptions::segment_s, each replayed from a
+// state fitted beside the parameters, so that an error does not grow along
+// the whole log. The free parameters minimise the squared simulation error
+// of every logged signal, each divided by its noise level, by Ceres'
+// Levenberg-Marquardt with bounds (DENSE_SCHUR eliminates the segments'
+// states); the Jacobian is exact (ceres::Jet through the replay). Round 1:
+// plain least squares from several starts, in parallel; round 2 from the best,
+// with the noise levels of round 1's errors and a Huber loss. The standard
+// errors come from an SVD of the Jacobian with the segments' states profiled
+// out; directions the log does not excite get none, and are named.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/params.h"
+
+namespace ddtune {
+
+/// The measured signals a log may hold besides t, V_r and V_l (names as in
+/// trajectory.csv; w_r, w_l the wheel speeds [rad/s]).
+enum LogSignal { kLogX = 0, kLogY, kLogPhi, kLogV, kLogOmega, kLogIr, kLogIl, kLogWr, kLogWl, kLogSignals };
+const char* log_signal_name(int s);
+const char* log_signal_unit(int s);
+
+/// A logged run: times (strictly increasing), the applied voltages and the
+/// measured signals (an empty vector: not logged).
+struct RobotLog {
+  std::vector<double> t, V_r, V_l;
+  std::array<std::vector<double>, kLogSignals> signal;
+  bool has(int s) const { return !signal[static_cast<std::size_t>(s)].empty(); }
+  std::size_t rows() const { return t.size(); }
+};
+
+/// The parameters a fit can free, by their names in the robot file. "K_t"
+/// scales K_t and K_b together (one motor constant).
+enum FreeParameter {
+  kFreeMBody = 0,
+  kFreeMWheel,
+  kFreeIBody,
+  kFreeIWheel,
+  kFreeIWheelDiam,
+  kFreeCgOffset,
+  kFreeViscous,
+  kFreeWheelRadius,
+  kFreeHalfTrack,
+  kFreeKt,
+  kFreeRa,
+  kFreeLa,
+  kFreeParameters
+};
+const char* free_parameter_name(int p);
+const char* free_parameter_unit(int p);
+/// The parameter of that name, or -1.
+int free_parameter_of(const std::string& name);
+/// What a datasheet does not give: I_body, I_wheel, I_wheel_diam,
+/// viscous_friction, cg_offset, and the motor's K_t (= K_b) and R_a.
+std::vector<int> default_free_parameters();
+
+/// The most parameters one fit can free (the Jet's size).
+inline constexpr int kMaxFree = 12;
+
+/// Parameter p's value in (robot, motor).
+double parameter_value(const RobotParams& r, const MotorParams& m, int p);
+/// (robot, motor) with parameter p set to v (K_t: K_t = v, K_b scaled by v / K_t).
+void set_parameter(RobotParams& r, MotorParams& m, int p, double v);
+
+struct IdentifyOptions {
+  std::vector<int> free = default_free_parameters();
+  /// The last fraction of the log is held out of the fit and predicted.
+  double holdout = 0.2;
+  int starts = 4;  ///< the guess, then starts with the free parameters moved by factors up to 2
+  /// Multiple shooting: the log is cut into segments of about this many
+  /// seconds, each replayed from a state fitted with the parameters; 0: one
+  /// replay of the whole log (single shooting).
+  double segment_s = 2.0;
+  std::uint64_t seed = 1;
+  int max_iterations = 60;
+  double huber = 3.0;  ///< the Huber loss's knee, in noise levels
+};
+
+/// One free parameter's estimate.
+struct Estimate {
+  int parameter = 0;
+  double guess = 0, value = 0;
+  double standard_error = 0;  ///< NaN: not available (a direction the log does not excite)
+  double lower = 0, upper = 0;  ///< the bounds of the fit
+  bool at_bound = false;
+};
+
+/// Parameters the log cannot pin down, and what to drive instead.
+struct Unidentifiable {
+  std::vector<int> parameters;
+  std::string why;
+};
+
+struct StartResult {
+  double cost = 0;
+  int iterations = 0;
+  bool converged = false;
+  std::string termination;
+};
+
+struct IdentifyResult {
+  bool converged = false;  ///< the best start converged to a usable point
+  std::string message;     ///< why not, when not
+  std::vector<Estimate> estimates;
+  std::vector<std::vector<double>> correlation;  ///< of the estimates (NaN where not available)
+  std::vector<Unidentifiable> unidentifiable;
+  std::array<double, kLogSignals> noise{};        ///< the noise level used per logged signal
+  std::array<double, kLogSignals> rms_fit{};      ///< RMS error on the fitted rows, per logged signal
+  std::array<double, kLogSignals> rms_holdout{};  ///< ... on the held-out rows (NaN without)
+  std::array<double, kLogSignals> rms_guess{};    ///< the guess's RMS error on the fitted rows
+  std::size_t fit_rows = 0, holdout_rows = 0;
+  double holdout_from = 0;  ///< the first held-out time [s]
+  double cost_guess = 0, cost = 0;
+  std::vector<StartResult> starts;  ///< round 1, every start
+  int best_start = 0;
+  StartResult refit;                ///< round 2, from the best start with the noise levels of round 1's errors
+  std::size_t segments = 0;         ///< shooting segments of the fitted rows
+  double residual_scale = 1;  ///< sqrt(RSS / (m - n)) of the normalised residuals
+  RobotParams robot;          ///< the guess with the estimates
+  MotorParams motor;
+  /// The replay with the estimates at every row (signal order of LogSignal).
+  std::vector<std::array<double, kLogSignals>> simulated;
+};
+
+/// The replay of `log` through (robot, motor): the signals at every row.
+std::vector<std::array<double, kLogSignals>> replay_log(const RobotParams& robot, const MotorParams& motor,
+                                                        const RobotLog& log);
+
+/// The fit (see the file comment). `log` must be valid (parse_log checks it).
+IdentifyResult identify(const RobotParams& guess_robot, const MotorParams& guess_motor, const RobotLog& log,
+                        const IdentifyOptions& o);
+
+/// The normalised residuals of the fit at the free parameters' values `theta`
+/// (physical units, in o.free's order) and, when `jacobian` is not null,
+/// their Jacobian (row-major, residuals x free) by the Jets; for tests.
+std::vector<double> identify_residuals(const RobotParams& guess_robot, const MotorParams& guess_motor,
+                                       const RobotLog& log, const IdentifyOptions& o, const std::vector<double>& theta,
+                                       std::vector<double>* jacobian);
+
+}  // namespace ddtune
