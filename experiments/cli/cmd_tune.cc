@@ -5,8 +5,10 @@
 #include <vector>
 
 #include "experiments/cli/commands.h"
+#include "experiments/config/config_error.h"
 #include "experiments/config/run_limits.h"
 #include "experiments/config/tuning_config.h"
+#include "experiments/studies/identification.h"
 #include "experiments/deploy/rate_check.h"
 #include "experiments/io/interrupt.h"
 #include "experiments/io/journal_run.h"
@@ -29,6 +31,7 @@ struct TuneOpts : CommonOptions {
   long robust_samples = 8;
   std::string robust_objective = "mean";
   bool fixed_step = false;  ///< --fixed-step: report an unresolved run, do not tune it again at a finer step
+  std::string uncertainty_from;  ///< --uncertainty-from: identification.json of `ddtune identify`
 };
 
 /// How many times `tune` divides dt by kStepRefinement when the tuned run is not
@@ -73,6 +76,16 @@ Searched search(const TuneOpts& o, const Config& cfg, const TuningSetup& setup) 
   Searched r;
   SensitivityOptions so = parse_sensitivity(cfg, setup.problem);
   so.context = setup.options.context;
+  nlohmann::ordered_json uncertainty_source;
+  if (!o.uncertainty_from.empty()) {
+    std::vector<std::string> notes;
+    so.uncertain = uncertainty_from_identification(o.uncertainty_from, so.uncertain, notes);
+    std::string line;
+    for (const std::string& n : notes) line += (line.empty() ? "" : ", ") + n;
+    std::fprintf(stderr, "tune: robot uncertainty from %s: %s; the others as the config's sensitivity.uncertain\n",
+                 o.uncertainty_from.c_str(), line.c_str());
+    uncertainty_source = o.uncertainty_from;
+  }
   RobustObjective objective;
   objective.kind = o.robust_objective == "cvar" ? RobustObjective::kCvar
                    : o.robust_objective == "worst" ? RobustObjective::kWorst
@@ -91,7 +104,15 @@ Searched search(const TuneOpts& o, const Config& cfg, const TuningSetup& setup) 
   // Both on the same fresh samples (the sensitivity seed, not the ones tuned on).
   const Robustness rn = robustness(setup.problem, nominal.gains, so);
   const Robustness rr = robustness(setup.problem, r.summary.gains, so);
-  r.robust_report = {{"robust_samples", o.robust_samples},
+  nlohmann::ordered_json uncertain = nlohmann::ordered_json::array();
+  for (const UncertainParameter& u : so.uncertain)
+    uncertain.push_back({{"name", u.name},
+                         {"spread", u.spread},
+                         {"distribution", u.distribution == Distribution::kUniform ? "uniform" : "normal"}});
+  r.robust_report = {{"uncertain", uncertain},
+                     {"uncertainty_from", uncertainty_source.is_null() ? nlohmann::ordered_json("config")
+                                                                       : uncertainty_source},
+                     {"robust_samples", o.robust_samples},
                      {"evaluation_samples", so.samples},
                      {"objective", describe(objective) + " over the robust samples"},
                      {"nominal_gains", to_json(nominal.gains)},
@@ -330,9 +351,15 @@ int run_tune(const TuneOpts& o, const EvalContext& ctx) {
   const Config cfg = with_deployment(load_tuning_config(o.config), o.overrides.deployment);
   TuningSetup setup = parse_tuning(cfg);
   apply_overrides(setup, o.overrides);
+  if (!o.uncertainty_from.empty()) {  // checked before anything is written
+    if (!o.robust) throw ConfigError("--uncertainty-from", "needs --robust (it sets the robust cost's robot samples)");
+    std::vector<std::string> notes;
+    (void)uncertainty_from_identification(o.uncertainty_from, {}, notes);
+  }
   OutputSet out(o.out, "--out", {"tuning.json", "tuned_config.json"});
   CommandJournal journal(out, "tune", cfg, setup, o.overrides.resume,
                          "robust " + std::to_string(o.robust) + " " + std::to_string(o.robust_samples) + " " +
+                             o.uncertainty_from + " " +
                              o.robust_objective);
   setup.options.context = journal.context(ctx);
   std::fprintf(stderr, "tune: controller %s\n", describe_deployment(cfg).c_str());
@@ -397,6 +424,10 @@ void register_tune(CLI::App& app, Commands& cmds) {
                   "mean, cvar (the mean of the worst (1 - sensitivity.cvar_alpha) fraction of samples) or worst")
       ->capture_default_str()
       ->check(CLI::IsMember({"mean", "cvar", "worst"}));
+  sub->add_option("--uncertainty-from", o->uncertainty_from,
+                  "with --robust: the robot uncertainty from `ddtune identify`'s identification.json: each estimated "
+                  "parameter varies by its relative standard error (30 % where the log could not pin it down); the "
+                  "others as the config's sensitivity.uncertain (docs/IDENTIFY.md, \"Into tuning\")");
   sub->add_flag("--fixed-step", o->fixed_step,
                 "keep every scenario's dt: when the tuned run is not resolved at dt / 4 (the step check), only say so; "
                 "by default the search runs again from the tuned gains at dt / 4 (at most twice), and tuned_config.json "

@@ -1,5 +1,6 @@
 #include "experiments/studies/identification.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -7,6 +8,7 @@
 #include <sstream>
 
 #include "experiments/config/config_error.h"
+#include "experiments/config/json_input.h"
 #include "experiments/config/run_limits.h"
 #include "experiments/config/safe_text.h"
 #include "experiments/io/provenance.h"
@@ -338,6 +340,60 @@ std::string identification_figure_script(const RobotLog& log, double holdout_fro
   }
   s += "unset multiplot\nset output\n";
   return s;
+}
+
+std::vector<UncertainParameter> uncertainty_from_identification(const std::filesystem::path& file,
+                                                                 const std::vector<UncertainParameter>& base,
+                                                                 std::vector<std::string>& notes) {
+  const std::string name = file.string();
+  const nlohmann::json j = read_json_file(file);
+  auto at = [&](const std::string& ptr) { return name + ": " + ptr; };
+  if (!j.is_object() || !j.contains("provenance") || !j["provenance"].is_object() ||
+      j["provenance"].value("output", std::string()) != "identification")
+    throw ConfigError(at("/provenance/output"), "not an identification.json of `ddtune identify`");
+  if (!j.contains("estimates") || !j["estimates"].is_object() || j["estimates"].empty())
+    throw ConfigError(at("/estimates"), "must be an object of estimates");
+  const std::vector<std::string>& allowed = uncertain_parameter_names();
+  std::vector<UncertainParameter> out = base;
+  auto put = [&](const std::string& n, double spread) {
+    for (UncertainParameter& u : out)
+      if (u.name == n) {
+        u.spread = spread;
+        u.distribution = Distribution::kNormal;
+        return;
+      }
+    out.push_back({n, spread, Distribution::kNormal});
+  };
+  char buf[160];
+  for (auto it = j["estimates"].begin(); it != j["estimates"].end(); ++it) {
+    const std::string key = it.key(), ptr = "/estimates/" + escape_pointer_token(key);
+    if (free_parameter_of(key) < 0) throw ConfigError(at(ptr), "unknown parameter");
+    const nlohmann::json& e = it.value();
+    if (!e.is_object() || !e.contains("value") || !e["value"].is_number() || !std::isfinite(e["value"].get<double>()))
+      throw ConfigError(at(ptr + "/value"), "must be a finite number");
+    if (!e.contains("standard_error") || !(e["standard_error"].is_null() || e["standard_error"].is_number()))
+      throw ConfigError(at(ptr + "/standard_error"), "must be a number or null");
+    if (!e.contains("identifiable") || !e["identifiable"].is_boolean())
+      throw ConfigError(at(ptr + "/identifiable"), "must be true or false");
+    const double v = e["value"].get<double>();
+    const bool known = e["identifiable"].get<bool>() && e["standard_error"].is_number();
+    double spread = kUnidentifiedSpread;
+    if (known) {
+      const double se = e["standard_error"].get<double>();
+      if (!std::isfinite(se) || se < 0) throw ConfigError(at(ptr + "/standard_error"), "must be finite and >= 0");
+      spread = v != 0 ? std::clamp(se / std::abs(v), 1e-4, 0.5) : kUnidentifiedSpread;
+    }
+    if (std::find(allowed.begin(), allowed.end(), key) == allowed.end()) {
+      notes.push_back(key + " is not varied (not a robot-sample parameter)");
+      continue;
+    }
+    put(key, spread);
+    if (key == "K_t") put("K_b", spread);
+    std::snprintf(buf, sizeof buf, "%s %.3g %%%s", key.c_str(), 100 * spread,
+                  known ? "" : " (not identifiable from the log)");
+    notes.push_back(buf);
+  }
+  return out;
 }
 
 }  // namespace ddtune

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "experiments/config/config.h"
+#include "tuner/analysis/sensitivity.h"
 #include "tuner/identify/identify.h"
 
 namespace ddtune {
@@ -36,5 +37,19 @@ std::string identification_csv(const IdentifyResult& r, const RobotLog& log);
 /// The gnuplot scripts of identification.png (measured against simulated)
 /// and identification_residuals.png, from identification.csv.
 std::string identification_figure_script(const RobotLog& log, double holdout_from, bool residuals);
+
+/// The robot uncertainty for `tune --robust` from an identification.json
+/// (docs/IDENTIFY.md, "Into tuning"): `base` (the config's
+/// sensitivity.uncertain, or its default) with each parameter the file
+/// estimated replaced: a normal spread of its relative standard error, or
+/// kUnidentifiedSpread where the log could not pin it down; K_t's spread also
+/// goes to K_b (one motor constant). Parameters the robust cost cannot vary
+/// (I_wheel_diam, viscous_friction: not robot-sample parameters) are left out
+/// and said in `notes`. ConfigError at the file and field for anything else.
+std::vector<UncertainParameter> uncertainty_from_identification(const std::filesystem::path& file,
+                                                                 const std::vector<UncertainParameter>& base,
+                                                                 std::vector<std::string>& notes);
+/// The spread given to a parameter the log could not pin down.
+inline constexpr double kUnidentifiedSpread = 0.3;
 
 }  // namespace ddtune

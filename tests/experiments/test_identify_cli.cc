@@ -4,6 +4,7 @@
 // with one line naming the file and line, and writes nothing.
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -71,6 +72,27 @@ TEST_CASE("identify: a simulate trajectory is a log; the outputs validate; the i
   CHECK(s.status == 0);
   const json robot = json::parse(slurp(tmp.path / "id" / "identified_robot.json"));
   CHECK(robot.at("motor").at("K_b").get<double>() == doctest::Approx(0.12939).epsilon(1e-6));
+  // tune --robust takes its robot samples from the fit.
+  const RunResult t = run_ddtune(tmp, "tune " + quoted(tmp.path / "id" / "identified_robot.json") +
+                                          " --robust --uncertainty-from " + quoted(tmp.path / "id" / "identification.json") +
+                                          " --robust-samples 2 --budget 120 --no-plots --quiet --out " +
+                                          quoted(tmp.path / "tuned"));
+  INFO(t.err);
+  REQUIRE(t.status <= 1);  // 1: some requirement fails on this short budget; the samples are what is checked
+  CHECK(t.err.find("robot uncertainty from") != std::string::npos);
+  const json tuning = json::parse(slurp(tmp.path / "tuned" / "tuning.json"));
+  const json& unc = tuning.at("robust").at("uncertain");
+  auto spread_of = [&](const std::string& n) {
+    for (const json& u : unc)
+      if (u.at("name") == n) return u.at("spread").get<double>();
+    return -1.0;
+  };
+  const json& ib = j.at("estimates").at("I_body");
+  CHECK(spread_of("I_body") == doctest::Approx(std::max(1e-4, ib.at("relative_standard_error").get<double>())));
+  CHECK(spread_of("K_b") == spread_of("K_t"));
+  CHECK(spread_of("m_body") == doctest::Approx(0.1));  // not fitted: the default
+  CHECK(spread_of("I_wheel_diam") == -1.0);             // not a robot-sample parameter
+  CHECK(tuning.at("robust").at("uncertainty_from").get<std::string>().find("identification.json") != std::string::npos);
   // The same run gives the same bytes.
   const RunResult again = run_ddtune(tmp, "identify " + log + " --robot " + quoted(tmp.path / "guess.json") +
                                               " --starts 2 --no-plots --quiet --out " + quoted(tmp.path / "id2"));
@@ -110,6 +132,18 @@ TEST_CASE("identify: bad input exits 2 with one line naming the file and the lin
     CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
     CHECK_FALSE(fs::exists(out));
   }
+  // tune --uncertainty-from: only with --robust, and only an identification.json.
+  const fs::path notid = tmp.write("notid.json", "{\"estimates\": {}}");
+  const RunResult u1 = run_ddtune(tmp, "tune " + quoted(g) + " --uncertainty-from " + quoted(notid) + " --out " +
+                                           quoted(tmp.path / "out_u1"));
+  CHECK(u1.status == 2);
+  CHECK(u1.err.find("--uncertainty-from: needs --robust") != std::string::npos);
+  const RunResult u2 = run_ddtune(tmp, "tune " + quoted(g) + " --robust --uncertainty-from " + quoted(notid) +
+                                           " --out " + quoted(tmp.path / "out_u2"));
+  CHECK(u2.status == 2);
+  CHECK(u2.err.find("/provenance/output: not an identification.json") != std::string::npos);
+  CHECK_FALSE(fs::exists(tmp.path / "out_u1"));
+  CHECK_FALSE(fs::exists(tmp.path / "out_u2"));
   const fs::path log = tmp.write("good.csv", good);
   const RunResult f = run_ddtune(tmp, "identify " + quoted(log) + " --robot " + quoted(g) + " --free I_body,mass --out " +
                                           quoted(tmp.path / "out_free"));
