@@ -1,8 +1,10 @@
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
 #include "experiments/cli/commands.h"
 #include "experiments/config/config_error.h"
+#include "experiments/config/safe_text.h"
 #include "experiments/config/tuning_config.h"
 #include "experiments/io/output_set.h"
 #include "experiments/report/figures.h"
@@ -13,7 +15,9 @@ namespace ddtune {
 namespace {
 
 struct IdentifyOpts : CommonOptions {
-  std::string robot;
+  std::string robot, design, signals;
+  double seconds = 30, rate = 100, max_speed = 0, max_yaw_rate = 0;
+  int candidates = 16;
   std::string free;
   double holdout = 0.2;
   int starts = 4;
@@ -21,11 +25,68 @@ struct IdentifyOpts : CommonOptions {
   double segment = 2.0;
 };
 
+int run_design(const IdentifyOpts& o) {
+  const Config cfg = load_run_config(o.design);
+  DesignOptions d;
+  if (!o.free.empty()) d.free = parse_free_list(o.free, "--free");
+  if (static_cast<int>(d.free.size()) > kMaxFree) throw ConfigError("--free", "more than 12 parameters");
+  if (!o.signals.empty()) d.signals = parse_signal_list(o.signals, "--signals");
+  d.seconds = o.seconds;
+  d.rate_hz = o.rate;
+  d.candidates = o.candidates;
+  d.seed = static_cast<std::uint64_t>(o.seed);
+  d.segment_s = o.segment;
+  // Speed and yaw-rate bounds as fractions of the voltage: a held voltage
+  // pair drives the wheels toward fraction x v_max (no-load speed).
+  const double v_max = max_speed(cfg.scenario.robot, cfg.scenario.motor);
+  if (o.max_speed > 0) d.speed_fraction = std::min(0.9, o.max_speed / v_max);
+  if (o.max_yaw_rate > 0) d.turn_fraction = std::min(0.9, o.max_yaw_rate * cfg.scenario.robot.half_track / v_max);
+  if (d.seconds * d.rate_hz > 1e6) throw ConfigError("--seconds", "times --rate is more than 10^6 rows (the run limits)");
+  OutputSet out(o.out, "--out", {"excitation.csv", "design.json"});
+  if (!o.quiet)
+    std::fprintf(stderr, "identify: designing a %.4g s excitation at %.4g Hz from %d candidates\n", d.seconds, d.rate_hz,
+                 d.candidates);
+  const DesignResult r = design_excitation(cfg.scenario.robot, cfg.scenario.motor, d);
+  const std::string name = std::filesystem::path(o.design).filename().string();
+  out.write("excitation.csv", excitation_csv(r.log));
+  out.write("design.json", design_json(r, d, name, cfg).dump(2) + "\n");
+  if (!o.no_plots) {
+    out.write("excitation_expected.csv", identification_csv_of_log(r.log));
+    draw_figure(excitation_figure_script(r.log, cfg.scenario.motor.V_max), out.staging(), "excitation", "identify");
+  }
+  out.commit();
+  for (const Estimate& e : r.predicted) {
+    if (std::isfinite(e.standard_error))
+      std::fprintf(stderr, "identify: predicted %-16s %12.5g +- %-10.3g %s%s\n", free_parameter_name(e.parameter),
+                   e.value, e.standard_error, free_parameter_unit(e.parameter),
+                   e.value != 0 ? (" (" + format_double(std::round(1e5 * e.standard_error / std::abs(e.value)) / 1e3) + " %)").c_str()
+                                : "");
+    else
+      std::fprintf(stderr, "identify: predicted %-16s %12.5g +- not available %s\n", free_parameter_name(e.parameter),
+                   e.value, free_parameter_unit(e.parameter));
+  }
+  for (const Unidentifiable& u : r.unidentifiable) std::fprintf(stderr, "identify: not identifiable: %s\n", u.why.c_str());
+  std::fprintf(stderr,
+               "identify: wrote %s/excitation.csv (t, V_r, V_l: apply each row's voltages until the next, log the signals "
+               "at %.4g Hz, then `ddtune identify LOG.csv --robot %s`); peak speed %.3g m/s, yaw rate %.3g rad/s\n",
+               o.out.c_str(), d.rate_hz, o.design.c_str(), r.peak_speed, r.peak_yaw_rate);
+  return 0;
+}
+
 int run_identify(const IdentifyOpts& o) {
+  if (!o.design.empty()) {
+    if (!o.config.empty()) throw ConfigError("identify", "give a LOG.csv to fit or --design ROBOT.json, not both");
+    return run_design(o);
+  }
+  if (o.config.empty()) throw ConfigError("identify", "a LOG.csv to fit (with --robot), or --design ROBOT.json");
+  if (o.robot.empty()) throw ConfigError("--robot", "required with a LOG.csv: the robot as guessed");
   const Config guess = load_run_config(o.robot);
   IdentifyOptions io;
   if (!o.free.empty()) io.free = parse_free_list(o.free, "--free");
   if (static_cast<int>(io.free.size()) > kMaxFree) throw ConfigError("--free", "more than 12 parameters");
+  for (int p : io.free)
+    if (p == kFreeLa && !guess.scenario.motor.inductance)
+      throw ConfigError("--free", "L_a does not enter the quasi-static motor (the guess's motor.inductance is false)");
   if (guess.scenario.motor.K_t <= 0) throw ConfigError(o.robot + ": /motor/K_t", "must be positive to be identified");
   io.holdout = o.holdout;
   io.starts = o.starts;
@@ -56,17 +117,18 @@ int run_identify(const IdentifyOpts& o) {
       std::fprintf(stderr, "identify: %-16s %12.5g +- %-10.3g %-10s (guess %.5g)%s\n", free_parameter_name(e.parameter),
                    e.value, e.standard_error, free_parameter_unit(e.parameter), e.guess, e.at_bound ? " AT A BOUND" : "");
     else
-      std::fprintf(stderr, "identify: %-16s %12.5g +- not available %-10s (guess %.5g)\n",
-                   free_parameter_name(e.parameter), e.value, free_parameter_unit(e.parameter), e.guess);
+      std::fprintf(stderr, "identify: %-16s %12.5g +- %-10s %-10s (guess %.5g)\n",
+                   free_parameter_name(e.parameter), e.value, "n/a", free_parameter_unit(e.parameter), e.guess);
   }
   for (const Unidentifiable& u : r.unidentifiable) std::fprintf(stderr, "identify: not identifiable: %s\n", u.why.c_str());
+  for (const std::string& w : r.warnings) std::fprintf(stderr, "identify: warning: %s\n", w.c_str());
   for (int s = 0; s < kLogSignals; ++s) {
     if (!log.has(s)) continue;
     const auto su = static_cast<std::size_t>(s);
+    char held[32] = "none";
+    if (std::isfinite(r.rms_holdout[su])) std::snprintf(held, sizeof held, "%.4g", r.rms_holdout[su]);
     std::fprintf(stderr, "identify: %-6s RMS error %.4g %s fitted (guess %.4g), %s held out; noise %.3g\n",
-                 log_signal_name(s), r.rms_fit[su], log_signal_unit(s), r.rms_guess[su],
-                 std::isfinite(r.rms_holdout[su]) ? format_double(r.rms_holdout[su]).c_str() : "none",
-                 r.noise[su]);
+                 log_signal_name(s), r.rms_fit[su], log_signal_unit(s), r.rms_guess[su], held, r.noise[su]);
   }
   if (!r.converged) {
     std::fprintf(stderr, "identify: the fit did not converge (%s): no identified_robot.json\n", r.message.c_str());
@@ -80,21 +142,44 @@ int run_identify(const IdentifyOpts& o) {
 
 void register_identify(CLI::App& app, Commands& cmds) {
   auto o = std::make_shared<IdentifyOpts>();
-  const CommandSpec spec{.config = "the logged run, CSV with a header: t, V_r, V_l and measured signals (x, y, phi, v, "
-                                   "omega, i_r, i_l, w_r, w_l); a `simulate` trajectory.csv is one",
-                         .no_plots = "skip the figures",
-                         .report = false};
+  const CommandSpec spec{.config = nullptr, .no_plots = "skip the figures", .report = false};
   CLI::App* sub = register_command(
       app, cmds, "identify",
       "Identify the robot's parameters from a logged run (docs/IDENTIFY.md): replay the logged voltages open loop, fit "
       "the free parameters by Ceres; write identification.json (estimates, standard errors, correlations, what the log "
-      "cannot pin down, held-out fit), identified_robot.json (ready for tune) and figures",
+      "cannot pin down, held-out fit), identified_robot.json (ready for tune) and figures; or with --design an "
+      "excitation to record",
       spec, o, run_identify);
-  sub->add_option("--robot", o->robot, "the robot's configuration as guessed (robot and motor; the fit starts there)")
-      ->required();
+  sub->add_option("log", o->config,
+                  "the logged run, CSV with a header: t, V_r, V_l and measured signals (x, y, phi, v, omega, i_r, i_l, "
+                  "w_r, w_l); a `simulate` trajectory.csv is one");
+  sub->add_option("--robot", o->robot, "the robot's configuration as guessed (robot and motor; the fit starts there)");
+  sub->add_option("--design", o->design,
+                  "instead of fitting: write excitation.csv, a voltage sequence for this robot whose log makes the free "
+                  "parameters identifiable (judged by the standard errors its fit would have), and design.json");
+  sub->add_option("--seconds", o->seconds, "with --design: the excitation's length [s]")
+      ->check(CLI::Range(2.0, 600.0))
+      ->capture_default_str();
+  sub->add_option("--rate", o->rate, "with --design: the logging (and voltage) rate [Hz]")
+      ->check(CLI::Range(10.0, 2000.0))
+      ->capture_default_str();
+  sub->add_option("--signals", o->signals,
+                  "with --design: the signals the robot will log, comma-separated (default x,y,phi,v,omega,i_r,i_l)");
+  sub->add_option("--max-speed", o->max_speed,
+                  "with --design: the speed the held voltages drive toward at most [m/s] (default: half the no-load speed)")
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--max-yaw-rate", o->max_yaw_rate,
+                  "with --design: the yaw rate the voltage difference drives toward at most [rad/s] (default: 0.3 "
+                  "v_max / half_track)")
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--candidates", o->candidates, "with --design: candidate sequences judged")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
   sub->add_option("--free", o->free,
-                  "comma-separated parameters to fit (default: I_body, I_wheel, I_wheel_diam, viscous_friction, "
-                  "cg_offset, K_t (with K_b), R_a); also m_body, m_wheel, wheel_radius, half_track, L_a");
+                  "comma-separated parameters to fit (default: I_body, I_wheel, viscous_friction, "
+                  "cg_offset, K_t (with K_b), R_a); also I_wheel_diam, m_body, m_wheel, wheel_radius, half_track, L_a")
+      ->check(CLI::Validator([](std::string& v) { return v.empty() ? std::string("names no parameter") : std::string(); },
+                             "LIST"));
   sub->add_option("--holdout", o->holdout, "the last fraction of the log kept out of the fit and predicted")
       ->check(CLI::Range(0.0, 0.5))
       ->capture_default_str();

@@ -20,6 +20,9 @@ namespace {
 using nlohmann::ordered_json;
 
 // trajectory.csv's columns that a log may carry and the fit does not use.
+constexpr double kMaxLogValue = 1e9;
+constexpr double kMinLogSpan = 0.1;  // [s]
+
 constexpr const char* kIgnoredColumns[] = {"x_T", "y_T", "e_r", "e_phi", "V_r_cmd", "V_l_cmd",
                                            "tau_r", "tau_l", "z_r", "z_l"};
 
@@ -98,19 +101,24 @@ RobotLog parse_log(const std::string& text, const std::string& name, double v_ma
       continue;
     }
     if (f.size() != role.size())
-      throw ConfigError(at_line(line_no), std::to_string(f.size()) + " fields where the header has " +
-                                              std::to_string(role.size()));
+      throw ConfigError(at_line(line_no), std::to_string(f.size()) + (f.size() == 1 ? " field" : " fields") +
+                                              " where the header has " + std::to_string(role.size()));
     if (static_cast<long>(log.t.size()) >= kMaxTrajectoryRows)
       throw ConfigError(at_line(line_no), "more than " + std::to_string(kMaxTrajectoryRows) + " rows (the run limits)");
     for (std::size_t c = 0; c < f.size(); ++c) {
       if (role[c] == -4) continue;
       const std::string& s = f[c];
+      // Decimal numbers only (strtod would also read hex, "infinity", "nan(...)").
+      const bool decimal = !s.empty() && s.find_first_not_of("0123456789+-.eE") == std::string::npos;
       char* end = nullptr;
       errno = 0;
-      const double v = s.empty() ? NAN : std::strtod(s.c_str(), &end);
-      if (s.empty() || end != s.c_str() + s.size() || !std::isfinite(v))
+      const double v = decimal ? std::strtod(s.c_str(), &end) : NAN;
+      if (!decimal || end != s.c_str() + s.size() || !std::isfinite(v))
         throw ConfigError(at_line(line_no), "column " + std::to_string(c + 1) + ": '" + printable(s) +
                                                 "' is not a finite number");
+      if (std::abs(v) > kMaxLogValue)
+        throw ConfigError(at_line(line_no), "column " + std::to_string(c + 1) + ": " + format_double(v) +
+                                                " is beyond +-1e9 (no robot's signal, time or voltage is that large)");
       switch (role[c]) {
         case -1:
           if (!log.t.empty() && !(v > last_t))
@@ -134,6 +142,9 @@ RobotLog parse_log(const std::string& text, const std::string& name, double v_ma
   if (log.t.size() < free_count + 2 || log.t.size() < 3)
     throw ConfigError(name, std::to_string(log.t.size()) + " rows: a fit of " + std::to_string(free_count) +
                                 " free parameters needs at least " + std::to_string(std::max<std::size_t>(free_count + 2, 3)));
+  if (!(log.t.back() - log.t.front() >= kMinLogSpan))
+    throw ConfigError(name, "the log spans " + format_double(log.t.back() - log.t.front()) +
+                                " s: at least 0.1 s of motion is needed to identify anything");
   // The replay's steps (at most 1 ms each) within the run limits.
   const double steps = (log.t.back() - log.t.front()) / 1e-4;
   if (steps > static_cast<double>(kMaxTuningSteps))
@@ -145,6 +156,8 @@ RobotLog parse_log(const std::string& text, const std::string& name, double v_ma
 RobotLog read_log(const std::filesystem::path& path, double v_max, std::size_t free_count) {
   const std::string name = path.string();
   std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) throw ConfigError(name, "cannot read the log: No such file or directory");
+  if (std::filesystem::is_directory(path, ec)) throw ConfigError(name, "cannot read the log: is a directory");
   if (!std::filesystem::is_regular_file(path, ec)) throw ConfigError(name, "cannot read the log: not a regular file");
   const auto size = std::filesystem::file_size(path, ec);
   if (ec || size > (std::uintmax_t{1} << 30)) throw ConfigError(name, "cannot read the log: larger than 1 GiB");
@@ -231,6 +244,16 @@ ordered_json identification_json(const IdentifyResult& r, const IdentifyOptions&
     un.push_back({{"parameters", names}, {"why", u.why}});
   }
   j["not_identifiable"] = un;
+  j["warnings"] = r.warnings;
+  for (const Estimate& e : r.estimates)
+    if (e.parameter == kFreeIBody) {
+      bool wd_free = false;
+      for (int p : o.free) wd_free = wd_free || p == kFreeIWheelDiam;
+      if (!wd_free)
+        j["estimates"]["I_body"]["note"] = "the model has only I_body + 2 I_wheel_diam: I_body is fitted with "
+                                           "I_wheel_diam at the guess's " + format_double(r.robot.I_wheel_diam) +
+                                           " kg m^2 and absorbs twice that value's error";
+    }
   auto per_signal = [&](const std::array<double, kLogSignals>& a) {
     ordered_json o2 = ordered_json::object();
     for (int s = 0; s < kLogSignals; ++s)
@@ -340,6 +363,130 @@ std::string identification_figure_script(const RobotLog& log, double holdout_fro
   }
   s += "unset multiplot\nset output\n";
   return s;
+}
+
+std::vector<int> parse_signal_list(const std::string& list, const std::string& where) {
+  std::vector<int> out;
+  for (const std::string& n : split(list)) {
+    int s = -1;
+    for (int k = 0; k < kLogSignals; ++k)
+      if (n == log_signal_name(k)) s = k;
+    if (s < 0) throw ConfigError(where, "unknown signal '" + printable(n) + "' (one of " + known_columns().substr(12) + ")");
+    for (int q : out)
+      if (q == s) throw ConfigError(where, "signal '" + n + "' is named twice");
+    out.push_back(s);
+  }
+  if (out.empty()) throw ConfigError(where, "names no signal");
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+std::string excitation_csv(const RobotLog& log) {
+  std::string s = "t,V_r,V_l\n";
+  for (std::size_t k = 0; k < log.rows(); ++k)
+    s += format_double(log.t[k]) + "," + format_double(log.V_r[k]) + "," + format_double(log.V_l[k]) + "\n";
+  return s;
+}
+
+std::string identification_csv_of_log(const RobotLog& log) {
+  std::string s = "t,V_r,V_l";
+  for (int k = 0; k < kLogSignals; ++k)
+    if (log.has(k)) s += std::string(",") + log_signal_name(k);
+  s += "\n";
+  for (std::size_t i = 0; i < log.rows(); ++i) {
+    s += format_double(log.t[i]) + "," + format_double(log.V_r[i]) + "," + format_double(log.V_l[i]);
+    for (int k = 0; k < kLogSignals; ++k)
+      if (log.has(k)) s += "," + format_double(log.signal[static_cast<std::size_t>(k)][i]);
+    s += "\n";
+  }
+  return s;
+}
+
+std::string excitation_figure_script(const RobotLog& log, double v_max) {
+  int col = 4;
+  int cx = 0, cy = 0, cv = 0, cw = 0;
+  for (int k = 0; k < kLogSignals; ++k)
+    if (log.has(k)) {
+      if (k == kLogX) cx = col;
+      if (k == kLogY) cy = col;
+      if (k == kLogV) cv = col;
+      if (k == kLogOmega) cw = col;
+      ++col;
+    }
+  std::string s = "set terminal pngcairo size 1500,450 font 'Sans,10'\nset output 'excitation.png'\n"
+                  "set datafile separator ','\nset grid\nset key top right\n"
+                  "set multiplot layout 1,3 title 'the excitation to apply (voltages held row to row) and what the model expects'\n";
+  s += "set xlabel 't [s]'\nset ylabel 'V [V]'\nset yrange [" + format_double(-1.05 * v_max) + ":" +
+       format_double(1.05 * v_max) + "]\n";
+  s += "plot 'excitation_expected.csv' using 1:2 with steps lc rgb '#1f4e79' title 'V_r', '' using 1:3 with steps lc rgb '#c0392b' title 'V_l'\n";
+  s += "set autoscale y\n";
+  if (cx && cy) {
+    s += "set xlabel 'x [m]'\nset ylabel 'y [m]'\nset size ratio -1\n";
+    s += "plot 'excitation_expected.csv' using " + std::to_string(cx) + ":" + std::to_string(cy) +
+         " with lines lc rgb '#1f4e79' title 'path (model)'\nset size noratio\n";
+  } else {
+    s += "set multiplot next\n";
+  }
+  if (cv || cw) {
+    s += "set xlabel 't [s]'\nset ylabel 'v [m/s], omega [rad/s]'\nplot ";
+    if (cv) s += "'excitation_expected.csv' using 1:" + std::to_string(cv) + " with lines lc rgb '#1f4e79' title 'v'";
+    if (cw) s += std::string(cv ? ", " : "") + "'excitation_expected.csv' using 1:" + std::to_string(cw) +
+                 " with lines lc rgb '#c0392b' title 'omega'";
+    s += "\n";
+  }
+  s += "unset multiplot\nset output\n";
+  return s;
+}
+
+ordered_json design_json(const DesignResult& r, const DesignOptions& o, const std::string& robot_name,
+                         const Config& robot) {
+  ordered_json j;
+  j["robot"] = robot_name;
+  j["seconds"] = o.seconds;
+  j["rate_hz"] = o.rate_hz;
+  ordered_json signals = ordered_json::array(), noise = ordered_json::object();
+  for (int s : o.signals) {
+    signals.push_back(log_signal_name(s));
+    noise[log_signal_name(s)] = o.noise[static_cast<std::size_t>(s)];
+  }
+  j["signals"] = signals;
+  j["noise"] = noise;
+  ordered_json free = ordered_json::array();
+  for (int p : o.free) free.push_back(free_parameter_name(p));
+  j["free"] = free;
+  j["limits"] = {{"speed_fraction", o.speed_fraction}, {"turn_fraction", o.turn_fraction}};
+  j["candidates"] = o.candidates;
+  j["chosen"] = r.chosen;
+  ordered_json crit = ordered_json::array();
+  for (double c : r.criterion) crit.push_back(number_or_null(c));
+  j["criterion"] = crit;
+  ordered_json pred = ordered_json::object();
+  for (const Estimate& e : r.predicted) {
+    const bool se = std::isfinite(e.standard_error);
+    pred[free_parameter_name(e.parameter)] = {
+        {"value", e.value},
+        {"unit", free_parameter_unit(e.parameter)},
+        {"standard_error", number_or_null(e.standard_error)},
+        {"relative_standard_error", se && e.value != 0 ? number_or_null(e.standard_error / std::abs(e.value)) : ordered_json(nullptr)},
+        {"identifiable", se}};
+  }
+  j["predicted"] = pred;
+  ordered_json un = ordered_json::array();
+  for (const Unidentifiable& u : r.unidentifiable) {
+    ordered_json names = ordered_json::array();
+    for (int p : u.parameters) names.push_back(free_parameter_name(p));
+    un.push_back({{"parameters", names}, {"why", u.why}});
+  }
+  j["not_identifiable"] = un;
+  j["peak_speed"] = r.peak_speed;
+  j["peak_yaw_rate"] = r.peak_yaw_rate;
+  j["how"] = "seeded candidate sequences of held voltage pairs (straight runs, turns in place and arcs, 0.3-1.2 s each, "
+             "|V_r + V_l| / 2 <= speed_fraction V_max, |V_r - V_l| / 2 <= turn_fraction V_max), each judged by the "
+             "standard errors a fit of its log would have: the Fisher information of the free parameters along it at "
+             "the robot's own values and these noise levels, the 2 s segments' states profiled out, the last 20 % held "
+             "out as `identify` does; the chosen one has the smallest largest relative standard error";
+  j["provenance"] = provenance("identification_design", &robot, o.seed);
+  return j;
 }
 
 std::vector<UncertainParameter> uncertainty_from_identification(const std::filesystem::path& file,

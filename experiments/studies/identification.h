@@ -38,6 +38,18 @@ std::string identification_csv(const IdentifyResult& r, const RobotLog& log);
 /// and identification_residuals.png, from identification.csv.
 std::string identification_figure_script(const RobotLog& log, double holdout_from, bool residuals);
 
+/// The signals named in `list` ("x,y,v"), or ConfigError at `where`.
+std::vector<int> parse_signal_list(const std::string& list, const std::string& where);
+/// excitation.csv: t, V_r, V_l.
+std::string excitation_csv(const RobotLog& log);
+/// excitation_expected.csv: t, V_r, V_l and the signals the robot model gives (noise-free).
+std::string identification_csv_of_log(const RobotLog& log);
+/// The gnuplot script of excitation.png (voltages, path, speeds), from excitation_expected.csv.
+std::string excitation_figure_script(const RobotLog& log, double v_max);
+/// design.json.
+nlohmann::ordered_json design_json(const DesignResult& r, const DesignOptions& o, const std::string& robot_name,
+                                   const Config& robot);
+
 /// The robot uncertainty for `tune --robust` from an identification.json
 /// (docs/IDENTIFY.md, "Into tuning"): `base` (the config's
 /// sensitivity.uncertain, or its default) with each parameter the file

@@ -62,7 +62,9 @@ TEST_CASE("identify: a simulate trajectory is a log; the outputs validate; the i
   CHECK(j.at("estimates").at("I_body").at("value").get<double>() == doctest::Approx(0.732).epsilon(1e-4));
   CHECK(j.at("estimates").at("K_t").at("value").get<double>() == doctest::Approx(0.12939).epsilon(1e-6));
   CHECK(j.at("estimates").at("R_a").at("value").get<double>() == doctest::Approx(1.01).epsilon(1e-6));
-  CHECK(j.at("estimates").at("I_wheel_diam").at("identifiable") == false);
+  CHECK_FALSE(j.at("estimates").contains("I_wheel_diam"));  // not free by default: only I_body + 2 I_wheel_diam matters
+  CHECK(j.at("estimates").at("I_body").at("note").get<std::string>().find("I_wheel_diam") != std::string::npos);
+  CHECK(j.at("warnings").empty());
   CHECK(fs::exists(tmp.path / "id" / "identification.png"));
   CHECK(fs::exists(tmp.path / "id" / "identification_residuals.png"));
   // identified_robot.json is a robot file: simulate runs it.
@@ -150,4 +152,45 @@ TEST_CASE("identify: bad input exits 2 with one line naming the file and the lin
   CHECK(f.status == 2);
   CHECK(f.err.find("--free: unknown parameter 'mass'") != std::string::npos);
   CHECK_FALSE(fs::exists(tmp.path / "out_free"));
+}
+
+TEST_CASE("identify --design: an excitation within the bounds, its predicted errors, validated; bad input exits 2") {
+  TempDir tmp("identify_design");
+  const fs::path robot = tmp.write("robot.json", json({{"base", "paper"}}).dump());
+  const std::string args = "identify --design " + quoted(robot) + " --seconds 10 --candidates 4 --max-speed 1.5 --out ";
+  const RunResult r = run_ddtune(tmp, args + quoted(tmp.path / "d"));
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  CHECK(r.err.find("identify: predicted I_body") != std::string::npos);
+  const json d = json::parse(slurp(tmp.path / "d" / "design.json"));
+  const SchemaValidator v(json::parse(slurp(fs::path(DDTUNE_SOURCE_DIR) / "docs" / "design.schema.json")), true);
+  const auto errors = v.validate(d);
+  INFO(joined_errors(errors));
+  CHECK(errors.empty());
+  CHECK(d.at("provenance").at("output") == "identification_design");
+  CHECK(d.at("predicted").at("I_body").at("standard_error").is_number());
+  CHECK(d.at("predicted").at("K_t").at("identifiable") == true);
+  CHECK(d.at("peak_speed").get<double>() < 1.2 * 1.5);  // the bound is on the speed the held voltages drive toward
+  // excitation.csv: t, V_r, V_l at 100 Hz, within V_max; a log with those
+  // voltages is what identify reads.
+  const std::string csv = slurp(tmp.path / "d" / "excitation.csv");
+  CHECK(csv.rfind("t,V_r,V_l\n", 0) == 0);
+  CHECK(std::count(csv.begin(), csv.end(), '\n') == 1 + 1001);
+  CHECK(fs::exists(tmp.path / "d" / "excitation.png"));
+  // The same bytes again.
+  const RunResult again = run_ddtune(tmp, args + quoted(tmp.path / "d2") + " --no-plots --quiet");
+  REQUIRE(again.status == 0);
+  CHECK(slurp(tmp.path / "d2" / "design.json") == slurp(tmp.path / "d" / "design.json"));
+  // Bad input.
+  const RunResult both = run_ddtune(tmp, "identify x.csv --design " + quoted(robot) + " --out " + quoted(tmp.path / "b1"));
+  CHECK(both.status == 2);
+  CHECK(both.err.find("not both") != std::string::npos);
+  const RunResult sig = run_ddtune(tmp, "identify --design " + quoted(robot) + " --signals x,speed --out " +
+                                            quoted(tmp.path / "b2"));
+  CHECK(sig.status == 2);
+  CHECK(sig.err.find("--signals: unknown signal 'speed'") != std::string::npos);
+  const RunResult none = run_ddtune(tmp, "identify --out " + quoted(tmp.path / "b3"));
+  CHECK(none.status == 2);
+  CHECK(none.err.find("a LOG.csv to fit") != std::string::npos);
+  for (const char* b : {"b1", "b2", "b3"}) CHECK_FALSE(fs::exists(tmp.path / b));
 }

@@ -86,7 +86,7 @@ TEST_CASE("schema: the generated docs are the committed ones (regenerate: ddtune
 TEST_CASE("schema: every output schema holds the same provenance object") {
   const json expected = json::parse(provenance_schema().dump());
   for (const char* f : {"tuning", "comparison", "staircase", "bench", "rate_check", "export_report",
-                        "paper_experiments", "calibration", "controllers", "wall_times", "pareto", "identification"}) {
+                        "paper_experiments", "calibration", "controllers", "wall_times", "pareto", "identification", "design"}) {
     CAPTURE(f);
     const json s = json::parse(slurp(docs() / (std::string(f) + ".schema.json")));
     CHECK(s.at("$defs").at("provenance") == expected);

@@ -113,23 +113,32 @@ TEST_CASE("identify: a noise-free log gives back the parameters it was made with
   const IdentifyResult res = identify(g, gm, log, o);
   INFO(res.message);
   REQUIRE(res.converged);
-  // I_body: to within the I_wheel_diam line's nearest point to the guess (2e-6 here).
-  CHECK(estimate_of(res, kFreeIBody).value == doctest::Approx(truth.I_body).epsilon(1e-5));
+  CHECK(estimate_of(res, kFreeIBody).value == doctest::Approx(truth.I_body).epsilon(1e-6));
   CHECK(estimate_of(res, kFreeIWheel).value == doctest::Approx(truth.I_wheel).epsilon(1e-5));
   CHECK(estimate_of(res, kFreeCgOffset).value == doctest::Approx(truth.cg_offset).epsilon(1e-6));
   CHECK(estimate_of(res, kFreeViscous).value == doctest::Approx(truth.viscous_friction).epsilon(1e-5));
   CHECK(estimate_of(res, kFreeKt).value == doctest::Approx(motor.K_t).epsilon(1e-7));
   CHECK(estimate_of(res, kFreeRa).value == doctest::Approx(motor.R_a).epsilon(1e-7));
   CHECK(res.motor.K_b == doctest::Approx(motor.K_b).epsilon(1e-7));  // K_b follows K_t
-  // I_body and I_wheel_diam enter the model only as I_body + 2 I_wheel_diam:
-  // the second is named, has no standard error, and stays at the guess.
-  const Estimate& wd = estimate_of(res, kFreeIWheelDiam);
-  CHECK(reported_unidentifiable(res, kFreeIWheelDiam));
+  CHECK(res.unidentifiable.empty());
+  CHECK(res.warnings.empty());
+  for (int s : kPoseAndCurrents) CHECK(res.rms_fit[static_cast<std::size_t>(s)] < 1e-6);
+  // I_body and I_wheel_diam enter the model only as I_body + 2 I_wheel_diam.
+  // Freed both: I_wheel_diam is named and stays at the guess, and I_body,
+  // which depends on it, has no standard error either.
+  o.free.push_back(kFreeIWheelDiam);
+  g.I_wheel_diam *= 3;
+  const IdentifyResult both = identify(g, gm, log, o);
+  const Estimate& wd = estimate_of(both, kFreeIWheelDiam);
+  CHECK(reported_unidentifiable(both, kFreeIWheelDiam));
   CHECK(std::isnan(wd.standard_error));
   CHECK(wd.value == doctest::Approx(g.I_wheel_diam).epsilon(1e-3));
-  CHECK_FALSE(reported_unidentifiable(res, kFreeIBody));
-  CHECK_FALSE(reported_unidentifiable(res, kFreeRa));
-  for (int s : kPoseAndCurrents) CHECK(res.rms_fit[static_cast<std::size_t>(s)] < 1e-6);
+  CHECK(reported_unidentifiable(both, kFreeIBody));
+  CHECK(std::isnan(estimate_of(both, kFreeIBody).standard_error));
+  // Their sum is right.
+  CHECK(estimate_of(both, kFreeIBody).value + 2 * wd.value ==
+        doctest::Approx(truth.I_body + 2 * truth.I_wheel_diam).epsilon(1e-6));
+  CHECK_FALSE(reported_unidentifiable(both, kFreeRa));
 }
 
 TEST_CASE("identify: with measurement noise the estimates fall within their stated uncertainty") {
@@ -164,7 +173,7 @@ TEST_CASE("identify: with measurement noise the estimates fall within their stat
     const int p = pv.first;
     const double v = pv.second;
     const Estimate& e = estimate_of(res, p);
-    CAPTURE(free_parameter_name(p));
+    CAPTURE(std::string(free_parameter_name(p)));
     CAPTURE(e.value);
     CAPTURE(e.standard_error);
     REQUIRE(std::isfinite(e.standard_error));
@@ -221,7 +230,7 @@ TEST_CASE("identify: the Jets' Jacobian of the residuals agrees with central dif
   const std::size_t n = theta.size();
   REQUIRE(J.size() == r0.size() * n);
   for (std::size_t j = 0; j < n; ++j) {
-    CAPTURE(free_parameter_name(o.free[j]));
+    CAPTURE(std::string(free_parameter_name(o.free[j])));
     const double h = 1e-6 * std::max(std::abs(theta[j]), 1e-3);
     std::vector<double> tp = theta, tm = theta;
     tp[j] += h;
@@ -249,7 +258,7 @@ TEST_CASE("identify: the log reader names the file, the line or column, and what
     return std::string("no error");
   };
   std::string ok = head;
-  for (int k = 0; k < 10; ++k) ok += std::to_string(0.01 * k) + ",1,1,0,0\n";
+  for (int k = 0; k < 10; ++k) ok += std::to_string(0.02 * k) + ",1,1,0,0\n";
   CHECK(error_of(ok) == "no error");
   const RobotLog good = parse_log(ok, "run.csv", 12, 2);
   CHECK(good.rows() == 10);
@@ -262,16 +271,20 @@ TEST_CASE("identify: the log reader names the file, the line or column, and what
                  "0.2,0,0,0,0,0,1,1,1,0,1,1,1,1,0,0,0,0,0,0\n0.3,0,0,0,0,0,1,1,1,0,1,1,1,1,0,0,0,0,0,0\n") == "no error");
   auto with_row = [&](int at, const std::string& row) {
     std::string s = head;
-    for (int k = 0; k < 10; ++k) s += k == at ? row + "\n" : std::to_string(0.01 * k) + ",1,1,0,0\n";
+    for (int k = 0; k < 10; ++k) s += k == at ? row + "\n" : std::to_string(0.02 * k) + ",1,1,0,0\n";
     return s;
   };
-  CHECK(error_of(with_row(3, "0.03,nan,1,0,0")) == "run.csv:5: column 2: 'nan' is not a finite number");
-  CHECK(error_of(with_row(3, "0.03,1,inf,0,0")) == "run.csv:5: column 3: 'inf' is not a finite number");
-  CHECK(error_of(with_row(3, "0.03,1,1,abc,0")) == "run.csv:5: column 4: 'abc' is not a finite number");
-  CHECK(error_of(with_row(3, "0.01,1,1,0,0")).find("run.csv:5: t = 0.01 does not increase") == 0);  // a repeat
+  CHECK(error_of(with_row(3, "0.06,nan,1,0,0")) == "run.csv:5: column 2: 'nan' is not a finite number");
+  CHECK(error_of(with_row(3, "0.06,1,inf,0,0")) == "run.csv:5: column 3: 'inf' is not a finite number");
+  CHECK(error_of(with_row(3, "0.06,1,1,abc,0")) == "run.csv:5: column 4: 'abc' is not a finite number");
+  CHECK(error_of(with_row(3, "0.06,1,1,0x10,0")) == "run.csv:5: column 4: '0x10' is not a finite number");
+  CHECK(error_of(with_row(3, "0.06,1,1,1e300,0")).find("run.csv:5: column 4: 1e+300 is beyond +-1e9") == 0);
+  CHECK(error_of(with_row(3, "0.04,1,1,0,0")).find("run.csv:5: t = 0.04 does not increase") == 0);  // a repeat
   CHECK(error_of(with_row(3, "0.005,1,1,0,0")).find("does not increase") != std::string::npos);  // backwards
-  CHECK(error_of(with_row(3, "0.03,13,1,0,0")) == "run.csv:5: V_r = 13 V is beyond the motor's V_max of 12 V");
-  CHECK(error_of(with_row(3, "0.03,1,1,0")) == "run.csv:5: 4 fields where the header has 5");
+  CHECK(error_of(with_row(3, "0.06,13,1,0,0")) == "run.csv:5: V_r = 13 V is beyond the motor's V_max of 12 V");
+  CHECK(error_of(with_row(3, "0.06,1,1,0")) == "run.csv:5: 4 fields where the header has 5");
+  CHECK(error_of(with_row(3, "0.06")) == "run.csv:5: 1 field where the header has 5");
+  CHECK(error_of("t,V_r,V_l,x\n0,1,1,0\n1e-11,1,1,0\n2e-11,1,1,0\n3e-11,1,1,0\n").find("spans 3e-11 s") != std::string::npos);
   CHECK(error_of("t,V_r,x\n0,1,0\n") == "run.csv:1: the required column 'V_l' is missing");
   CHECK(error_of("V_r,V_l,x\n1,1,0\n") == "run.csv:1: the required column 't' is missing");
   CHECK(error_of("t,V_r,V_l\n0,1,1\n").find("run.csv:1: no measured signal") == 0);
@@ -284,4 +297,49 @@ TEST_CASE("identify: the log reader names the file, the line or column, and what
                        ConfigError);
   CHECK_THROWS_WITH_AS(parse_free_list("I_body,I_body", "--free"), doctest::Contains("named twice"), ConfigError);
   CHECK(parse_free_list("cg_offset, R_a", "--free") == std::vector<int>{kFreeCgOffset, kFreeRa});
+}
+
+TEST_CASE("identify: an excitation's predicted standard errors match a Monte Carlo of refits of its logs") {
+  RobotParams truth;
+  MotorParams motor;
+  paper_robot(truth, motor);
+  DesignOptions d;
+  d.free = {kFreeIBody, kFreeIWheel, kFreeCgOffset, kFreeKt, kFreeRa};
+  d.seconds = 12;
+  d.candidates = 4;
+  const DesignResult design = design_excitation(truth, motor, d);
+  REQUIRE(design.predicted.size() == d.free.size());
+  for (const Estimate& e : design.predicted) REQUIRE(std::isfinite(e.standard_error));
+  // The chosen candidate is the best by its criterion.
+  for (double c : design.criterion) CHECK(design.criterion[static_cast<std::size_t>(design.chosen)] <= c);
+  // Refits of 16 noisy recordings of it.
+  constexpr int kRefits = 16;
+  std::vector<std::vector<double>> values(d.free.size());
+  IdentifyOptions o;
+  o.free = d.free;
+  o.starts = 1;
+  for (int r = 0; r < kRefits; ++r) {
+    RobotLog log = design.log;
+    Rng rng(100 + static_cast<std::uint64_t>(r));
+    for (int s : d.signals)
+      for (double& y : log.signal[static_cast<std::size_t>(s)]) y += d.noise[static_cast<std::size_t>(s)] * rng.normal();
+    const IdentifyResult fit = identify(truth, motor, log, o);
+    REQUIRE(fit.converged);
+    for (std::size_t j = 0; j < d.free.size(); ++j) values[j].push_back(fit.estimates[j].value);
+  }
+  for (std::size_t j = 0; j < d.free.size(); ++j) {
+    double mean = 0, var = 0;
+    for (double v : values[j]) mean += v / kRefits;
+    for (double v : values[j]) var += (v - mean) * (v - mean) / (kRefits - 1);
+    const double sd = std::sqrt(var), predicted = design.predicted[j].standard_error;
+    CAPTURE(std::string(free_parameter_name(d.free[j])));
+    CAPTURE(sd);
+    CAPTURE(predicted);
+    MESSAGE(std::string(free_parameter_name(d.free[j])) << ": refits' SD " << sd << ", predicted " << predicted);
+    // 16 refits estimate a standard deviation to about 18 %: within a factor
+    // 0.55 to 1.6 at 3 sigma; the mean within 4 standard errors of the truth.
+    CHECK(sd > 0.55 * predicted);
+    CHECK(sd < 1.6 * predicted);
+    CHECK(std::abs(mean - design.predicted[j].value) < 4 * predicted / std::sqrt(kRefits) + 1e-12);
+  }
 }

@@ -2,6 +2,7 @@
 
 #include <ceres/ceres.h>
 #include <ceres/jet.h>
+#include <glog/logging.h>
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -32,9 +33,11 @@ constexpr ParameterInfo kParameters[kFreeParameters] = {
     {"m_wheel", "kg", true, "accelerate and brake hard on straight lines"},
     {"I_body", "kg m^2", true, "turn: drive circles of several radii, or turn in place both ways"},
     {"I_wheel", "kg m^2", true, "accelerate and brake hard on straight lines"},
-    {"I_wheel_diam", "kg m^2", true, "turn: drive circles of several radii, or turn in place both ways"},
+    {"I_wheel_diam", "kg m^2", true,
+     "no manoeuvre separates it from I_body (the model has only I_body + 2 I_wheel_diam): leave it out of --free"},
     {"cg_offset", "m", false, "turn while driving: circles at several speeds"},
-    {"viscous_friction", "N m s/rad", true, "hold several constant speeds for a few seconds each"},
+    {"viscous_friction", "N m s/rad", true,
+     "log the motor currents (i_r, i_l) and hold several constant speeds for a few seconds each"},
     {"wheel_radius", "m", true, "log the wheel speeds (w_r, w_l) beside the pose or the speed"},
     {"half_track", "m", true, "log the wheel speeds (w_r, w_l) beside the yaw rate, and turn"},
     {"K_t", "N m/A", true, "log the motor currents (i_r, i_l), and vary speed and load"},
@@ -219,6 +222,7 @@ struct Fit {
   std::vector<int> signals;          // the logged signals, in order
   std::array<std::vector<double>, kLogSignals> measured;  // phi unwrapped
   std::array<double, kLogSignals> sigma{};
+  std::array<double, kLogSignals> sigma_rough{};  // the first noise levels (second differences), which err large
   std::size_t fit_rows = 0;          // rows 0 .. fit_rows - 1 are fitted
   std::vector<Segment> segments, holdout;
   std::vector<int> shoot;            // the state indices a segment's start fits
@@ -399,6 +403,7 @@ Fit make_fit(const RobotParams& r, const MotorParams& m, const RobotLog& log, co
     const auto su = static_cast<std::size_t>(s);
     f.measured[su] = s == kLogPhi ? unwrapped(log.signal[su]) : log.signal[su];
     f.sigma[su] = noise_level(f.measured[su], f.fit_rows);
+    f.sigma_rough[su] = f.sigma[su];
   }
   // The shooting state: the pose's logged components (phi also when x and y
   // are: the heading moves them), the speeds, and the currents of the inductive motor.
@@ -578,6 +583,183 @@ std::vector<std::array<double, kLogSignals>> simulate_all(const Fit& f, const Ro
   return out;
 }
 
+/// The parameters' uncertainty at (theta, the segments' states x0), with the
+/// shooting states profiled out: per segment, the parameters' Jacobian
+/// columns (in the scaled u) projected off the span of the shooting states'
+/// columns (a pivoted QR), stacked, then an SVD (stable where J^T J would
+/// square the condition number). `known_noise`: the residuals are in units
+/// of the true noise (a design's prediction), so s = 1; otherwise s^2 is the
+/// residual variance per degree of freedom.
+struct Uncertainty {
+  Eigen::MatrixXd cov;                  // of u, times s^2
+  std::vector<bool> unseen;             // a parameter along a direction the log does not excite
+  std::vector<Eigen::VectorXd> null_dirs;  // those directions, in u
+  std::vector<Unidentifiable> unseen_groups;
+  double residual_scale = kNaN;
+};
+
+Uncertainty uncertainty_at(const Fit& f, const std::vector<double>& theta, const std::vector<std::vector<double>>& x0,
+                           bool known_noise) {
+  const std::size_t n = f.n(), ns = f.ns(), S = f.segments.size();
+  Uncertainty out;
+  std::vector<Eigen::MatrixXd> blocks;
+  double rss = 0;
+  long m_total = 0;
+  for (std::size_t s = 0; s < S; ++s) {
+    std::vector<Jet> th(n), x(ns);
+    for (std::size_t j = 0; j < n; ++j) {
+      th[j] = Jet(theta[j]);
+      th[j].v[static_cast<Eigen::Index>(j)] = f.scale[j];
+    }
+    for (std::size_t j = 0; j < ns; ++j) {
+      x[j] = Jet(x0[s][j]);
+      x[j].v[static_cast<Eigen::Index>(n + j)] = 1.0;
+    }
+    std::vector<Jet> res;
+    if (!segment_residuals(f, f.segments[s], th.data(), x.data(), res, false)) continue;
+    const auto m = static_cast<Eigen::Index>(res.size());
+    Eigen::MatrixXd Ja(m, static_cast<Eigen::Index>(n)), Jb(m, static_cast<Eigen::Index>(ns));
+    for (Eigen::Index i = 0; i < m; ++i) {
+      const Jet& e = res[static_cast<std::size_t>(i)];
+      rss += e.a * e.a;
+      for (std::size_t j = 0; j < n; ++j) Ja(i, static_cast<Eigen::Index>(j)) = e.v[static_cast<Eigen::Index>(j)];
+      for (std::size_t j = 0; j < ns; ++j) Jb(i, static_cast<Eigen::Index>(j)) = e.v[static_cast<Eigen::Index>(n + j)];
+    }
+    m_total += m;
+    Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(Jb);
+    qr.setThreshold(1e-10);
+    const Eigen::Index rank = qr.rank();
+    Eigen::MatrixXd Q = qr.householderQ() * Eigen::MatrixXd::Identity(m, rank);
+    blocks.push_back(Ja - Q * (Q.transpose() * Ja));
+    m_total -= rank;  // the shooting states' degrees of freedom
+  }
+  Eigen::Index rows_a = 0;
+  for (const auto& b : blocks) rows_a += b.rows();
+  Eigen::MatrixXd A(rows_a, static_cast<Eigen::Index>(n));
+  Eigen::Index at = 0;
+  for (const auto& b : blocks) {
+    A.middleRows(at, b.rows()) = b;
+    at += b.rows();
+  }
+  const long dof = m_total - static_cast<long>(n);
+  out.residual_scale = known_noise ? 1.0 : dof > 0 ? std::sqrt(rss / static_cast<double>(dof)) : kNaN;
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeThinV);
+  const Eigen::VectorXd sv = svd.singularValues();
+  const Eigen::MatrixXd V = svd.matrixV();
+  const double smax = sv.size() > 0 ? sv(0) : 0.0;
+  out.cov = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(n));
+  out.unseen.assign(n, false);
+  for (Eigen::Index i = 0; i < sv.size(); ++i) {
+    if (!(sv(i) > 1e-7 * smax) || !(smax > 0)) {
+      // A direction the log does not excite: the parameters along it.
+      out.null_dirs.push_back(V.col(i));
+      std::vector<int> along, partners;
+      for (std::size_t j = 0; j < n; ++j) {
+        const double c = std::abs(V(static_cast<Eigen::Index>(j), i));
+        if (c > 0.1) out.unseen[j] = true;
+        if (c > 0.3) along.push_back(f.free[j]);
+        else if (c > 1e-3) partners.push_back(f.free[j]);
+      }
+      if (!along.empty()) {
+        std::string why = join_names(along) + (along.size() == 1 ? " does" : " do") + " not change the logged signals";
+        if (!partners.empty()) why += " except together with " + join_names(partners);
+        why += " (kept nearest the guess; no standard error): " + advice_for(along);
+        out.unseen_groups.push_back({along, why});
+      }
+      continue;
+    }
+    out.cov += V.col(i) * V.col(i).transpose() / (sv(i) * sv(i));
+  }
+  const double s2 = std::isfinite(out.residual_scale) ? out.residual_scale * out.residual_scale : 1.0;
+  out.cov *= s2;
+  return out;
+}
+
+/// The estimates at theta with their standard errors, the correlations, and
+/// what the log cannot pin down, from an Uncertainty.
+void describe_uncertainty(const Fit& f, const Uncertainty& unc, const std::vector<double>& theta,
+                          std::vector<Estimate>& estimates, std::vector<std::vector<double>>& correlation,
+                          std::vector<Unidentifiable>& unidentifiable) {
+  const std::size_t n = f.n();
+  const Eigen::MatrixXd& cov = unc.cov;
+  const std::vector<bool>& unseen = unc.unseen;
+  unidentifiable = unc.unseen_groups;
+  // A parameter with a component along a direction the log does not see is
+  // determined only given the parameters held there: moving the held one by
+  // its scale shifts it by scale_j v_j / v_k, and where that exceeds its own
+  // standard error its standard error would claim what the log does not say.
+  std::vector<bool> conditional(n, false);
+  for (const Eigen::VectorXd& d : unc.null_dirs) {
+    Eigen::Index k = 0;
+    for (Eigen::Index i = 1; i < d.size(); ++i)
+      if (std::abs(d(i)) > std::abs(d(k))) k = i;
+    for (std::size_t j = 0; j < n; ++j) {
+      if (unseen[j] || conditional[j] || static_cast<Eigen::Index>(j) == k) continue;
+      const double shift = f.scale[j] * std::abs(d(static_cast<Eigen::Index>(j)) / d(k));
+      const double var = cov(static_cast<Eigen::Index>(j), static_cast<Eigen::Index>(j));
+      if (shift > f.scale[j] * std::sqrt(std::max(var, 0.0))) {
+        conditional[j] = true;
+        unidentifiable.push_back(
+            {{f.free[j]}, std::string(kParameters[f.free[j]].name) + " is determined only given " +
+                              kParameters[f.free[static_cast<std::size_t>(k)]].name +
+                              " at its guess (they change the logged signals together; no standard error): " +
+                              kParameters[f.free[static_cast<std::size_t>(k)]].excite});
+      }
+    }
+  }
+  estimates.clear();
+  for (std::size_t j = 0; j < n; ++j) {
+    Estimate e;
+    e.parameter = f.free[j];
+    e.guess = f.p0[j];
+    e.value = theta[j];
+    const auto [lo, hi] = bounds_of(f, j);
+    e.lower = lo;
+    e.upper = hi;
+    e.at_bound = theta[j] <= lo + 1e-9 * (hi - lo) || theta[j] >= hi - 1e-9 * (hi - lo);
+    const double var = cov(static_cast<Eigen::Index>(j), static_cast<Eigen::Index>(j));
+    e.standard_error = unseen[j] || conditional[j] || !(var >= 0) ? kNaN : f.scale[j] * std::sqrt(var);
+    estimates.push_back(e);
+  }
+  correlation.assign(n, std::vector<double>(n, kNaN));
+  for (std::size_t a = 0; a < n; ++a)
+    for (std::size_t b = 0; b < n; ++b) {
+      if (unseen[a] || unseen[b] || conditional[a] || conditional[b]) continue;
+      const double d = std::sqrt(cov(static_cast<Eigen::Index>(a), static_cast<Eigen::Index>(a)) *
+                                 cov(static_cast<Eigen::Index>(b), static_cast<Eigen::Index>(b)));
+      correlation[a][b] = d > 0 ? cov(static_cast<Eigen::Index>(a), static_cast<Eigen::Index>(b)) / d : kNaN;
+    }
+  // Poorly determined parameters, and pairs that move together.
+  auto relative = [&](std::size_t j) {
+    // Relative to the value, or to a tenth of the parameter's scale near 0
+    // (a viscous friction of 0 is known to within its scale).
+    return estimates[j].standard_error / std::max(std::abs(estimates[j].value), 0.1 * f.scale[j]);
+  };
+  for (std::size_t j = 0; j < n; ++j) {
+    if (unseen[j] || conditional[j] || !std::isfinite(estimates[j].standard_error)) continue;
+    const double rel = relative(j);
+    if (rel > 0.5) {
+      char buf[64];
+      std::snprintf(buf, sizeof buf, "%.3g %%", 100 * rel);
+      unidentifiable.push_back({{f.free[j]}, std::string(kParameters[f.free[j]].name) +
+                                                 " is poorly determined (relative standard error " + buf +
+                                                 "): " + kParameters[f.free[j]].excite});
+    }
+  }
+  for (std::size_t a = 0; a < n; ++a)
+    for (std::size_t b = a + 1; b < n; ++b) {
+      const double c = correlation[a][b];
+      // Strongly correlated and not both pinned down to a few percent.
+      if (std::isfinite(c) && std::abs(c) > 0.95 && std::max(relative(a), relative(b)) > 0.05) {
+        char buf[64];
+        std::snprintf(buf, sizeof buf, "%.3f", c);
+        const std::vector<int> pair = {f.free[a], f.free[b]};
+        unidentifiable.push_back({pair, join_names(pair) + " move together (correlation " + buf + "): " +
+                                            advice_for(pair)});
+      }
+    }
+}
+
 }  // namespace
 
 const char* log_signal_name(int s) { return s >= 0 && s < kLogSignals ? kSignalNames[s] : "?"; }
@@ -592,7 +774,7 @@ int free_parameter_of(const std::string& name) {
 }
 
 std::vector<int> default_free_parameters() {
-  return {kFreeIBody, kFreeIWheel, kFreeIWheelDiam, kFreeViscous, kFreeCgOffset, kFreeKt, kFreeRa};
+  return {kFreeIBody, kFreeIWheel, kFreeViscous, kFreeCgOffset, kFreeKt, kFreeRa};
 }
 
 double parameter_value(const RobotParams& r, const MotorParams& m, int p) {
@@ -676,11 +858,15 @@ std::vector<double> identify_residuals(const RobotParams& guess_robot, const Mot
 
 IdentifyResult identify(const RobotParams& guess_robot, const MotorParams& guess_motor, const RobotLog& log,
                         const IdentifyOptions& o) {
+  // A rank-deficient step logs a WARNING from Ceres' linear solver (the
+  // Levenberg-Marquardt step is then retried): what the log cannot see is
+  // reported in not_identifiable instead.
+  FLAGS_minloglevel = google::GLOG_FATAL;
   IdentifyResult out;
   out.robot = guess_robot;
   out.motor = guess_motor;
   Fit f = make_fit(guess_robot, guess_motor, log, o);
-  const std::size_t n = f.n(), ns = f.ns(), S = f.segments.size();
+  const std::size_t n = f.n(), S = f.segments.size();
   out.fit_rows = f.fit_rows;
   out.holdout_rows = log.rows() - f.fit_rows;
   out.holdout_from = out.holdout_rows > 0 ? log.t[f.fit_rows] : kNaN;
@@ -777,144 +963,22 @@ IdentifyResult identify(const RobotParams& guess_robot, const MotorParams& guess
   std::vector<double> theta = theta_of(u);
   for (std::size_t j = 0; j < n; ++j) set_parameter(out.robot, out.motor, f.free[j], theta[j]);
 
-  // The uncertainty of the parameters with the shooting states profiled out:
-  // per segment, the parameters' Jacobian columns (in the scaled u) projected
-  // off the span of the shooting states' columns (a pivoted QR), stacked, then
-  // an SVD (stable where J^T J would square the condition number).
-  Eigen::MatrixXd A(0, static_cast<Eigen::Index>(n));
-  std::vector<Eigen::MatrixXd> blocks;
-  double rss = 0;
-  long m_total = 0;
-  for (std::size_t s = 0; s < S; ++s) {
-    std::vector<Jet> th(n), x(ns);
-    for (std::size_t j = 0; j < n; ++j) {
-      th[j] = Jet(theta[j]);
-      th[j].v[static_cast<Eigen::Index>(j)] = f.scale[j];
-    }
-    for (std::size_t j = 0; j < ns; ++j) {
-      x[j] = Jet(x0[s][j]);
-      x[j].v[static_cast<Eigen::Index>(n + j)] = 1.0;
-    }
-    std::vector<Jet> res;
-    if (!segment_residuals(f, f.segments[s], th.data(), x.data(), res, false)) continue;
-    const auto m = static_cast<Eigen::Index>(res.size());
-    Eigen::MatrixXd Ja(m, static_cast<Eigen::Index>(n)), Jb(m, static_cast<Eigen::Index>(ns));
-    for (Eigen::Index i = 0; i < m; ++i) {
-      const Jet& e = res[static_cast<std::size_t>(i)];
-      rss += e.a * e.a;
-      for (std::size_t j = 0; j < n; ++j) Ja(i, static_cast<Eigen::Index>(j)) = e.v[static_cast<Eigen::Index>(j)];
-      for (std::size_t j = 0; j < ns; ++j) Jb(i, static_cast<Eigen::Index>(j)) = e.v[static_cast<Eigen::Index>(n + j)];
-    }
-    m_total += m;
-    Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(Jb);
-    qr.setThreshold(1e-10);
-    const Eigen::Index rank = qr.rank();
-    Eigen::MatrixXd Q = qr.householderQ() * Eigen::MatrixXd::Identity(m, rank);
-    blocks.push_back(Ja - Q * (Q.transpose() * Ja));
-    m_total -= rank;  // the shooting states' degrees of freedom
-  }
-  Eigen::Index rows_a = 0;
-  for (const auto& b : blocks) rows_a += b.rows();
-  A.resize(rows_a, static_cast<Eigen::Index>(n));
-  Eigen::Index at = 0;
-  for (const auto& b : blocks) {
-    A.middleRows(at, b.rows()) = b;
-    at += b.rows();
-  }
-  const long dof = m_total - static_cast<long>(n);
-  out.residual_scale = dof > 0 ? std::sqrt(rss / static_cast<double>(dof)) : kNaN;
-  Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeThinV);
-  const Eigen::VectorXd sv = svd.singularValues();
-  const Eigen::MatrixXd V = svd.matrixV();
-  const double smax = sv.size() > 0 ? sv(0) : 0.0;
-  Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(n));
-  std::vector<bool> unseen(n, false);
-  for (Eigen::Index i = 0; i < sv.size(); ++i) {
-    if (!(sv(i) > 1e-7 * smax) || !(smax > 0)) {
-      // A direction the log does not excite: the parameters along it.
-      std::vector<int> along, partners;
-      for (std::size_t j = 0; j < n; ++j) {
-        const double c = std::abs(V(static_cast<Eigen::Index>(j), i));
-        if (c > 0.1) unseen[j] = true;
-        if (c > 0.3) along.push_back(f.free[j]);
-        else if (c > 1e-3) partners.push_back(f.free[j]);
-      }
-      if (!along.empty()) {
-        std::string why = join_names(along) + (along.size() == 1 ? " does" : " do") + " not change the logged signals";
-        if (!partners.empty()) why += " except together with " + join_names(partners);
-        why += " (kept nearest the guess; no standard error): " + advice_for(along);
-        out.unidentifiable.push_back({along, why});
-      }
-      continue;
-    }
-    cov += V.col(i) * V.col(i).transpose() / (sv(i) * sv(i));
-  }
+  const Uncertainty unc = uncertainty_at(f, theta, x0, false);
+  out.residual_scale = unc.residual_scale;
   // Along a direction the log does not see, the fit only drifted: back to
   // the point of that line nearest the guess (u = 0), which the signals do
   // not tell apart from it.
-  for (Eigen::Index i = 0; i < sv.size(); ++i) {
-    if (sv(i) > 1e-7 * smax && smax > 0) continue;
-    double d = 0;
-    for (std::size_t j = 0; j < n; ++j) d += V(static_cast<Eigen::Index>(j), i) * u[j];
-    for (std::size_t j = 0; j < n; ++j) u[j] -= d * V(static_cast<Eigen::Index>(j), i);
+  for (const Eigen::VectorXd& d : unc.null_dirs) {
+    double dot = 0;
+    for (std::size_t j = 0; j < n; ++j) dot += d(static_cast<Eigen::Index>(j)) * u[j];
+    for (std::size_t j = 0; j < n; ++j) u[j] -= dot * d(static_cast<Eigen::Index>(j));
   }
   for (std::size_t j = 0; j < n; ++j) {
     const auto [lo, hi] = bounds_of(f, j);
     theta[j] = std::clamp(f.p0[j] + f.scale[j] * u[j], lo, hi);
     set_parameter(out.robot, out.motor, f.free[j], theta[j]);
   }
-  const double s2 = std::isfinite(out.residual_scale) ? out.residual_scale * out.residual_scale : 1.0;
-  cov *= s2;
-  for (std::size_t j = 0; j < n; ++j) {
-    Estimate e;
-    e.parameter = f.free[j];
-    e.guess = f.p0[j];
-    e.value = theta[j];
-    const auto [lo, hi] = bounds_of(f, j);
-    e.lower = lo;
-    e.upper = hi;
-    e.at_bound = theta[j] <= lo + 1e-9 * (hi - lo) || theta[j] >= hi - 1e-9 * (hi - lo);
-    const double var = cov(static_cast<Eigen::Index>(j), static_cast<Eigen::Index>(j));
-    e.standard_error = unseen[j] || !(var >= 0) ? kNaN : f.scale[j] * std::sqrt(var);
-    out.estimates.push_back(e);
-  }
-  out.correlation.assign(n, std::vector<double>(n, kNaN));
-  for (std::size_t a = 0; a < n; ++a)
-    for (std::size_t b = 0; b < n; ++b) {
-      if (unseen[a] || unseen[b]) continue;
-      const double d = std::sqrt(cov(static_cast<Eigen::Index>(a), static_cast<Eigen::Index>(a)) *
-                                 cov(static_cast<Eigen::Index>(b), static_cast<Eigen::Index>(b)));
-      out.correlation[a][b] = d > 0 ? cov(static_cast<Eigen::Index>(a), static_cast<Eigen::Index>(b)) / d : kNaN;
-    }
-  // Poorly determined parameters, and pairs that move together.
-  auto relative = [&](std::size_t j) {
-    // Relative to the value, or to a tenth of the parameter's scale near 0
-    // (a viscous friction of 0 is known to within its scale).
-    return out.estimates[j].standard_error / std::max(std::abs(out.estimates[j].value), 0.1 * f.scale[j]);
-  };
-  for (std::size_t j = 0; j < n; ++j) {
-    if (unseen[j] || !std::isfinite(out.estimates[j].standard_error)) continue;
-    const double rel = relative(j);
-    if (rel > 0.5) {
-      char buf[64];
-      std::snprintf(buf, sizeof buf, "%.3g %%", 100 * rel);
-      out.unidentifiable.push_back({{f.free[j]}, std::string(kParameters[f.free[j]].name) +
-                                                     " is poorly determined (relative standard error " + buf +
-                                                     "): " + kParameters[f.free[j]].excite});
-    }
-  }
-  for (std::size_t a = 0; a < n; ++a)
-    for (std::size_t b = a + 1; b < n; ++b) {
-      const double c = out.correlation[a][b];
-      // Strongly correlated and not both pinned down to a few percent.
-      if (std::isfinite(c) && std::abs(c) > 0.95 && std::max(relative(a), relative(b)) > 0.05) {
-        char buf[64];
-        std::snprintf(buf, sizeof buf, "%.3f", c);
-        const std::vector<int> pair = {f.free[a], f.free[b]};
-        out.unidentifiable.push_back({pair, join_names(pair) + " move together (correlation " + buf + "): " +
-                                                advice_for(pair)});
-      }
-    }
+  describe_uncertainty(f, unc, theta, out.estimates, out.correlation, out.unidentifiable);
 
   // The fitted model and the guess at every row, and their errors.
   out.simulated = simulate_all(f, out.robot, out.motor, x0, fit_holdout_states(f, u));
@@ -934,6 +998,117 @@ IdentifyResult identify(const RobotParams& guess_robot, const MotorParams& guess
     out.rms_fit[su] = rms(out.simulated, 0, f.fit_rows);
     out.rms_guess[su] = rms(guess_sim, 0, f.fit_rows);
     if (out.holdout_rows > 0) out.rms_holdout[su] = rms(out.simulated, f.fit_rows, log.rows());
+    // The second differences err large, so errors well above them are the model's, not the noise's.
+    const double rough = f.sigma_rough[su];
+    if (out.rms_fit[su] > 2.0 * rough && rough > noise_floor(0.0)) {
+      char buf[640];
+      std::snprintf(buf, sizeof buf,
+                    "%s: the model's errors (RMS %.3g %s) are %.3g times the most noise the signal's own roughness "
+                    "allows (%.3g): the model does not fit the log (voltage changes between logged rows, a log "
+                    "slower than the controller, or dynamics the model lacks), so the estimates may be biased and "
+                    "the standard errors are too small",
+                    log_signal_name(s), out.rms_fit[su], log_signal_unit(s), out.rms_fit[su] / rough, rough);
+      out.warnings.push_back(buf);
+    }
+  }
+  // Rows far from evenly spaced: the voltages are taken as held from row to row.
+  std::vector<double> gaps;
+  for (std::size_t k = 1; k < log.rows(); ++k) gaps.push_back(log.t[k] - log.t[k - 1]);
+  if (!gaps.empty()) {
+    std::vector<double> sorted = gaps;
+    std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
+    const double median = sorted[sorted.size() / 2];
+    const double longest = *std::max_element(gaps.begin(), gaps.end());
+    std::size_t long_gaps = 0;
+    for (double g : gaps) long_gaps += g > 1.5 * median;
+    if (long_gaps > 0) {
+      char buf[640];
+      std::snprintf(buf, sizeof buf,
+                    "%zu of %zu intervals between rows are longer than 1.5 times the usual %.3g s (the longest %.3g s): "
+                    "the voltages are held from row to row, so a voltage change inside such a gap is lost",
+                    long_gaps, gaps.size(), median, longest);
+      out.warnings.push_back(buf);
+    }
+  }
+  return out;
+}
+
+DesignResult design_excitation(const RobotParams& robot, const MotorParams& motor, const DesignOptions& o) {
+  FLAGS_minloglevel = google::GLOG_FATAL;
+  const auto rows = static_cast<std::size_t>(std::llround(o.seconds * o.rate_hz)) + 1;
+  const double period = 1.0 / o.rate_hz;
+  const int C = std::max(1, o.candidates);
+  std::vector<RobotLog> logs(static_cast<std::size_t>(C));
+  std::vector<std::vector<Estimate>> est(static_cast<std::size_t>(C));
+  std::vector<std::vector<std::vector<double>>> corr(static_cast<std::size_t>(C));
+  std::vector<std::vector<Unidentifiable>> unid(static_cast<std::size_t>(C));
+  IdentifyOptions io;
+  io.free = o.free;
+  io.segment_s = o.segment_s;
+  // The candidates: seeded sequences of held voltage pairs, each block a
+  // straight run, a turn in place or an arc, 0.3 to 1.2 s long.
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int c = 0; c < C; ++c) {
+    RobotLog& log = logs[static_cast<std::size_t>(c)];
+    Rng rng(o.seed * 7919ULL + static_cast<std::uint64_t>(c));
+    double until = 0, vr = 0, vl = 0;
+    for (std::size_t k = 0; k < rows; ++k) {
+      const double t = static_cast<double>(k) * period;
+      if (t >= until - 1e-12) {
+        until = t + rng.uniform(0.3, 1.2);
+        const double kind = rng.uniform();
+        double mean = rng.uniform(-o.speed_fraction, o.speed_fraction);
+        double turn = rng.uniform(-o.turn_fraction, o.turn_fraction);
+        if (kind < 1.0 / 3) turn = 0;        // straight
+        else if (kind < 2.0 / 3) mean = 0;   // turn in place
+        vr = (mean + turn) * motor.V_max;
+        vl = (mean - turn) * motor.V_max;
+      }
+      log.t.push_back(t);
+      log.V_r.push_back(vr);
+      log.V_l.push_back(vl);
+    }
+    for (int s : o.signals) log.signal[static_cast<std::size_t>(s)].assign(rows, 0.0);
+    const auto sim = replay_log(robot, motor, log);
+    for (int s : o.signals)
+      for (std::size_t k = 0; k < rows; ++k) log.signal[static_cast<std::size_t>(s)][k] = sim[k][static_cast<std::size_t>(s)];
+    Fit f = make_fit(robot, motor, log, io);
+    for (int s : o.signals) f.sigma[static_cast<std::size_t>(s)] = o.noise[static_cast<std::size_t>(s)];
+    std::vector<std::vector<double>> x0;
+    for (const Segment& seg : f.segments) x0.push_back(logged_state(f, seg.from));
+    const Uncertainty unc = uncertainty_at(f, f.p0, x0, true);
+    describe_uncertainty(f, unc, f.p0, est[static_cast<std::size_t>(c)], corr[static_cast<std::size_t>(c)],
+                         unid[static_cast<std::size_t>(c)]);
+  }
+  // The criterion: the largest relative standard error among the parameters
+  // that some candidate determines (one no excitation of this kind can see,
+  // I_wheel_diam beside I_body, does not decide).
+  const std::size_t n = o.free.size();
+  const Fit f0 = make_fit(robot, motor, logs[0], io);
+  std::vector<bool> seen(n, false);
+  for (int c = 0; c < C; ++c)
+    for (std::size_t j = 0; j < n; ++j) seen[j] = seen[j] || std::isfinite(est[static_cast<std::size_t>(c)][j].standard_error);
+  DesignResult out;
+  for (int c = 0; c < C; ++c) {
+    double worst = 0;
+    for (std::size_t j = 0; j < n; ++j) {
+      if (!seen[j]) continue;
+      const Estimate& e = est[static_cast<std::size_t>(c)][j];
+      const double rel = e.standard_error / std::max(std::abs(e.value), 0.1 * f0.scale[j]);
+      worst = std::isfinite(rel) ? std::max(worst, rel) : std::numeric_limits<double>::infinity();
+    }
+    out.criterion.push_back(worst);
+    if (c == 0 || worst < out.criterion[static_cast<std::size_t>(out.chosen)]) out.chosen = c;
+  }
+  const auto ch = static_cast<std::size_t>(out.chosen);
+  out.log = logs[ch];
+  out.predicted = est[ch];
+  out.correlation = corr[ch];
+  out.unidentifiable = unid[ch];
+  const auto sim = replay_log(robot, motor, out.log);
+  for (const auto& r : sim) {
+    out.peak_speed = std::max(out.peak_speed, std::abs(r[kLogV]));
+    out.peak_yaw_rate = std::max(out.peak_yaw_rate, std::abs(r[kLogOmega]));
   }
   return out;
 }

@@ -64,8 +64,11 @@ const char* free_parameter_name(int p);
 const char* free_parameter_unit(int p);
 /// The parameter of that name, or -1.
 int free_parameter_of(const std::string& name);
-/// What a datasheet does not give: I_body, I_wheel, I_wheel_diam,
-/// viscous_friction, cg_offset, and the motor's K_t (= K_b) and R_a.
+/// What a datasheet does not give: I_body, I_wheel, viscous_friction,
+/// cg_offset, and the motor's K_t (= K_b) and R_a. Not I_wheel_diam: the
+/// model has only I_body + 2 I_wheel_diam (docs/MODEL.md section 4), so
+/// freeing both leaves a direction no log can see; I_body is fitted with
+/// I_wheel_diam at the guess (and absorbs twice its error).
 std::vector<int> default_free_parameters();
 
 /// The most parameters one fit can free (the Jet's size).
@@ -129,6 +132,11 @@ struct IdentifyResult {
   int best_start = 0;
   StartResult refit;                ///< round 2, from the best start with the noise levels of round 1's errors
   std::size_t segments = 0;         ///< shooting segments of the fitted rows
+  /// What makes the numbers doubtful: rows far from evenly spaced (voltage
+  /// changes in a gap are lost), or errors well above the noise the signal's
+  /// own roughness allows (the model does not fit the log: the standard
+  /// errors are then too small).
+  std::vector<std::string> warnings;
   double residual_scale = 1;  ///< sqrt(RSS / (m - n)) of the normalised residuals
   RobotParams robot;          ///< the guess with the estimates
   MotorParams motor;
@@ -150,5 +158,36 @@ IdentifyResult identify(const RobotParams& guess_robot, const MotorParams& guess
 std::vector<double> identify_residuals(const RobotParams& guess_robot, const MotorParams& guess_motor,
                                        const RobotLog& log, const IdentifyOptions& o, const std::vector<double>& theta,
                                        std::vector<double>* jacobian);
+
+/// An excitation to record (`identify --design`, docs/IDENTIFY.md): seeded
+/// candidate voltage sequences, each judged by the standard errors the fit
+/// of its log would have (the Fisher information of the free parameters
+/// along it, the segments' states profiled out, at the robot's own values and
+/// the given noise levels); the one whose largest relative standard error is
+/// smallest wins.
+struct DesignOptions {
+  std::vector<int> free = default_free_parameters();
+  std::vector<int> signals = {kLogX, kLogY, kLogPhi, kLogV, kLogOmega, kLogIr, kLogIl};
+  /// Noise levels per signal (the default deployment's odometry noise; 0.05 A, 0.05 rad/s).
+  std::array<double, kLogSignals> noise = {0.002, 0.002, 0.005, 0.01, 0.02, 0.05, 0.05, 0.05, 0.05};
+  double seconds = 30, rate_hz = 100;
+  double speed_fraction = 0.5;  ///< |V_r + V_l| / 2 at most this fraction of V_max
+  double turn_fraction = 0.3;   ///< |V_r - V_l| / 2 at most this fraction of V_max
+  int candidates = 16;
+  std::uint64_t seed = 1;
+  double segment_s = 2.0;  ///< as the fit will cut the log (IdentifyOptions::segment_s)
+};
+
+struct DesignResult {
+  RobotLog log;                     ///< the chosen excitation (t, V_r, V_l) and its noise-free signals
+  std::vector<Estimate> predicted;  ///< value: the robot's; standard_error: predicted (NaN: the log cannot see it)
+  std::vector<std::vector<double>> correlation;
+  std::vector<Unidentifiable> unidentifiable;
+  int chosen = 0;
+  std::vector<double> criterion;  ///< per candidate: its largest relative standard error
+  double peak_speed = 0, peak_yaw_rate = 0;
+};
+
+DesignResult design_excitation(const RobotParams& robot, const MotorParams& motor, const DesignOptions& o);
 
 }  // namespace ddtune
