@@ -56,6 +56,17 @@ std::string known_columns() {
 
 ordered_json number_or_null(double x) { return std::isfinite(x) ? ordered_json(x) : ordered_json(nullptr); }
 
+/// not_identifiable: each entry's parameters by name and the words.
+ordered_json unidentifiable_json(const std::vector<Unidentifiable>& list) {
+  ordered_json un = ordered_json::array();
+  for (const Unidentifiable& u : list) {
+    ordered_json names = ordered_json::array();
+    for (int p : u.parameters) names.push_back(free_parameter_name(p));
+    un.push_back({{"parameters", names}, {"why", u.why}});
+  }
+  return un;
+}
+
 }  // namespace
 
 RobotLog parse_log(const std::string& text, const std::string& name, double v_max, std::size_t free_count) {
@@ -237,13 +248,7 @@ ordered_json identification_json(const IdentifyResult& r, const IdentifyOptions&
     corr.push_back(jr);
   }
   j["correlation"] = {{"parameters", free}, {"matrix", corr}};
-  ordered_json un = ordered_json::array();
-  for (const Unidentifiable& u : r.unidentifiable) {
-    ordered_json names = ordered_json::array();
-    for (int p : u.parameters) names.push_back(free_parameter_name(p));
-    un.push_back({{"parameters", names}, {"why", u.why}});
-  }
-  j["not_identifiable"] = un;
+  j["not_identifiable"] = unidentifiable_json(r.unidentifiable);
   j["warnings"] = r.warnings;
   for (const Estimate& e : r.estimates)
     if (e.parameter == kFreeIBody) {
@@ -471,13 +476,7 @@ ordered_json design_json(const DesignResult& r, const DesignOptions& o, const st
         {"identifiable", se}};
   }
   j["predicted"] = pred;
-  ordered_json un = ordered_json::array();
-  for (const Unidentifiable& u : r.unidentifiable) {
-    ordered_json names = ordered_json::array();
-    for (int p : u.parameters) names.push_back(free_parameter_name(p));
-    un.push_back({{"parameters", names}, {"why", u.why}});
-  }
-  j["not_identifiable"] = un;
+  j["not_identifiable"] = unidentifiable_json(r.unidentifiable);
   j["peak_speed"] = r.peak_speed;
   j["peak_yaw_rate"] = r.peak_yaw_rate;
   j["how"] = "seeded candidate sequences of held voltage pairs (straight runs, turns in place and arcs, 0.3-1.2 s each, "
