@@ -1035,6 +1035,87 @@ void pareto_section(Page& pg, const json& p) {
   pg.close();
 }
 
+// `ddtune identify`'s identification.json: whether it converged, the
+// warnings, the estimates with their standard errors (or why not), what the
+// log cannot pin down, and the errors per signal.
+void identification_section(Page& pg, const json& id) {
+  pg.open("identification", "Identified robot parameters", code("identification.json"));
+  const json* conv = at(id, "converged");
+  const bool ok = conv && conv->is_boolean() && conv->get<bool>();
+  pg.body += "<p class=\"verdict\"><span class=\"" + std::string(ok ? "pass\">converged" : "fail\">did not converge") +
+             "</span>: " +
+             (ok ? std::string("identified_robot.json in this folder is ready for ") + code("ddtune tune")
+                 : esc(text(at(id, "message"))) + "; no identified_robot.json was written") +
+             "</p>\n";
+  if (const json* w = at(id, "warnings"); w && w->is_array() && !w->empty()) {
+    pg.body += "<ul class=\"warnings\">\n";
+    for (const json& x : *w) pg.body += "<li class=\"fail\">" + esc(text(&x)) + "</li>\n";
+    pg.body += "</ul>\n";
+  }
+  if (const json* est = at(id, "estimates"); est && est->is_object()) {
+    pg.body += "<table id=\"identification-table\"><tr><th>parameter</th><th>estimate</th><th>standard error</th>"
+               "<th>unit</th><th>guess</th><th>95 % interval</th><th>identifiable</th></tr>\n";
+    for (auto it = est->begin(); it != est->end(); ++it) {
+      const json& e = it.value();
+      const json* se = at(e, "standard_error");
+      std::string why = text(at(e, "standard_error_not_available"));
+      if (why.empty()) why = "see below";
+      const std::string se_cell = number(se) ? cell(se) : "not available: " + esc(why);
+      std::string interval = "-";
+      if (const json* iv = at(e, "interval_95"); iv && iv->is_array() && iv->size() == 2)
+        interval = cell(&(*iv)[0], "%.6g") + " to " + cell(&(*iv)[1], "%.6g");
+      pg.body += "<tr><td>" + esc(it.key()) + "</td><td>" + cell(at(e, "value"), "%.6g") + "</td><td>" + se_cell +
+                 "</td><td>" + cell(at(e, "unit")) + "</td><td>" + cell(at(e, "guess"), "%.6g") + "</td><td>" + interval +
+                 "</td><td>" + cell(at(e, "identifiable")) + "</td></tr>\n";
+    }
+    pg.body += "</table>\n";
+    for (auto it = est->begin(); it != est->end(); ++it)
+      if (const json* note = at(it.value(), "note"); note && note->is_string())
+        pg.body += "<p>" + esc(it.key()) + ": " + esc(note->get<std::string>()) + ".</p>\n";
+  }
+  if (const json* un = at(id, "not_identifiable"); un && un->is_array() && !un->empty()) {
+    pg.body += "<h3>What the log cannot pin down</h3>\n<ul>\n";
+    for (const json& u : *un) pg.body += "<li>" + esc(text(at(u, "why"))) + "</li>\n";
+    pg.body += "</ul>\n";
+  }
+  if (const json* noise = at(id, "noise"); noise && noise->is_object()) {
+    pg.body += "<table id=\"identification-signals\"><tr><th>signal</th><th>noise level</th><th>RMS error, fitted</th>"
+               "<th>RMS error, the guess</th><th>RMS error, held out</th></tr>\n";
+    for (auto it = noise->begin(); it != noise->end(); ++it)
+      pg.body += "<tr><td>" + esc(it.key()) + "</td><td>" + cell(&it.value()) + "</td><td>" +
+                 cell(at(at(id, "residual_rms"), it.key())) + "</td><td>" + cell(at(at(id, "residual_rms_guess"), it.key())) +
+                 "</td><td>" + cell(at(at(id, "holdout_rms"), it.key())) + "</td></tr>\n";
+    pg.body += "</table>\n<p>The figures " + code("identification.png") + " and " + code("identification_residuals.png") +
+               " in this folder show each signal measured against the model.</p>\n";
+  }
+  pg.close();
+}
+
+// `ddtune identify --design`'s design.json: the predicted standard errors.
+void design_section(Page& pg, const json& d) {
+  pg.open("design", "Excitation to record", code("design.json"));
+  pg.body += "<p>" + cell(at(d, "seconds")) + " s at " + cell(at(d, "rate_hz")) + " Hz (" + code("excitation.csv") +
+             "), the best of " + cell(at(d, "candidates")) + " candidates; peak speed " + cell(at(d, "peak_speed")) +
+             " m/s, peak yaw rate " + cell(at(d, "peak_yaw_rate")) + " rad/s.</p>\n";
+  if (const json* pr = at(d, "predicted"); pr && pr->is_object()) {
+    pg.body += "<table id=\"design-table\"><tr><th>parameter</th><th>value</th><th>predicted standard error</th>"
+               "<th>unit</th></tr>\n";
+    for (auto it = pr->begin(); it != pr->end(); ++it) {
+      const json* se = at(it.value(), "standard_error");
+      pg.body += "<tr><td>" + esc(it.key()) + "</td><td>" + cell(at(it.value(), "value"), "%.6g") + "</td><td>" +
+                 (number(se) ? cell(se) : std::string("not available: the excitation does not excite it")) + "</td><td>" +
+                 cell(at(it.value(), "unit")) + "</td></tr>\n";
+    }
+    pg.body += "</table>\n";
+  }
+  if (const json* un = at(d, "not_identifiable"); un && un->is_array() && !un->empty()) {
+    pg.body += "<ul>\n";
+    for (const json& u : *un) pg.body += "<li>" + esc(text(at(u, "why"))) + "</li>\n";
+    pg.body += "</ul>\n";
+  }
+  pg.close();
+}
+
 void paper_section(Page& pg, const std::optional<json>& pe, const std::optional<json>& cal) {
   std::string sources;
   if (pe) sources = code("paper_experiments.json") + " (and " + code("NAME/trajectory.csv") + " for the paths)";
@@ -1230,10 +1311,11 @@ ReportResult build_report(const fs::path& dir, const std::string& option, const 
   Folder folder(dir, o.staging);
   const std::vector<std::string> known = {"tuning.json",      "comparison.json",        "staircase.json",
                                           "sensitivity.json", "pareto.json",            "paper_experiments.json",
-                                          "calibration.json", "own_robot/tuning.json",  "tuned_config.json"};
+                                          "calibration.json", "own_robot/tuning.json",  "tuned_config.json",
+                                          "identification.json", "design.json"};
   if (std::none_of(known.begin(), known.end(), [&](const std::string& k) { return folder.has(k); }))
     throw ConfigError(option, "holds none of tuning.json, comparison.json, staircase.json, sensitivity.json, pareto.json, "
-                              "paper_experiments.json: nothing to report");
+                              "paper_experiments.json, identification.json, design.json: nothing to report");
 
   Figures figures(o.figures);
   Page pg(folder, figures);
@@ -1246,6 +1328,8 @@ ReportResult build_report(const fs::path& dir, const std::string& option, const 
   const std::optional<json> calibration = folder.read("calibration.json");
   const std::optional<json> own = folder.read("own_robot/tuning.json");
   const std::optional<json> tuned_config = folder.read("tuned_config.json");
+  const std::optional<json> identification = folder.read("identification.json");
+  const std::optional<json> design = folder.read("design.json");
 
   const json* problem = nullptr;
   std::string problem_source;
@@ -1271,6 +1355,8 @@ ReportResult build_report(const fs::path& dir, const std::string& option, const 
   if (pareto) pareto_section(pg, *pareto);
   if (paper || calibration) paper_section(pg, paper, calibration);
   if (own) tuning_sections(pg, *own, "own_robot/tuning.json", "own-robot-", "Own robot: ");
+  if (identification) identification_section(pg, *identification);
+  if (design) design_section(pg, *design);
 
   const std::vector<json> runs = report_runs(tuning, comparison);
   std::vector<const json*> run_ptrs;

@@ -371,6 +371,43 @@ TEST_CASE("report: a pareto.json front is a table and a scatter with hover value
   CHECK(slurp(study / "report.html").find("holds no <code>front</code> array") != std::string::npos);
 }
 
+TEST_CASE("report: identify's and identify --design's folders: the estimates, what is not available and why") {
+  TempDir tmp("report_identify");
+  const fs::path id = tmp.path / "id";
+  fs::create_directories(id);
+  tmp.write("id/identification.json", R"({"converged": true, "warnings": ["rows <far> apart"],
+    "estimates": {"I_body": {"value": 0.7316, "guess": 1.1, "unit": "kg m^2", "standard_error": 0.0005,
+                             "interval_95": [0.7306, 0.7326], "identifiable": true, "note": "absorbs I_wheel_diam"},
+                  "I_wheel_diam": {"value": 0.0012, "guess": 0.0012, "unit": "kg m^2", "standard_error": null,
+                                   "interval_95": null, "identifiable": false,
+                                   "standard_error_not_available": "the log does not excite this parameter"}},
+    "not_identifiable": [{"parameters": ["I_wheel_diam"], "why": "I_wheel_diam does not change the logged signals"}],
+    "noise": {"x": 0.002}, "residual_rms": {"x": 0.00199}, "residual_rms_guess": {"x": 0.3}, "holdout_rms": {"x": null}})");
+  const auto r = run_ddtune(tmp, "report " + quoted(id));
+  REQUIRE_MESSAGE(r.status == 0, r.err);
+  const std::string html = slurp(id / "report.html");
+  CHECK(html.find("<section id=\"identification\">") != std::string::npos);
+  CHECK(html.find("converged</span>") != std::string::npos);
+  CHECK(html.find("rows &lt;far&gt; apart") != std::string::npos);
+  CHECK(html.find("not available: the log does not excite this parameter") != std::string::npos);
+  CHECK(html.find("0.7306 to 0.7326") != std::string::npos);
+  CHECK(html.find("I_wheel_diam does not change the logged signals") != std::string::npos);
+  CHECK(html.find("0 %") == std::string::npos);  // never a zero for what is not available
+  tmp.write("id/identification.json", R"({"converged": false, "message": "the fit stopped by iteration limit"})");
+  REQUIRE(run_ddtune(tmp, "report " + quoted(id)).status == 0);
+  CHECK(slurp(id / "report.html").find("did not converge</span>: the fit stopped by iteration limit") != std::string::npos);
+  // A design folder on its own.
+  const fs::path d = tmp.path / "d";
+  fs::create_directories(d);
+  tmp.write("d/design.json", R"({"seconds": 30, "rate_hz": 100, "candidates": 16, "peak_speed": 1.2, "peak_yaw_rate": 2,
+    "predicted": {"K_t": {"value": 0.129, "unit": "N m/A", "standard_error": 3e-5},
+                  "I_wheel_diam": {"value": 0.0012, "unit": "kg m^2", "standard_error": null}}})");
+  REQUIRE(run_ddtune(tmp, "report " + quoted(d)).status == 0);
+  const std::string dh = slurp(d / "report.html");
+  CHECK(dh.find("<section id=\"design\">") != std::string::npos);
+  CHECK(dh.find("not available: the excitation does not excite it") != std::string::npos);
+}
+
 TEST_CASE("report: an empty folder, a file or a missing path is exit 2 with one line naming it") {
   TempDir tmp("report_bad");
   fs::create_directories(tmp.path / "empty");

@@ -446,7 +446,7 @@ std::vector<double> logged_state(const Fit& f, std::size_t k) {
   if (log.has(kLogY)) X[kY] = at(kLogY);
   if (log.has(kLogPhi)) X[kPhi] = at(kLogPhi);
   else if (log.has(kLogX) && log.has(kLogY) && k + 1 < log.rows())
-    X[kPhi] = std::atan2(f.measured[kLogY][k + 1] - at(kLogY), f.measured[kLogX][k + 1] - at(kLogX));
+    X[kPhi] = det::atan2(f.measured[kLogY][k + 1] - at(kLogY), f.measured[kLogX][k + 1] - at(kLogX));
   const double R = f.robot.wheel_radius, L = f.robot.half_track;
   if (log.has(kLogV)) X[kV] = at(kLogV);
   else if (log.has(kLogWr) && log.has(kLogWl)) X[kV] = 0.5 * R * (at(kLogWr) + at(kLogWl));
