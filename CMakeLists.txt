@@ -135,7 +135,7 @@ add_library(ddtune_studies
   experiments/studies/bench_multistart.cc experiments/studies/calibration.cc experiments/studies/comparison.cc
   experiments/studies/controller_compare.cc experiments/studies/identification.cc experiments/studies/reproduce.cc
   experiments/studies/sensitivity_report.cc
-  experiments/studies/simulate.cc)
+  experiments/studies/simulate.cc experiments/studies/verdict.cc)
 target_link_libraries(ddtune_studies PUBLIC ddtune_deploy)
 set(DDTUNE_EXPERIMENTS_LIBS ddtune_config ddtune_io ddtune_report ddtune_deploy ddtune_studies)
 # (For the whole target, not per file: a file with its own definitions would

@@ -11,6 +11,7 @@
 #include "experiments/studies/comparison.h"
 #include "experiments/studies/controller_compare.h"
 #include "experiments/studies/simulate.h"
+#include "experiments/studies/verdict.h"
 
 namespace ddtune {
 
@@ -56,6 +57,11 @@ int run_controllers(const CompareOpts& o, const EvalContext& ctx) {
                  c.at("requirements_pass").get<bool>() ? "pass" : "FAIL", c.at("peak_voltage").get<double>(),
                  c.at("worst_saturation_fraction").get<double>(), rms.c_str());
   }
+  long passing = 0;
+  for (const auto& c : j.at("controllers")) passing += c.at("requirements_pass").get<bool>();
+  print_verdict("compare", "NOT judged fit to deploy: " + std::to_string(passing) + " of " + std::to_string(j.at("controllers").size()) +
+                               " controllers pass the requirements on the model; no margins were checked (tune one "
+                               "controller to judge it for the robot's deployment)");
   return 0;
 }
 
@@ -82,6 +88,7 @@ int run_compare(const CompareOpts& o, const EvalContext& ctx) {
                  m.at("method").get<std::string>().c_str(), m.at("cost").get<double>(),
                  m.at("evaluations").get<long>(), m.at("wall_time_s").get<double>(),
                  m.at("requirements_pass").get<bool>() ? "pass" : "FAIL");
+  print_verdict("compare", j.at("verdict").at("text").get<std::string>());
   return monitor.finish(j.value("interrupted", false));
 }
 
@@ -131,6 +138,7 @@ int run_staircase_command(const StaircaseOpts& o, const EvalContext& ctx) {
   std::fprintf(stderr, "staircase: combined cost %.6g at the start gains, %.6g at the final gains\n",
                j.at("start_cost").get<double>(), j.at("final_cost").get<double>());
   print_outcome("staircase", j);
+  print_verdict("staircase", j.at("verdict").at("text").get<std::string>());
   return monitor.finish(j.value("interrupted", false), j.value("evaluations", -1L));
 }
 

@@ -17,6 +17,7 @@
 #include "experiments/deploy/rate_check.h"
 #include "experiments/io/output.h"
 #include "experiments/io/output_set.h"
+#include "experiments/studies/verdict.h"
 #include "experiments/io/provenance.h"
 #include "experiments/report/reports.h"
 #include "experiments/studies/sensitivity_report.h"
@@ -240,9 +241,11 @@ int run_export(const ExportOpts& o) {
   out.write(o.prefix + ".c", code.source);
   out.write(o.prefix + ".yaml", ros2_params_yaml(e, o.node_name));
   out.write(o.prefix + ".json", plain_json(e, o, cfg, date).dump(2) + "\n");
-  const ordered_json report = export_report_json(o, cfg, setup, g, rate, date, rc, *at, sat, warnings);
+  const GainsVerdict verdict = judge_gains(cfg, setup, g);
+  ordered_json report = export_report_json(o, cfg, setup, g, rate, date, rc, *at, sat, warnings);
+  report["verdict"] = to_json(verdict);
   out.write("export_report.json", report.dump(2) + "\n");
-  write_rate_check(out.staging(), rc, setup.problem, g, cfg, o.no_plots);
+  write_rate_check(out.staging(), rc, setup.problem, g, cfg, o.no_plots, to_json(verdict));
   out.commit();
 
   std::fprintf(stderr, "export: at %g Hz: cost %.6g, requirements %s, peak command %.4g V, saturated %.1f %%\n", rate,
@@ -251,6 +254,7 @@ int run_export(const ExportOpts& o) {
   if (rc.lowest_passing_rate_hz) std::fprintf(stderr, "export: lowest passing rate %g Hz\n", *rc.lowest_passing_rate_hz);
   std::fprintf(stderr, "export: wrote %s/%s.{h,c,yaml,json} and export_report.json\n", o.out.c_str(), o.prefix.c_str());
   for (const std::string& w : warnings) std::fprintf(stderr, "export: warning: %s\n", w.c_str());
+  print_verdict("export", verdict.text);
   return 0;
 }
 

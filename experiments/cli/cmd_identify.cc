@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "experiments/cli/commands.h"
+#include "experiments/report/html_report.h"
 #include "experiments/config/config_error.h"
 #include "experiments/config/safe_text.h"
 #include "experiments/config/tuning_config.h"
@@ -70,6 +71,18 @@ int run_design(const IdentifyOpts& o) {
                "identify: wrote %s/excitation.csv (t, V_r, V_l: apply each row's voltages until the next, log the signals "
                "at %.4g Hz, then `ddtune identify LOG.csv --robot %s`); peak speed %.3g m/s, yaw rate %.3g rad/s\n",
                o.out.c_str(), d.rate_hz, o.design.c_str(), r.peak_speed, r.peak_yaw_rate);
+  double largest = -1;
+  std::string worst;
+  for (const Estimate& e : r.predicted)
+    if (std::isfinite(e.standard_error) && e.value != 0 && std::abs(e.standard_error / e.value) > largest) {
+      largest = std::abs(e.standard_error / e.value);
+      worst = free_parameter_name(e.parameter);
+    }
+  std::fprintf(stderr, "identify: verdict: %s%s\n",
+               r.unidentifiable.empty() ? "excitation ready to record" : "excitation with gaps (some parameters not excited: above)",
+               largest >= 0 ? ("; the largest predicted relative standard error is " + format_double(std::round(1e3 * 100 * largest) / 1e3) +
+                               " % (" + worst + ")").c_str()
+                            : "");
   return 0;
 }
 
@@ -102,7 +115,9 @@ int run_identify(const IdentifyOpts& o) {
   }
   const IdentifyResult r = identify(guess.scenario.robot, guess.scenario.motor, log, io);
   const std::string name = std::filesystem::path(o.config).filename().string();
-  out.write("identification.json", identification_json(r, io, log, name, guess).dump(2) + "\n");
+  const auto identification = identification_json(r, io, log, name, guess);
+  const nlohmann::json idj = nlohmann::json::parse(identification.dump());
+  out.write("identification.json", identification.dump(2) + "\n");
   if (r.converged) out.write("identified_robot.json", identified_robot_json(r, guess, name).dump(2) + "\n");
   out.write("identification.csv", identification_csv(r, log));
   if (!o.no_plots) {
@@ -130,11 +145,15 @@ int run_identify(const IdentifyOpts& o) {
     std::fprintf(stderr, "identify: %-6s RMS error %.4g %s fitted (guess %.4g), %s held out; noise %.3g\n",
                  log_signal_name(s), r.rms_fit[su], log_signal_unit(s), r.rms_guess[su], held, r.noise[su]);
   }
+  bool fit = false;
+  const std::string verdict = identification_verdict(idj, fit);
   if (!r.converged) {
     std::fprintf(stderr, "identify: the fit did not converge (%s): no identified_robot.json\n", r.message.c_str());
+    std::fprintf(stderr, "identify: verdict: %s\n", verdict.c_str());
     return 1;
   }
   std::fprintf(stderr, "identify: wrote %s/identified_robot.json (ready for `ddtune tune`)\n", o.out.c_str());
+  std::fprintf(stderr, "identify: verdict: %s\n", verdict.c_str());
   return 0;
 }
 

@@ -8,6 +8,7 @@
 
 #include "cost/requirements.h"
 #include "experiments/cli/commands.h"
+#include "experiments/studies/verdict.h"
 #include "experiments/config/safe_text.h"
 #include "experiments/config/study_sections.h"
 #include "experiments/config/tuning_config.h"
@@ -268,6 +269,8 @@ int run_pareto(const ParetoOpts& opt, const EvalContext& ctx) {
     for (std::size_t i = 0; i < m.f.size(); ++i) fs += " " + o.objectives[i].name + " " + format_double(m.f[i]);
     std::fprintf(stderr, "pareto: %-16s%s cost %.6g\n", m.label.c_str(), fs.c_str(), m.eval.cost);
   }
+  print_verdict("pareto", "NOT judged fit to deploy: a front of " + std::to_string(r.front.size()) +
+                              " trade-offs, each a candidate; rate-check or export the gains you pick to judge them");
   return 0;
 }
 

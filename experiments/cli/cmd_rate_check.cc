@@ -5,6 +5,7 @@
 #include "experiments/deploy/rate_check.h"
 #include "experiments/io/output_set.h"
 #include "experiments/studies/sensitivity_report.h"
+#include "experiments/studies/verdict.h"
 
 namespace ddtune {
 
@@ -24,7 +25,8 @@ int run_rate_check(const RateCheckOpts& o) {
   std::fprintf(stderr, "rate-check: %zu scenarios, %zu requirements, %zu rates\n", setup.problem.scenarios.size(),
                setup.requirements.size(), rates.size());
   const RateCheck rc = rate_check(setup, g, rates, "--rates");
-  write_rate_check(out.staging(), rc, setup.problem, g, cfg, o.no_plots);
+  const GainsVerdict verdict = judge_gains(cfg, setup, g);
+  write_rate_check(out.staging(), rc, setup.problem, g, cfg, o.no_plots, to_json(verdict));
   out.commit();
   std::fprintf(stderr, "rate-check: %12s %12s %6s %18s\n", "rate [Hz]", "cost", "pass", "worst saturation");
   std::fprintf(stderr, "rate-check: %12s %12.6g %6s %18.3f\n", "configured", rc.configured.eval.cost,
@@ -38,6 +40,7 @@ int run_rate_check(const RateCheckOpts& o) {
   else
     std::fprintf(stderr, "rate-check: warning: the gains fail the requirements even at the highest checked rate\n");
   std::fprintf(stderr, "rate-check: wrote %s/rate_check.json\n", o.out.c_str());
+  print_verdict("rate-check", verdict.text);
   return 0;
 }
 

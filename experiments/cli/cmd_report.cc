@@ -18,8 +18,9 @@ void register_report(CLI::App& app, Commands& cmds) {
   auto* sub = register_command(
       app, cmds, "report",
       "Write DIR/report.html: one self-contained page (inline SVG figures, no scripts, nothing fetched) of what a "
-      "study folder holds: robot and problem, tuned gains, requirements, convergence of every method, responses, "
-      "staircase, sensitivity, Pareto front, provenance (docs/REPORT.md)",
+      "folder holds, and of the folders in it: the verdict first, then tuned gains, responses, requirements, rate "
+      "checks, the comparison, staircase, exported controller, simulated run, identification, sensitivity, Pareto "
+      "front, robot and problem, convergence, provenance (docs/REPORT.md)",
       spec, o, [](const Opts& o) {
         ReportOptions ro;
         ro.figures = !o.no_plots;
@@ -27,9 +28,10 @@ void register_report(CLI::App& app, Commands& cmds) {
         std::fprintf(stderr, "report: wrote %s/report.html (%zu sections, %d figures%s)\n", o.dir.c_str(),
                      r.sections.size(), r.figures,
                      r.figures_missing ? (", " + std::to_string(r.figures_missing) + " missing").c_str() : "");
+        std::fprintf(stderr, "report: verdict: %s\n", r.verdict.c_str());
         return 0;
       });
-  sub->add_option("dir", o->dir, "folder written by tune, compare, staircase, sensitivity or reproduce")->required();
+  sub->add_option("dir", o->dir, "folder written by tune, compare, staircase, sensitivity, pareto, simulate, rate-check, export, identify or reproduce, or one holding such folders")->required();
 }
 
 void write_run_report(const OutputSet& out, const char* command, bool figures) {

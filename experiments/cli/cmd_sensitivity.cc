@@ -2,6 +2,7 @@
 #include <cstdio>
 
 #include "experiments/cli/commands.h"
+#include "experiments/studies/verdict.h"
 #include "experiments/io/interrupt.h"
 #include "experiments/io/journal_run.h"
 #include "experiments/io/output.h"
@@ -42,6 +43,9 @@ void register_sensitivity(CLI::App& app, Commands& cmds) {
         if (o.report) write_run_report(out, "sensitivity", !o.no_plots);
         out.commit();
         std::fprintf(stderr, "sensitivity: wrote %s/sensitivity.json\n", o.out.c_str());
+        print_verdict("sensitivity", "NOT judged fit to deploy: a sensitivity study describes how the cost moves with "
+                                     "the gains and the robot's parameters; it does not judge the gains (tune, "
+                                     "rate-check and export do)");
         return 0;
       });
   sub->add_option("--gains", o->gains, "analyse the gains of this tuning.json (or staircase.json) instead of the config's");

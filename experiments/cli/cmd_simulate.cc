@@ -5,6 +5,7 @@
 #include "experiments/report/figures.h"
 #include "experiments/studies/sensitivity_report.h"
 #include "experiments/studies/simulate.h"
+#include "experiments/studies/verdict.h"
 
 namespace ddtune {
 
@@ -29,13 +30,15 @@ void register_simulate(CLI::App& app, Commands& cmds) {
           parse_sensitivity(tc, parse_tuning(tc).problem);
         }
         OutputSet set(o.out, "--out", {"trajectory.csv", "metrics.json"});  // before computing: an unwritable or busy folder is found at once
-        write_simulation(set.staging(), run_simulation(cfg), cfg);
+        const SimulationOutput run = run_simulation(cfg);
+        write_simulation(set.staging(), run, cfg);
         if (!o.no_plots)
           draw_figure(paper_figure_script("trajectory.csv", "trajectory",
                                           run_figure_title(std::filesystem::path(o.config).filename().string(), cfg),
                                           cfg.scenario.motor.V_max),
                       set.staging(), "trajectory", "simulate");
         set.commit();
+        print_verdict("simulate", run_verdict_text(run.metrics, cfg.scenario.sim.arrival_radius));
         return 0;
       });
 }

@@ -19,6 +19,7 @@
 #include "experiments/studies/comparison.h"
 #include "experiments/studies/sensitivity_report.h"
 #include "experiments/studies/simulate.h"
+#include "experiments/studies/verdict.h"
 #include "tuner/analysis/margins.h"
 
 namespace ddtune {
@@ -42,16 +43,6 @@ inline constexpr int kStepRefinement = 4;
 /// The controller rates `tune` checks its gains at after tuning (as `ddtune
 /// rate-check` does); rates whose period does not fit a scenario's dt are skipped.
 const std::vector<double> kCheckRates = {1000, 500, 200, 100, 50};
-
-/// The verdict line: fit to deploy or not, and why (docs/TUNING.md, "Verdict").
-std::string verdict_text(bool requirements_pass, const Margins& m, const Config& cfg) {
-  if (!requirements_pass) return "NOT fit to deploy: some requirements fail (table above)";
-  if (!m.deployed)
-    return "requirements pass for " + describe_deployment(cfg) +
-           "; no deployment was checked (leave out --ideal, or give \"deployment\", to tune for the robot)";
-  if (!margins_pass(m)) return "NOT fit to deploy: the requirements pass, but " + describe_margins(m);
-  return "fit to deploy at " + describe_deployment(cfg) + ": every requirement passes, " + describe_margins(m);
-}
 
 void print_gains(const char* label, const Gains& g) {
   std::fprintf(stderr, "tune: %s K1 %.4g K2 %.4g K3 %.4g K4 %.4g KP_tau %.4g KI_tau %.4g\n", label, g.K1, g.K2, g.K3,
@@ -191,10 +182,10 @@ Judged judge(const Config& cfg, const TuningSetup& setup, const TuneSummary& s) 
     r.step_json = to_json(*r.step);
   }
   const bool resolved = !r.step || r.step->resolved;
-  const bool deploy_ok = !s.interrupted && pass && margins_pass(r.margins) && resolved;
-  r.verdict = s.interrupted ? "not decided: the search was interrupted, so the margins and rates were "
+  const bool deploy_ok = !s.interrupted && pass && r.margins.deployed && margins_pass(r.margins) && resolved;
+  r.verdict = s.interrupted ? "NOT decided: the search was interrupted, so the margins and rates were "
                               "not checked (--resume continues it)"
-              : !resolved   ? "not fit to deploy: the tuned run is not resolved by the integration step (" +
+              : !resolved   ? "NOT fit to deploy: the tuned run is not resolved by the integration step (" +
                                 r.step->moved.front() + "); set a smaller simulation.dt and tune again"
                             : verdict_text(pass, r.margins, cfg);
   if (!resolved)
@@ -246,7 +237,7 @@ void print_outcome(const TuningSetup& setup, const TuneSummary& s, const Judged&
     std::fprintf(stderr, "tune: margins: %s\n", describe_margins(r.margins).c_str());
   if (r.step) std::fprintf(stderr, "tune: step check: %s\n", describe_step_check(*r.step).c_str());
   for (const std::string& w : r.warnings) std::fprintf(stderr, "tune: warning: %s\n", w.c_str());
-  std::fprintf(stderr, "tune: verdict: %s\n", r.verdict.c_str());
+  print_verdict("tune", r.verdict);
 }
 
 // The tuned config of a problem whose steps were refined: every scenario's dt
@@ -396,7 +387,7 @@ int run_tune(const TuneOpts& o, const EvalContext& ctx) {
   nlohmann::ordered_json tuned = tuned_config_json(cfg, setup.problem, s.gains);
   if (!refinements.empty()) write_refined_steps(tuned, setup);
   out.write("tuned_config.json", tuned.dump(2) + "\n");
-  if (!o.no_plots) write_tune_figure(cfg, setup.problem, setup.space.start, s.gains, out.staging());
+  write_tune_figure(cfg, setup.problem, setup.space.start, s.gains, out.staging(), !o.no_plots);
   if (o.report) write_run_report(out, "tune", true);
   out.commit();
   print_outcome(setup, s, r);
@@ -412,7 +403,7 @@ void register_tune(CLI::App& app, Commands& cmds) {
       "Tune the gains for the configured robot on the tuning problem (the config's `tuning` section, or scenarios "
       "derived from the robot's own limits), check the requirements; write tuning.json and tuned_config.json (ready "
       "for `simulate`)",
-      {.no_plots = "skip the figure tuning_responses.png (start against tuned gains)"}, o, run_tune, true);
+      {.no_plots = "skip the figure tuning_responses.png (start against tuned gains; responses/*.csv are written)"}, o, run_tune, true);
   sub->add_flag("--robust", o->robust,
                 "minimise a robust cost over seeded samples of the uncertain robot parameters (the config's "
                 "sensitivity.uncertain, else 10 % on masses, inertias, geometry and motor constants); also tunes the "

@@ -160,8 +160,9 @@ ordered_json rate_check_to_json(const RateCheck& r, const TuningProblem& p, cons
 }
 
 void write_rate_check(const std::filesystem::path& dir, const RateCheck& r, const TuningProblem& p, const Gains& g,
-                      const Config& cfg, bool no_plots) {
+                      const Config& cfg, bool no_plots, const nlohmann::ordered_json& verdict) {
   ordered_json j = rate_check_to_json(r, p, g);
+  if (!verdict.is_null()) j["verdict"] = verdict;
   j["provenance"] = provenance("rate_check", &cfg);
   write_file_atomic(dir / "rate_check.json", j.dump(2) + "\n");
   // Rates in increasing order, for the figure.

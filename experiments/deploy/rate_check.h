@@ -49,8 +49,9 @@ nlohmann::ordered_json rate_check_to_json(const RateCheck& r, const TuningProble
 /// Writes rate_check.json (with the provenance of `cfg`, the configuration
 /// checked), rate_check.csv and (unless no_plots, and when gnuplot runs)
 /// rate_check.png / .gp into `dir`.
+/// `verdict` (if not null) goes into rate_check.json as its "verdict" (experiments/studies/verdict.h).
 void write_rate_check(const std::filesystem::path& dir, const RateCheck& r, const TuningProblem& p, const Gains& g,
-                      const Config& cfg, bool no_plots);
+                      const Config& cfg, bool no_plots, const nlohmann::ordered_json& verdict = nullptr);
 /// The largest saturation fraction over the point's scenarios.
 double worst_saturation(const RatePoint& r);
 

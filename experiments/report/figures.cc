@@ -1,5 +1,6 @@
 #include "experiments/report/figures.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <system_error>
@@ -103,6 +104,130 @@ std::string paper_figure_script(const std::string& csv, const std::string& name,
   s += "plot " + d + " using 't':'V_r' with lines lw 2 lc rgb '#2ca02c' title 'right', \\\n";
   s += "     " + d + " using 't':'V_l' with lines lw 2 lc rgb '#ff7f0e' title 'left'\n";
   s += "unset multiplot\n";
+  return s;
+}
+
+namespace {
+
+const char* const kRunColours = "#1f77b4 #ff7f0e #2ca02c #d62728 #9467bd #8c564b #e377c2 #7f7f7f #bcbd22 #17becf";
+constexpr std::size_t kLegendColumns = 6;
+constexpr int kRowPixels = 300, kLegendRowPixels = 22, kTitlePixels = 28;
+
+std::size_t legend_rows(std::size_t runs) { return (runs + 3 + kLegendColumns - 1) / kLegendColumns; }
+
+// A run's colour: the reference run grey, the others the palette in order.
+std::string run_colour(const std::vector<ResponseRun>& runs, std::size_t i) {
+  if (runs[i].reference) return "lc rgb '#8c8c8c'";
+  std::size_t k = 0;
+  for (std::size_t j = 0; j < i; ++j) k += !runs[j].reference;
+  return "lc rgb word(colors, " + std::to_string(k % 10 + 1) + ")";
+}
+std::string run_style(const std::vector<ResponseRun>& runs, std::size_t i) {
+  return std::string(runs[i].reference ? "lw 2.5 dt 1 " : "lw 1.5 dt 1 ") + run_colour(runs, i);
+}
+
+}  // namespace
+
+int response_figure_height(std::size_t rows, std::size_t runs, bool titled) {
+  return static_cast<int>(rows) * kRowPixels + 16 + static_cast<int>(legend_rows(runs)) * kLegendRowPixels +
+         (titled ? kTitlePixels : 0);
+}
+
+std::string response_figure_commands(const std::vector<ResponseScenario>& rows, const std::string& title) {
+  std::size_t runs = 0;
+  for (const ResponseScenario& r : rows) runs = std::max(runs, r.runs.size());
+  const int height = response_figure_height(rows.size(), runs, !title.empty());
+  const double H = height, band = height - static_cast<double>(rows.size()) * kRowPixels;
+  std::string s = "set termoption noenhanced\nset datafile separator ','\nset grid\nunset key\nddtune_legend = 0\n";
+  s += "colors = '" + std::string(kRunColours) + "'\n";
+  s += "set tics font 'Sans,9'\nset xlabel font 'Sans,9'\nset ylabel font 'Sans,9'\nset title font 'Sans,10'\n";
+  s += title.empty() ? "set multiplot\n" : "set multiplot title " + gp_string(title) + " font 'Sans,12'\n";
+  // The panels: x origin and width as fractions of the figure.
+  const double x0[5] = {0.0, 0.24, 0.43, 0.62, 0.81}, w[5] = {0.24, 0.19, 0.19, 0.19, 0.19};
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    const ResponseScenario& sc = rows[k];
+    if (sc.runs.empty()) continue;
+    const double y = (static_cast<double>(rows.size() - 1 - k) * kRowPixels) / H, h = kRowPixels / H;
+    const auto panel = [&](int c, bool equal) {
+      return "set origin " + format_double(x0[c]) + "," + format_double(y) + "\nset size " +
+             (equal ? "ratio -1 " : "noratio ") + format_double(w[c]) + "," + format_double(h) + "\n";
+    };
+    const std::string first = gp_string(sc.runs.front().csv);
+    // The path.
+    s += panel(0, true) + "unset logscale\nset autoscale\nset title " + gp_string(sc.name + ": path") +
+         "\nset xlabel 'x [m]'\nset ylabel 'y [m]'\n";
+    // Equal axes, but never a strip: a path more than 3 times wider than high
+    // (or higher than wide) gets the shorter axis widened about its middle.
+    s += "stats " + first + " using 'x_T':'y_T' name 'PT' nooutput\npxlo = PT_min_x; pxhi = PT_max_x; pylo = PT_min_y; pyhi = PT_max_y\n";
+    for (const ResponseRun& r : sc.runs)
+      s += "stats " + gp_string(r.csv) + " using 'x':'y' name 'PR' nooutput\n"
+           "pxlo = PR_min_x < pxlo ? PR_min_x : pxlo; pxhi = PR_max_x > pxhi ? PR_max_x : pxhi\n"
+           "pylo = PR_min_y < pylo ? PR_min_y : pylo; pyhi = PR_max_y > pyhi ? PR_max_y : pyhi\n";
+    s += "pxs = pxhi - pxlo; pys = pyhi - pylo\n"
+         "if (pxs > 3 * pys) { set yrange [(pylo + pyhi) / 2 - pxs / 6 : (pylo + pyhi) / 2 + pxs / 6] }\n"
+         "if (pys > 3 * pxs) { set xrange [(pxlo + pxhi) / 2 - pys / 6 : (pxlo + pxhi) / 2 + pys / 6] }\n";
+    s += "plot " + first +
+         (sc.stationary ? " every ::0::0 using 'x_T':'y_T' with points pt 7 ps 1.6 lc rgb 'black' notitle"
+                        : " using 'x_T':'y_T' with lines dt 2 lw 2 lc rgb 'black' notitle");
+    for (std::size_t i = 0; i < sc.runs.size(); ++i)
+      s += ", \\\n  " + gp_string(sc.runs[i].csv) + " using 'x':'y' with lines " + run_style(sc.runs, i) + " notitle";
+    s += "\n";
+    // Time plots.
+    const auto time_panel = [&](int c, const std::string& panel_title, const std::string& ylabel,
+                                const std::string& column, bool log, const std::string& extra) {
+      std::string p = panel(c, false) + "unset logscale\nset autoscale\n" + (log ? "set logscale y\n" : "") +
+                      (log && sc.arrival_radius ? "set yrange [" + format_double(*sc.arrival_radius / 10) + ":*]\n" : "") +
+                      "set title " + gp_string(panel_title) + "\nset xlabel 't [s]'\nset ylabel " + gp_string(ylabel) + "\n";
+      p += "plot ";
+      for (std::size_t i = 0; i < sc.runs.size(); ++i)
+        p += std::string(i ? ", \\\n  " : "") + gp_string(sc.runs[i].csv) + " using 't':'" + column + "' with lines " +
+             run_style(sc.runs, i) + " notitle";
+      return p + extra + "\n";
+    };
+    s += time_panel(1, sc.arrival_radius ? "distance error (settle limit dotted)" : "distance error", "e_r [m]", "e_r",
+                    true,
+                    sc.arrival_radius ? ", \\\n  " + format_double(*sc.arrival_radius) +
+                                            " with lines dt 3 lw 2 lc rgb '#d62728' notitle"
+                                      : std::string());
+    s += time_panel(2, "linear speed", "v [m/s]", "v", false, "");
+    s += time_panel(3, "yaw rate", "omega [rad/s]", "omega", false, "");
+    // The voltages: right solid, left dashed, the limits dotted.
+    s += panel(4, false) + "unset logscale\nset autoscale\n";
+    if (sc.v_max) s += "set yrange [" + format_double(-1.15 * *sc.v_max) + ":" + format_double(1.15 * *sc.v_max) + "]\n";
+    s += "set title " + gp_string(sc.v_max ? "V_r solid, V_l dashed, +-V_max dotted" : "V_r solid, V_l dashed") +
+         "\nset xlabel 't [s]'\nset ylabel 'V [V]'\nplot ";
+    for (std::size_t i = 0; i < sc.runs.size(); ++i) {
+      const std::string colour = run_colour(sc.runs, i);
+      s += std::string(i ? ", \\\n  " : "") + gp_string(sc.runs[i].csv) + " using 't':'V_r' with lines lw 1.2 dt 1 " +
+           colour + " notitle, \\\n  " + gp_string(sc.runs[i].csv) + " using 't':'V_l' with lines lw 1.2 dt 2 " + colour +
+           " notitle";
+    }
+    if (sc.v_max)
+      s += ", \\\n  " + format_double(*sc.v_max) + " with lines dt 3 lw 2 lc rgb '#d62728' notitle, \\\n  " +
+           format_double(-*sc.v_max) + " with lines dt 3 lw 2 lc rgb '#d62728' notitle";
+    s += "\n";
+  }
+  // The legend: a plot of nothing whose key lists the runs, in the band above the rows.
+  bool any_stationary = false, any_moving = false, any_limit = false;
+  std::vector<ResponseRun> legend;
+  for (const ResponseScenario& r : rows) {
+    (r.stationary ? any_stationary : any_moving) = true;
+    any_limit = any_limit || r.arrival_radius || r.v_max;
+    if (r.runs.size() > legend.size()) legend = r.runs;
+  }
+  s += "ddtune_legend = 1\nset origin 0," + format_double((H - band) / H) + "\nset size noratio 1," +
+       format_double((band - (title.empty() ? 0 : kTitlePixels)) / H) + "\n";
+  s += "unset title\nunset xlabel\nunset ylabel\nunset tics\nunset border\nunset grid\nunset logscale\n"
+       "set xrange [0:1]\nset yrange [0:1]\nset lmargin 0\nset rmargin 0\nset tmargin 0\nset bmargin 0\n";
+  s += "set key center center horizontal maxcols " + std::to_string(kLegendColumns) + " width 2 font 'Sans,10'\nplot ";
+  std::string entries;
+  if (any_moving) entries += "2 with lines lw 2 dt 2 lc rgb 'black' title 'target'";
+  if (any_stationary) entries += std::string(entries.empty() ? "" : ", ") + "2 with points pt 7 ps 1.6 lc rgb 'black' title 'target (a point)'";
+  if (any_limit) entries += std::string(entries.empty() ? "" : ", ") + "2 with lines lw 2 dt 3 lc rgb '#d62728' title 'limits'";
+  for (std::size_t i = 0; i < legend.size(); ++i)
+    entries += std::string(entries.empty() ? "" : ", \\\n  ") + "2 with lines " + run_style(legend, i) + " title " +
+               gp_string(legend[i].label);
+  s += (entries.empty() ? "2 notitle" : entries) + "\nddtune_legend = 0\nunset multiplot\n";
   return s;
 }
 

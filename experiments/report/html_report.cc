@@ -16,6 +16,7 @@
 #include <optional>
 #include <sstream>
 
+#include "cost/metric_table.h"
 #include "experiments/config/config.h"
 #include "experiments/config/json_input.h"
 #include "experiments/config/safe_text.h"
@@ -204,6 +205,10 @@ class Folder {
     std::string hash;
   };
   const std::vector<Read>& files_read() const { return read_; }
+  /// The files `sub` (the folder NAME/ in this one) read, as NAME/FILE.
+  void absorb(const Folder& sub, const std::string& name) {
+    for (const Read& r : sub.read_) read_.push_back({name + r.rel, r.size, r.hash});
+  }
   const fs::path& dir() const { return dir_; }
 
  private:
@@ -316,6 +321,43 @@ class Figures {
     return svg;
   }
 
+  // After every plot command of `body` (a line starting "plot ", with its
+  // continuation lines), a line printing its plot area in pixels (gnuplot's
+  // GPVAL_TERM_XMIN ... YMAX, y from the bottom), unless ddtune_legend is set
+  // (a legend-only plot: its key is its content).
+  static std::string with_area_prints(const std::string& body) {
+    std::string r;
+    std::istringstream in(body);
+    bool in_plot = false;
+    for (std::string line; std::getline(in, line);) {
+      r += line + "\n";
+      if (!in_plot && line.rfind("plot ", 0) == 0) in_plot = true;
+      if (in_plot && (line.empty() || line.back() != '\\')) {
+        r += "if (!ddtune_legend) print sprintf('%.2f %.2f %.2f %.2f', GPVAL_TERM_XMIN, GPVAL_TERM_XMAX, "
+             "GPVAL_TERM_YMIN, GPVAL_TERM_YMAX)\n";
+        in_plot = false;
+      }
+    }
+    return r;
+  }
+
+  // The plot areas as invisible rectangles at the end of the SVG (class
+  // "plot-area"): what the report's browser test checks text against.
+  static std::string with_plot_areas(std::string svg, const std::string& areas, int h) {
+    std::string rects;
+    std::istringstream in(areas);
+    for (std::string line; std::getline(in, line);) {
+      std::istringstream l(line);
+      double x0 = 0, x1 = 0, y0 = 0, y1 = 0;
+      if (!(l >> x0 >> x1 >> y0 >> y1) || !(x1 > x0) || !(y1 > y0)) continue;
+      rects += "<rect class=\"plot-area\" x=\"" + fmt(x0, "%.2f") + "\" y=\"" + fmt(h - y1, "%.2f") + "\" width=\"" +
+               fmt(x1 - x0, "%.2f") + "\" height=\"" + fmt(y1 - y0, "%.2f") + "\" fill=\"none\" stroke=\"none\"/>";
+    }
+    const std::size_t end = svg.rfind("</svg>");
+    if (end == std::string::npos || rects.empty()) return svg;
+    return svg.insert(end, "<g class=\"plot-areas\">" + rects + "</g>\n");
+  }
+
   std::optional<std::string> render(int w, int h, const std::string& body,
                                     const std::vector<std::pair<std::string, std::string>>& data, const std::string& id,
                                     const std::string& caption) {
@@ -328,12 +370,14 @@ class Figures {
       for (const auto& [name, content] : data) std::ofstream(tmp / name, std::ios::binary) << content;
       std::string s = "set terminal svg size " + std::to_string(w) + "," + std::to_string(h) +
                       " font 'Sans,11' background '#ffffff'\nset output 'figure.svg'\nset termoption noenhanced\n"
-                      "set grid\n";
-      s += body;
+                      "set grid\nset print 'areas.txt'\nddtune_legend = 0\n";
+      s += with_area_prints(body);
+      s += "unset output\nset print\n";
       std::ofstream(tmp / "figure.gp", std::ios::binary) << s;
       const std::string cmd = "cd " + shell_quote(tmp.string()) + " && gnuplot figure.gp >/dev/null 2>&1";
       if (run_shell(cmd) == 0 && fs::exists(tmp / "figure.svg"))
         result = clean(read_prefix(tmp / "figure.svg", std::size_t{64} << 20), id, caption);
+      if (result) result = with_plot_areas(std::move(*result), read_prefix(tmp / "areas.txt", 1 << 20), h);
     } catch (const std::exception&) {
       result.reset();
     }
@@ -353,15 +397,47 @@ class Page {
   std::string body;
   std::vector<std::pair<std::string, std::string>> toc;  // id, title
 
+  std::string where;  ///< "NAME/" for a folder nested in the one reported on
+  std::vector<std::pair<std::string, json>> provenances;  ///< (file, its "provenance" object) of every file shown
   void open(const std::string& id, const std::string& title, const std::string& sources) {
-    toc.push_back({id, title});
-    body += "<section id=\"" + id + "\">\n<h2>" + esc(title) + "</h2>\n<p class=\"source\">From " + sources +
-            ".</p>\n";
+    toc.push_back({id, where + title});
+    body += "<section id=\"" + id + "\">\n<h2>" + esc(where.empty() ? title : where + ": " + title) +
+            "</h2>\n<p class=\"source\">From " + (where.empty() ? std::string() : "<code>" + esc(where) + "</code> ") + sources + ".</p>\n";
   }
   void close() { body += "</section>\n"; }
 };
 
 std::string code(const std::string& s) { return "<code>" + esc(s) + "</code>"; }
+
+// ---------------------------------------------------------------- units
+// From the tables the configuration and the metrics are defined by
+// (core/params.cc, cost/metric_table.h): one source for the units.
+
+template <typename S>
+std::string table_unit(const std::string& key) {
+  for (const auto& group : field_table<S>())
+    for (const auto& f : group.fields)
+      if (key == f.name) return f.unit;
+  return "";
+}
+// A robot or motor parameter's unit ("robot" or "motor").
+std::string param_unit(const std::string& part, const std::string& key) {
+  return part == "robot" ? table_unit<RobotParams>(key) : part == "motor" ? table_unit<MotorParams>(key) : std::string();
+}
+std::string gain_unit(const std::string& name) { return table_unit<Gains>(name); }
+std::string metric_unit(const std::string& name) {
+  std::string unit;
+  for_each_metric([&](const auto& row) {
+    if (name == row.name) unit = row.unit;
+  });
+  return unit;
+}
+// "label [unit]", or the label alone for a ratio or a unitless value.
+std::string with_unit(const std::string& label, const std::string& unit) {
+  return unit.empty() || unit == "-" ? label : label + " [" + unit + "]";
+}
+// A unit for a table cell: "-" for a ratio (dimensionless), the unit otherwise.
+std::string unit_cell(const std::string& unit) { return unit.empty() ? "-" : esc(unit); }
 
 // Rows of an object of objects (key -> {scalar fields}) as a table.
 std::string object_table(const json& obj, const std::string& first, const std::vector<std::string>& cols) {
@@ -384,7 +460,7 @@ std::string gains_row(const std::string& label, const json* g) {
 
 std::string gains_header(const std::string& first) {
   std::string s = "<tr><th>" + esc(first) + "</th>";
-  for (const char* n : Gains::kNames) s += "<th>" + std::string(n) + "</th>";
+  for (const char* n : Gains::kNames) s += "<th>" + esc(with_unit(n, gain_unit(n))) + "</th>";
   return s + "</tr>\n";
 }
 
@@ -392,7 +468,7 @@ std::string gains_header(const std::string& first) {
 std::string requirements_html(const json* reqs, const std::string& table_id) {
   if (!reqs || !reqs->is_array() || reqs->empty()) return "<p>No requirements.</p>\n";
   std::string s = "<table id=\"" + table_id + "\" class=\"requirements\"><tr><th>metric</th><th>scenario</th>"
-                  "<th>limit</th><th>value</th><th>margin</th><th>verdict</th></tr>\n";
+                  "<th>limit</th><th>value</th><th>unit</th><th>margin</th><th>verdict</th></tr>\n";
   for (const json& r : *reqs) {
     const json* p = at(r, "pass");
     const std::string verdict = p && p->is_boolean() ? (p->get<bool>() ? "pass" : "fail") : "unknown";
@@ -401,7 +477,8 @@ std::string requirements_html(const json* reqs, const std::string& table_id) {
     if (const auto m = number(at(r, "margin")))
       margin = number(at(r, "limit")).value_or(0) == 0 ? fmt(*m, "%+.3g") : fmt(100 * *m, "%+.3g") + " %";
     s += "<tr class=\"req " + verdict + "\"><td>" + cell(at(r, "metric")) + "</td><td>" + cell(at(r, "scenario")) +
-         "</td><td>" + cell(at(r, "limit")) + "</td><td>" + cell(at(r, "value")) + "</td><td>" + margin +
+         "</td><td>" + cell(at(r, "limit")) + "</td><td>" + cell(at(r, "value")) + "</td><td>" +
+         unit_cell(metric_unit(text(at(r, "metric")))) + "</td><td>" + margin +
          "</td><td class=\"verdict\">" + verdict + "</td></tr>\n";
   }
   return s + "</table>\n";
@@ -471,34 +548,92 @@ void problem_section(Page& pg, const json* tuned_config, const std::string& robo
     for (const char* part : {"robot", "motor"}) {
       const json* r = at(tuned_config, part);
       if (!r || !r->is_object()) continue;
-      pg.body += "<h3>" + std::string(part) + "</h3>\n<table class=\"kv\">";
-      for (auto it = r->begin(); it != r->end(); ++it)
-        pg.body += "<tr><td>" + esc(it.key()) + "</td><td>" + cell(&it.value(), "%.6g") + "</td></tr>";
+      pg.body += "<h3>" + std::string(part) + "</h3>\n<table class=\"kv\"><tr><th>parameter</th><th>value</th><th>unit</th></tr>";
+      for (auto it = r->begin(); it != r->end(); ++it) {
+        const std::string u = param_unit(part, it.key());
+        pg.body += "<tr><td>" + esc(it.key()) + "</td><td>" + cell(&it.value(), "%.6g") + "</td><td>" +
+                   (it.value().is_boolean() ? std::string() : unit_cell(u)) + "</td></tr>";
+      }
       pg.body += "</table>\n";
     }
   }
   if (problem) {
     pg.body += "<h3>Scenarios of the tuning problem</h3>\n<table><tr><th>scenario</th><th>weight</th>"
-               "<th>duration [s]</th><th>dt [s]</th><th>cost terms (weight, scale)</th></tr>\n";
+               "<th>duration [s]</th><th>dt [s]</th><th>cost terms (weight, scale in the metric's unit)</th></tr>\n";
     if (const json* sc = at(problem, "scenarios"); sc && sc->is_array())
       for (const json& s : *sc) {
         std::string terms;
         if (const json* t = at(s, "terms"); t && t->is_object())
           for (auto it = t->begin(); it != t->end(); ++it)
             terms += (terms.empty() ? "" : ", ") + esc(it.key()) + " (" + cell(at(it.value(), "weight")) + ", " +
-                     cell(at(it.value(), "scale")) + ")";
+                     cell(at(it.value(), "scale")) +
+                     (metric_unit(it.key()).empty() || metric_unit(it.key()) == "-" ? std::string() : " " + esc(metric_unit(it.key()))) + ")";
         pg.body += "<tr><td>" + cell(at(s, "name")) + "</td><td>" + cell(at(s, "weight")) + "</td><td>" +
                    cell(at(s, "duration")) + "</td><td>" + cell(at(s, "dt")) + "</td><td>" + terms + "</td></tr>\n";
       }
     pg.body += "</table>\n";
     if (const json* c = at(problem, "constraints"); c && c->is_array() && !c->empty()) {
-      pg.body += "<h3>Constraints</h3>\n<table><tr><th>metric</th><th>scenario</th><th>max</th></tr>\n";
+      pg.body += "<h3>Constraints</h3>\n<table><tr><th>metric</th><th>scenario</th><th>max</th><th>unit</th></tr>\n";
       for (const json& x : *c)
         pg.body += "<tr><td>" + cell(at(x, "metric")) + "</td><td>" + cell(at(x, "scenario")) + "</td><td>" +
-                   cell(at(x, "max")) + "</td></tr>\n";
+                   cell(at(x, "max")) + "</td><td>" + unit_cell(metric_unit(text(at(x, "metric")))) + "</td></tr>\n";
       pg.body += "</table>\n";
     }
     pg.body += "<p>Divergence penalty: " + cell(at(problem, "divergence_penalty")) + ".</p>\n";
+  }
+  pg.close();
+}
+
+// The responses of some runs on every scenario of `problem`: per scenario a
+// figure (experiments/report/figures.h: path, e_r with the settle limit, v,
+// omega, the voltages against V_max) from DIR/responses/STEM_SCENARIO.csv, one
+// file per run (label, stem). A section of its own, `id`.
+void responses_section(Page& pg, const std::string& id, const std::string& title, const std::string& source,
+                       const json* problem, const std::string& dir,
+                       const std::vector<std::pair<std::string, std::string>>& runs, const std::string& intro) {
+  const json* sc = at(problem, "scenarios");
+  if (!sc || !sc->is_array() || sc->empty() || runs.empty()) return;
+  pg.open(id, title, source + " and " + code(dir + "responses/RUN_SCENARIO.csv"));
+  pg.body += "<p>" + intro + " Per scenario: the path with the target (a marked point when it is fixed; equal axes), "
+             "and against time the distance error e_r (log scale, the settle limit r dotted), the linear speed v, the "
+             "yaw rate omega, and the applied voltages against +-V_max.</p>\n";
+  std::size_t k = 0;
+  for (const json& s : *sc) {
+    const std::string sn = text(at(s, "name"));
+    const std::string fig = "fig-" + id + "-" + std::to_string(k++);
+    if (!is_safe_name(sn)) {
+      pg.body += "<p class=\"missing\">Scenario " + esc(sn) + ": not a safe file name, so no response files.</p>\n";
+      continue;
+    }
+    ResponseScenario row;
+    row.name = sn;
+    const json* st = at(s, "stationary_target");
+    row.stationary = st && st->is_boolean() && st->get<bool>();
+    if (const auto r = number(at(s, "arrival_radius")); r && *r > 0) row.arrival_radius = *r;
+    if (const auto v = number(at(s, "V_max")); v && *v > 0) row.v_max = *v;
+    std::vector<std::pair<std::string, std::string>> files;
+    std::string absent;
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      if (!is_safe_name(runs[i].second)) continue;
+      const std::string rel = dir + "responses/" + runs[i].second + "_" + sn + ".csv";
+      const auto csv = pg.folder.raw(rel, kMaxCsvBytes);
+      if (!csv) {
+        absent += (absent.empty() ? "" : ", ") + code(rel);
+        continue;
+      }
+      const std::string f = "r" + std::to_string(i) + ".csv";
+      files.push_back({f, *csv});
+      row.runs.push_back({runs[i].first, f, i == 0});
+    }
+    if (row.runs.empty()) {
+      pg.body += "<p class=\"missing\" data-figure=\"" + fig + "\">Scenario " + esc(sn) + ": no response file (" + absent +
+                 ").</p>\n";
+      continue;
+    }
+    std::string caption = sn + ": path, distance error, v, omega and voltages";
+    if (!absent.empty()) caption += " (missing: " + absent + ")";
+    pg.body += pg.figures.draw(fig, caption, kResponseFigureWidth,
+                               response_figure_height(1, row.runs.size(), false), response_figure_commands({row}, ""), files);
   }
   pg.close();
 }
@@ -635,11 +770,19 @@ void tuning_convergence_section(Page& pg, const json& t, const std::string& rel,
 
 void tuning_sections(Page& pg, const json& t, const std::string& rel, const std::string& prefix,
                      const std::string& what) {
-  tuning_gains_section(pg, t, rel, prefix, what);
   tuning_verdict_section(pg, t, rel, prefix, what);
+  tuning_gains_section(pg, t, rel, prefix, what);
+  const std::string dir = rel.substr(0, rel.size() - std::string("tuning.json").size());
+  // The section when the folder has responses (tune writes them; reproduce's own_robot/ has none).
+  std::string first;
+  if (const json* sc = at(at(t, "problem"), "scenarios"); sc && sc->is_array() && !sc->empty()) first = text(at((*sc)[0], "name"));
+  if (is_safe_name(first) && (pg.folder.has(dir + "responses/tuned_" + first + ".csv") ||
+                              pg.folder.has(dir + "responses/start_" + first + ".csv")))
+    responses_section(pg, prefix + "tuning-responses", what + "Responses: start gains against tuned gains", code(rel),
+                      at(t, "problem"), dir, {{"start gains", "start"}, {"tuned gains", "tuned"}},
+                      "The start gains (thick grey) and the tuned gains on every scenario of the tuning problem.");
   tuning_requirements_section(pg, t, rel, prefix, what);
   tuning_rate_section(pg, t, rel, prefix, what);
-  tuning_convergence_section(pg, t, rel, prefix, what);
 }
 
 // The methods' table; returns their names in order.
@@ -650,7 +793,7 @@ std::vector<std::string> comparison_table(Page& pg, const json& c) {
              cell(at(c, "seed")) + "); best: <strong>" + cell(at(c, "best_method")) + "</strong>.</p>\n";
   pg.body += "<table id=\"comparison-table\"><tr><th>method</th><th>combined cost</th><th>merit</th>"
              "<th>evaluations</th><th>evaluations to within 1 % of the best</th><th>requirements</th>";
-  for (const char* n : Gains::kNames) pg.body += "<th>" + std::string(n) + "</th>";
+  for (const char* n : Gains::kNames) pg.body += "<th>" + esc(with_unit(n, gain_unit(n))) + "</th>";
   pg.body += "</tr>\n";
   std::vector<std::string> names;
   if (methods && methods->is_array())
@@ -726,55 +869,15 @@ void comparison_convergence(Page& pg, const json& c) {
   }
 }
 
-// Tuned responses against the start gains, from responses/METHOD_SCENARIO.csv: a section of their own.
-void comparison_responses(Page& pg, const json& c, const std::vector<std::string>& names) {
-  // Tuned responses against the start gains, from responses/METHOD_SCENARIO.csv.
-  std::vector<std::string> scen;
-  if (const json* sc = at(at(c, "problem"), "scenarios"); sc && sc->is_array())
-    for (const json& s : *sc) scen.push_back(text(at(s, "name")));
-  std::vector<std::pair<std::string, std::string>> files;
-  std::string plots;
-  int panels = 0;
-  for (const std::string& sn : scen) {
-    if (!is_safe_name(sn)) continue;
-    std::string plot;
-    bool target = false;
-    for (std::size_t mi = 0; mi < names.size(); ++mi) {
-      if (!is_safe_name(names[mi])) continue;
-      const auto csv = pg.folder.raw("responses/" + names[mi] + "_" + sn + ".csv", kMaxCsvBytes);
-      if (!csv) continue;
-      const std::string f = "r" + std::to_string(files.size()) + ".csv";
-      files.push_back({f, *csv});
-      if (!target) {
-        plot += gp_string(f) + " using 'x_T':'y_T' with lines dt 2 lw 2 lc rgb 'black' title 'target'";
-        target = true;
-      }
-      plot += ", \\\n  " + gp_string(f) + " using 'x':'y' with lines lw " + (mi == 0 ? "2.5 dt 3" : "1.5") +
-              " lc rgb word(colors, " + std::to_string(mi % 10 + 1) + ") title " + gp_label(names[mi]);
-    }
-    if (!target) continue;
-    plots += "set title " + gp_label(sn) + "\nplot " + plot + "\n";
-    ++panels;
-  }
-  if (panels > 0) {
-    pg.open("responses", "Tuned responses against the start gains",
-            code("comparison.json") + " and " + code("responses/METHOD_SCENARIO.csv"));
-    pg.body += "<p>Path of the robot under each method's gains on each scenario; the first method (" +
-               esc(names.empty() ? "" : names[0]) + ", dotted) holds the start gains.</p>\n";
-    const int cols = std::min(panels, 3), rows = (panels + cols - 1) / cols;
-    std::string s = "set datafile separator ','\nset key bottom right font 'Sans,8'\n"
-                    "set xlabel 'x [m]'\nset ylabel 'y [m]'\ncolors = " + std::string(kColors) + "\n";
-    s += "set multiplot layout " + std::to_string(rows) + "," + std::to_string(cols) + "\n" + plots + "unset multiplot\n";
-    pg.body += pg.figures.draw("fig-responses", "Tuned responses (dashed: target)", 1200, 420 * rows, s, files);
-    pg.close();
-  }
-}
-
 void comparison_sections(Page& pg, const json& c) {
   const std::vector<std::string> names = comparison_table(pg, c);
   comparison_convergence(pg, c);
   pg.close();
-  comparison_responses(pg, c, names);
+  std::vector<std::pair<std::string, std::string>> runs;
+  for (const std::string& n : names) runs.push_back({n, n});
+  responses_section(pg, "responses", "Responses of every method", code("comparison.json"), at(c, "problem"), "", runs,
+                    "Every method's gains on every scenario; the first method (" + esc(names.empty() ? "" : names[0]) +
+                        ", thick grey) holds the start gains.");
 }
 
 void staircase_section(Page& pg, const json& st) {
@@ -809,7 +912,7 @@ void staircase_section(Page& pg, const json& st) {
   pg.body += "<table>" + gains_header("gains") + gains_row("start", at(st, "start_gains")) +
              gains_row("final", at(st, "final_gains")) + "</table>\n";
   if (!dat.empty()) {
-    std::string s = "set logscale y\nset style fill solid 0.6\nset boxwidth 0.35\nset key top right\n"
+    std::string s = "set logscale y\nset style fill solid 0.6\nset boxwidth 0.35\nset key outside top center horizontal\n"
                     "set xlabel 'sweep.step'\nset ylabel 'cost of the step''s own criterion'\n"
                     "set xrange [0.5:" + std::to_string(k) + ".5]\n";
     s += "plot 's.dat' using ($1-0.18):3:xtic(2) with boxes title 'before', 's.dat' using ($1+0.18):4 with boxes "
@@ -928,7 +1031,7 @@ void sensitivity_global(Page& pg, const json& sj) {
     }
     pg.body += "</table>\n";
     if (k > 0) {
-      std::string s = "set style fill solid 0.6\nset boxwidth 0.35\nset key top right\nset xrange [-0.6:" +
+      std::string s = "set style fill solid 0.6\nset boxwidth 0.35\nset key outside top center horizontal\nset xrange [-0.6:" +
                       fmt(k - 0.4) + "]\nset ylabel 'Sobol index'\nset xzeroaxis lt -1\n";
       s += "plot 'b.dat' using ($1-0.18):2:xtic(9) with boxes lc rgb '#1f77b4' title 'first order', \\\n"
            "     'b.dat' using ($1-0.18):2:3:4 with yerrorbars lc rgb 'black' pt 0 notitle, \\\n"
@@ -1161,7 +1264,7 @@ void paper_section(Page& pg, const std::optional<json>& pe, const std::optional<
                " using 'x':'y' with lines lw 2 lc rgb '#1f77b4' title 'robot'\n";
     }
     if (!files.empty()) {
-      std::string s = "set datafile separator ','\nset key bottom right\nset xlabel 'x [m]'\nset ylabel 'y [m]'\n"
+      std::string s = "set datafile separator ','\nset key below\nset xlabel 'x [m]'\nset ylabel 'y [m]'\n"
                       "set multiplot layout 1," + std::to_string(files.size()) + "\n" + plots + "unset multiplot\n";
       pg.body += pg.figures.draw("fig-paper-paths", "Paths of the paper's experiments (from NAME/trajectory.csv)",
                                  1200, 420, s, files);
@@ -1183,6 +1286,266 @@ void paper_section(Page& pg, const std::optional<json>& pe, const std::optional<
   pg.close();
 }
 
+// metrics.json and trajectory.csv of `ddtune simulate`: the run's metrics with
+// their units and its response figure.
+void simulate_section(Page& pg, const json& m) {
+  pg.open("simulation", "Simulated run", code("metrics.json") + " and " + code("trajectory.csv"));
+  pg.body += "<table id=\"simulation-table\"><tr><th>metric</th><th>value</th><th>unit</th></tr>\n";
+  for_each_metric([&](const auto& row) {
+    if (const json* v = at(m, row.name))
+      pg.body += "<tr><td>" + std::string(row.name) + "</td><td>" + (v->is_null() ? std::string("null (does not apply, or never)") : cell(v, "%.6g")) +
+                 "</td><td>" + unit_cell(row.unit) + "</td></tr>\n";
+  });
+  if (const json* d = at(m, "diverged")) pg.body += "<tr><td>diverged</td><td>" + cell(d) + "</td><td></td></tr>\n";
+  pg.body += "</table>\n";
+  if (const auto csv = pg.folder.raw("trajectory.csv", kMaxCsvBytes)) {
+    // A fixed target: x_T and y_T the same on the first and the last row.
+    bool stationary = false;
+    {
+      std::istringstream in(*csv);
+      std::string header, first, line, last;
+      std::getline(in, header);
+      std::getline(in, first);
+      while (std::getline(in, line))
+        if (!line.empty()) last = line;
+      const auto cols = [](const std::string& l) {
+        std::vector<std::string> c;
+        std::string x;
+        std::istringstream ls(l);
+        while (std::getline(ls, x, ',')) c.push_back(x);
+        return c;
+      };
+      const auto h = cols(header), a = cols(first), b = cols(last.empty() ? first : last);
+      const auto ix = std::find(h.begin(), h.end(), "x_T"), iy = std::find(h.begin(), h.end(), "y_T");
+      if (ix != h.end() && iy != h.end()) {
+        const auto i = static_cast<std::size_t>(ix - h.begin()), j = static_cast<std::size_t>(iy - h.begin());
+        stationary = i < a.size() && j < a.size() && i < b.size() && j < b.size() && a[i] == b[i] && a[j] == b[j];
+      }
+    }
+    ResponseScenario row;
+    row.name = "the run";
+    row.stationary = stationary;
+    row.runs = {{"robot", "t.csv", false}};
+    pg.body += pg.figures.draw("fig-simulation", "The run: path, distance error, v, omega and voltages (trajectory.csv)",
+                               kResponseFigureWidth, response_figure_height(1, 1, false), response_figure_commands({row}, ""),
+                               {{"t.csv", *csv}});
+  }
+  pg.close();
+}
+
+// rate_check.json of `ddtune rate-check` or `ddtune export`.
+void rate_check_file_section(Page& pg, const json& rc) {
+  pg.open("rate-check-file", "Rate check of the gains", code("rate_check.json"));
+  const auto lowest = number(at(rc, "lowest_passing_rate_hz"));
+  pg.body += "<p>The tuning problem's requirements with the controller sampled (zero-order hold) at each rate: " +
+             (lowest ? "<span class=\"pass\">they pass down to " + fmt(*lowest) + " Hz</span>"
+                     : std::string("<span class=\"fail\">they fail at every rate checked</span>")) +
+             " (docs/DEPLOY.md).</p>\n";
+  pg.body += "<table><tr>" + gains_header("gains").substr(4) + gains_row("checked", at(rc, "gains")) + "</table>\n";
+  pg.body += "<table id=\"rate-check-file-table\"><tr><th>rate [Hz]</th><th>combined cost</th><th>requirements</th>"
+             "<th>worst saturated fraction</th><th>peak command [V]</th></tr>\n";
+  const auto row = [&](const std::string& label, const json& r) {
+    pg.body += "<tr><td>" + label + "</td><td>" + cell(at(r, "cost")) + "</td>" + verdict_cell(at(r, "requirements_pass")) +
+               "<td>" + cell(at(r, "worst_saturation_fraction")) + "</td><td>" + cell(at(r, "peak_command")) + "</td></tr>\n";
+  };
+  if (const json* c = at(rc, "configured"); c && c->is_object()) row("as configured", *c);
+  if (const json* rates = at(rc, "rates"); rates && rates->is_array())
+    for (const json& r : *rates) row(cell(at(r, "rate_hz")), r);
+  pg.body += "</table>\n";
+  pg.close();
+}
+
+// export_report.json of `ddtune export`.
+void export_section(Page& pg, const json& e) {
+  pg.open("export", "Exported controller", code("export_report.json"));
+  pg.body += "<p>Generated for " + cell(at(e, "rate_hz")) + " Hz (period " + cell(at(e, "period_s")) +
+             " s); at that rate the requirements " +
+             (at(e, "passes_at_rate") && at(e, "passes_at_rate")->is_boolean() && at(e, "passes_at_rate")->get<bool>()
+                  ? std::string("<span class=\"pass\">pass</span>")
+                  : std::string("<span class=\"fail\">fail</span>")) +
+             "; peak command " + cell(at(e, "peak_command")) + " V, saturated fraction " + cell(at(e, "saturated_fraction")) +
+             ".</p>\n";
+  pg.body += "<table>" + gains_header("gains") + gains_row("exported", at(e, "gains")) + "</table>\n";
+  if (const json* f = at(e, "files"); f && f->is_array()) {
+    pg.body += "<p>Files:";
+    for (const json& x : *f) pg.body += " " + code(text(&x));
+    pg.body += " (node " + cell(at(e, "node_name")) + ").</p>\n";
+  }
+  if (const json* w = at(e, "warnings"); w && w->is_array() && !w->empty()) {
+    pg.body += "<ul class=\"warnings\">";
+    for (const json& x : *w) pg.body += "<li>" + cell(&x) + "</li>";
+    pg.body += "</ul>\n";
+  }
+  pg.close();
+}
+
+// ---------------------------------------------------------------- verdicts
+
+struct Verdict {
+  std::string source;  ///< the file it comes from
+  std::string label;   ///< "Fit to deploy", "Not fit to deploy", "Not judged", ...
+  std::string cls;     ///< "pass", "fail" or "neutral"
+  std::string text;    ///< why
+};
+
+// A verdict object {deploy, text} (tuning.json, staircase.json, comparison.json, rate_check.json, export_report.json).
+std::optional<Verdict> verdict_object(const json& j, const std::string& source) {
+  const json* v = at(j, "verdict");
+  if (!v || !v->is_object()) return std::nullopt;
+  const json* d = at(*v, "deploy");
+  const bool fit = d && d->is_boolean() && d->get<bool>();
+  const std::string t = text(at(*v, "text"));
+  const bool judged = t.find("NOT judged") == std::string::npos && t.find("NOT decided") == std::string::npos;
+  return Verdict{source, fit ? "Fit to deploy" : judged ? "Not fit to deploy" : "Not judged fit to deploy",
+                 fit ? "pass" : judged ? "fail" : "neutral", t};
+}
+
+// From the requirements alone (a file without a verdict: reproduce's own robot, older files).
+Verdict requirements_verdict(const json* pass, const std::string& source, const std::string& what) {
+  const bool ok = pass && pass->is_boolean() && pass->get<bool>();
+  if (!ok) return {source, "Not fit to deploy", "fail", what + ": some requirements fail"};
+  return {source, "Not judged fit to deploy", "neutral",
+          what + ": the requirements pass, but no margins were checked (tune judges them for the robot's deployment)"};
+}
+
+}  // namespace
+
+std::string identification_verdict(const nlohmann::json& id, bool& fit) {
+  const json* conv = at(id, "converged");
+  fit = conv && conv->is_boolean() && conv->get<bool>();
+  if (!fit) return "NOT fit for tuning: the fit did not converge (" + text(at(id, "message")) + "); no identified_robot.json";
+  std::size_t determined = 0, all = 0;
+  if (const json* est = at(id, "estimates"); est && est->is_object())
+    for (auto it = est->begin(); it != est->end(); ++it) {
+      ++all;
+      if (number(at(it.value(), "standard_error"))) ++determined;
+    }
+  std::string s = "identified_robot.json is fit for tuning: the fit converged; " + std::to_string(determined) + " of " +
+                  std::to_string(all) + " parameters determined by the log";
+  if (determined < all) s += " (the others stay at the guess: see not_identifiable)";
+  const json* w = at(id, "warnings");
+  if (w && w->is_array() && !w->empty()) {
+    fit = false;
+    s += "; but " + std::to_string(w->size()) + " warning" + (w->size() == 1 ? "" : "s") + " (" + text(&(*w)[0]) + (w->size() > 1 ? "; ..." : "") + ")";
+  }
+  return s;
+}
+
+namespace {
+
+// The verdicts of the files of one folder, most decisive first.
+std::vector<Verdict> folder_verdicts(Folder& f, const std::string& where) {
+  std::vector<Verdict> out;
+  const auto src = [&](const std::string& rel) { return where + rel; };
+  const auto read = [&](const std::string& rel) -> std::optional<json> {
+    try {
+      return f.has(rel) ? std::optional<json>(read_json_file(f.path(rel))) : std::nullopt;
+    } catch (const ConfigError&) {
+      return std::nullopt;  // the section reports the error
+    }
+  };
+  if (const auto t = read("tuning.json")) {
+    if (auto v = verdict_object(*t, src("tuning.json")))
+      out.push_back(*v);
+    else
+      out.push_back(requirements_verdict(at(*t, "requirements_pass"), src("tuning.json"), "the tuned gains"));
+  }
+  if (const auto c = read("comparison.json")) {
+    if (auto v = verdict_object(*c, src("comparison.json"))) {
+      out.push_back(*v);
+    } else {
+      const json* pass = nullptr;
+      if (const json* m = at(*c, "methods"); m && m->is_array())
+        for (const json& x : *m)
+          if (text(at(x, "method")) == text(at(*c, "best_method"))) pass = at(x, "requirements_pass");
+      out.push_back(requirements_verdict(pass, src("comparison.json"), "the best method (" + text(at(*c, "best_method")) + ")"));
+    }
+  }
+  if (const auto st = read("staircase.json")) {
+    if (auto v = verdict_object(*st, src("staircase.json")))
+      out.push_back(*v);
+    else
+      out.push_back(requirements_verdict(at(*st, "requirements_pass"), src("staircase.json"), "the staircase's final gains"));
+  }
+  if (const auto e = read("export_report.json"))
+    if (auto v = verdict_object(*e, src("export_report.json"))) out.push_back(*v);
+  if (!f.has("export_report.json"))
+    if (const auto rc = read("rate_check.json")) {
+      if (auto v = verdict_object(*rc, src("rate_check.json"))) {
+        out.push_back(*v);
+      } else {
+        const auto lowest = number(at(*rc, "lowest_passing_rate_hz"));
+        out.push_back(lowest ? Verdict{src("rate_check.json"), "Not judged fit to deploy", "neutral",
+                                       "the requirements pass sampled down to " + fmt(*lowest) + " Hz; no margins were checked"}
+                             : Verdict{src("rate_check.json"), "Not fit to deploy", "fail", "the requirements fail at every rate checked"});
+      }
+    }
+  if (const auto id = read("identification.json")) {
+    bool fit = false;
+    const std::string t = identification_verdict(*id, fit);
+    const json* conv = at(*id, "converged");
+    const bool converged = conv && conv->is_boolean() && conv->get<bool>();
+    out.push_back({src("identification.json"), fit ? "Model fit for tuning" : converged ? "Model fit for tuning, with warnings" : "Model NOT fit for tuning",
+                   fit ? "pass" : converged ? "neutral" : "fail", t});
+  }
+  if (const auto d = read("design.json")) {
+    std::string worst;
+    double largest = -1;
+    if (const json* pr = at(*d, "predicted"); pr && pr->is_object())
+      for (auto it = pr->begin(); it != pr->end(); ++it)
+        if (const auto r = number(at(it.value(), "relative_standard_error")); r && *r > largest) {
+          largest = *r;
+          worst = it.key();
+        }
+    const json* ni = at(*d, "not_identifiable");
+    const bool gaps = ni && ni->is_array() && !ni->empty();
+    out.push_back({src("design.json"), gaps ? "Excitation with gaps" : "Excitation ready to record", gaps ? "neutral" : "pass",
+                   (largest >= 0 ? "the largest predicted relative standard error is " + fmt(100 * largest, "%.3g") + " % (" + worst + ")"
+                                 : std::string("no predicted standard errors")) +
+                       (gaps ? "; some parameters are not excited (see the section)" : std::string())});
+  }
+  if (f.has("sensitivity.json"))
+    out.push_back({src("sensitivity.json"), "Not judged fit to deploy", "neutral",
+                   "a sensitivity study describes how the cost moves with the gains and the robot's parameters; it does not judge the gains"});
+  if (const auto pa = read("pareto.json")) {
+    const json* front = at(*pa, "front");
+    out.push_back({src("pareto.json"), "Not judged fit to deploy", "neutral",
+                   "a Pareto front of " + std::to_string(front && front->is_array() ? front->size() : 0) +
+                       " trade-offs, each a candidate; rate-check or export the gains you pick to judge them"});
+  }
+  if (const auto m = read("metrics.json")) {
+    std::string t = "one simulated run checks no requirements; this run ";
+    const json* d = at(*m, "diverged");
+    if (d && d->is_boolean() && d->get<bool>()) {
+      t += "diverged";
+    } else {
+      const auto st = number(at(*m, "settling_time"));
+      t += st ? "settled at " + fmt(*st, "%.3g") + " s" : std::string("did not settle");
+      if (const auto r = number(at(*m, "rms_error"))) t += ", RMS error " + fmt(*r, "%.4g") + " m";
+      if (const auto sat = number(at(*m, "saturation_fraction"))) t += ", saturated " + fmt(100 * *sat, "%.3g") + " % of the time";
+    }
+    out.push_back({src("metrics.json"), "Not judged fit to deploy", "neutral", t});
+  }
+  return out;
+}
+
+// The page's first lines: the headline verdict, then the others of the folder and its subfolders.
+std::string verdict_banner(const std::vector<Verdict>& vs) {
+  if (vs.empty()) return "<p id=\"page-verdict\" class=\"verdict-line neutral\"><strong>Not judged</strong>: this folder holds no "
+                         "file that judges gains or a model.</p>\n";
+  const Verdict& h = vs.front();
+  std::string s = "<p id=\"page-verdict\" class=\"verdict-line " + h.cls + "\"><strong>" + esc(h.label) + "</strong> (" +
+                  code(h.source) + "): " + esc(h.text) + "</p>\n";
+  if (vs.size() > 1) {
+    s += "<ul id=\"other-verdicts\" class=\"verdicts\">\n";
+    for (std::size_t i = 1; i < vs.size(); ++i)
+      s += "<li><span class=\"" + vs[i].cls + "\">" + esc(vs[i].label) + "</span> (" + code(vs[i].source) + "): " +
+           esc(vs[i].text) + "</li>\n";
+    s += "</ul>\n";
+  }
+  return s;
+}
+
 void provenance_section(Page& pg, const std::string& date, bool in_set, const std::vector<const json*>& runs) {
   Folder& f = pg.folder;
   pg.open("provenance", "Provenance",
@@ -1200,6 +1563,14 @@ void provenance_section(Page& pg, const std::string& date, bool in_set, const st
         pg.body += "<tr><td>" + esc(text(at(r, "_source"))) + ": " + k + "</td><td>" + cell(v) + "</td></tr>";
   }
   pg.body += "</table>\n";
+  if (!pg.provenances.empty()) {
+    pg.body += "<h3>Provenance of each file</h3>\n<table id=\"provenance-table\"><tr><th>file</th><th>output of</th>"
+               "<th>ddtune version</th><th>config hash</th><th>seed</th></tr>\n";
+    for (const auto& [rel, pj] : pg.provenances)
+      pg.body += "<tr><td>" + code(rel) + "</td><td>" + cell(at(pj, "output")) + "</td><td>" + cell(at(pj, "ddtune_version")) +
+                 "</td><td>" + cell(at(pj, "config_hash")) + "</td><td>" + cell(at(pj, "seed")) + "</td></tr>\n";
+    pg.body += "</table>\n";
+  }
   if (const auto line = f.first_line(".ddtune-journal")) {
     pg.body += "<p>Journal header (ddtune version, command, config hash, method, budget, seed, problem fingerprint):</p>"
                "<pre>" + esc(*line) + "</pre>\n";
@@ -1252,6 +1623,8 @@ th{background:#f0f0f0}.pass{background:#d7f5d7;color:#0a5a0a}.fail{background:#f
 tr.req.pass td,tr.req.fail td{background:inherit}.source{color:#666;font-size:.85em}.missing{color:#8a5a00;font-style:italic}
 figure{margin:1em 0}svg{max-width:100%;height:auto}figcaption{color:#555;font-size:.9em}
 nav a{margin-right:.8em}pre{white-space:pre-wrap;background:#f6f6f6;padding:.4em}
+.verdict-line{font-size:1.15em;padding:.5em .7em;border-radius:4px;margin:.6em 0}.neutral{background:#fff1cc;color:#6b4a00}
+#other-verdicts{font-size:.9em}
 )";
 
 // Now, or SOURCE_DATE_EPOCH (seconds since 1970) when set, for a page that is
@@ -1278,7 +1651,7 @@ std::vector<json> report_runs(const std::optional<json>& tuning, const std::opti
 
 // The page around the sections: head, title, the table of contents.
 std::string page_html(const fs::path& dir, const std::string& date, const Figures& figures, const Page& pg,
-                      ReportResult& res) {
+                      ReportResult& res, const std::string& banner) {
   fs::path abs = fs::absolute(dir).lexically_normal();
   if (abs.filename().empty()) abs = abs.parent_path();  // "study/"
   const std::string name = abs.filename().string();
@@ -1286,6 +1659,8 @@ std::string page_html(const fs::path& dir, const std::string& date, const Figure
                   "<meta http-equiv=\"Content-Security-Policy\" content=\"default-src 'none'; style-src 'unsafe-inline'; "
                   "img-src data:\">\n<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
                   "<title>ddtune report: " + esc(name) + "</title>\n<style>\n" + kStyle + "</style>\n</head>\n<body>\n";
+  // The verdict first: can these gains be deployed, and why (then the title).
+  h += "<div id=\"verdict-banner\">\n" + banner + "</div>\n";
   h += "<header><h1>ddtune report: " + esc(name) + "</h1>\n<p class=\"source\">Written by ddtune " + esc(DDTUNE_VERSION) +
        " on " + esc(date) + " from the files of this folder; every section names the file it comes from. "
        "A self-contained page: no scripts, nothing loaded from elsewhere.</p>\n";
@@ -1303,33 +1678,53 @@ std::string page_html(const fs::path& dir, const std::string& date, const Figure
 
 }  // namespace
 
-ReportResult build_report(const fs::path& dir, const std::string& option, const ReportOptions& o) {
-  std::error_code ec;
-  const bool in_set = !o.staging.empty();
-  if (!fs::is_directory(dir, ec) && !(in_set && fs::is_directory(o.staging, ec)))
-    throw ConfigError(option, "not a folder (or does not exist)");
-  Folder folder(dir, o.staging);
-  const std::vector<std::string> known = {"tuning.json",      "comparison.json",        "staircase.json",
-                                          "sensitivity.json", "pareto.json",            "paper_experiments.json",
-                                          "calibration.json", "own_robot/tuning.json",  "tuned_config.json",
-                                          "identification.json", "design.json"};
-  if (std::none_of(known.begin(), known.end(), [&](const std::string& k) { return folder.has(k); }))
-    throw ConfigError(option, "holds none of tuning.json, comparison.json, staircase.json, sensitivity.json, pareto.json, "
-                              "paper_experiments.json, identification.json, design.json: nothing to report");
+namespace {
 
-  Figures figures(o.figures);
-  Page pg(folder, figures);
-  const std::optional<json> tuning = folder.read("tuning.json");
-  const std::optional<json> comparison = folder.read("comparison.json");
-  const std::optional<json> staircase = folder.read("staircase.json");
-  const std::optional<json> sensitivity = folder.read("sensitivity.json");
-  const std::optional<json> pareto = folder.read("pareto.json");
-  const std::optional<json> paper = folder.read("paper_experiments.json");
-  const std::optional<json> calibration = folder.read("calibration.json");
-  const std::optional<json> own = folder.read("own_robot/tuning.json");
-  const std::optional<json> tuned_config = folder.read("tuned_config.json");
-  const std::optional<json> identification = folder.read("identification.json");
-  const std::optional<json> design = folder.read("design.json");
+const std::vector<std::string> kReportFiles = {
+    "tuning.json",         "comparison.json", "staircase.json",     "sensitivity.json", "pareto.json",
+    "paper_experiments.json", "calibration.json", "tuned_config.json", "identification.json", "design.json",
+    "rate_check.json",     "export_report.json", "metrics.json"};
+
+bool has_report_file(const Folder& f) {
+  return std::any_of(kReportFiles.begin(), kReportFiles.end(), [&](const std::string& k) { return f.has(k); });
+}
+
+// The sections of one folder's files: what the gains do first (the verdict,
+// the gains, the responses, the requirements), then the studies, the robot and
+// problem, the search's convergence. Returns the runs for the provenance.
+std::vector<json> folder_sections(Page& pg) {
+  Folder& folder = pg.folder;
+  const auto read = [&](const std::string& rel) {
+    std::optional<json> j = folder.read(rel);
+    if (j && j->is_object())
+      if (const json* p = at(*j, "provenance"); p && p->is_object()) pg.provenances.push_back({pg.where + rel, *p});
+    return j;
+  };
+  const std::optional<json> tuning = read("tuning.json");
+  const std::optional<json> comparison = read("comparison.json");
+  const std::optional<json> staircase = read("staircase.json");
+  const std::optional<json> sensitivity = read("sensitivity.json");
+  const std::optional<json> pareto = read("pareto.json");
+  const std::optional<json> paper = read("paper_experiments.json");
+  const std::optional<json> calibration = read("calibration.json");
+  const std::optional<json> tuned_config = read("tuned_config.json");
+  const std::optional<json> identification = read("identification.json");
+  const std::optional<json> design = read("design.json");
+  const std::optional<json> export_report = read("export_report.json");
+  const std::optional<json> rate_check = read("rate_check.json");
+  const std::optional<json> metrics = read("metrics.json");
+
+  if (tuning) tuning_sections(pg, *tuning, "tuning.json", "", "");
+  if (comparison) comparison_sections(pg, *comparison);
+  if (staircase) staircase_section(pg, *staircase);
+  if (export_report) export_section(pg, *export_report);
+  if (rate_check) rate_check_file_section(pg, *rate_check);
+  if (metrics) simulate_section(pg, *metrics);
+  if (identification) identification_section(pg, *identification);
+  if (design) design_section(pg, *design);
+  if (sensitivity) sensitivity_section(pg, *sensitivity);
+  if (pareto) pareto_section(pg, *pareto);
+  if (paper || calibration) paper_section(pg, paper, calibration);
 
   const json* problem = nullptr;
   std::string problem_source;
@@ -1348,24 +1743,98 @@ ReportResult build_report(const fs::path& dir, const std::string& option, const 
       robot_source = code("paper_experiments.json") + " (" + code("paper_experiments.fixed_target.config") + ")";
     }
   if (robot || problem) problem_section(pg, robot, robot_source, problem, problem_source);
-  if (tuning) tuning_sections(pg, *tuning, "tuning.json", "", "");
-  if (comparison) comparison_sections(pg, *comparison);
-  if (staircase) staircase_section(pg, *staircase);
-  if (sensitivity) sensitivity_section(pg, *sensitivity);
-  if (pareto) pareto_section(pg, *pareto);
-  if (paper || calibration) paper_section(pg, paper, calibration);
-  if (own) tuning_sections(pg, *own, "own_robot/tuning.json", "own-robot-", "Own robot: ");
-  if (identification) identification_section(pg, *identification);
-  if (design) design_section(pg, *design);
+  if (tuning) tuning_convergence_section(pg, *tuning, "tuning.json", "", "");
+  return report_runs(tuning, comparison);
+}
 
-  const std::vector<json> runs = report_runs(tuning, comparison);
+// An id prefix from a folder name: letters, digits and '-' kept, the rest '-'.
+std::string id_prefix(const std::string& name) {
+  std::string p;
+  for (char c : name) p += std::isalnum(static_cast<unsigned char>(c)) ? c : '-';
+  return p + "-";
+}
+
+// Every id of `html`, and every reference to one, prefixed: a nested folder's
+// sections keep ids unique on the page (the figures' own ids included).
+std::string prefixed_ids(std::string html, const std::string& p) {
+  std::string r;
+  r.reserve(html.size() + html.size() / 16);
+  static const char* const kMarks[] = {"id=\"", "id='", "href=\"#", "href='#", "url(#", "data-figure=\""};
+  for (std::size_t i = 0; i < html.size();) {
+    bool hit = false;
+    for (const char* m : kMarks) {
+      const std::size_t n = std::char_traits<char>::length(m);
+      if (html.compare(i, n, m) == 0 && (i == 0 || !std::isalnum(static_cast<unsigned char>(html[i - 1])))) {
+        r.append(m, n);
+        r += p;
+        i += n;
+        hit = true;
+        break;
+      }
+    }
+    if (!hit) r += html[i++];
+  }
+  return r;
+}
+
+}  // namespace
+
+ReportResult build_report(const fs::path& dir, const std::string& option, const ReportOptions& o) {
+  std::error_code ec;
+  const bool in_set = !o.staging.empty();
+  if (!fs::is_directory(dir, ec) && !(in_set && fs::is_directory(o.staging, ec)))
+    throw ConfigError(option, "not a folder (or does not exist)");
+  Folder folder(dir, o.staging);
+  // The folders nested one level down (a study folder's runs), in name order:
+  // real folders only (no links), none hidden, not responses/.
+  // The run being published (o.staging) has its own, read first.
+  const auto sub_staging = [&](const std::string& name) {
+    std::error_code es;
+    return in_set && fs::is_directory(fs::symlink_status(o.staging / name, es)) ? o.staging / name : fs::path();
+  };
+  std::vector<std::string> nested;
+  for (const fs::path& root : {dir, in_set ? o.staging : fs::path()}) {
+    if (root.empty() || !fs::is_directory(root, ec)) continue;
+    for (const auto& e : fs::directory_iterator(root, ec)) {
+      const std::string name = e.path().filename().string();
+      std::error_code es;
+      if (name.empty() || name[0] == '.' || name == "responses" || !fs::is_directory(fs::symlink_status(e.path(), es))) continue;
+      if (std::find(nested.begin(), nested.end(), name) == nested.end() && has_report_file(Folder(dir / name, sub_staging(name))))
+        nested.push_back(name);
+    }
+  }
+  std::sort(nested.begin(), nested.end());
+  if (!has_report_file(folder) && nested.empty())
+    throw ConfigError(option, "holds none of tuning.json, comparison.json, staircase.json, sensitivity.json, pareto.json, "
+                              "paper_experiments.json, identification.json, design.json, rate_check.json, "
+                              "export_report.json, metrics.json, nor does any folder in it: nothing to report");
+
+  Figures figures(o.figures);
+  Page pg(folder, figures);
+  std::vector<Verdict> verdicts = folder_verdicts(folder, "");
+  const std::vector<json> runs = folder_sections(pg);
+  for (const std::string& name : nested) {
+    Folder sub(dir / name, sub_staging(name));
+    Page spg(sub, figures);
+    spg.where = name + "/";
+    for (Verdict& v : folder_verdicts(sub, spg.where)) verdicts.push_back(std::move(v));
+    (void)folder_sections(spg);
+    const std::string p = id_prefix(name);
+    pg.body += prefixed_ids(spg.body, p);
+    for (const auto& [id, title] : spg.toc) pg.toc.push_back({p + id, title});
+    for (auto& pr : spg.provenances) pg.provenances.push_back(std::move(pr));
+    folder.absorb(sub, spg.where);
+  }
+
   std::vector<const json*> run_ptrs;
   for (const json& r : runs) run_ptrs.push_back(&r);
   const std::string date = o.date.empty() ? now_utc() : o.date;
   provenance_section(pg, date, in_set, run_ptrs);
 
   ReportResult res;
-  std::string h = page_html(dir, date, figures, pg, res);
+  const std::string banner = verdict_banner(verdicts);
+  if (!verdicts.empty()) res.verdict = verdicts.front().label + " (" + verdicts.front().source + "): " + verdicts.front().text;
+  std::string h = page_html(dir, date, figures, pg, res, banner);
   res.html = std::move(h);
   res.figures = figures.drawn;
   res.figures_missing = figures.missing;

@@ -12,10 +12,16 @@
 //   into a private temporary folder, and inlined as <svg>; without gnuplot the
 //   page says the figures are missing. Nothing on the page refers to anything
 //   outside it: no scripts, no external images, fonts or style sheets.
+// - The page opens with a verdict: fit to deploy or not, and why, from the
+//   folder's files (the verdict objects of tune, compare, staircase,
+//   rate-check and export; identify's convergence and warnings), then the
+//   others of the folder and of the folders nested one level in it, whose
+//   sections follow the folder's own (ids prefixed with the folder's name).
 // - The page is a function of the folder apart from its generation date.
 #pragma once
 
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -41,7 +47,12 @@ struct ReportResult {
   std::vector<std::string> sections;  ///< ids of the sections on the page, in order
   int figures = 0;                    ///< figures drawn
   int figures_missing = 0;            ///< figures that could not be drawn
+  std::string verdict;                ///< the page's headline verdict, "LABEL (FILE): why"
 };
+
+/// The verdict on an identification.json: whether identified_robot.json is fit
+/// for tuning (converged, no warnings; `fit` set), and why, in one line.
+std::string identification_verdict(const nlohmann::json& identification, bool& fit);
 
 /// The page for folder `dir` (files in o.staging, the run's own, are read
 /// first). Throws ConfigError at `option` if `dir` is not a

@@ -31,10 +31,11 @@ void add_requirements(nlohmann::ordered_json& j, const TuningSetup& setup, const
 nlohmann::ordered_json run_comparison(const Config& cfg, const TuningSetup& setup, const std::filesystem::path& out,
                                       bool no_plots, const std::string& start_label);
 
-/// `tune`'s figure: responses/{start,tuned}_SCENARIO.csv and tuning_responses.png,
-/// the path under the start and the tuned gains on each scenario of `p`.
+/// `tune`'s responses: responses/{start,tuned}_SCENARIO.csv and (if `draw`)
+/// tuning_responses.png, the start and the tuned gains on each scenario of `p`
+/// (path, e_r, v, omega, voltages: experiments/report/figures.h).
 void write_tune_figure(const Config& cfg, const TuningProblem& p, const Gains& start, const Gains& tuned,
-                       const std::filesystem::path& out);
+                       const std::filesystem::path& out, bool draw = true);
 
 /// Writes staircase.json (and staircase.png unless no_plots) into `out`.
 nlohmann::ordered_json write_staircase(const Config& cfg, const TuningSetup& setup, const StaircaseOptions& o,

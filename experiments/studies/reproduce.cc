@@ -606,6 +606,7 @@ int run_reproduce(const ReproduceOptions& given) {
   progress("report: %zu sections, %d figures", report.sections.size(), report.figures);
   set.commit();
   progress("done: %s", (published / "README.md").string().c_str());
+  std::fprintf(stderr, "reproduce: verdict: %s\n", report.verdict.c_str());
   return 0;
 }
 

@@ -222,7 +222,9 @@ TEST_CASE("cli config: a good run writes trajectory.csv and metrics.json as spec
   const RunResult r = run_ddtune(tmp, "simulate " + quoted(cfg) + " --out " + quoted(out));
   INFO("stderr was: " << r.err);
   REQUIRE(r.status == 0);
-  CHECK(r.err.empty());
+  // One line: the verdict every command ends with (a single run is not judged).
+  CHECK(count_lines(r.err) == 1);
+  CHECK(r.err.rfind("simulate: verdict: NOT judged fit to deploy: one simulated run", 0) == 0);
 
   // Exactly the two outputs, the figure (and its script) when gnuplot can draw
   // it, and the output set's manifest (docs/CONFIG.md, "Output folders"), no

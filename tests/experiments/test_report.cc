@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <regex>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -112,6 +113,93 @@ BrowserRun browse(const std::string& chromium, const TempDir& tmp, const fs::pat
   return r;
 }
 
+// The page's figures in a page of their own with a script (the report has
+// none, and its CSP forbids one), laid out by Chromium: every SVG <text> whose
+// box overlaps one of the figure's plot areas (rect.plot-area, the boxes
+// gnuplot plotted in) by more than a pixel each way, as "FIGURE: TEXT" lines;
+// and how many texts and plot areas were checked.
+struct Layout {
+  std::vector<std::string> overlaps;
+  int texts = -1, areas = -1;
+};
+Layout layout_check(const std::string& chromium, const TempDir& tmp, const std::string& html) {
+  std::string figures;
+  for (std::size_t a = 0; (a = html.find("<figure id=", a)) != std::string::npos;) {
+    const std::size_t b = html.find("</figure>", a);
+    REQUIRE(b != std::string::npos);
+    figures += html.substr(a, b + 9 - a) + "\n";
+    a = b;
+  }
+  const fs::path page = tmp.path / "layout.html";
+  {
+    std::FILE* f = std::fopen(page.c_str(), "w");
+    REQUIRE(f);
+    std::fputs(("<!DOCTYPE html><html><head><meta charset=\"utf-8\"><style>body{margin:0}figure{margin:0}</style></head><body>" +
+                figures +
+                "<script>\nconst out = []; let texts = 0, areas = 0;\n"
+                "document.querySelectorAll('figure').forEach(fig => {\n"
+                "  const boxes = [...fig.querySelectorAll('rect.plot-area')].map(r => r.getBoundingClientRect());\n"
+                "  areas += boxes.length;\n"
+                "  fig.querySelectorAll('svg text').forEach(t => {\n"
+                "    const b = t.getBoundingClientRect();\n"
+                "    if (!(b.width > 0 && b.height > 0) || !t.textContent.trim()) return;\n"
+                "    ++texts;\n"
+                "    for (const a of boxes) {\n"
+                "      const ix = Math.min(b.right, a.right) - Math.max(b.left, a.left);\n"
+                "      const iy = Math.min(b.bottom, a.bottom) - Math.max(b.top, a.top);\n"
+                "      if (ix > 1 && iy > 1) { out.push(fig.id + ': ' + t.textContent.trim()); break; }\n"
+                "    }\n"
+                "  });\n"
+                "});\n"
+                "const r = document.createElement('pre'); r.id = 'layout-result';\n"
+                "r.textContent = 'texts ' + texts + ' areas ' + areas + '\\n' + out.join('\\n');\n"
+                "document.body.appendChild(r);\n</script></body></html>\n")
+                   .c_str(),
+               f);
+    std::fclose(f);
+  }
+  const fs::path dom = tmp.path / "layout_dom.html";
+  const std::string cmd = chromium + " --headless --no-sandbox --disable-gpu --window-size=1600,1200 --user-data-dir=" +
+                          quoted(tmp.path / "profile_layout") + " --dump-dom " +
+                          quoted(fs::path("file://" + fs::absolute(page).string())) + " >" + quoted(dom) + " 2>/dev/null";
+  REQUIRE(std::system(cmd.c_str()) == 0);
+  const std::string d = slurp(dom);
+  fs::remove_all(tmp.path / "profile_layout");
+  const std::size_t a = d.find("<pre id=\"layout-result\">");
+  REQUIRE(a != std::string::npos);
+  std::string result = d.substr(a + 24, d.find("</pre>", a) - a - 24);
+  Layout l;
+  std::istringstream in(result);
+  std::string line, word;
+  std::getline(in, line);
+  std::istringstream head(line);
+  head >> word >> l.texts >> word >> l.areas;
+  while (std::getline(in, line))
+    if (!line.empty()) l.overlaps.push_back(line);
+  return l;
+}
+
+// True if the first text of the page's body is inside the element with id `id`.
+bool first_text_in(const std::string& dom, const std::string& id) {
+  std::size_t i = dom.find("<body");
+  REQUIRE(i != std::string::npos);
+  const std::size_t target = dom.find("id=\"" + id + "\"");
+  if (target == std::string::npos) return false;
+  // Past tags and white space to the first character of text.
+  while (i < dom.size()) {
+    if (dom[i] == '<') {
+      i = dom.find('>', i);
+      if (i == std::string::npos) return false;
+      ++i;
+    } else if (std::isspace(static_cast<unsigned char>(dom[i]))) {
+      ++i;
+    } else {
+      break;
+    }
+  }
+  return i > target;
+}
+
 const char* const kHostile = "<script>alert(\"x\")</script> & 'q' \"<img src=https://evil.example/x>";
 
 }  // namespace
@@ -187,10 +275,20 @@ TEST_CASE("report: a tune + compare study gives a page with every section, check
   CHECK(html.find("<script") == std::string::npos);
   CHECK(html.find("<link") == std::string::npos);
   CHECK(html.find("default-src 'none'") != std::string::npos);
-  // The figures: tuning convergence, comparison convergence, race, responses.
+  // The figures: tuning convergence, comparison convergence, race, and a
+  // response figure per scenario for the tune (start against tuned) and for
+  // the comparison (every method), each with five plot areas (path, e_r, v,
+  // omega, voltages) and a legend that is not one.
   if (gnuplot) {
-    CHECK(count(html, "<svg") == 4);
-    CHECK(count(html, "<figure id=") == 4);
+    CHECK(count(html, "<svg") == 7);
+    CHECK(count(html, "<figure id=") == 7);
+    for (const char* id : {"fig-tuning-responses-0", "fig-tuning-responses-1", "fig-responses-0", "fig-responses-1"}) {
+      CAPTURE(id);
+      const std::size_t a = html.find("<figure id=\"" + std::string(id) + "\"><svg");
+      REQUIRE(a != std::string::npos);
+      CHECK(count(html.substr(a, html.find("</figure>", a) - a), "class=\"plot-area\"") == 5);
+    }
+    CHECK(count(html, "<figure id=\"fig-tuning-responses-") == 2);
     CHECK(html.find("class=\"missing\"") == std::string::npos);
     CHECK(html.find("<title>LN_BOBYQA: ") != std::string::npos);  // hover values on the convergence points
   } else {
@@ -212,6 +310,19 @@ TEST_CASE("report: a tune + compare study gives a page with every section, check
     }
   }
 
+  // The page opens with the verdict, before the title: tuning.json's (this
+  // folder's first), then compare's on its best method.
+  {
+    const std::size_t v = html.find("<p id=\"page-verdict\" class=\"verdict-line ");
+    REQUIRE(v != std::string::npos);
+    CHECK(v < html.find("<h1>"));
+    const nlohmann::json tv = nlohmann::json::parse(slurp(study / "tuning.json")).at("verdict");
+    const std::string line = html.substr(v, html.find("</p>", v) - v);
+    CHECK(line.find(tv.at("deploy").get<bool>() ? "<strong>Fit to deploy</strong>" : "<strong>Not") != std::string::npos);
+    CHECK(line.find("(<code>tuning.json</code>)") != std::string::npos);
+    CHECK(html.find("(<code>comparison.json</code>): best method ") != std::string::npos);
+    CHECK(r1.err.find("report: verdict: ") != std::string::npos);
+  }
   // The requirements' verdicts are tuning.json's, row for row.
   const nlohmann::json tj = nlohmann::json::parse(slurp(study / "tuning.json"));
   std::vector<std::string> expected;
@@ -245,6 +356,26 @@ TEST_CASE("report: a tune + compare study gives a page with every section, check
     CHECK_MESSAGE(r.console.empty(), r.console);
     CHECK(r.page_urls.empty());
     for (const auto& u : r.page_urls) MESSAGE("network request: " << u);
+    // The verdict is the first text a reader sees.
+    CHECK(first_text_in(r.dom, "page-verdict"));
+    // No text drawn over a plot: every figure's texts against its plot areas.
+    if (gnuplot) {
+      const Layout l = layout_check(chromium, tmp, p1);
+      CHECK(l.areas >= 2 * 5 * 2 + 2);  // two scenarios, tune and compare, five panels; the convergence figures
+      CHECK(l.texts > 100);
+      for (const std::string& o : l.overlaps) MESSAGE("text over a plot: " << o);
+      CHECK(l.overlaps.empty());
+      // The check itself finds a text drawn inside a plot area.
+      std::string planted = p1;
+      const std::size_t a = planted.find("<rect class=\"plot-area\" x=\"");
+      REQUIRE(a != std::string::npos);
+      const std::size_t xs = a + std::string("<rect class=\"plot-area\" x=\"").size(), ys = planted.find("y=\"", xs) + 3;
+      const std::string x = planted.substr(xs, planted.find('"', xs) - xs), y = planted.substr(ys, planted.find('"', ys) - ys);
+      planted.insert(a, "<text x=\"" + std::to_string(std::stod(x) + 20) + "\" y=\"" + std::to_string(std::stod(y) + 30) +
+                            "\" font-size=\"12\">planted</text>");
+      const Layout lp = layout_check(chromium, tmp, planted);
+      CHECK(lp.overlaps.size() == 1);
+    }
   }
 
   // Hostile text in the files (edited by hand): escaped on the page, never markup.
@@ -324,6 +455,91 @@ TEST_CASE("report: staircase and sensitivity --report give their sections, table
     CHECK(count(r.dom, "<section id=") == count(html, "<section id="));
     CHECK_MESSAGE(r.console.empty(), r.console);
     CHECK(r.page_urls.empty());
+    CHECK(first_text_in(r.dom, "page-verdict"));
+    if (ddtune::gnuplot_available()) {
+      const Layout l = layout_check(chromium, tmp, html);
+      CHECK(l.areas >= 4);
+      for (const std::string& o : l.overlaps) MESSAGE("text over a plot: " << o);
+      CHECK(l.overlaps.empty());
+    }
+  }
+}
+
+TEST_CASE("report: a study folder of tune, simulate, rate-check and export runs: a section set and a verdict for each") {
+  TempDir tmp("report_kinds");
+  const fs::path cfg = tmp.write("c.json", R"({"base": "paper", "simulation": {"duration": 1.5, "dt": 0.005}, "tuning": {
+    "scenarios": [{"name": "line", "simulation": {"duration": 1.5, "dt": 0.005},
+                   "target": {"type": "line", "start": [0, 1], "speed": 0.5, "heading": 0}, "terms": {"rms_error": 1}},
+                  {"name": "spot", "simulation": {"duration": 1.5, "dt": 0.005},
+                   "target": {"type": "stationary", "position": [0.5, 0.5]}, "terms": {"rms_error": 1}}],
+    "requirements": [{"metric": "rms_error", "limit": 100}]}})");
+  const fs::path study = tmp.path / "study";
+  const auto rt = run_ddtune(tmp, "tune " + quoted(cfg) + " --method LN_BOBYQA --budget 20 --out " + quoted(study / "tune"));
+  REQUIRE_MESSAGE(rt.status == 0, rt.err);
+  const fs::path tuned = study / "tune" / "tuned_config.json";
+  const auto rs = run_ddtune(tmp, "simulate " + quoted(cfg) + " --out " + quoted(study / "sim"));
+  REQUIRE_MESSAGE(rs.status == 0, rs.err);
+  const auto rr = run_ddtune(tmp, "rate-check " + quoted(tuned) + " --rates 200,100 --out " + quoted(study / "rc"));
+  REQUIRE_MESSAGE(rr.status == 0, rr.err);
+  const auto re = run_ddtune(tmp, "export " + quoted(tuned) + " --rates 200,100 --out " + quoted(study / "exp"));
+  REQUIRE_MESSAGE(re.status == 0, re.err);
+  // Every command ends its stderr with its verdict.
+  for (const auto* r : {&rt, &rs, &rr, &re}) {
+    std::string last = r->err.substr(0, r->err.size() - 1);
+    last = last.substr(last.rfind('\n') + 1);
+    CAPTURE(last);
+    CHECK(last.find(": verdict: ") != std::string::npos);
+  }
+  CHECK(rs.err.find("simulate: verdict: NOT judged fit to deploy: one simulated run") != std::string::npos);
+
+  const auto r = run_ddtune(tmp, "SOURCE_DATE_EPOCH=0", "report " + quoted(study));
+  REQUIRE_MESSAGE(r.status == 0, r.err);
+  const std::string html = slurp(study / "report.html");
+  // Each folder's sections, its ids prefixed with its name.
+  for (const char* id : {"exp-export", "exp-rate-check-file", "rc-rate-check-file", "sim-simulation", "tune-verdict",
+                         "tune-gains", "tune-tuning-responses", "tune-requirements", "tune-problem", "provenance"}) {
+    CAPTURE(id);
+    CHECK(count(html, "<section id=\"" + std::string(id) + "\">") == 1);
+  }
+  // A verdict line for each, the first before the title.
+  for (const char* f : {"tune/tuning.json", "sim/metrics.json", "rc/rate_check.json", "exp/export_report.json"}) {
+    CAPTURE(f);
+    CHECK(html.find("(<code>" + std::string(f) + "</code>): ") != std::string::npos);
+  }
+  CHECK(html.find("<p id=\"page-verdict\"") < html.find("<h1>"));
+  // rate-check judged the tuned gains as tune did.
+  const nlohmann::json tv = nlohmann::json::parse(slurp(study / "tune" / "tuning.json")).at("verdict");
+  const nlohmann::json rv = nlohmann::json::parse(slurp(study / "rc" / "rate_check.json")).at("verdict");
+  CHECK(tv.at("deploy") == rv.at("deploy"));
+  CHECK(tv.at("requirements_pass") == rv.at("requirements_pass"));
+  // Units: the gains' columns, the parameters' and the metrics'.
+  CHECK(html.find("<th>K1 [1/m]</th>") != std::string::npos);
+  CHECK(html.find("<th>KI_tau [V/s]</th>") != std::string::npos);
+  CHECK(html.find("<tr><td>m_body</td><td>27</td><td>kg</td></tr>") != std::string::npos);
+  CHECK(html.find("<tr><td>control_effort</td>") != std::string::npos);
+  CHECK(html.find("<td>V^2 s</td>") != std::string::npos);
+  // The provenance of each file.
+  for (const char* f : {"tune/tuning.json", "sim/metrics.json", "rc/rate_check.json", "exp/export_report.json"}) {
+    CAPTURE(f);
+    CHECK(html.find("<tr><td><code>" + std::string(f) + "</code></td><td>") != std::string::npos);
+  }
+  if (ddtune::gnuplot_available()) {
+    // A response figure per scenario of the tune, one for the simulated run; the stationary target a marker.
+    CHECK(count(html, "<figure id=\"tune-fig-tuning-responses-") == 2);
+    CHECK(count(html, "<figure id=\"sim-fig-simulation\"><svg") == 1);
+  }
+  const std::string chromium = chromium_program();
+  if (!chromium.empty()) {
+    const BrowserRun b = browse(chromium, tmp, study / "report.html");
+    CHECK(first_text_in(b.dom, "page-verdict"));
+    CHECK(count(b.dom, "<section id=") == count(html, "<section id="));
+    CHECK_MESSAGE(b.console.empty(), b.console);
+    if (ddtune::gnuplot_available()) {
+      const Layout l = layout_check(chromium, tmp, html);
+      CHECK(l.areas >= 15);
+      for (const std::string& o : l.overlaps) MESSAGE("text over a plot: " << o);
+      CHECK(l.overlaps.empty());
+    }
   }
 }
 

@@ -84,7 +84,10 @@ ordered_json to_json(const TuningProblem& p) {
     ordered_json terms = ordered_json::object();
     for (const CostTerm& t : cs.terms) terms[metric_name(t.metric)] = {{"weight", t.weight}, {"scale", t.scale}};
     sc.push_back({{"name", cs.name}, {"weight", cs.weight}, {"duration", cs.scenario.sim.duration},
-                  {"dt", cs.scenario.sim.dt}, {"terms", terms}});
+                  {"dt", cs.scenario.sim.dt}, {"terms", terms},
+                  {"stationary_target", std::holds_alternative<StationaryTarget>(cs.scenario.target)},
+                  {"arrival_radius", cs.scenario.sim.arrival_radius},
+                  {"V_max", cs.scenario.motor.V_max}});
   }
   j["scenarios"] = sc;
   ordered_json cons = ordered_json::array();

@@ -1,0 +1,67 @@
+#include "experiments/studies/verdict.h"
+
+#include <cstdio>
+
+#include "cost/requirements.h"
+
+namespace ddtune {
+
+std::string verdict_text(bool requirements_pass, const Margins& m, const Config& cfg) {
+  if (!requirements_pass) return "NOT fit to deploy: some requirements fail (the requirements table)";
+  if (!m.deployed)
+    return "NOT judged fit to deploy: the requirements pass with " + describe_deployment(cfg) +
+           ", but no deployment (sampling, latency, noise) was checked; leave out --ideal, or give \"deployment\", "
+           "to judge the gains for the robot";
+  if (!margins_pass(m)) return "NOT fit to deploy: the requirements pass, but " + describe_margins(m);
+  return "fit to deploy (the controller " + describe_deployment(cfg) + "): every requirement passes, " + describe_margins(m);
+}
+
+GainsVerdict judge_gains(const Config& cfg, const TuningSetup& setup, const Gains& g, Margins* margins) {
+  GainsVerdict v;
+  const Evaluation<double> e = evaluate(setup.problem, g);
+  v.requirements_pass = all_pass(check_requirements(setup.problem, setup.requirements, e));
+  MarginOptions mo;
+  mo.seed = setup.options.seed;
+  const Margins m = deployment_margins(setup.problem, setup.requirements, g, mo);
+  v.deployed = m.deployed;
+  v.margins_pass = margins_pass(m);
+  const StepCheck step = step_check(setup.problem, setup.requirements, g);
+  v.step_resolved = step.resolved;
+  v.deploy = v.requirements_pass && v.deployed && v.margins_pass && v.step_resolved;
+  v.text = !v.step_resolved ? "NOT fit to deploy: the run is not resolved by the integration step (" + step.moved.front() +
+                                  "); set a smaller simulation.dt"
+                            : verdict_text(v.requirements_pass, m, cfg);
+  if (margins) *margins = m;
+  return v;
+}
+
+nlohmann::ordered_json to_json(const GainsVerdict& v) {
+  return {{"deploy", v.deploy},
+          {"requirements_pass", v.requirements_pass},
+          {"margins_pass", v.margins_pass},
+          {"step_resolved", v.step_resolved},
+          {"text", v.text}};
+}
+
+std::string run_verdict_text(const Metrics& m, double arrival_radius) {
+  std::string s = "NOT judged fit to deploy: one simulated run checks no requirements (tune, rate-check or export judge gains); this run ";
+  if (m.diverged) return s + "diverged";
+  char buf[256];
+  if (m.settling_time)
+    std::snprintf(buf, sizeof buf, "settled within %g m at %.3g s", arrival_radius, *m.settling_time);
+  else
+    std::snprintf(buf, sizeof buf, "did not settle within %g m", arrival_radius);
+  s += buf;
+  if (m.rms_error) {
+    std::snprintf(buf, sizeof buf, ", RMS error %.4g m", *m.rms_error);
+    s += buf;
+  }
+  std::snprintf(buf, sizeof buf, ", saturated %.1f %% of the time", 100 * m.saturation_fraction);
+  return s + buf;
+}
+
+void print_verdict(const std::string& command, const std::string& text) {
+  std::fprintf(stderr, "%s: verdict: %s\n", command.c_str(), text.c_str());
+}
+
+}  // namespace ddtune
