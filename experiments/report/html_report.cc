@@ -922,6 +922,12 @@ void staircase_section(Page& pg, const json& st) {
   }
   pg.body += "<h3>Requirements at the final gains</h3>\n" + requirements_html(at(st, "requirements"), "staircase-requirements-table");
   pg.close();
+  if (const json* sc = at(at(st, "problem"), "scenarios"); sc && sc->is_array() && !sc->empty() &&
+                                                           is_safe_name(text(at((*sc)[0], "name"))) &&
+                                                           pg.folder.has("responses/staircase_final_" + text(at((*sc)[0], "name")) + ".csv"))
+    responses_section(pg, "staircase-responses", "Responses: start gains against the staircase's final gains",
+                      code("staircase.json"), at(st, "problem"), "", {{"start gains", "staircase_start"}, {"final gains", "staircase_final"}},
+                      "The start gains (thick grey) and the staircase's final gains on every scenario of the tuning problem.");
 }
 
 // Local elasticities, with their figure.
@@ -1190,6 +1196,33 @@ void identification_section(Page& pg, const json& id) {
                  "</td><td>" + cell(at(at(id, "holdout_rms"), it.key())) + "</td></tr>\n";
     pg.body += "</table>\n<p>The figures " + code("identification.png") + " and " + code("identification_residuals.png") +
                " in this folder show each signal measured against the model.</p>\n";
+  }
+  // Each logged signal measured against the identified model, from identification.csv.
+  if (const auto csv = pg.folder.raw("identification.csv", kMaxCsvBytes)) {
+    const std::string header = csv->substr(0, csv->find('\n'));
+    static const std::pair<const char*, const char*> kSignals[] = {
+        {"x", "m"}, {"y", "m"}, {"phi", "rad"}, {"v", "m/s"}, {"omega", "rad/s"},
+        {"i_r", "A"}, {"i_l", "A"}, {"w_r", "rad/s"}, {"w_l", "rad/s"}};
+    std::vector<std::pair<std::string, std::string>> present;
+    for (const auto& [name, unit] : kSignals)
+      if (("," + header + ",").find("," + std::string(name) + "_measured,") != std::string::npos) present.push_back({name, unit});
+    if (!present.empty()) {
+      const int cols = present.size() > 4 ? 3 : present.size() > 1 ? 2 : 1;
+      const int rows = static_cast<int>((present.size() + static_cast<std::size_t>(cols) - 1) / static_cast<std::size_t>(cols));
+      std::string g = "set datafile separator ','\nunset key\nset xlabel 't [s]'\n";
+      if (const auto h = number(at(at(id, "log"), "holdout_from_s")))
+        g += "set arrow 1 from " + fmt(*h) + ", graph 0 to " + fmt(*h) + ", graph 1 nohead dt 3 lw 2 lc rgb '#d62728'\n";
+      g += "set multiplot layout " + std::to_string(rows) + "," + std::to_string(cols) + "\n";
+      for (const auto& [name, unit] : present)
+        g += "set title " + gp_string(name) + "\nset ylabel " + gp_string(name + " [" + unit + "]") + "\nplot 'i.csv' using 't':'" +
+             name + "_measured' with lines lw 1 lc rgb '#8c8c8c', 'i.csv' using 't':'" + name +
+             "_simulated' with lines lw 1.5 lc rgb '#1f77b4'\n";
+      g += "unset multiplot\n";
+      pg.body += pg.figures.draw("fig-identification",
+                                 "Each logged signal: measured (grey) against the identified model (blue); the held-out part "
+                                 "starts at the dotted red line",
+                                 1200, 300 * rows, g, {{"i.csv", *csv}});
+    }
   }
   pg.close();
 }
@@ -1729,7 +1762,7 @@ std::vector<json> folder_sections(Page& pg) {
   const json* problem = nullptr;
   std::string problem_source;
   for (const auto& [j, name] : {std::pair{&tuning, "tuning.json"}, std::pair{&comparison, "comparison.json"},
-                                std::pair{&sensitivity, "sensitivity.json"}})
+                                std::pair{&staircase, "staircase.json"}, std::pair{&sensitivity, "sensitivity.json"}})
     if (!problem && *j && at(**j, "problem") && at(**j, "problem")->is_object()) {
       problem = at(**j, "problem");
       problem_source = name;

@@ -419,14 +419,14 @@ TEST_CASE("report: staircase and sensitivity --report give their sections, table
   const auto rv = run_ddtune(tmp, "sensitivity " + quoted(cfg) + " --report --out " + quoted(study));
   REQUIRE_MESSAGE(rv.status == 0, rv.err);
   const std::string html = slurp(study / "report.html");
-  for (const char* id : {"problem", "staircase", "sensitivity", "provenance"}) {
+  for (const char* id : {"problem", "staircase", "staircase-responses", "sensitivity", "provenance"}) {
     CAPTURE(id);
     CHECK(count(html, "<section id=\"" + std::string(id) + "\">") == 1);
   }
   CHECK(count(html, "<section id=\"gains\">") == 0);
   CHECK(external_refs(html).empty());
   if (ddtune::gnuplot_available()) {
-    for (const char* fig : {"fig-staircase", "fig-elasticity", "fig-sweeps", "fig-sobol"}) {
+    for (const char* fig : {"fig-staircase", "fig-staircase-responses-0", "fig-elasticity", "fig-sweeps", "fig-sobol"}) {
       CAPTURE(fig);
       CHECK(html.find("<figure id=\"" + std::string(fig) + "\"><svg") != std::string::npos);
     }
