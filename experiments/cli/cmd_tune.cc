@@ -182,12 +182,17 @@ Judged judge(const Config& cfg, const TuningSetup& setup, const TuneSummary& s) 
     r.step_json = to_json(*r.step);
   }
   const bool resolved = !r.step || r.step->resolved;
-  const bool deploy_ok = !s.interrupted && pass && r.margins.deployed && margins_pass(r.margins) && resolved;
+  const std::vector<std::string> violated = violated_user_constraints(setup, s.gains);
+  const bool deploy_ok =
+      !s.interrupted && pass && violated.empty() && r.margins.deployed && margins_pass(r.margins) && resolved;
   r.verdict = s.interrupted ? "NOT decided: the search was interrupted, so the margins and rates were "
                               "not checked (--resume continues it)"
               : !resolved   ? "NOT fit to deploy: the tuned run is not resolved by the integration step (" +
                                 r.step->moved.front() + "); set a smaller simulation.dt and tune again"
-                            : verdict_text(pass, r.margins, cfg);
+              : !violated.empty()
+                  ? "NOT fit to deploy: your constraint " + violated.front() +
+                        (violated.size() > 1 ? " (and " + std::to_string(violated.size() - 1) + " more)" : std::string())
+                  : verdict_text(pass, r.margins, cfg);
   if (!resolved)
     r.warnings.push_back("the tuned gains give other numbers at dt / 4 (" + describe_step_check(*r.step) +
                          "): the search used a step too coarse for them; set a smaller simulation.dt");
@@ -208,6 +213,7 @@ Judged judge(const Config& cfg, const TuningSetup& setup, const TuneSummary& s) 
                     {"requirements_pass", pass},
                     {"margins_pass", !s.interrupted && margins_pass(r.margins)},
                     {"step_resolved", resolved},
+                    {"constraints_pass", violated.empty()},
                     {"text", r.verdict}};
   return r;
 }

@@ -16,6 +16,29 @@ std::string verdict_text(bool requirements_pass, const Margins& m, const Config&
   return "fit to deploy (the controller " + describe_deployment(cfg) + "): every requirement passes, " + describe_margins(m);
 }
 
+std::vector<std::string> violated_user_constraints(const TuningSetup& setup, const Gains& g) {
+  const std::size_t added = requirement_constraints(setup.requirements, setup.requirement_margin).size();
+  const std::size_t user = setup.problem.constraints.size() >= added ? setup.problem.constraints.size() - added : 0;
+  std::vector<std::string> out;
+  if (user == 0) return out;
+  TuningProblem q = setup.problem;
+  q.constraints.resize(user);
+  const Evaluation<double> e = evaluate(q, g);
+  std::size_t k = 0;
+  for (const Constraint& c : q.constraints)
+    for (std::size_t s = 0; s < q.scenarios.size(); ++s) {
+      if (c.scenario >= 0 && static_cast<std::size_t>(c.scenario) != s) continue;
+      const double v = e.constraints[k++];
+      if (!(v <= 0)) {
+        char buf[200];
+        std::snprintf(buf, sizeof buf, "%s on %s: %.4g > %.4g", metric_name(c.metric), q.scenarios[s].name.c_str(),
+                      (v + 1.0) * c.max, c.max);
+        out.push_back(e.status[s].diverged ? metric_name(c.metric) + std::string(" on ") + q.scenarios[s].name + ": the run diverged" : buf);
+      }
+    }
+  return out;
+}
+
 GainsVerdict judge_gains(const Config& cfg, const TuningSetup& setup, const Gains& g, Margins* margins) {
   GainsVerdict v;
   const Evaluation<double> e = evaluate(setup.problem, g);
@@ -27,10 +50,14 @@ GainsVerdict judge_gains(const Config& cfg, const TuningSetup& setup, const Gain
   v.margins_pass = margins_pass(m);
   const StepCheck step = step_check(setup.problem, setup.requirements, g);
   v.step_resolved = step.resolved;
-  v.deploy = v.requirements_pass && v.deployed && v.margins_pass && v.step_resolved;
+  const std::vector<std::string> violated = violated_user_constraints(setup, g);
+  v.constraints_pass = violated.empty();
+  v.deploy = v.requirements_pass && v.constraints_pass && v.deployed && v.margins_pass && v.step_resolved;
   v.text = !v.step_resolved ? "NOT fit to deploy: the run is not resolved by the integration step (" + step.moved.front() +
                                   "); set a smaller simulation.dt"
-                            : verdict_text(v.requirements_pass, m, cfg);
+           : !v.constraints_pass ? "NOT fit to deploy: your constraint " + violated.front() +
+                                       (violated.size() > 1 ? " (and " + std::to_string(violated.size() - 1) + " more)" : std::string())
+                                 : verdict_text(v.requirements_pass, m, cfg);
   if (margins) *margins = m;
   return v;
 }
@@ -40,6 +67,7 @@ nlohmann::ordered_json to_json(const GainsVerdict& v) {
           {"requirements_pass", v.requirements_pass},
           {"margins_pass", v.margins_pass},
           {"step_resolved", v.step_resolved},
+          {"constraints_pass", v.constraints_pass},
           {"text", v.text}};
 }
 

@@ -8,6 +8,7 @@
 
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "experiments/config/config.h"
 #include "core/metrics.h"
@@ -22,17 +23,22 @@ struct GainsVerdict {
   bool deployed = false;           ///< the problem has a deployment (not --ideal)
   bool margins_pass = false;       ///< the default margin requirements (margins_pass)
   bool step_resolved = true;       ///< the step check: the same answer at dt / 4
+  bool constraints_pass = true;    ///< the user's own tuning.constraints hold at the gains
   std::string text;                ///< the line: "fit to deploy at ...: ..." or "NOT fit to deploy: ..."
 };
 
 /// The verdict's text from its parts (tune's words).
 std::string verdict_text(bool requirements_pass, const Margins& m, const Config& cfg);
 
+/// The user's own constraints (tuning.constraints, not those the requirements
+/// add) that gains `g` violate, one line each: "rms_error on line: 0.52 > 0.5".
+std::vector<std::string> violated_user_constraints(const TuningSetup& setup, const Gains& g);
+
 /// Requirements, margins and the step check of gains `g` on the setup's problem.
 /// `margins` (if given) receives the margins computed.
 GainsVerdict judge_gains(const Config& cfg, const TuningSetup& setup, const Gains& g, Margins* margins = nullptr);
 
-/// {"deploy", "requirements_pass", "margins_pass", "step_resolved", "text"}: the verdict object of
+/// {"deploy", "requirements_pass", "margins_pass", "step_resolved", "constraints_pass", "text"}: the verdict object of
 /// tuning.json, staircase.json and comparison.json.
 nlohmann::ordered_json to_json(const GainsVerdict& v);
 

@@ -543,6 +543,40 @@ TEST_CASE("report: a study folder of tune, simulate, rate-check and export runs:
   }
 }
 
+TEST_CASE("verdict: the user's own constraint joins it; --ideal gains are not judged fit; the page says so first") {
+  TempDir tmp("report_verdict");
+  const std::string scen = R"("scenarios": [{"name": "near", "simulation": {"duration": 1.5, "dt": 0.005},
+                   "target": {"type": "stationary", "position": [0.5, 0.5]}, "terms": {"rms_error": 1}}],
+    "requirements": [{"metric": "rms_error", "limit": 100}])";
+  // A constraint no gains can meet (RMS error below 0.1 mm) and requirements that pass.
+  const fs::path cfg = tmp.write("c.json", R"({"base": "paper", "simulation": {"duration": 1.5, "dt": 0.005}, "tuning": {)" + scen +
+                                               R"(, "constraints": [{"metric": "rms_error", "max": 0.0001, "scenario": "near"}]}})");
+  const auto r = run_ddtune(tmp, "tune " + quoted(cfg) + " --method LN_BOBYQA --budget 16 --out " + quoted(tmp.path / "t"));
+  REQUIRE_MESSAGE(r.status == 0, r.err);
+  const nlohmann::json v = nlohmann::json::parse(slurp(tmp.path / "t" / "tuning.json")).at("verdict");
+  CHECK(v.at("requirements_pass").get<bool>());
+  CHECK_FALSE(v.at("constraints_pass").get<bool>());
+  CHECK_FALSE(v.at("deploy").get<bool>());
+  CHECK(v.at("text").get<std::string>().rfind("NOT fit to deploy: your constraint rms_error on near: ", 0) == 0);
+  CHECK(r.err.find("tune: verdict: NOT fit to deploy: your constraint rms_error on near") != std::string::npos);
+  // Without the constraint, tuned for the idealised controller: requirements pass, not judged for the robot.
+  const fs::path ideal = tmp.write("i.json", R"({"base": "paper", "simulation": {"duration": 1.5, "dt": 0.005}, "tuning": {)" + scen + "}}");
+  const auto ri = run_ddtune(tmp, "tune " + quoted(ideal) + " --ideal --method LN_BOBYQA --budget 16 --out " + quoted(tmp.path / "i"));
+  REQUIRE_MESSAGE(ri.status == 0, ri.err);
+  const nlohmann::json vi = nlohmann::json::parse(slurp(tmp.path / "i" / "tuning.json")).at("verdict");
+  CHECK(vi.at("requirements_pass").get<bool>());
+  CHECK_FALSE(vi.at("deploy").get<bool>());
+  CHECK(vi.at("text").get<std::string>().rfind("NOT judged fit to deploy", 0) == 0);
+  // The page: the study's first folder (i/) has the headline, amber; t/'s is a red line below it.
+  const auto rr = run_ddtune(tmp, "report --no-plots " + quoted(tmp.path));
+  REQUIRE_MESSAGE(rr.status == 0, rr.err);
+  const std::string html = slurp(tmp.path / "report.html");
+  CHECK(html.find("<p id=\"page-verdict\" class=\"verdict-line neutral\"><strong>Not judged fit to deploy</strong> (<code>i/tuning.json</code>)") !=
+        std::string::npos);
+  CHECK(html.find("<li><span class=\"fail\">Not fit to deploy</span> (<code>t/tuning.json</code>): NOT fit to deploy: your constraint") !=
+        std::string::npos);
+}
+
 TEST_CASE("report: without gnuplot the page has its tables and says the figures are missing") {
   TempDir tmp("report_nognuplot");
   const fs::path study = tmp.path / "s";
