@@ -36,73 +36,79 @@
 #include <cmath>
 #include <cstddef>
 
+#include "core/base/scalar.h"
+
 namespace ddtune {
 
 /// The fast states.
 inline constexpr int kFastStates = 4;
 
-/// An N x N matrix of doubles (row-major).
+/// An N x N matrix of T (row-major): doubles in the rollout, Jets in the
+/// identification's replay (tuner/identify), whose weights carry derivatives
+/// in the plant's parameters.
+template <std::size_t N, typename T = double>
+using MatNT = std::array<std::array<T, N>, N>;
 template <std::size_t N>
-using MatN = std::array<std::array<double, N>, N>;
+using MatN = MatNT<N, double>;
 using Mat4 = MatN<kFastStates>;
 using Mat2 = MatN<2>;
 
 /// ETDRK4's weights for a step h (see the file comment).
-template <std::size_t N>
+template <std::size_t N, typename T = double>
 struct ExponentialWeightsN {
-  MatN<N> E{}, E2{}, H{}, W1{}, W2{}, W3{};
+  MatNT<N, T> E{}, E2{}, H{}, W1{}, W2{}, W3{};
 };
 using ExponentialWeights = ExponentialWeightsN<kFastStates>;
 
 namespace detail {
 
-template <std::size_t N>
-inline MatN<N> mat_mul(const MatN<N>& a, const MatN<N>& b) {
-  MatN<N> c{};
+template <std::size_t N, typename T>
+inline MatNT<N, T> mat_mul(const MatNT<N, T>& a, const MatNT<N, T>& b) {
+  MatNT<N, T> c{};
   for (std::size_t i = 0; i < N; ++i)
     for (std::size_t j = 0; j < N; ++j) {
-      double s = 0;
+      T s(0.0);
       for (std::size_t k = 0; k < N; ++k) s += a[i][k] * b[k][j];
       c[i][j] = s;
     }
   return c;
 }
 
-template <std::size_t N>
-inline MatN<N> mat_lin(double a, const MatN<N>& x, double b, const MatN<N>& y) {
-  MatN<N> c{};
+template <std::size_t N, typename T>
+inline MatNT<N, T> mat_lin(double a, const MatNT<N, T>& x, double b, const MatNT<N, T>& y) {
+  MatNT<N, T> c{};
   for (std::size_t i = 0; i < N; ++i)
     for (std::size_t j = 0; j < N; ++j) c[i][j] = a * x[i][j] + b * y[i][j];
   return c;
 }
 
-template <std::size_t N>
-inline MatN<N> mat_scale(double a, const MatN<N>& x) {
-  MatN<N> c{};
+template <std::size_t N, typename T>
+inline MatNT<N, T> mat_scale(double a, const MatNT<N, T>& x) {
+  MatNT<N, T> c{};
   for (std::size_t i = 0; i < N; ++i)
     for (std::size_t j = 0; j < N; ++j) c[i][j] = a * x[i][j];
   return c;
 }
 
-template <std::size_t N>
-inline MatN<N> mat_identity() {
-  MatN<N> c{};
-  for (std::size_t i = 0; i < N; ++i) c[i][i] = 1;
+template <std::size_t N, typename T>
+inline MatNT<N, T> mat_identity() {
+  MatNT<N, T> c{};
+  for (std::size_t i = 0; i < N; ++i) c[i][i] = T(1.0);
   return c;
 }
 
 /// The top row (e^(tZ), t phi1(tZ), t^2 phi2(tZ), t^3 phi3(tZ)) of the
 /// exponential of t times the augmented matrix.
-template <std::size_t N>
+template <std::size_t N, typename T>
 struct AugmentedRow {
-  MatN<N> E, Q1, Q2, Q3;
+  MatNT<N, T> E, Q1, Q2, Q3;
 };
 
 /// The row at 2t from the row at t: the square of the augmented exponential,
 /// whose lower block rows are (I, tI, t^2/2 I), (0, I, tI), (0, 0, I).
-template <std::size_t N>
-inline AugmentedRow<N> doubled(const AugmentedRow<N>& r, double t) {
-  AugmentedRow<N> d;
+template <std::size_t N, typename T>
+inline AugmentedRow<N, T> doubled(const AugmentedRow<N, T>& r, double t) {
+  AugmentedRow<N, T> d;
   d.E = mat_mul(r.E, r.E);
   d.Q1 = mat_lin(1, mat_mul(r.E, r.Q1), 1, r.Q1);
   d.Q2 = mat_lin(1, mat_mul(r.E, r.Q2), 1, mat_lin(t, r.Q1, 1, r.Q2));
@@ -112,16 +118,18 @@ inline AugmentedRow<N> doubled(const AugmentedRow<N>& r, double t) {
 
 }  // namespace detail
 
-/// ETDRK4's weights for the linear part A over a step h.
-template <std::size_t N>
-inline ExponentialWeightsN<N> exponential_weights(const MatN<N>& A, double h) {
+/// ETDRK4's weights for the linear part A over a step h. For Jets the
+/// scaling (s) is chosen on the values, so the derivatives are those of the
+/// same finite sums.
+template <std::size_t N, typename T>
+inline ExponentialWeightsN<N, T> exponential_weights(const MatNT<N, T>& A, double h) {
   using namespace detail;
   // Z = hA / 2, scaled by 2^-s to a 1-norm of at most 1/2.
-  const MatN<N> Z = mat_scale(0.5 * h, A);
+  const MatNT<N, T> Z = mat_scale(0.5 * h, A);
   double norm = 0;
   for (std::size_t j = 0; j < N; ++j) {
     double col = 0;
-    for (std::size_t i = 0; i < N; ++i) col += std::abs(Z[i][j]);
+    for (std::size_t i = 0; i < N; ++i) col += std::abs(value_of(Z[i][j]));
     norm = std::max(norm, col);
   }
   int s = 0;
@@ -130,11 +138,11 @@ inline ExponentialWeightsN<N> exponential_weights(const MatN<N>& A, double h) {
     t *= 0.5;
     ++s;
   }
-  const MatN<N> Y = mat_scale(t, Z);
+  const MatNT<N, T> Y = mat_scale(t, Z);
   // phi_k(Y) = sum_{j >= 0} Y^j / (j + k)!, 24 terms (the remainder is below
   // 1e-30 at norm 1/2); phi_0 is e^Y.
-  MatN<N> power = mat_identity<N>();
-  MatN<N> phi[4] = {{}, {}, {}, {}};
+  MatNT<N, T> power = mat_identity<N, T>();
+  MatNT<N, T> phi[4] = {{}, {}, {}, {}};
   double fact[28];
   fact[0] = 1;
   for (int j = 1; j < 28; ++j) fact[j] = fact[j - 1] * j;
@@ -142,15 +150,15 @@ inline ExponentialWeightsN<N> exponential_weights(const MatN<N>& A, double h) {
     for (int k = 0; k < 4; ++k) phi[k] = mat_lin(1, phi[k], 1.0 / fact[j + k], power);
     power = mat_mul(power, Y);
   }
-  AugmentedRow<N> row{phi[0], mat_scale(t, phi[1]), mat_scale(t * t, phi[2]), mat_scale(t * t * t, phi[3])};
+  AugmentedRow<N, T> row{phi[0], mat_scale(t, phi[1]), mat_scale(t * t, phi[2]), mat_scale(t * t * t, phi[3])};
   for (int i = 0; i < s; ++i, t *= 2) row = doubled(row, t);
   // t = 1: the row at Z = hA / 2; one more doubling gives hA, where Q_k = 2^k phi_k(hA).
-  ExponentialWeightsN<N> w;
+  ExponentialWeightsN<N, T> w;
   w.E2 = row.E;
   w.H = mat_scale(0.5 * h, row.Q1);
-  const AugmentedRow<N> full = doubled(row, 1.0);
+  const AugmentedRow<N, T> full = doubled(row, 1.0);
   w.E = full.E;
-  const MatN<N> p1 = mat_scale(0.5, full.Q1), p2 = mat_scale(0.25, full.Q2), p3 = mat_scale(0.125, full.Q3);
+  const MatNT<N, T> p1 = mat_scale(0.5, full.Q1), p2 = mat_scale(0.25, full.Q2), p3 = mat_scale(0.125, full.Q3);
   w.W1 = mat_scale(h, mat_lin(1, p1, 1, mat_lin(-3, p2, 4, p3)));
   w.W2 = mat_scale(h, mat_lin(2, p2, -4, p3));
   w.W3 = mat_scale(h, mat_lin(4, p3, -1, p2));

@@ -274,7 +274,7 @@ ordered_json identification_json(const IdentifyResult& r, const IdentifyOptions&
   for (const StartResult& s : r.starts)
     starts.push_back({{"cost", number_or_null(s.cost)}, {"iterations", s.iterations}, {"termination", s.termination}});
   j["fit"] = {{"method",
-               "multiple shooting: segments of the log replayed open loop from fitted states (RK4, step <= 1 ms), "
+               "multiple shooting: segments of the log replayed open loop from fitted states (RK4, step <= 1 ms; the inductive motor's fast states ETDRK4, step <= L_a / (2 R_a)), "
                "Ceres Levenberg-Marquardt with bounds on the noise-normalised errors of every logged signal, exact "
                "Jacobian (Jets); round 1 least squares from every start, round 2 with the noise levels of round 1's "
                "errors and a Huber loss"},

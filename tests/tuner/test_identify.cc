@@ -217,9 +217,12 @@ TEST_CASE("identify: a log without turning cannot see the yaw inertia, and says 
 }
 
 TEST_CASE("identify: the Jets' Jacobian of the residuals agrees with central differences") {
+ for (const bool inductive : {false, true}) {  // the inductive motor's replay takes ETDRK4 steps
+  CAPTURE(inductive);
   RobotParams truth;
   MotorParams motor;
   paper_robot(truth, motor);
+  motor.inductance = inductive;
   RobotLog log = excitation(6.0, 0.01, false, 2);
   record(log, truth, motor, kPoseAndCurrents, {0.002, 0.002, 0.005, 0.01, 0.02, 0.05, 0.05}, 3);
   IdentifyOptions o;  // the default free parameters
@@ -231,7 +234,9 @@ TEST_CASE("identify: the Jets' Jacobian of the residuals agrees with central dif
   REQUIRE(J.size() == r0.size() * n);
   for (std::size_t j = 0; j < n; ++j) {
     CAPTURE(std::string(free_parameter_name(o.free[j])));
-    const double h = 1e-6 * std::max(std::abs(theta[j]), 1e-3);
+    // (The inductive replay's longer chain of operations rounds at 1e-15: a 1e-6 step leaves
+    // the smallest columns to round-off; 1e-4 keeps the truncation below the tolerance.)
+    const double h = (inductive ? 1e-4 : 1e-6) * std::max(std::abs(theta[j]), 1e-3);
     std::vector<double> tp = theta, tm = theta;
     tp[j] += h;
     tm[j] -= h;
@@ -245,6 +250,7 @@ TEST_CASE("identify: the Jets' Jacobian of the residuals agrees with central dif
     }
     CHECK(std::sqrt(diff) <= 1e-5 * std::sqrt(num) + 1e-9);
   }
+ }
 }
 
 TEST_CASE("identify: the log reader names the file, the line or column, and what is wrong") {
@@ -342,4 +348,67 @@ TEST_CASE("identify: an excitation's predicted standard errors match a Monte Car
     CHECK(sd < 1.6 * predicted);
     CHECK(std::abs(mean - design.predicted[j].value) < 4 * predicted / std::sqrt(kRefits) + 1e-12);
   }
+}
+
+TEST_CASE("identify: the inductive motor's replay (ETDRK4) is the answer at a 16 times finer step") {
+  RobotParams r;
+  MotorParams m;
+  paper_robot(r, m);
+  m.inductance = true;  // L_a / R_a = 0.87 ms: the replay's step is 0.44 ms
+  RobotLog log = excitation(5.0, 0.01, false, 3);
+  for (int s : kPoseAndCurrents) log.signal[static_cast<std::size_t>(s)].assign(log.rows(), 0.0);
+  const double h = replay_step(m);
+  CHECK(h == doctest::Approx(0.5 * m.L_a / m.R_a));
+  const auto coarse = replay_log(r, m, log), fine = replay_log(r, m, log, h / 16);
+  double dx = 0, di = 0, peak_i = 0;
+  for (std::size_t k = 0; k < log.rows(); ++k) {
+    dx = std::max({dx, std::abs(coarse[k][kLogX] - fine[k][kLogX]), std::abs(coarse[k][kLogY] - fine[k][kLogY])});
+    di = std::max({di, std::abs(coarse[k][kLogIr] - fine[k][kLogIr]), std::abs(coarse[k][kLogIl] - fine[k][kLogIl])});
+    peak_i = std::max(peak_i, std::abs(fine[k][kLogIr]));
+  }
+  MESSAGE("replay at " << h * 1e3 << " ms against " << h / 16 * 1e3 << " ms: position " << dx << " m, current " << di
+                       << " A (peak " << peak_i << " A)");
+  CHECK(dx < 1e-6);
+  CHECK(di < 1e-6 * peak_i);
+  CHECK(peak_i > 1);  // the voltage steps drive real current transients
+}
+
+TEST_CASE("identify: an inductive motor's parameters from a noisy log recorded at a finer step fall within their uncertainty") {
+  RobotParams truth;
+  MotorParams motor;
+  paper_robot(truth, motor);
+  motor.inductance = true;
+  const std::vector<double> noise = {0.002, 0.002, 0.005, 0.01, 0.02, 0.05, 0.05};
+  RobotLog log = excitation(10.0, 0.01, false, 11);
+  // The log from a replay 16 times finer than the fit's own: the fit's step must not bias it.
+  for (int s : kPoseAndCurrents) log.signal[static_cast<std::size_t>(s)].assign(log.rows(), 0.0);
+  const auto sim = replay_log(truth, motor, log, replay_step(motor) / 16);
+  Rng rng(23);
+  for (std::size_t i = 0; i < kPoseAndCurrents.size(); ++i)
+    for (std::size_t k = 0; k < log.rows(); ++k)
+      log.signal[static_cast<std::size_t>(kPoseAndCurrents[i])][k] =
+          sim[k][static_cast<std::size_t>(kPoseAndCurrents[i])] + noise[i] * rng.normal();
+  RobotParams g = truth;
+  MotorParams gm = motor;
+  g.I_body *= 1.3;
+  g.cg_offset = 0.02;
+  set_parameter(g, gm, kFreeKt, 0.9 * motor.K_t);
+  gm.R_a *= 1.2;
+  IdentifyOptions o;
+  o.starts = 4;
+  const IdentifyResult res = identify(g, gm, log, o);
+  INFO(res.message);
+  REQUIRE(res.converged);
+  const std::vector<std::pair<int, double>> want = {{kFreeIBody, truth.I_body}, {kFreeCgOffset, truth.cg_offset},
+                                                    {kFreeKt, motor.K_t},       {kFreeRa, motor.R_a}};
+  for (const auto& pv : want) {
+    const Estimate& e = estimate_of(res, pv.first);
+    CAPTURE(std::string(free_parameter_name(pv.first)));
+    CAPTURE(e.value);
+    CAPTURE(e.standard_error);
+    REQUIRE(std::isfinite(e.standard_error));
+    CHECK(std::abs(e.value - pv.second) < 3.5 * e.standard_error);
+  }
+  for (std::size_t i = 0; i < kPoseAndCurrents.size(); ++i)
+    CHECK(res.rms_fit[static_cast<std::size_t>(kPoseAndCurrents[i])] < 1.1 * noise[i]);
 }

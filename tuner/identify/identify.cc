@@ -12,7 +12,9 @@
 
 #include "core/base/detmath.h"
 #include "core/base/rng.h"
+#include "core/exponential.h"
 #include "core/model.h"
+#include "core/rollout.h"
 
 namespace ddtune {
 
@@ -114,11 +116,49 @@ PlantT<T> plant_with(const RobotParams& r0, const MotorParams& m0, const std::ve
   return p;
 }
 
-/// The replay's integration step bound: 1 ms, and 0.2 L_a / R_a with inductance.
+/// The replay's integration step bound: 1 ms, and kReplayElectricalSteps
+/// L_a / R_a with inductance (the electrical transient after each voltage
+/// change is integrated exactly by ETDRK4, core/exponential.h: the bound keeps
+/// the stages' nonlinear rest and the pose's classical RK4 accurate).
+constexpr double kReplayElectricalSteps = 0.5;
+
+}  // namespace
+
 double replay_step(const MotorParams& m) {
   double h = 1e-3;
-  if (m.inductance && m.L_a > 0 && m.R_a > 0) h = std::min(h, 0.2 * m.L_a / m.R_a);
+  if (m.inductance && m.L_a > 0 && m.R_a > 0) h = std::min(h, kReplayElectricalSteps * m.L_a / m.R_a);
   return h;
+}
+
+namespace {
+
+/// ETDRK4's weights of a replay's fast states for one step h (the two 2 x 2
+/// blocks of core/rollout.h's fast_blocks), in the parameters' scalar T.
+template <typename T>
+struct ReplayWeights {
+  double h = -1;
+  ExponentialWeightsN<2, T> w[2];
+  void at(const T (&B)[2][2][2], double step) {
+    if (step == h) return;
+    h = step;
+    for (int b = 0; b < 2; ++b)
+      w[b] = exponential_weights(MatNT<2, T>{{{B[b][0][0], B[b][0][1]}, {B[b][1][0], B[b][1][1]}}}, step);
+  }
+};
+
+/// M y for one weight matrix per block and fast states y (fast_coordinates).
+template <typename T>
+FastVec<T> block_mul(const ExponentialWeightsN<2, T> (&w)[2], MatNT<2, T> ExponentialWeightsN<2, T>::*M, const FastVec<T>& y) {
+  FastVec<T> out;
+  for (int b = 0; b < 2; ++b)
+    for (int r = 0; r < 2; ++r) out[2 * b + r] = (w[b].*M)[r][0] * y[2 * b] + (w[b].*M)[r][1] * y[2 * b + 1];
+  return out;
+}
+template <typename T>
+FastVec<T> fast_add(const FastVec<T>& a, const FastVec<T>& b) {
+  FastVec<T> c;
+  for (int r = 0; r < kFastStates; ++r) c[r] = a[r] + b[r];
+  return c;
 }
 
 template <typename T>
@@ -143,6 +183,14 @@ bool replay_rows(const PlantT<T>& p, const RobotLog& log, double h_max, std::siz
   out.clear();
   out.reserve(to - from);
   const T zero(0.0);
+  // The inductive motor: the fast states (v, omega and the currents) by
+  // ETDRK4, the others by classical RK4 at the same stages, as the rollout's
+  // sampled controller does (core/rollout.h): the voltage is held over a row.
+  const bool fast = p.inductance;
+  T B[2][2][2];
+  ReplayWeights<T> W;
+  if (fast) fast_blocks(p, B);
+  using EW = ExponentialWeightsN<2, T>;
   for (std::size_t k = from; k < to; ++k) {
     out.push_back(signals_of(p, X, log.V_r[k], log.V_l[k]));
     if (k + 1 == to) break;
@@ -150,21 +198,55 @@ bool replay_rows(const PlantT<T>& p, const RobotLog& log, double h_max, std::siz
     const int m = std::max(1, static_cast<int>(std::ceil(span / h_max - 1e-9)));
     const double h = span / m;
     const T Vr(log.V_r[k]), Vl(log.V_l[k]);
+    T n_s(0.0), n_d(0.0);
+    if (fast) {
+      W.at(B, h);
+      n_s = (Vr + Vl) * p.inv_La;
+      n_d = (Vr - Vl) * p.inv_La;
+    }
+    auto f = [&](const State<T>& Y) {
+      T s, c;
+      det::sincos(Y[kPhi], s, c);
+      return plant_derivative(p, Y, c, s, Vr, Vl, zero, zero);
+    };
     for (int j = 0; j < m; ++j) {
-      auto f = [&](const State<T>& Y) {
-        T s, c;
-        det::sincos(Y[kPhi], s, c);
-        return plant_derivative(p, Y, c, s, Vr, Vl, zero, zero);
-      };
       const State<T> k1 = f(X);
       State<T> Y;
+      FastVec<T> y0, E2y0, N1, N2, N3, ya;
+      if (fast) {
+        y0 = fast_coordinates(X);
+        E2y0 = block_mul(W.w, &EW::E2, y0);
+        N1 = fast_remainder(p, X, n_s, n_d);
+      }
       for (int i = 0; i < kStateSize; ++i) Y[i] = X[i] + (0.5 * h) * k1[i];
+      if (fast) {
+        ya = fast_add(E2y0, block_mul(W.w, &EW::H, N1));
+        put_fast_coordinates(Y, ya);
+      }
       const State<T> k2 = f(Y);
+      if (fast) N2 = fast_remainder(p, Y, n_s, n_d);
       for (int i = 0; i < kStateSize; ++i) Y[i] = X[i] + (0.5 * h) * k2[i];
+      if (fast) put_fast_coordinates(Y, fast_add(E2y0, block_mul(W.w, &EW::H, N2)));
       const State<T> k3 = f(Y);
+      if (fast) N3 = fast_remainder(p, Y, n_s, n_d);
       for (int i = 0; i < kStateSize; ++i) Y[i] = X[i] + h * k3[i];
+      if (fast) {
+        FastVec<T> d;
+        for (int r = 0; r < kFastStates; ++r) d[r] = 2.0 * N3[r] - N1[r];
+        put_fast_coordinates(Y, fast_add(block_mul(W.w, &EW::E2, ya), block_mul(W.w, &EW::H, d)));
+      }
       const State<T> k4 = f(Y);
-      for (int i = 0; i < kStateSize; ++i) X[i] = X[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+      FastVec<T> N4;
+      if (fast) N4 = fast_remainder(p, Y, n_s, n_d);
+      State<T> Xn;
+      for (int i = 0; i < kStateSize; ++i) Xn[i] = X[i] + (h / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+      if (fast) {
+        FastVec<T> n23;
+        for (int r = 0; r < kFastStates; ++r) n23[r] = N2[r] + N3[r];
+        put_fast_coordinates(Xn, fast_add(fast_add(block_mul(W.w, &EW::E, y0), block_mul(W.w, &EW::W1, N1)),
+                                          fast_add(block_mul(W.w, &EW::W2, n23), block_mul(W.w, &EW::W3, N4))));
+      }
+      X = Xn;
     }
     double z = 0;
     for (int i = 0; i < kStateSize; ++i) z += 0.0 * value_of(X[i]);
@@ -817,12 +899,13 @@ void set_parameter(RobotParams& r, MotorParams& m, int p, double v) {
 }
 
 std::vector<std::array<double, kLogSignals>> replay_log(const RobotParams& robot, const MotorParams& motor,
-                                                        const RobotLog& log) {
+                                                        const RobotLog& log, double step) {
   IdentifyOptions o;
   o.free.clear();
   o.holdout = 0;
   o.segment_s = 0;
-  const Fit f = make_fit(robot, motor, log, o);
+  Fit f = make_fit(robot, motor, log, o);
+  if (step > 0) f.h_max = step;
   return simulate_all(f, robot, motor, {logged_state(f, 0)});
 }
 

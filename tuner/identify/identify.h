@@ -4,8 +4,10 @@
 // The log's voltages are replayed open loop through the plant of
 // core/model.h (no controller): each logged V_r, V_l is held until the next
 // row, as a sampled controller applies it, and the plant is integrated by
-// classical RK4 at a step of at most 1 ms (and 0.2 L_a / R_a for the
-// inductive motor) between the rows. Multiple shooting: the fitted rows are
+// classical RK4 at a step of at most 1 ms between the rows; the inductive
+// motor's fast states (v, omega and the currents) take exponential RK4 steps
+// (ETDRK4, core/exponential.h, as the rollout's sampled controller does) of
+// at most L_a / (2 R_a), the other states classical RK4 at the same stages. Multiple shooting: the fitted rows are
 // cut into segments of about IdentifyOptions::segment_s, each replayed from a
 // state fitted beside the parameters, so that an error does not grow along
 // the whole log. The free parameters minimise the squared simulation error
@@ -145,8 +147,14 @@ struct IdentifyResult {
 };
 
 /// The replay of `log` through (robot, motor): the signals at every row.
+/// `step` > 0 bounds the integration step instead of the fit's own
+/// (replay_step): the check of an answer at a finer step.
 std::vector<std::array<double, kLogSignals>> replay_log(const RobotParams& robot, const MotorParams& motor,
-                                                        const RobotLog& log);
+                                                        const RobotLog& log, double step = 0);
+
+/// The fit's integration step bound for `motor`: 1 ms, and L_a / (2 R_a) for
+/// the inductive motor (whose fast states take ETDRK4 steps).
+double replay_step(const MotorParams& motor);
 
 /// The fit (see the file comment). `log` must be valid (parse_log checks it).
 IdentifyResult identify(const RobotParams& guess_robot, const MotorParams& guess_motor, const RobotLog& log,
