@@ -181,18 +181,14 @@ Judged judge(const Config& cfg, const TuningSetup& setup, const TuneSummary& s) 
     r.step = step_check(setup.problem, setup.requirements, s.gains);
     r.step_json = to_json(*r.step);
   }
-  const bool resolved = !r.step || r.step->resolved;
-  const std::vector<std::string> violated = violated_user_constraints(setup, s.gains);
-  const bool deploy_ok =
-      !s.interrupted && pass && violated.empty() && r.margins.deployed && margins_pass(r.margins) && resolved;
-  r.verdict = s.interrupted ? "NOT decided: the search was interrupted, so the margins and rates were "
-                              "not checked (--resume continues it)"
-              : !resolved   ? "NOT fit to deploy: the tuned run is not resolved by the integration step (" +
-                                r.step->moved.front() + "); set a smaller simulation.dt and tune again"
-              : !violated.empty()
-                  ? "NOT fit to deploy: your constraint " + violated.front() +
-                        (violated.size() > 1 ? " (and " + std::to_string(violated.size() - 1) + " more)" : std::string())
-                  : verdict_text(pass, r.margins, cfg);
+  GainsVerdict v = verdict_from(cfg, pass, violated_user_constraints(setup, s.gains), r.margins,
+                                r.step ? &*r.step : nullptr, "the tuned run", "set a smaller simulation.dt and tune again");
+  if (s.interrupted) {
+    v.deploy = v.margins_pass = false;
+    v.text = "NOT decided: the search was interrupted, so the margins and rates were not checked (--resume continues it)";
+  }
+  const bool resolved = v.step_resolved;
+  r.verdict = v.text;
   if (!resolved)
     r.warnings.push_back("the tuned gains give other numbers at dt / 4 (" + describe_step_check(*r.step) +
                          "): the search used a step too coarse for them; set a smaller simulation.dt");
@@ -209,12 +205,7 @@ Judged judge(const Config& cfg, const TuningSetup& setup, const TuneSummary& s) 
     r.warnings.push_back("the tuned gains fail the requirements with the controller sampled at " +
                          format_double(r.rates.front()) + " Hz and every lower rate checked: tune for your robot's "
                          "deployment (leave out --ideal, or give deployment.rate_hz; docs/DEPLOY.md)");
-  r.verdict_json = {{"deploy", deploy_ok},
-                    {"requirements_pass", pass},
-                    {"margins_pass", !s.interrupted && margins_pass(r.margins)},
-                    {"step_resolved", resolved},
-                    {"constraints_pass", violated.empty()},
-                    {"text", r.verdict}};
+  r.verdict_json = to_json(v);
   return r;
 }
 

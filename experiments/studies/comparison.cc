@@ -210,8 +210,7 @@ ordered_json run_comparison(const Config& cfg, const TuningSetup& setup, const s
   j["methods"] = list;
   // The best method's gains judged as tune judges its own (experiments/studies/verdict.h).
   if (interrupted) {
-    j["verdict"] = {{"deploy", false}, {"requirements_pass", false}, {"margins_pass", false}, {"step_resolved", false},
-                    {"text", "NOT decided: the comparison was interrupted (--resume continues it)"}};
+    j["verdict"] = to_json(undecided_verdict("NOT decided: the comparison was interrupted (--resume continues it)"));
   } else {
     GainsVerdict v = judge_gains(cfg, setup, entries[best].summary.gains);
     v.text = "best method " + entries[best].summary.method + ": " + v.text;
@@ -294,8 +293,7 @@ ordered_json write_staircase(const Config& cfg, const TuningSetup& setup, const 
   j["problem"] = to_json(setup.problem);
   // The final gains judged as tune judges its own (experiments/studies/verdict.h).
   if (j.value("interrupted", false))
-    j["verdict"] = {{"deploy", false}, {"requirements_pass", false}, {"margins_pass", false}, {"step_resolved", false},
-                    {"text", "NOT decided: the staircase was interrupted (--resume continues it)"}};
+    j["verdict"] = to_json(undecided_verdict("NOT decided: the staircase was interrupted (--resume continues it)"));
   else
     j["verdict"] = to_json(judge_gains(cfg, setup, r.final_gains));
   j["provenance"] = provenance("staircase", &cfg);

@@ -39,27 +39,40 @@ std::vector<std::string> violated_user_constraints(const TuningSetup& setup, con
   return out;
 }
 
-GainsVerdict judge_gains(const Config& cfg, const TuningSetup& setup, const Gains& g, Margins* margins) {
+GainsVerdict verdict_from(const Config& cfg, bool requirements_pass, const std::vector<std::string>& violated,
+                          const Margins& m, const StepCheck* step, const std::string& run, const std::string& advice) {
   GainsVerdict v;
-  const Evaluation<double> e = evaluate(setup.problem, g);
-  v.requirements_pass = all_pass(check_requirements(setup.problem, setup.requirements, e));
-  MarginOptions mo;
-  mo.seed = setup.options.seed;
-  const Margins m = deployment_margins(setup.problem, setup.requirements, g, mo);
+  v.requirements_pass = requirements_pass;
   v.deployed = m.deployed;
   v.margins_pass = margins_pass(m);
-  const StepCheck step = step_check(setup.problem, setup.requirements, g);
-  v.step_resolved = step.resolved;
-  const std::vector<std::string> violated = violated_user_constraints(setup, g);
+  v.step_resolved = !step || step->resolved;
   v.constraints_pass = violated.empty();
   v.deploy = v.requirements_pass && v.constraints_pass && v.deployed && v.margins_pass && v.step_resolved;
-  v.text = !v.step_resolved ? "NOT fit to deploy: the run is not resolved by the integration step (" + step.moved.front() +
-                                  "); set a smaller simulation.dt"
+  v.text = !v.step_resolved ? "NOT fit to deploy: " + run + " is not resolved by the integration step (" +
+                                  step->moved.front() + "); " + advice
            : !v.constraints_pass ? "NOT fit to deploy: your constraint " + violated.front() +
                                        (violated.size() > 1 ? " (and " + std::to_string(violated.size() - 1) + " more)" : std::string())
                                  : verdict_text(v.requirements_pass, m, cfg);
-  if (margins) *margins = m;
   return v;
+}
+
+GainsVerdict undecided_verdict(const std::string& text) {
+  GainsVerdict v;
+  v.step_resolved = false;
+  v.constraints_pass = false;
+  v.text = text;
+  return v;
+}
+
+GainsVerdict judge_gains(const Config& cfg, const TuningSetup& setup, const Gains& g, Margins* margins) {
+  const Evaluation<double> e = evaluate(setup.problem, g);
+  MarginOptions mo;
+  mo.seed = setup.options.seed;
+  const Margins m = deployment_margins(setup.problem, setup.requirements, g, mo);
+  const StepCheck step = step_check(setup.problem, setup.requirements, g);
+  if (margins) *margins = m;
+  return verdict_from(cfg, all_pass(check_requirements(setup.problem, setup.requirements, e)),
+                      violated_user_constraints(setup, g), m, &step);
 }
 
 nlohmann::ordered_json to_json(const GainsVerdict& v) {

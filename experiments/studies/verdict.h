@@ -34,6 +34,17 @@ std::string verdict_text(bool requirements_pass, const Margins& m, const Config&
 /// add) that gains `g` violate, one line each: "rms_error on line: 0.52 > 0.5".
 std::vector<std::string> violated_user_constraints(const TuningSetup& setup, const Gains& g);
 
+/// The verdict from its parts, judged already: whether the requirements pass,
+/// the user's constraints they violate (violated_user_constraints), the
+/// margins and the step check (null: not run, taken as resolved). `run` and
+/// `advice` word an unresolved step ("the run", "set a smaller simulation.dt").
+GainsVerdict verdict_from(const Config& cfg, bool requirements_pass, const std::vector<std::string>& violated,
+                          const Margins& m, const StepCheck* step, const std::string& run = "the run",
+                          const std::string& advice = "set a smaller simulation.dt");
+
+/// The verdict of gains a command was interrupted before judging: every flag false.
+GainsVerdict undecided_verdict(const std::string& text);
+
 /// Requirements, margins and the step check of gains `g` on the setup's problem.
 /// `margins` (if given) receives the margins computed.
 GainsVerdict judge_gains(const Config& cfg, const TuningSetup& setup, const Gains& g, Margins* margins = nullptr);
